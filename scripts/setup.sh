@@ -1,0 +1,113 @@
+#!/usr/bin/env bash
+# bagnold set-up from nothing on Debian 12: Debian packages, Kokkos 3.4.01 built from Debian's
+# trilinos source package into a project-local prefix, then bagnold itself with CMake.
+# Idempotent: a second call only checks that everything is up to date.
+#
+#   scripts/setup.sh            OpenMP + Serial build in build/
+#   scripts/setup.sh --cuda     also the CUDA variant (compile and link only) in build-cuda/
+set -euo pipefail
+
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+DEPS="$ROOT/.deps"
+KOKKOS_VERSION=3.4.01
+JOBS="${JOBS:-$(nproc)}"
+WANT_CUDA=0
+for arg in "$@"; do
+  case "$arg" in
+    --cuda) WANT_CUDA=1 ;;
+    *) echo "setup.sh: unknown argument '$arg' (known: --cuda)" >&2; exit 2 ;;
+  esac
+done
+
+log() { printf '[setup] %s\n' "$*"; }
+
+# ---------------------------------------------------------------- Debian packages
+PACKAGES=(build-essential cmake dpkg-dev xz-utils libopenmpi-dev openmpi-bin libhdf5-dev
+          libeigen3-dev libgtest-dev libbenchmark-dev libtomlplusplus-dev libcli11-dev
+          libfmt-dev zlib1g-dev lammps python3)
+missing=()
+for p in "${PACKAGES[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if ((${#missing[@]})); then
+  log "installing Debian packages: ${missing[*]}"
+  SUDO=""; [ "$(id -u)" = 0 ] || SUDO=sudo
+  $SUDO apt-get update -q
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -q --no-install-recommends "${missing[@]}"
+else
+  log "Debian packages: up to date"
+fi
+
+# ---------------------------------------------------------------- Kokkos source
+# Debian ships Kokkos only as part of trilinos; we take packages/kokkos out of its source tarball.
+KOKKOS_SRC="$DEPS/src/kokkos-$KOKKOS_VERSION"
+if [ ! -f "$KOKKOS_SRC/CMakeLists.txt" ]; then
+  mkdir -p "$DEPS/src/apt"
+  if ! ls "$DEPS"/src/apt/trilinos_*.orig.tar.* >/dev/null 2>&1; then
+    if ! apt-cache showsrc trilinos >/dev/null 2>&1 || [ -z "$(apt-cache showsrc trilinos 2>/dev/null)" ]; then
+      log "adding a deb-src entry for bookworm"
+      SUDO=""; [ "$(id -u)" = 0 ] || SUDO=sudo
+      printf 'Types: deb-src\nURIs: http://deb.debian.org/debian\nSuites: bookworm\nComponents: main\nSigned-By: /usr/share/keyrings/debian-archive-keyring.gpg\n' \
+        | $SUDO tee /etc/apt/sources.list.d/bagnold-deb-src.sources >/dev/null
+      $SUDO apt-get update -q
+    fi
+    log "downloading Debian's trilinos source package (about 166 MB)"
+    (cd "$DEPS/src/apt" && apt-get source --download-only -q trilinos)
+  fi
+  tarball="$(ls "$DEPS"/src/apt/trilinos_*.orig.tar.* | head -n 1)"
+  log "extracting packages/kokkos from $(basename "$tarball")"
+  tmp="$DEPS/src/extract.$$"
+  rm -rf "$tmp"; mkdir -p "$tmp"
+  tar -xf "$tarball" -C "$tmp" --wildcards '*/packages/kokkos/*'
+  found="$(find "$tmp" -type d -path '*/packages/kokkos' | head -n 1)"
+  grep -q "Kokkos_VERSION_MAJOR 3" "$found/CMakeLists.txt" || { echo "setup.sh: unexpected Kokkos in $tarball" >&2; exit 1; }
+  rm -rf "$KOKKOS_SRC"; mv "$found" "$KOKKOS_SRC"; rm -rf "$tmp"
+fi
+
+# ---------------------------------------------------------------- Kokkos builds
+# build_kokkos NAME CMAKE_ARGS... : configure, build and install into $DEPS/NAME once.
+build_kokkos() {
+  local name="$1"; shift
+  local prefix="$DEPS/$name" stamp="$DEPS/$name/.bagnold-stamp"
+  local want="$KOKKOS_VERSION $* $(cat "$ROOT"/patches/kokkos-*.patch 2>/dev/null | sha1sum | cut -c1-12)"
+  if [ -f "$stamp" ] && [ "$(cat "$stamp")" = "$want" ]; then
+    log "Kokkos ($name): up to date"; return
+  fi
+  local src="$DEPS/src/kokkos-$name"
+  rm -rf "$src" "$DEPS/build-$name" "$prefix"
+  cp -r "$KOKKOS_SRC" "$src"
+  for p in "$ROOT"/patches/kokkos-*.patch; do
+    [ -f "$p" ] && [ "$name" != "${name%cuda}" ] && { log "applying $(basename "$p")"; patch -d "$src" -p1 -s < "$p"; }
+  done
+  log "building Kokkos ($name)"
+  cmake -S "$src" -B "$DEPS/build-$name" -DCMAKE_BUILD_TYPE=Release \
+        -DCMAKE_INSTALL_PREFIX="$prefix" -DCMAKE_CXX_STANDARD=17 "$@" > "$DEPS/build-$name.log"
+  cmake --build "$DEPS/build-$name" -j "$JOBS" >> "$DEPS/build-$name.log"
+  cmake --install "$DEPS/build-$name" >> "$DEPS/build-$name.log"
+  echo "$want" > "$stamp"
+}
+
+build_kokkos openmp -DKokkos_ENABLE_SERIAL=ON -DKokkos_ENABLE_OPENMP=ON
+
+# ---------------------------------------------------------------- bagnold
+configure_and_build() {
+  local dir="$1"; shift
+  if [ ! -f "$dir/CMakeCache.txt" ]; then
+    cmake -S "$ROOT" -B "$dir" -DCMAKE_BUILD_TYPE=Release "$@" > /dev/null
+  fi
+  log "building bagnold in $(basename "$dir")"
+  cmake --build "$dir" -j "$JOBS" 2>&1 | grep -vE '^\[ *[0-9]+%\]|^Consolidate|^-- ' || true
+  test "${PIPESTATUS[0]}" = 0
+}
+configure_and_build "$ROOT/build" -DKokkos_ROOT="$DEPS/openmp"
+
+if ((WANT_CUDA)); then
+  NVCC=/usr/local/cuda/bin/nvcc
+  [ -x "$NVCC" ] || { echo "setup.sh: --cuda needs nvcc at $NVCC" >&2; exit 1; }
+  build_kokkos cuda -DKokkos_ENABLE_SERIAL=ON -DKokkos_ENABLE_CUDA=ON -DKokkos_ENABLE_CUDA_LAMBDA=ON \
+      -DKokkos_ARCH_AMPERE80=ON -DCMAKE_CUDA_COMPILER="$NVCC" \
+      -DCMAKE_CXX_COMPILER="$KOKKOS_SRC/bin/nvcc_wrapper"
+  configure_and_build "$ROOT/build-cuda" -DKokkos_ROOT="$DEPS/cuda" \
+      -DCMAKE_CXX_COMPILER="$DEPS/cuda/bin/nvcc_wrapper" -DBAGNOLD_ENABLE_TESTS=ON
+fi
+log "ready: $ROOT/build/bagnold"
