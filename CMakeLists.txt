@@ -1,0 +1,65 @@
+cmake_minimum_required(VERSION 3.16)
+project(bagnold LANGUAGES CXX VERSION 0.1.0)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+
+option(BAGNOLD_ENABLE_TESTS "Build the GoogleTest suite" ON)
+option(BAGNOLD_ENABLE_PERF "Build the benchmarks in perf/" ON)
+
+find_package(Kokkos 3.4 REQUIRED)
+find_package(tomlplusplus REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(ZLIB REQUIRED)
+
+# One translation unit per (execution space, contact model) for the force kernels, and one per
+# space for the simulation: the many compile-time effect combinations build in parallel.
+set(BAGNOLD_SPACES)
+if(Kokkos_ENABLE_SERIAL)
+  list(APPEND BAGNOLD_SPACES Serial)
+endif()
+if(Kokkos_ENABLE_OPENMP)
+  list(APPEND BAGNOLD_SPACES OpenMP)
+endif()
+if(Kokkos_ENABLE_CUDA)
+  list(APPEND BAGNOLD_SPACES Cuda)
+endif()
+set(BAGNOLD_GENERATED)
+foreach(space IN LISTS BAGNOLD_SPACES)
+  set(SPACE "Kokkos::${space}")
+  set(FUNCTION linear_force_kernel)
+  set(LAW LinearSpringDashpot)
+  configure_file(src/ForceDispatchInstance.cpp.in ${CMAKE_BINARY_DIR}/generated/ForceLinear${space}.cpp @ONLY)
+  set(FUNCTION hertz_force_kernel)
+  set(LAW HertzSpringDashpot)
+  configure_file(src/ForceDispatchInstance.cpp.in ${CMAKE_BINARY_DIR}/generated/ForceHertz${space}.cpp @ONLY)
+  configure_file(src/SimulationInstance.cpp.in ${CMAKE_BINARY_DIR}/generated/Simulation${space}.cpp @ONLY)
+  list(APPEND BAGNOLD_GENERATED ${CMAKE_BINARY_DIR}/generated/ForceLinear${space}.cpp
+       ${CMAKE_BINARY_DIR}/generated/ForceHertz${space}.cpp ${CMAKE_BINARY_DIR}/generated/Simulation${space}.cpp)
+endforeach()
+
+add_library(bagnold_core STATIC
+  src/Scene.cpp
+  src/LammpsData.cpp
+  src/LammpsCompare.cpp
+  src/Driver.cpp
+  ${BAGNOLD_GENERATED})
+target_include_directories(bagnold_core PUBLIC ${CMAKE_SOURCE_DIR}/src ${CMAKE_SOURCE_DIR}/kernels)
+target_link_libraries(bagnold_core PUBLIC Kokkos::kokkos tomlplusplus::tomlplusplus ZLIB::ZLIB)
+target_compile_options(bagnold_core PRIVATE $<$<COMPILE_LANG_AND_ID:CXX,GNU>:-Wall -Wextra>)
+
+add_executable(bagnold src/main.cpp)
+target_link_libraries(bagnold PRIVATE bagnold_core CLI11::CLI11)
+target_compile_definitions(bagnold PRIVATE BAGNOLD_DEFAULT_SCENE="${CMAKE_SOURCE_DIR}/inputs/default.toml")
+
+if(BAGNOLD_ENABLE_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(BAGNOLD_ENABLE_PERF)
+  add_subdirectory(perf)
+endif()

@@ -1,0 +1,125 @@
+#pragma once
+// The generic contact loop: neighbor access, contact history and accumulation for any contact
+// law and any compile-time set of effects. One row per owned particle; no atomics.
+#include "ContactLaws.hpp"
+#include "Effects.hpp"
+#include "NeighborList.hpp"
+#include "Particles.hpp"
+#include "Vec3.hpp"
+
+namespace bagnold {
+
+// Force and torque of one contact on particle i, with the history u advanced in place.
+// del = x_i - x_j, vij = v_i - v_j; meff per the paper (moving particle's mass against a frozen one).
+template <class Fx, class Law>
+KOKKOS_INLINE_FUNCTION void contact_force(const Law& law, Vec3 del, double rsq, double ri, double rj,
+                                          Vec3 vij, Vec3 wi, Vec3 wj, double meff, double dt,
+                                          bool advance_history, Vec3& u, Vec3& force, Vec3& torque) {
+  const double r = square_root(rsq);
+  const double rinv = 1.0 / r;
+  const Vec3 n = del * rinv;
+  const double overlap = ri + rj - r;
+  const double f = law.scale(overlap, 4.0 * ri * rj / (ri + rj));
+  const double vn = dot(vij, n);
+  const double fn = law.normal(f, overlap, vn, meff);
+  force = fn * n;
+  torque = Vec3{0.0, 0.0, 0.0};
+  if constexpr (Fx::tangential) {
+    const double arm_i = (Fx::lever == LeverArm::Radius) ? ri : 0.5 * r;
+    const double arm_j = (Fx::lever == LeverArm::Radius) ? rj : 0.5 * r;
+    Vec3 vt = vij - vn * n;
+    if constexpr (Fx::rotation) vt -= cross(arm_i * wi + arm_j * wj, n);
+
+    Vec3 ft{0.0, 0.0, 0.0};
+    if constexpr (Fx::friction) {
+      if (advance_history) {
+        if constexpr (Fx::update == HistoryUpdate::Lammps) {
+          u += dt * vt;
+          u -= dot(u, n) * n;
+        } else {
+          u += dt * (vt - (dot(u, vij) * rinv) * n);
+        }
+      }
+      ft = -(f * law.p.kt) * u;
+    }
+    if constexpr (Fx::tangential_damping) ft -= (f * law.p.gamma_t * meff) * vt;
+
+    // Coulomb: |F_t| <= mu |F_n|, F_n including its damping part.
+    const double ft2 = norm2(ft);
+    const double ft_max = law.p.mu * Kokkos::Experimental::fabs(fn);
+    if (ft2 > ft_max * ft_max) {
+      const double ratio = ft_max / square_root(ft2);
+      if constexpr (Fx::friction && Fx::truncate) {
+        // proportional loading: shrink u_t so that the spring and damping parts give the capped force
+        if constexpr (Fx::tangential_damping) {
+          const Vec3 damping_part = (law.p.gamma_t * meff / law.p.kt) * vt;
+          u = ratio * (u + damping_part) - damping_part;
+        } else {
+          u = ratio * u;
+        }
+      }
+      ft = ratio * ft;
+    }
+    force += ft;
+    if constexpr (Fx::rotation) torque = -arm_i * cross(n, ft);
+  }
+}
+
+// F_i = m_i g + sum_j F_ij and tau_i = sum_j tau_ij for every owned particle; frozen ones get zero.
+template <class Fx, class Law, class ExecSpace, class MemorySpace>
+void compute_contact_forces(const ExecSpace& space, const Law& law, const Particles<MemorySpace>& p,
+                            const NeighborList<MemorySpace>& list, Vec3 gravity, double dt,
+                            bool advance_history) {
+  const auto x = p.x;
+  const auto v = p.v;
+  const auto omega = p.omega;
+  const auto force = p.force;
+  const auto torque = p.torque;
+  const auto radius = p.radius;
+  const auto mass = p.mass;
+  const auto frozen = p.frozen;
+  const auto offsets = list.offsets;
+  const auto partners = list.partners;
+  const auto shear = list.shear;
+
+  Kokkos::parallel_for(
+      "ContactForces::compute", Kokkos::RangePolicy<ExecSpace>(space, 0, p.n_owned),
+      KOKKOS_LAMBDA(const int i) {
+        if (frozen(i)) {
+          store(force, i, Vec3{0.0, 0.0, 0.0});
+          store(torque, i, Vec3{0.0, 0.0, 0.0});
+          return;
+        }
+        const Vec3 xi = load(x, i);
+        const Vec3 vi = load(v, i);
+        const Vec3 wi = Fx::rotation ? load(omega, i) : Vec3{0.0, 0.0, 0.0};
+        const double ri = radius(i);
+        const double mi = mass(i);
+        Vec3 fi{0.0, 0.0, 0.0};
+        Vec3 ti{0.0, 0.0, 0.0};
+        for (int s = offsets(i); s < offsets(i + 1); ++s) {
+          const int j = partners(s);
+          const Vec3 del = xi - load(x, j);
+          const double rsq = norm2(del);
+          const double radsum = ri + radius(j);
+          if (rsq >= radsum * radsum) {
+            if constexpr (Fx::friction) store(shear, s, Vec3{0.0, 0.0, 0.0});  // contact open
+            continue;
+          }
+          const double mj = mass(j);
+          const double meff = frozen(j) ? mi : mi * mj / (mi + mj);
+          Vec3 u = Fx::friction ? load(shear, s) : Vec3{0.0, 0.0, 0.0};
+          Vec3 fij, tij;
+          contact_force<Fx>(law, del, rsq, ri, radius(j), vi - load(v, j), wi,
+                            Fx::rotation ? load(omega, j) : Vec3{0.0, 0.0, 0.0}, meff, dt,
+                            advance_history, u, fij, tij);
+          if constexpr (Fx::friction) store(shear, s, u);
+          fi += fij;
+          ti += tij;
+        }
+        store(force, i, fi + mi * gravity);
+        store(torque, i, ti);
+      });
+}
+
+}  // namespace bagnold

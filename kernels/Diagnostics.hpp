@@ -1,0 +1,90 @@
+#pragma once
+// Reductions for thermo output and the neighbor-skin check.
+#include "NeighborList.hpp"
+#include "Particles.hpp"
+#include "Vec3.hpp"
+
+namespace bagnold {
+
+struct KineticEnergies {
+  double translational = 0;  // sum 1/2 m v^2
+  double rotational = 0;     // sum 1/2 I w^2
+};
+
+template <class ExecSpace, class MemorySpace>
+KineticEnergies kinetic_energies(const ExecSpace& space, const Particles<MemorySpace>& p, double inertia_factor) {
+  const auto v = p.v;
+  const auto omega = p.omega;
+  const auto mass = p.mass;
+  const auto radius = p.radius;
+  double mv2 = 0, iw2 = 0;
+  Kokkos::parallel_reduce(
+      "Diagnostics::kinetic_energies", Kokkos::RangePolicy<ExecSpace>(space, 0, p.n_owned),
+      KOKKOS_LAMBDA(const int i, double& a, double& b) {
+        a += mass(i) * norm2(load(v, i));
+        b += mass(i) * radius(i) * radius(i) * norm2(load(omega, i));
+      },
+      mv2, iw2);
+  return {0.5 * mv2, 0.5 * inertia_factor * iw2};
+}
+
+// Largest squared displacement of an owned particle since the last neighbor build.
+template <class ExecSpace, class MemorySpace>
+double max_displacement_squared(const ExecSpace& space, const Particles<MemorySpace>& p) {
+  const auto x = p.x;
+  const auto x0 = p.x_at_build;
+  double result = 0;
+  Kokkos::parallel_reduce(
+      "Diagnostics::max_displacement", Kokkos::RangePolicy<ExecSpace>(space, 0, p.n_owned),
+      KOKKOS_LAMBDA(const int i, double& m) {
+        const double d2 = norm2(load(x, i) - load(x0, i));
+        m = d2 > m ? d2 : m;
+      },
+      Kokkos::Max<double>(result));
+  return result;
+}
+
+// Touching pairs, each counted once: a moving pair appears in two rows, a pair with a frozen
+// particle in one.
+template <class ExecSpace, class MemorySpace>
+long count_contacts(const ExecSpace& space, const Particles<MemorySpace>& p, const NeighborList<MemorySpace>& list) {
+  const auto x = p.x;
+  const auto radius = p.radius;
+  const auto frozen = p.frozen;
+  const auto offsets = list.offsets;
+  const auto partners = list.partners;
+  long twice = 0;
+  Kokkos::parallel_reduce(
+      "Diagnostics::count_contacts", Kokkos::RangePolicy<ExecSpace>(space, 0, list.n_rows),
+      KOKKOS_LAMBDA(const int i, long& n) {
+        if (frozen(i)) return;
+        for (int s = offsets(i); s < offsets(i + 1); ++s) {
+          const int j = partners(s);
+          const double radsum = radius(i) + radius(j);
+          if (norm2(load(x, i) - load(x, j)) < radsum * radsum) n += frozen(j) ? 2 : 1;
+        }
+      },
+      twice);
+  return twice / 2;
+}
+
+// True when some owned value is not finite: positions, velocities or spins.
+template <class ExecSpace, class MemorySpace>
+bool any_not_finite(const ExecSpace& space, const Particles<MemorySpace>& p) {
+  const auto x = p.x;
+  const auto v = p.v;
+  const auto omega = p.omega;
+  long bad = 0;
+  Kokkos::parallel_reduce(
+      "Diagnostics::any_not_finite", Kokkos::RangePolicy<ExecSpace>(space, 0, p.n_owned),
+      KOKKOS_LAMBDA(const int i, long& b) {
+        for (int d = 0; d < 3; ++d) {
+          const double s = x(i, d) + v(i, d) + omega(i, d);
+          if (!(s - s == 0.0)) ++b;  // NaN or infinity
+        }
+      },
+      bad);
+  return bad != 0;
+}
+
+}  // namespace bagnold

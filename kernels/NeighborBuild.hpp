@@ -1,0 +1,218 @@
+#pragma once
+// Neighbor build: cell binning of all local particles, then a two-pass (count, fill) Verlet list
+// whose slot storage grows when the count says it must: a row is never truncated. Rows are sorted
+// by partner global id, which makes the history carry-over a merge and the force sums independent
+// of the thread count. The dimension is a compile-time parameter (2D bins only in x and z).
+#include "NeighborList.hpp"
+#include "Particles.hpp"
+#include "Vec3.hpp"
+
+namespace bagnold {
+
+template <class MemorySpace>
+struct CellBins {
+  Kokkos::View<int*, MemorySpace> cell_of;     // cell of each local particle
+  Kokkos::View<int*, MemorySpace> count;       // particles per cell
+  Kokkos::View<int*, MemorySpace> start;       // first slot of each cell in `particles`
+  Kokkos::View<int*, MemorySpace> particles;   // local indices grouped by cell
+  double lo[3] = {0, 0, 0};
+  double inv_width[3] = {1, 1, 1};
+  int n[3] = {1, 1, 1};
+  int n_cells() const { return n[0] * n[1] * n[2]; }
+};
+
+namespace detail {
+
+struct Bounds {
+  double lo[3], hi[3], rmax;
+};
+
+template <class ExecSpace, class MemorySpace>
+Bounds local_bounds(const ExecSpace& space, const Particles<MemorySpace>& p) {
+  const auto x = p.x;
+  const auto radius = p.radius;
+  Bounds b{};
+  double lo0, lo1, lo2, hi0, hi1, hi2, rmax;
+  Kokkos::parallel_reduce(
+      "NeighborBuild::bounds", Kokkos::RangePolicy<ExecSpace>(space, 0, p.n_local()),
+      KOKKOS_LAMBDA(const int i, double& a0, double& a1, double& a2, double& b0, double& b1,
+                    double& b2, double& r) {
+        a0 = x(i, 0) < a0 ? x(i, 0) : a0;
+        a1 = x(i, 1) < a1 ? x(i, 1) : a1;
+        a2 = x(i, 2) < a2 ? x(i, 2) : a2;
+        b0 = x(i, 0) > b0 ? x(i, 0) : b0;
+        b1 = x(i, 1) > b1 ? x(i, 1) : b1;
+        b2 = x(i, 2) > b2 ? x(i, 2) : b2;
+        r = radius(i) > r ? radius(i) : r;
+      },
+      Kokkos::Min<double>(lo0), Kokkos::Min<double>(lo1), Kokkos::Min<double>(lo2),
+      Kokkos::Max<double>(hi0), Kokkos::Max<double>(hi1), Kokkos::Max<double>(hi2),
+      Kokkos::Max<double>(rmax));
+  b.lo[0] = lo0; b.lo[1] = lo1; b.lo[2] = lo2;
+  b.hi[0] = hi0; b.hi[1] = hi1; b.hi[2] = hi2;
+  b.rmax = rmax;
+  return b;
+}
+
+template <int Dim>
+KOKKOS_INLINE_FUNCTION int cell_coordinate(double xd, double lo, double inv_width, int n) {
+  int c = static_cast<int>((xd - lo) * inv_width);
+  return c < 0 ? 0 : (c >= n ? n - 1 : c);  // clamping keeps far-flung grains correct, just slower
+}
+
+}  // namespace detail
+
+// Bin every local particle (owned and ghost) into cells at least `cut` wide.
+template <int Dim, class ExecSpace, class MemorySpace>
+void bin_particles(const ExecSpace& space, const Particles<MemorySpace>& p, double cut,
+                   CellBins<MemorySpace>& bins) {
+  const detail::Bounds b = detail::local_bounds(space, p);
+  const int n_local = p.n_local();
+  // Cap the cell count near a few per particle so an escaped grain cannot blow up the grid.
+  const long max_cells = 4L * n_local + 64;
+  long total = 1;
+  for (int d = 0; d < 3; ++d) {
+    const double range = b.hi[d] - b.lo[d];
+    int n = (Dim == 2 && d == 1) ? 1 : static_cast<int>(range / cut);
+    n = n < 1 ? 1 : n;
+    if (d == 2 && total * n > max_cells) n = static_cast<int>(max_cells / total) > 0 ? static_cast<int>(max_cells / total) : 1;
+    bins.n[d] = n;
+    bins.lo[d] = b.lo[d];
+    bins.inv_width[d] = range > 0 ? n / range * (1.0 - 1e-12) : 0.0;
+    total *= n;
+  }
+  const int n_cells = bins.n_cells();
+  if (static_cast<int>(bins.count.extent(0)) < n_cells + 1) {
+    bins.count = Kokkos::View<int*, MemorySpace>("CellBins::count", n_cells + 1);
+    bins.start = Kokkos::View<int*, MemorySpace>("CellBins::start", n_cells + 1);
+  } else {
+    Kokkos::deep_copy(space, bins.count, 0);
+  }
+  if (static_cast<int>(bins.cell_of.extent(0)) < n_local) {
+    bins.cell_of = Kokkos::View<int*, MemorySpace>("CellBins::cell_of", n_local + n_local / 8);
+    bins.particles = Kokkos::View<int*, MemorySpace>("CellBins::particles", n_local + n_local / 8);
+  }
+  const auto x = p.x;
+  const auto cell_of = bins.cell_of;
+  const auto count = bins.count;
+  const auto start = bins.start;
+  const auto particles = bins.particles;
+  const double lo0 = bins.lo[0], lo1 = bins.lo[1], lo2 = bins.lo[2];
+  const double iw0 = bins.inv_width[0], iw1 = bins.inv_width[1], iw2 = bins.inv_width[2];
+  const int n0 = bins.n[0], n1 = bins.n[1], n2 = bins.n[2];
+  Kokkos::parallel_for(
+      "NeighborBuild::assign_cells", Kokkos::RangePolicy<ExecSpace>(space, 0, n_local),
+      KOKKOS_LAMBDA(const int i) {
+        const int cx = detail::cell_coordinate<Dim>(x(i, 0), lo0, iw0, n0);
+        const int cy = Dim == 3 ? detail::cell_coordinate<Dim>(x(i, 1), lo1, iw1, n1) : 0;
+        const int cz = detail::cell_coordinate<Dim>(x(i, 2), lo2, iw2, n2);
+        const int c = (cz * n1 + cy) * n0 + cx;
+        cell_of(i) = c;
+        Kokkos::atomic_increment(&count(c));
+      });
+  Kokkos::parallel_scan(
+      "NeighborBuild::cell_starts", Kokkos::RangePolicy<ExecSpace>(space, 0, n_cells + 1),
+      KOKKOS_LAMBDA(const int c, int& offset, const bool final) {
+        const int cnt = c < n_cells ? count(c) : 0;
+        if (final) {
+          start(c) = offset;
+          if (c < n_cells) count(c) = 0;  // reused as the fill cursor below
+        }
+        offset += cnt;
+      });
+  Kokkos::parallel_for(
+      "NeighborBuild::fill_cells", Kokkos::RangePolicy<ExecSpace>(space, 0, n_local),
+      KOKKOS_LAMBDA(const int i) {
+        const int c = cell_of(i);
+        particles(start(c) + Kokkos::atomic_fetch_add(&count(c), 1)) = i;
+      });
+}
+
+// Visit every candidate j of particle i within R_i + R_j + skin, over the neighboring cells.
+template <int Dim, class MemorySpace, class Visit>
+KOKKOS_INLINE_FUNCTION void for_each_candidate(const CellBins<MemorySpace>& bins,
+                                               const typename Particles<MemorySpace>::Vec3View& x,
+                                               const Kokkos::View<double*, MemorySpace>& radius,
+                                               const Kokkos::View<std::uint8_t*, MemorySpace>& frozen,
+                                               int i, double skin, Visit&& visit) {
+  const int c = bins.cell_of(i);
+  const int n0 = bins.n[0], n1 = bins.n[1], n2 = bins.n[2];
+  const int cx = c % n0, cy = (c / n0) % n1, cz = c / (n0 * n1);
+  const Vec3 xi = load(x, i);
+  const double ri = radius(i);
+  const bool fi = frozen(i);
+  for (int dz = -1; dz <= 1; ++dz) {
+    const int z = cz + dz;
+    if (z < 0 || z >= n2) continue;
+    for (int dy = (Dim == 3 ? -1 : 0); dy <= (Dim == 3 ? 1 : 0); ++dy) {
+      const int y = cy + dy;
+      if (y < 0 || y >= n1) continue;
+      for (int dx = -1; dx <= 1; ++dx) {
+        const int xx = cx + dx;
+        if (xx < 0 || xx >= n0) continue;
+        const int cell = (z * n1 + y) * n0 + xx;
+        for (int k = bins.start(cell); k < bins.start(cell + 1); ++k) {
+          const int j = bins.particles(k);
+          if (j == i || (fi && frozen(j))) continue;
+          const double cut = ri + radius(j) + skin;
+          if (norm2(xi - load(x, j)) < cut * cut) visit(j);
+        }
+      }
+    }
+  }
+}
+
+// Build the list of rows for owned moving particles; frozen particles get empty rows.
+template <int Dim, class ExecSpace, class MemorySpace>
+void build_neighbor_list(const ExecSpace& space, const Particles<MemorySpace>& p,
+                         const CellBins<MemorySpace>& bins, double skin,
+                         NeighborList<MemorySpace>& list) {
+  const int n_owned = p.n_owned;
+  if (static_cast<int>(list.offsets.extent(0)) < n_owned + 1)
+    list.offsets = Kokkos::View<int*, MemorySpace>("NeighborList::offsets", n_owned + 1);
+  const auto offsets = list.offsets;
+  const auto x = p.x;
+  const auto radius = p.radius;
+  const auto frozen = p.frozen;
+  const auto gid = p.gid;
+  const CellBins<MemorySpace> cells = bins;
+  int n_slots = 0;
+  Kokkos::parallel_scan(
+      "NeighborBuild::count", Kokkos::RangePolicy<ExecSpace>(space, 0, n_owned + 1),
+      KOKKOS_LAMBDA(const int i, int& offset, const bool final) {
+        int n = 0;
+        if (i < n_owned && !frozen(i))
+          for_each_candidate<Dim>(cells, x, radius, frozen, i, skin, [&](int) { ++n; });
+        if (final) offsets(i) = offset;
+        offset += n;
+      },
+      n_slots);
+  if (static_cast<int>(list.partners.extent(0)) < n_slots) {
+    // The count found more pairs than the slot storage holds: grow it, then fill.
+    const int capacity = n_slots + n_slots / 5 + 64;
+    list.partners = Kokkos::View<int*, MemorySpace>("NeighborList::partners", capacity);
+    if (list.builds > 0) ++list.regrowths;
+  }
+  list.n_rows = n_owned;
+  list.n_slots = n_slots;
+  const auto partners = list.partners;
+  Kokkos::parallel_for(
+      "NeighborBuild::fill", Kokkos::RangePolicy<ExecSpace>(space, 0, n_owned),
+      KOKKOS_LAMBDA(const int i) {
+        if (frozen(i)) return;
+        const int begin = offsets(i);
+        int end = begin;
+        for_each_candidate<Dim>(cells, x, radius, frozen, i, skin, [&](int j) {
+          // insertion by global id keeps the row sorted
+          int k = end++;
+          while (k > begin && gid(partners(k - 1)) > gid(j)) {
+            partners(k) = partners(k - 1);
+            --k;
+          }
+          partners(k) = j;
+        });
+      });
+  ++list.builds;
+}
+
+}  // namespace bagnold

@@ -1,0 +1,53 @@
+#pragma once
+// Particle storage: structure of arrays in Kokkos Views, owned particles first, ghosts after.
+// Ghosts are periodic images today and MPI halo copies later: the same index range serves both.
+#include <Kokkos_Core.hpp>
+#include <cstdint>
+
+namespace bagnold {
+
+using GlobalId = std::int64_t;
+
+template <class MemorySpace>
+struct Particles {
+  using memory_space = MemorySpace;
+  using Vec3View = Kokkos::View<double* [3], MemorySpace>;
+  using ScalarView = Kokkos::View<double*, MemorySpace>;
+
+  Vec3View x, v, omega, force, torque;
+  Vec3View x_at_build;                       // owned positions at the last neighbor build (skin check)
+  ScalarView radius, mass;
+  Kokkos::View<int*, MemorySpace> type;
+  Kokkos::View<GlobalId*, MemorySpace> gid;  // global id: the key of contact history
+  Kokkos::View<std::uint8_t*, MemorySpace> frozen;
+  Kokkos::View<int* [3], MemorySpace> image;  // periodic image counters of owned particles
+
+  int n_owned = 0;
+  int n_ghost = 0;
+
+  int n_local() const { return n_owned + n_ghost; }
+  int capacity() const { return static_cast<int>(x.extent(0)); }
+
+  // Grow to hold at least n particles (owned + ghost), keeping the contents.
+  void reserve(int n) {
+    if (n <= capacity()) return;
+    const int cap = n + n / 8 + 16;
+    Kokkos::resize(x, cap);
+    Kokkos::resize(v, cap);
+    Kokkos::resize(omega, cap);
+    Kokkos::resize(force, cap);
+    Kokkos::resize(torque, cap);
+    Kokkos::resize(radius, cap);
+    Kokkos::resize(mass, cap);
+    Kokkos::resize(type, cap);
+    Kokkos::resize(gid, cap);
+    Kokkos::resize(frozen, cap);
+  }
+
+  void reserve_owned_only(int n) {
+    if (static_cast<int>(x_at_build.extent(0)) < n) Kokkos::resize(x_at_build, n);
+    if (static_cast<int>(image.extent(0)) < n) Kokkos::resize(image, n);
+  }
+};
+
+}  // namespace bagnold

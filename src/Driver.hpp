@@ -1,0 +1,20 @@
+#pragma once
+// The host-side driver of `bagnold run`: scene -> simulation -> output folder.
+#include <string>
+
+#include "Scene.hpp"
+
+namespace bagnold {
+
+struct RunOptions {
+  std::string scene_path;
+  long steps = -1;        // override run.steps when >= 0
+  std::string out_dir;    // override output.dir when not empty
+  bool progress = true;   // one-line live display, only on a terminal
+  std::string backend = "default";  // "serial", "openmp", "cuda" or "default"
+};
+
+// Runs a scene; returns the process exit code. Errors are printed, never half-written.
+int run_scene(const RunOptions& options);
+
+}  // namespace bagnold

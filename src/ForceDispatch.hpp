@@ -1,0 +1,121 @@
+#pragma once
+// Scene -> compile-time effects. Irrelevant switches are folded before instantiation (no
+// friction: no history update variant; no tangential force: no rotation or lever arm), so only
+// meaningful kernels are compiled. Each (execution space, model) pair is compiled in its own
+// translation unit (see CMakeLists.txt) to keep builds parallel.
+#include <type_traits>
+
+#include "../kernels/ContactForces.hpp"
+#include "../kernels/VelocityVerlet.hpp"
+#include "SimulationState.hpp"
+
+namespace bagnold {
+
+namespace dispatch {
+
+template <class F>
+void on(bool b, F&& f) {
+  if (b) f(std::true_type{});
+  else f(std::false_type{});
+}
+template <class F>
+void on_lever(LeverArm l, F&& f) {
+  if (l == LeverArm::Radius) f(std::integral_constant<LeverArm, LeverArm::Radius>{});
+  else f(std::integral_constant<LeverArm, LeverArm::HalfDistance>{});
+}
+template <class F>
+void on_update(HistoryUpdate u, F&& f) {
+  if (u == HistoryUpdate::Lammps) f(std::integral_constant<HistoryUpdate, HistoryUpdate::Lammps>{});
+  else f(std::integral_constant<HistoryUpdate, HistoryUpdate::Paper>{});
+}
+
+// Calls run(Effects<...>{}) for the scene's effects.
+template <int Dim, class Run>
+void with_effects(const ContactSettings& c, Run&& run) {
+  constexpr LeverArm kAnyLever = LeverArm::Radius;
+  constexpr HistoryUpdate kAnyUpdate = HistoryUpdate::Lammps;
+  on(c.friction(), [&](auto friction) {
+    on(c.tangential_damping(), [&](auto damping) {
+      constexpr bool tangential = std::decay_t<decltype(friction)>::value || std::decay_t<decltype(damping)>::value;
+      if constexpr (!tangential) {
+        run(Effects<Dim, false, false, false, kAnyLever, kAnyUpdate, true>{});
+      } else {
+        on(c.rotation, [&](auto rotation) {
+          auto with_lever = [&](auto lever) {
+            if constexpr (!std::decay_t<decltype(friction)>::value) {
+              run(Effects<Dim, false, std::decay_t<decltype(rotation)>::value, true, std::decay_t<decltype(lever)>::value, kAnyUpdate, true>{});
+            } else {
+              on_update(c.history_update, [&](auto update) {
+                on(c.truncate_history, [&](auto truncate) {
+                  run(Effects<Dim, true, std::decay_t<decltype(rotation)>::value, std::decay_t<decltype(damping)>::value,
+                              std::decay_t<decltype(lever)>::value, std::decay_t<decltype(update)>::value, std::decay_t<decltype(truncate)>::value>{});
+                });
+              });
+            }
+          };
+          if constexpr (std::decay_t<decltype(rotation)>::value) on_lever(c.lever_arm, with_lever);
+          else with_lever(std::integral_constant<LeverArm, kAnyLever>{});
+        });
+      }
+    });
+  });
+}
+
+inline SpringDashpotParameters parameters(const ContactSettings& c) {
+  return {c.kn, c.gamma_n, c.kt(), c.gamma_t(), c.mu};
+}
+
+// The force kernel for one contact law; defined here, instantiated per (space, law).
+template <class ExecSpace, class Law>
+std::function<void(bool)> force_kernel(const Scene& scene, SimulationState<ExecSpace>& state) {
+  std::function<void(bool)> kernel;
+  const Law law{parameters(scene.contact)};
+  SimulationState<ExecSpace>* s = &state;  // host-side closure; device lambdas copy Views only
+  with_effects<3>(scene.contact, [&](auto fx) {
+    using Fx = std::decay_t<decltype(fx)>;
+    kernel = [s, law](bool advance_history) {
+      compute_contact_forces<Fx>(s->space, law, s->particles, s->list, s->gravity, s->dt, advance_history);
+    };
+  });
+  return kernel;
+}
+
+// One overload pair per enabled execution space, each defined in a generated translation unit.
+#define BAGNOLD_DECLARE_FORCE_KERNELS(SPACE)                                                  \
+  std::function<void(bool)> linear_force_kernel(const Scene& scene, SimulationState<SPACE>& state); \
+  std::function<void(bool)> hertz_force_kernel(const Scene& scene, SimulationState<SPACE>& state);
+#ifdef KOKKOS_ENABLE_SERIAL
+BAGNOLD_DECLARE_FORCE_KERNELS(Kokkos::Serial)
+#endif
+#ifdef KOKKOS_ENABLE_OPENMP
+BAGNOLD_DECLARE_FORCE_KERNELS(Kokkos::OpenMP)
+#endif
+#ifdef KOKKOS_ENABLE_CUDA
+BAGNOLD_DECLARE_FORCE_KERNELS(Kokkos::Cuda)
+#endif
+#undef BAGNOLD_DECLARE_FORCE_KERNELS
+
+}  // namespace dispatch
+
+template <class ExecSpace>
+StepKernels<ExecSpace> select_kernels(const Scene& scene, SimulationState<ExecSpace>& state) {
+  using M = typename ExecSpace::memory_space;
+  StepKernels<ExecSpace> k;
+  SimulationState<ExecSpace>* s = &state;
+  constexpr int Dim = 3;
+  const bool rotation = scene.contact.rotation && (scene.contact.friction() || scene.contact.tangential_damping());
+  dispatch::on(rotation, [&](auto rot) {
+    using Integrator = VelocityVerlet<Dim, std::decay_t<decltype(rot)>::value, M>;
+    k.half_kick = [s] { Integrator(s->particles, s->dt, s->inertia_factor).half_kick(s->space, s->particles.n_owned); };
+    k.drift = [s] { Integrator(s->particles, s->dt, s->inertia_factor).drift(s->space, s->particles.n_owned); };
+  });
+  k.bin_and_build_list = [s] {
+    bin_particles<Dim>(s->space, s->particles, s->ghost_cut, s->bins);
+    build_neighbor_list<Dim>(s->space, s->particles, s->bins, s->skin, s->list);
+  };
+  k.forces = scene.contact.model == ContactModel::L ? dispatch::linear_force_kernel(scene, state)
+                                                    : dispatch::hertz_force_kernel(scene, state);
+  return k;
+}
+
+}  // namespace bagnold

@@ -1,0 +1,92 @@
+#pragma once
+// One chute simulation on one execution space: the velocity-Verlet time step over device data.
+#include <array>
+#include <chrono>
+#include <stdexcept>
+#include <string>
+
+#include "InitialState.hpp"
+#include "SimulationState.hpp"
+
+namespace bagnold {
+
+struct NumericalError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+enum class Phase { HalfKick, Drift, Ghosts, Neighbors, Forces, Count };
+const char* phase_name(Phase p);
+
+// Wall time per phase, with a fence so that asynchronous backends are timed honestly.
+struct PhaseTimers {
+  std::array<double, static_cast<int>(Phase::Count)> seconds{};
+  double total() const {
+    double t = 0;
+    for (double s : seconds) t += s;
+    return t;
+  }
+};
+
+struct ThermoRow {
+  long step = 0;
+  double time = 0;
+  double ke_trans = 0;
+  double ke_rot = 0;
+  long contacts = 0;
+  double theta_degrees = 0;
+};
+
+template <class ExecSpace>
+class Simulation {
+ public:
+  using memory_space = typename ExecSpace::memory_space;
+
+  // Validates what needs the particles (time step against the collision time, damping,
+  // box size, initial overlaps) and throws SceneError before anything is written.
+  Simulation(const Scene& scene, const HostParticles& initial, ExecSpace space = ExecSpace());
+
+  void step();
+  void run(long steps) { for (long n = 0; n < steps; ++n) step(); }
+
+  long step_count() const { return step_; }
+  double time() const { return time_; }
+  double theta_degrees() const { return theta_degrees_; }
+  void set_theta(double degrees);
+
+  ThermoRow thermo() const;      // also checks that no value has become NaN or infinite
+  HostParticles to_host() const;  // owned particles, for output and tests
+  const PhaseTimers& timers() const { return timers_; }
+  int neighbor_builds() const { return state_.list.builds; }
+  int n_owned() const { return state_.particles.n_owned; }
+
+  SimulationState<ExecSpace>& state() { return state_; }  // for tests and benchmarks
+
+ private:
+  template <class F>
+  auto phase(Phase p, F&& f) {
+    const auto t0 = std::chrono::steady_clock::now();
+    struct Stop {
+      PhaseTimers& timers; Phase p; std::chrono::steady_clock::time_point t0; ExecSpace space;
+      ~Stop() {
+        space.fence();
+        timers.seconds[static_cast<int>(p)] += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      }
+    } stop{timers_, p, t0, state_.space};
+    return f();
+  }
+  bool displacement_exceeds_half_skin() const;
+  void rebuild_ghosts();
+  void update_ghosts();
+  void rebuild_neighbors();
+  void check_initial_overlaps(const Scene& scene, const HostParticles& initial) const;
+
+  SimulationState<ExecSpace> state_;
+  StepKernels<ExecSpace> kernels_;
+  PhaseTimers timers_;
+  long step_ = 0;
+  double time_ = 0;
+  double theta_degrees_ = 0;
+  double g_ = 1;
+};
+
+}  // namespace bagnold

@@ -1,0 +1,239 @@
+// Definitions of Simulation<ExecSpace>; included by one translation unit per execution space.
+#include <algorithm>
+#include <cmath>
+#include <random>
+#include <sstream>
+#include <unordered_map>
+
+#include "../kernels/Diagnostics.hpp"
+#include "ForceDispatch.hpp"
+#include "Simulation.hpp"
+
+namespace bagnold {
+
+template <class ExecSpace>
+Simulation<ExecSpace>::Simulation(const Scene& scene, const HostParticles& initial, ExecSpace space) {
+  SimulationState<ExecSpace>& s = state_;
+  s.space = space;
+  s.box = initial.box;
+  s.dt = scene.run.dt;
+  s.skin = scene.run.skin;
+  s.inertia_factor = scene.run.inertia_factor;
+  g_ = scene.gravity;
+  set_theta(scene.theta_degrees);
+
+  // ---- checks that need the particles
+  const size_t n = initial.size();
+  std::vector<std::uint8_t> frozen(n, 0);
+  for (int t : scene.particles.frozen_types) {
+    bool any = false;
+    for (size_t i = 0; i < n; ++i)
+      if (initial.type[i] == t) frozen[i] = 1, any = true;
+    if (!any) scene.fail("particles.frozen_types", "type " + std::to_string(t) + " matches no particle in " + scene.particles.lammps_data);
+  }
+  double m_min = INFINITY, r_max = 0;
+  for (size_t i = 0; i < n; ++i) {
+    if (!frozen[i]) m_min = std::min(m_min, initial.mass[i]);
+    r_max = std::max(r_max, initial.radius[i]);
+    s.max_gid = std::max(s.max_gid, initial.gid[i]);
+  }
+  const ContactSettings& c = scene.contact;
+  if (std::isfinite(m_min)) {
+    std::ostringstream why;
+    if (2.0 * c.kn / m_min - 0.25 * c.gamma_n * c.gamma_n <= 0) {
+      why << "gamma_n = " << c.gamma_n << " overdamps a contact of the lightest grains (m = " << m_min
+          << "): needs gamma_n < sqrt(8 kn / m) = " << std::sqrt(8.0 * c.kn / m_min);
+      scene.fail("contact.gamma_n", why.str());
+    }
+    // For Model H, sqrt(delta/d) <= 1 makes the linear collision time a lower bound.
+    const double t_col = Scene::collision_time(c.kn, c.gamma_n, m_min);
+    if (s.dt > t_col / 10) {
+      why << "dt = " << s.dt << " is above t_col/10 = " << t_col / 10 << " (t_col = " << t_col
+          << " for the lightest grains, m = " << m_min << "); the paper uses about t_col/50";
+      scene.fail("run.dt", why.str());
+    }
+  }
+  s.ghost_cut = 2.0 * r_max + s.skin;
+  for (int d = 0; d < 3; ++d)
+    if (s.box.periodic[d] && s.box.length(d) <= 2.0 * s.ghost_cut) {
+      std::ostringstream why;
+      why << "the periodic box is " << s.box.length(d) << " d long in " << char('x' + d)
+          << ", it must exceed twice the neighbor cutoff (2 x " << s.ghost_cut << ")";
+      scene.fail("particles.lammps_data", why.str());
+    }
+
+  // ---- device arrays from the host state
+  Particles<memory_space>& p = s.particles;
+  p.reserve(static_cast<int>(n));
+  p.reserve_owned_only(static_cast<int>(n));
+  p.n_owned = static_cast<int>(n);
+  p.n_ghost = 0;
+  {
+    auto x = Kokkos::create_mirror_view(p.x);
+    auto v = Kokkos::create_mirror_view(p.v);
+    auto w = Kokkos::create_mirror_view(p.omega);
+    auto radius = Kokkos::create_mirror_view(p.radius);
+    auto mass = Kokkos::create_mirror_view(p.mass);
+    auto type = Kokkos::create_mirror_view(p.type);
+    auto gid = Kokkos::create_mirror_view(p.gid);
+    auto fr = Kokkos::create_mirror_view(p.frozen);
+    auto image = Kokkos::create_mirror_view(p.image);
+    std::mt19937_64 rng(scene.particles.seed);
+    std::uniform_real_distribution<double> jitter(-scene.particles.position_jitter, scene.particles.position_jitter);
+    for (size_t i = 0; i < n; ++i) {
+      for (int d = 0; d < 3; ++d) {
+        x(i, d) = initial.x[i][d] + (frozen[i] || scene.particles.position_jitter == 0 ? 0.0 : jitter(rng));
+        v(i, d) = frozen[i] ? 0.0 : initial.v[i][d];
+        w(i, d) = frozen[i] ? 0.0 : initial.omega[i][d];
+        image(i, d) = initial.image[i][d];
+      }
+      radius(i) = initial.radius[i];
+      mass(i) = initial.mass[i];
+      type(i) = initial.type[i];
+      gid(i) = initial.gid[i];
+      fr(i) = frozen[i];
+    }
+    Kokkos::deep_copy(p.x, x);
+    Kokkos::deep_copy(p.v, v);
+    Kokkos::deep_copy(p.omega, w);
+    Kokkos::deep_copy(p.radius, radius);
+    Kokkos::deep_copy(p.mass, mass);
+    Kokkos::deep_copy(p.type, type);
+    Kokkos::deep_copy(p.gid, gid);
+    Kokkos::deep_copy(p.frozen, fr);
+    Kokkos::deep_copy(p.image, image);
+  }
+  kernels_ = select_kernels(scene, s);
+
+  // ---- first neighbor list and forces; LAMMPS-like set-up: the history is not advanced
+  wrap_into_box(s.space, p, s.box);
+  build_periodic_ghosts(s.space, p, s.box, s.ghost_cut, s.ghosts);
+  update_ghosts();
+  kernels_.bin_and_build_list();
+  restore_history(s.space, p, s.list, s.history, false);
+  Kokkos::deep_copy(s.space, p.x_at_build, Kokkos::subview(p.x, std::make_pair(0, p.n_owned), Kokkos::ALL));
+  check_initial_overlaps(scene, initial);
+  kernels_.forces(false);
+  s.space.fence();
+}
+
+template <class ExecSpace>
+void Simulation<ExecSpace>::step() {
+  phase(Phase::HalfKick, kernels_.half_kick);  // v += dt/2 F/m, w += dt/2 T/I
+  phase(Phase::Drift, kernels_.drift);         // x += dt v
+  const bool rebuild = phase(Phase::Neighbors, [&] { return displacement_exceeds_half_skin(); });
+  phase(Phase::Ghosts, [&] { rebuild ? rebuild_ghosts() : update_ghosts(); });
+  phase(Phase::Neighbors, [&] { if (rebuild) rebuild_neighbors(); });
+  phase(Phase::Forces, [&] { kernels_.forces(true); });  // F, T and u_t at the new positions
+  phase(Phase::HalfKick, kernels_.half_kick);  // v += dt/2 F/m, w += dt/2 T/I
+  ++step_;
+  time_ += state_.dt;
+}
+
+template <class ExecSpace>
+bool Simulation<ExecSpace>::displacement_exceeds_half_skin() const {
+  const double half = 0.5 * state_.skin;
+  return max_displacement_squared(state_.space, state_.particles) > half * half;
+}
+
+// History keys are read before the ghosts are renumbered; then owners wrap and ghosts are remade.
+template <class ExecSpace>
+void Simulation<ExecSpace>::rebuild_ghosts() {
+  SimulationState<ExecSpace>& s = state_;
+  save_history(s.space, s.particles, s.list, s.max_gid, s.history);
+  wrap_into_box(s.space, s.particles, s.box);
+  build_periodic_ghosts(s.space, s.particles, s.box, s.ghost_cut, s.ghosts);
+  update_ghosts();
+}
+
+template <class ExecSpace>
+void Simulation<ExecSpace>::update_ghosts() {
+  update_periodic_ghosts(state_.space, state_.particles, state_.box, state_.ghosts);
+}
+
+template <class ExecSpace>
+void Simulation<ExecSpace>::rebuild_neighbors() {
+  SimulationState<ExecSpace>& s = state_;
+  kernels_.bin_and_build_list();
+  restore_history(s.space, s.particles, s.list, s.history, true);
+  Kokkos::deep_copy(s.space, s.particles.x_at_build,
+                    Kokkos::subview(s.particles.x, std::make_pair(0, s.particles.n_owned), Kokkos::ALL));
+}
+
+template <class ExecSpace>
+void Simulation<ExecSpace>::set_theta(double degrees) {
+  // LAMMPS's fix gravity chute arithmetic, so both codes see the same bits.
+  theta_degrees_ = degrees;
+  const double deg2rad = M_PI / 180.0;
+  const double polar = 180.0 - degrees;
+  state_.gravity = Vec3{g_ * std::sin(deg2rad * polar), 0.0, g_ * std::cos(deg2rad * polar)};
+}
+
+template <class ExecSpace>
+ThermoRow Simulation<ExecSpace>::thermo() const {
+  const SimulationState<ExecSpace>& s = state_;
+  if (any_not_finite(s.space, s.particles)) {
+    std::ostringstream why;
+    why << "step " << step_ << ": a position, velocity or spin is no longer finite"
+        << " (the time step is probably too large for the stiffness, or grains overlap too much)";
+    throw NumericalError(why.str());
+  }
+  const KineticEnergies ke = kinetic_energies(s.space, s.particles, s.inertia_factor);
+  return {step_, time_, ke.translational, ke.rotational, count_contacts(s.space, s.particles, s.list), theta_degrees_};
+}
+
+template <class ExecSpace>
+HostParticles Simulation<ExecSpace>::to_host() const {
+  const Particles<memory_space>& p = state_.particles;
+  HostParticles h;
+  h.box = state_.box;
+  const int n = p.n_owned;
+  auto x = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), p.x);
+  auto v = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), p.v);
+  auto w = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), p.omega);
+  auto radius = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), p.radius);
+  auto mass = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), p.mass);
+  auto type = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), p.type);
+  auto gid = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), p.gid);
+  auto frozen = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), p.frozen);
+  auto image = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), p.image);
+  for (int i = 0; i < n; ++i) {
+    h.add(gid(i), type(i), radius(i), mass(i), {x(i, 0), x(i, 1), x(i, 2)});
+    h.v.back() = {v(i, 0), v(i, 1), v(i, 2)};
+    h.omega.back() = {w(i, 0), w(i, 1), w(i, 2)};
+    h.image.back() = {image(i, 0), image(i, 1), image(i, 2)};
+    h.frozen.back() = frozen(i);
+  }
+  return h;
+}
+
+template <class ExecSpace>
+void Simulation<ExecSpace>::check_initial_overlaps(const Scene& scene, const HostParticles& initial) const {
+  const SimulationState<ExecSpace>& s = state_;
+  auto x = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), s.particles.x);
+  auto radius = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), s.particles.radius);
+  auto offsets = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), s.list.offsets);
+  auto partners = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), s.list.partners);
+  auto source = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), s.ghosts.source);
+  const int n_owned = s.particles.n_owned;
+  double worst = 0;
+  int wi = -1, wj = -1;
+  for (int i = 0; i < n_owned; ++i)
+    for (int k = offsets(i); k < offsets(i + 1); ++k) {
+      const int j = partners(k);
+      double r2 = 0;
+      for (int d = 0; d < 3; ++d) r2 += (x(i, d) - x(j, d)) * (x(i, d) - x(j, d));
+      const double overlap = radius(i) + radius(j) - std::sqrt(r2);
+      const double fraction = overlap / (2.0 * std::min(radius(i), radius(j)));
+      if (fraction > worst) worst = fraction, wi = i, wj = j < n_owned ? j : source(j - n_owned);
+    }
+  if (worst > scene.particles.max_initial_overlap) {
+    std::ostringstream why;
+    why << "particles " << initial.gid[wi] << " (" << scene.particles.lammps_data << ":" << initial.source_line[wi]
+        << ") and " << initial.gid[wj] << " (line " << initial.source_line[wj] << ") overlap by " << worst
+        << " of the smaller diameter, more than max_initial_overlap = " << scene.particles.max_initial_overlap;
+    scene.fail("particles.max_initial_overlap", why.str());
+  }
+}
+
+}  // namespace bagnold

@@ -1,0 +1,44 @@
+#pragma once
+// Device-resident state of one simulation and the kernels the scene selected for it.
+#include <functional>
+
+#include "../kernels/Box.hpp"
+#include "../kernels/ContactHistory.hpp"
+#include "../kernels/NeighborBuild.hpp"
+#include "../kernels/PeriodicGhosts.hpp"
+#include "../kernels/Vec3.hpp"
+#include "Scene.hpp"
+
+namespace bagnold {
+
+template <class ExecSpace>
+struct SimulationState {
+  using memory_space = typename ExecSpace::memory_space;
+  ExecSpace space;
+  Particles<memory_space> particles;
+  NeighborList<memory_space> list;
+  CellBins<memory_space> bins;
+  GhostPlan<memory_space> ghosts;
+  HistorySnapshot<memory_space> history;
+  Box box;
+  Vec3 gravity{0, 0, 0};
+  double dt = 0;
+  double skin = 0;
+  double ghost_cut = 0;  // ghosts within this distance of a periodic face: 2 R_max + skin
+  double inertia_factor = 0.4;
+  GlobalId max_gid = 0;
+};
+
+// The kernels of one time step, chosen once from the scene (compile-time effects inside).
+template <class ExecSpace>
+struct StepKernels {
+  std::function<void()> half_kick;
+  std::function<void()> drift;
+  std::function<void()> bin_and_build_list;
+  std::function<void(bool advance_history)> forces;
+};
+
+template <class ExecSpace>
+StepKernels<ExecSpace> select_kernels(const Scene& scene, SimulationState<ExecSpace>& state);
+
+}  // namespace bagnold
