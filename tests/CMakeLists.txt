@@ -1,1 +1,34 @@
-# tests added below
+find_package(GTest REQUIRED)
+
+add_executable(bagnold_tests
+  main.cpp
+  test_neighbors.cpp
+  test_collisions.cpp
+  test_incline.cpp
+  test_history.cpp
+  test_conservation.cpp
+  test_scene_errors.cpp
+  test_lammps_benchmark.cpp)
+target_link_libraries(bagnold_tests PRIVATE bagnold_core GTest::GTest)
+target_compile_definitions(bagnold_tests PRIVATE
+  BAGNOLD_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+  BAGNOLD_EXECUTABLE="$<TARGET_FILE:bagnold>")
+add_dependencies(bagnold_tests bagnold)
+
+# Host-only tests once; every typed test on every backend, OpenMP with 1 and 2 threads.
+set(BAGNOLD_TEST_ENV "OMP_PROC_BIND=false")
+add_test(NAME input_errors COMMAND bagnold_tests --gtest_filter=SceneErrors.*)
+set_tests_properties(input_errors PROPERTIES ENVIRONMENT "${BAGNOLD_TEST_ENV};OMP_NUM_THREADS=1")
+if(Kokkos_ENABLE_SERIAL)
+  add_test(NAME serial COMMAND bagnold_tests --gtest_filter=*/Serial.*)
+  set_tests_properties(serial PROPERTIES ENVIRONMENT "${BAGNOLD_TEST_ENV};OMP_NUM_THREADS=1")
+endif()
+if(Kokkos_ENABLE_OPENMP)
+  foreach(threads 1 2)
+    add_test(NAME openmp_${threads}_threads COMMAND bagnold_tests --gtest_filter=*/OpenMP.*)
+    set_tests_properties(openmp_${threads}_threads PROPERTIES ENVIRONMENT "${BAGNOLD_TEST_ENV};OMP_NUM_THREADS=${threads}")
+  endforeach()
+endif()
+if(Kokkos_ENABLE_CUDA)
+  add_test(NAME cuda COMMAND bagnold_tests --gtest_filter=*/Cuda.*)
+endif()

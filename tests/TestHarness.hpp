@@ -1,0 +1,87 @@
+#pragma once
+// Shared test harness: every typed test runs once per enabled backend (named Serial, OpenMP,
+// Cuda); ctest runs the OpenMP instances with 1 and with 2 threads.
+#include <gtest/gtest.h>
+
+#include <Kokkos_Core.hpp>
+#include <array>
+#include <cmath>
+#include <string>
+
+#include "InitialState.hpp"
+#include "Scene.hpp"
+#include "Simulation.hpp"
+
+namespace bagnold::test {
+
+using Backends = ::testing::Types<
+#ifdef KOKKOS_ENABLE_SERIAL
+    Kokkos::Serial
+#endif
+#ifdef KOKKOS_ENABLE_OPENMP
+    , Kokkos::OpenMP
+#endif
+#ifdef KOKKOS_ENABLE_CUDA
+    , Kokkos::Cuda
+#endif
+    >;
+
+struct BackendName {
+  template <class T>
+  static std::string GetName(int) {
+    return T::name();
+  }
+};
+
+// A scene with no gravity and Model L defaults; tests change what they need.
+inline Scene plain_scene(double kn = 2e5, double gamma_n = 0.0, double mu = 0.0) {
+  Scene s;
+  s.path = "<test>";
+  s.name = "test";
+  s.contact.kn = kn;
+  s.contact.gamma_n = gamma_n;
+  s.contact.mu = mu;
+  s.gravity = 0.0;
+  s.theta_degrees = 0.0;
+  s.run.dt = 1e-4;
+  s.run.skin = 0.1;
+  s.particles.frozen_types = {};
+  return s;
+}
+
+inline HostParticles empty_box(double lx, double ly, double lz, bool periodic_z = false) {
+  HostParticles p;
+  p.box.lo[0] = p.box.lo[1] = p.box.lo[2] = 0.0;
+  p.box.hi[0] = lx;
+  p.box.hi[1] = ly;
+  p.box.hi[2] = lz;
+  p.box.periodic[0] = p.box.periodic[1] = true;
+  p.box.periodic[2] = periodic_z;
+  return p;
+}
+
+// Unit-density sphere of diameter d: m = pi d^3 / 6, like LAMMPS.
+inline void add_sphere(HostParticles& p, GlobalId id, std::array<double, 3> x, std::array<double, 3> v = {0, 0, 0},
+                       double d = 1.0, int type = 1) {
+  const double r = 0.5 * d;
+  p.add(id, type, r, 4.0 * M_PI / 3.0 * r * r * r, x);
+  p.v.back() = v;
+}
+
+// u_t stored in the row of particle a for partner b (zero vector when no slot exists).
+template <class ExecSpace>
+std::array<double, 3> contact_history(Simulation<ExecSpace>& sim, GlobalId a, GlobalId b) {
+  auto& s = sim.state();
+  auto gid = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), s.particles.gid);
+  auto offsets = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), s.list.offsets);
+  auto partners = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), s.list.partners);
+  auto shear = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), s.list.shear);
+  for (int i = 0; i < s.particles.n_owned; ++i) {
+    if (gid(i) != a) continue;
+    for (int k = offsets(i); k < offsets(i + 1); ++k)
+      if (gid(partners(k)) == b) return {shear(k, 0), shear(k, 1), shear(k, 2)};
+  }
+  return {0, 0, 0};
+}
+
+}  // namespace bagnold::test

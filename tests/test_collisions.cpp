@@ -1,0 +1,145 @@
+// Binary collisions against analytic results:
+//  - Model L head-on: restitution eps = exp(-gamma_n t_col / 2) and contact time
+//    t_col = pi (k_n/m_eff - gamma_n^2/4)^(-1/2), for a moving pair (m_eff = m/2) and against a
+//    frozen sphere (m_eff = m);
+//  - Model H head-on, undamped: Hertz contact time t_c = 2.9432 delta_max / v (analytic integral);
+//  - oblique impact on a frozen sphere, undamped, k_t/k_n = 2/7: the tangential and normal
+//    oscillations share one period, so a sticking contact reverses the contact-point velocity
+//    (v_c' = -v_c) when v_c/v_n < (7/2) mu, and a sliding one takes a tangential impulse
+//    mu * 2 m v_n (spin 5 mu v_n / R) otherwise.
+#include "TestHarness.hpp"
+
+namespace bagnold::test {
+
+template <class T>
+class Collisions : public ::testing::Test {};
+TYPED_TEST_SUITE(Collisions, Backends, BackendName);
+
+namespace {
+
+struct CollisionResult {
+  double contact_time = 0;    // interpolated between the steps where the overlap changes sign
+  double restitution = 0;     // -v_n' / v_n
+  std::array<double, 3> v_after{}, w_after{};
+};
+
+// Sphere 1 (moving, at the origin side) approaches sphere 2 along x; sphere 2 is moving or frozen.
+template <class ExecSpace>
+CollisionResult collide(Scene scene, double vn, double vt, bool frozen_partner) {
+  HostParticles p = empty_box(40, 40, 40);
+  const double gap = 0.002;
+  add_sphere(p, 1, {10.0, 20.0, 20.0}, {vn, vt, 0.0});
+  add_sphere(p, 2, {11.0 + gap, 20.0, 20.0}, {frozen_partner ? 0.0 : -vn, frozen_partner ? 0.0 : -vt, 0.0}, 1.0,
+             frozen_partner ? 2 : 1);
+  if (frozen_partner) scene.particles.frozen_types = {2};
+  scene.run.skin = 0.5;
+  Simulation<ExecSpace> sim(scene, p);
+  auto overlap = [&]() {
+    const HostParticles h = sim.to_host();
+    const size_t a = h.gid[0] == 1 ? 0 : 1, b = 1 - a;
+    double r2 = 0;
+    for (int d = 0; d < 3; ++d) r2 += (h.x[a][d] - h.x[b][d]) * (h.x[a][d] - h.x[b][d]);
+    return std::make_pair(1.0 - std::sqrt(r2), h);
+  };
+  CollisionResult out;
+  double t_start = -1, t_end = -1;
+  double prev = overlap().first;
+  const double v_rel = frozen_partner ? vn : 2 * vn;
+  for (long k = 1; k < 2000000 && t_end < 0; ++k) {
+    sim.step();
+    const auto [now, h] = overlap();
+    if (prev <= 0 && now > 0) t_start = sim.time() - scene.run.dt * now / (now - prev);
+    if (prev > 0 && now <= 0) t_end = sim.time() - scene.run.dt * now / (now - prev);
+    prev = now;
+  }
+  EXPECT_GT(t_start, 0);
+  EXPECT_GT(t_end, t_start);
+  // a few steps more: the pair has separated, velocities are final
+  sim.run(5);
+  const HostParticles h = sim.to_host();
+  const size_t a = h.gid[0] == 1 ? 0 : 1, b = 1 - a;
+  out.contact_time = t_end - t_start;
+  out.restitution = -(h.v[a][0] - h.v[b][0]) / v_rel;
+  out.v_after = h.v[a];
+  out.w_after = h.omega[a];
+  return out;
+}
+
+constexpr double kMass = M_PI / 6.0;  // unit diameter, unit density
+
+}  // namespace
+
+TYPED_TEST(Collisions, ModelLRestitutionAndContactTime) {
+  for (bool frozen : {false, true}) {
+    for (double gamma_n : {0.0, 50.0, 200.0}) {
+      Scene scene = plain_scene(2e5, gamma_n, 0.0);
+      const double meff = frozen ? kMass : 0.5 * kMass;
+      const double t_col = M_PI / std::sqrt(2e5 / meff - 0.25 * gamma_n * gamma_n);
+      const double eps = std::exp(-0.5 * gamma_n * t_col);
+      scene.run.dt = t_col / 50;
+      const CollisionResult r = collide<TypeParam>(scene, 1.0, 0.0, frozen);
+      // The damping force jumps by gamma_n m_eff v when a contact starts and ends, somewhere
+      // inside a step: an O(dt) error of at most about gamma_n dt / 2 in both measures, on top of
+      // the O(dt^2) phase error of velocity-Verlet, (pi dt / t_col)^2 / 24.
+      for (double steps_per_collision : {50.0, 500.0}) {
+        scene.run.dt = t_col / steps_per_collision;
+        const double verlet = std::pow(M_PI / steps_per_collision, 2) / 24;
+        const CollisionResult r = collide<TypeParam>(scene, 1.0, 0.0, frozen);
+        EXPECT_NEAR(r.restitution, eps, 0.5 * gamma_n * scene.run.dt + 2 * verlet)
+            << "gamma_n=" << gamma_n << " frozen=" << frozen << " dt=t_col/" << steps_per_collision;
+        EXPECT_NEAR(r.contact_time / t_col, 1.0, 0.5 * gamma_n * scene.run.dt + 2 * verlet)
+            << "gamma_n=" << gamma_n << " frozen=" << frozen << " dt=t_col/" << steps_per_collision;
+      }
+    }
+  }
+}
+
+TYPED_TEST(Collisions, ModelHHertzContactTime) {
+  // m_eff dd'' = -(k_n / sqrt(d)) delta^(3/2): delta_max = (5 m_eff v^2 sqrt(d) / (4 k_n))^(2/5),
+  // t_c = 2 (delta_max / v) * integral_0^1 (1 - x^(5/2))^(-1/2) dx = 2.943255 delta_max / v.
+  for (double v : {0.5, 2.0}) {
+    Scene scene = plain_scene(2e5, 0.0, 0.0);
+    scene.contact.model = ContactModel::H;
+    const double meff = 0.5 * kMass, v_rel = 2 * v;
+    const double delta_max = std::pow(5.0 * meff * v_rel * v_rel / (4.0 * 2e5), 0.4);
+    const double t_hertz = 2.0 * 1.4716275 * delta_max / v_rel;
+    scene.run.dt = t_hertz / 50;
+    const CollisionResult r = collide<TypeParam>(scene, v, 0.0, false);
+    EXPECT_NEAR(r.contact_time / t_hertz, 1.0, 1e-3) << "v=" << v;
+    EXPECT_NEAR(r.restitution, 1.0, 1e-3) << "undamped Hertz contact is elastic";
+  }
+}
+
+TYPED_TEST(Collisions, ObliqueImpactSticksOrSlides) {
+  const double mu = 0.3, vn = 1.0, radius = 0.5;
+  for (const char* convention : {"lammps", "paper"}) {
+    const bool lammps = std::string(convention) == "lammps";
+    // (The paper's lever arm r/2 instead of R differs by delta/d ~ 2e-3 here.)
+    for (double ratio : {0.5, 0.9, 6.0, 12.0}) {  // v_t / v_n: stick below (7/2) mu = 1.05, slide throughout above 7 mu = 2.1
+      Scene scene = plain_scene(2e5, 0.0, mu);
+      const double t_col = M_PI / std::sqrt(2e5 / kMass);
+      // u_t starts (and ends) with a whole step's increment v_t dt although the contact begins
+      // inside the step: an O(dt) error of about (pi/2) dt / t_col in the tangential impulse.
+      const double tol = 1.5 * (M_PI / 2) / 1000 + (lammps ? 0.0 : 5e-3);
+      scene.contact.lever_arm = lammps ? LeverArm::Radius : LeverArm::HalfDistance;
+      scene.contact.history_update = lammps ? HistoryUpdate::Lammps : HistoryUpdate::Paper;
+      scene.run.dt = t_col / 1000;
+      const double vt = ratio * vn;
+      const CollisionResult r = collide<TypeParam>(scene, vn, vt, true);
+      const double vt_after = r.v_after[1];
+      const double spin = r.w_after[2];  // impact along +x, sliding along +y: spin about z
+      if (ratio < 3.5 * mu) {
+        // sticking: contact-point velocity v_y + R w_z reverses; v_y' = 3/7 v_t, |w_z| = 10/7 v_t / R
+        EXPECT_NEAR(vt_after / vt, 3.0 / 7.0, tol) << convention << " ratio " << ratio;
+        EXPECT_NEAR(std::abs(spin) * radius / vt, 10.0 / 7.0, tol) << convention << " ratio " << ratio;
+      } else {
+        // sliding throughout: tangential impulse mu * 2 m v_n
+        EXPECT_NEAR((vt - vt_after) / (2 * mu * vn), 1.0, tol) << convention << " ratio " << ratio;
+        EXPECT_NEAR(std::abs(spin) * radius / (5 * mu * vn), 1.0, tol) << convention << " ratio " << ratio;
+      }
+      EXPECT_NEAR(r.restitution, 1.0, tol);
+    }
+  }
+}
+
+}  // namespace bagnold::test

@@ -1,0 +1,120 @@
+// Contact history across neighbor rebuilds and periodic wraps (reference: exact carry-over of
+// a known value, and the analytic opening rule).
+//  - A gas of overlapping spheres translates as a whole (no relative motion) fast enough to
+//    rebuild the list every few steps and wrap the box several times. Forces are negligible
+//    (k_n = 1e-6), so each pair's u_t must come out as it went in, keyed by the pair's ids.
+//  - A touching pair that separates has its u_t zeroed while its slot stays in the list.
+#include <map>
+#include <random>
+
+#include "TestHarness.hpp"
+
+namespace bagnold::test {
+
+template <class T>
+class History : public ::testing::Test {};
+TYPED_TEST_SUITE(History, Backends, BackendName);
+
+namespace {
+
+using PairHistory = std::map<std::pair<GlobalId, GlobalId>, std::array<double, 3>>;
+
+template <class ExecSpace>
+PairHistory read_all(Simulation<ExecSpace>& sim) {
+  auto& s = sim.state();
+  auto gid = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), s.particles.gid);
+  auto offsets = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), s.list.offsets);
+  auto partners = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), s.list.partners);
+  auto shear = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), s.list.shear);
+  auto x = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), s.particles.x);
+  auto radius = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), s.particles.radius);
+  PairHistory h;
+  for (int i = 0; i < s.particles.n_owned; ++i)
+    for (int k = offsets(i); k < offsets(i + 1); ++k) {
+      const int j = partners(k);
+      double r2 = 0;
+      for (int d = 0; d < 3; ++d) r2 += (x(i, d) - x(j, d)) * (x(i, d) - x(j, d));
+      if (r2 < (radius(i) + radius(j)) * (radius(i) + radius(j))) h[{gid(i), gid(j)}] = {shear(k, 0), shear(k, 1), shear(k, 2)};
+    }
+  return h;
+}
+
+// Give every touching pair a distinct u_t in its tangent plane, opposite in the two rows.
+template <class ExecSpace>
+void seed_history(Simulation<ExecSpace>& sim) {
+  auto& s = sim.state();
+  auto gid = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), s.particles.gid);
+  auto offsets = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), s.list.offsets);
+  auto partners = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), s.list.partners);
+  auto x = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), s.particles.x);
+  auto shear = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), s.list.shear);
+  for (int i = 0; i < s.particles.n_owned; ++i)
+    for (int k = offsets(i); k < offsets(i + 1); ++k) {
+      const int j = partners(k);
+      const GlobalId a = std::min(gid(i), gid(j)), b = std::max(gid(i), gid(j));
+      const double sign = gid(i) == a ? 1.0 : -1.0;
+      double n[3], r = 0;
+      for (int d = 0; d < 3; ++d) n[d] = x(i, d) - x(j, d), r += n[d] * n[d];
+      r = std::sqrt(r);
+      const double raw[3] = {1e-3 * a, 2e-3 * b, 1e-3 * (a + b)};
+      double dot = 0;
+      for (int d = 0; d < 3; ++d) n[d] /= r, dot += raw[d] * n[d];
+      for (int d = 0; d < 3; ++d) shear(k, d) = sign * 1e-3 * (raw[d] - dot * n[d] * sign * sign);
+    }
+  Kokkos::deep_copy(s.list.shear, shear);
+}
+
+}  // namespace
+
+TYPED_TEST(History, SurvivesRebuildsAndPeriodicWraps) {
+  HostParticles p = empty_box(8.0, 7.0, 8.0);
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  GlobalId id = 1000;
+  for (int i = 0; i < 7; ++i)
+    for (int j = 0; j < 6; ++j)
+      for (int k = 0; k < 6; ++k)
+        add_sphere(p, id += 3, {1.1 * i + 0.05 * u(rng), 1.1 * j + 0.05 * u(rng), 0.95 * k + 0.05 * u(rng) + 1},
+                   {23.0, 17.0, 0.0});
+  Scene scene = plain_scene(1e-6, 0.0, 0.5);
+  scene.run.dt = 1e-3;
+  Simulation<TypeParam> sim(scene, p);
+  seed_history(sim);
+  const PairHistory before = read_all(sim);
+  ASSERT_GT(before.size(), 200u);
+  const int builds0 = sim.neighbor_builds();
+  sim.run(2000);  // 46 d in x and 34 d in y: about 5 wraps each way
+  const PairHistory after = read_all(sim);
+  EXPECT_GT(sim.neighbor_builds() - builds0, 400);
+  const HostParticles h = sim.to_host();
+  EXPECT_GE(std::abs(h.image[0][0]), 5);
+  EXPECT_GE(std::abs(h.image[0][1]), 4);
+  ASSERT_EQ(after.size(), before.size());
+  double worst = 0;
+  for (const auto& [key, u0] : before) {
+    const auto it = after.find(key);
+    ASSERT_NE(it, after.end());
+    for (int d = 0; d < 3; ++d) worst = std::max(worst, std::abs(it->second[d] - u0[d]) / 1e-3);
+  }
+  // u_t is only re-projected on an unchanged tangent plane: equal to rounding
+  EXPECT_LT(worst, 1e-12);
+}
+
+TYPED_TEST(History, ZeroedWhenTheContactOpens) {
+  HostParticles p = empty_box(10.0, 10.0, 10.0);
+  add_sphere(p, 1, {5.0, 5.0, 5.0}, {0.0, 0.0, 0.05});
+  add_sphere(p, 2, {5.0, 5.999, 5.0}, {0.0, 0.2, -0.05});  // touching, separating along y
+  Scene scene = plain_scene(2e5, 0.0, 10.0);
+  Simulation<TypeParam> sim(scene, p);
+  sim.run(2);
+  EXPECT_GT(std::abs(contact_history(sim, 1, 2)[2]), 0.0) << "a touching pair accumulates shear";
+  sim.run(200);  // now a few hundredths of d apart, within the skin: the slot remains, zeroed
+  auto& s = sim.state();
+  EXPECT_GT(s.list.n_slots, 0);
+  const auto u = contact_history(sim, 1, 2);
+  EXPECT_EQ(u[0], 0.0);
+  EXPECT_EQ(u[1], 0.0);
+  EXPECT_EQ(u[2], 0.0);
+}
+
+}  // namespace bagnold::test

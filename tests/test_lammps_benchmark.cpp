@@ -1,0 +1,75 @@
+// Agreement with LAMMPS on its own chute benchmark (reference: a peer's output, kept in
+// tests/data/lammps-bench-chute/ with its provenance). 1000 steps of bench/in.chute with the
+// LAMMPS conventions; compared: ke_trans and ke_rot at steps 100 and 1000 with log.chute.ref,
+// every atom's position at step 1000 with dump.step1000.gz. The chaos floor is the same
+// comparison between two bagnold runs whose starting positions differ by up to 1e-13 d; each
+// difference must meet the target or stay within a few times that floor.
+#include <iostream>
+
+#include "LammpsCompare.hpp"
+#include "TestHarness.hpp"
+
+namespace bagnold::test {
+
+template <class T>
+class LammpsBenchmark : public ::testing::Test {};
+TYPED_TEST_SUITE(LammpsBenchmark, Backends, BackendName);
+
+namespace {
+
+struct BenchRun {
+  std::map<long, std::array<double, 2>> ke;
+  DumpFrame final_state;
+};
+
+template <class ExecSpace>
+BenchRun run_benchmark(double jitter) {
+  Scene scene = load_scene(std::string(BAGNOLD_SOURCE_DIR) + "/inputs/lammps-bench-chute.toml");
+  scene.particles.position_jitter = jitter;
+  Simulation<ExecSpace> sim(scene, read_lammps_data(scene.particles.lammps_data));
+  BenchRun out;
+  for (long step = 0; step <= 1000; step += 100) {
+    if (step > 0) sim.run(100);
+    const ThermoRow t = sim.thermo();
+    out.ke[step] = {t.ke_trans, t.ke_rot};
+  }
+  out.final_state = to_frame(sim.to_host(), sim.step_count());
+  return out;
+}
+
+double rel(double a, double b) { return std::abs(a - b) / std::abs(b); }
+
+}  // namespace
+
+TYPED_TEST(LammpsBenchmark, MatchesLammpsWithinTargetOrChaosFloor) {
+  const std::string ref = std::string(BAGNOLD_SOURCE_DIR) + "/tests/data/lammps-bench-chute/";
+  const auto log = read_lammps_log_energies(ref + "log.chute.ref");
+  const DumpFrame lammps_final = read_lammps_dump(ref + "dump.step1000.gz");
+  const BenchRun run = run_benchmark<TypeParam>(0.0);
+  const BenchRun perturbed = run_benchmark<TypeParam>(1e-13);
+
+  struct Check { const char* what; double diff, floor, target; };
+  std::vector<Check> checks;
+  for (long step : {100L, 1000L}) {
+    const auto& ours = run.ke.at(step);
+    const auto& theirs = log.at(step);
+    const auto& other = perturbed.ke.at(step);
+    checks.push_back({step == 100 ? "ke_trans@100" : "ke_trans@1000", rel(ours[0], theirs[0]), rel(ours[0], other[0]), step == 100 ? 1e-6 : 1e-5});
+    checks.push_back({step == 100 ? "ke_rot@100" : "ke_rot@1000", rel(ours[1], theirs[1]), rel(ours[1], other[1]), step == 100 ? 1e-4 : 1e-3});
+  }
+  const StateDifference vs_lammps = compare_states(run.final_state, lammps_final);
+  const StateDifference floor = compare_states(run.final_state, perturbed.final_state);
+  EXPECT_EQ(vs_lammps.missing, 0);
+  EXPECT_EQ(vs_lammps.compared, 32000);
+  checks.push_back({"rms_position@1000", vs_lammps.rms_position, floor.rms_position, 1e-6});
+
+  for (const Check& c : checks) {
+    std::cout << "  " << c.what << ": |bagnold - LAMMPS| = " << c.diff << ", chaos floor = " << c.floor
+              << ", target = " << c.target << "\n";
+    EXPECT_LE(c.diff, std::max(c.target, 5.0 * c.floor)) << c.what;
+  }
+  // The log and dump carry 10 and 12 significant digits: that is the resolution of the comparison.
+  std::cout << "  max position difference: " << vs_lammps.max_position << " d\n";
+}
+
+}  // namespace bagnold::test

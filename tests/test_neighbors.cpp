@@ -1,0 +1,159 @@
+// Neighbor list against a brute-force N^2 search with minimum-image distances (reference:
+// brute force), including pairs across the periodic faces, frozen-frozen exclusion, rows sorted
+// by global id, regrowth of the slot storage, and the 2D instantiation of the same kernels.
+#include <random>
+#include <set>
+
+#include "../kernels/NeighborBuild.hpp"
+#include "TestHarness.hpp"
+
+namespace bagnold::test {
+
+template <class T>
+class Neighbors : public ::testing::Test {};
+TYPED_TEST_SUITE(Neighbors, Backends, BackendName);
+
+namespace {
+
+HostParticles random_gas(int n, double lx, double ly, double lz, unsigned seed, bool polydisperse) {
+  HostParticles p = empty_box(lx, ly, lz);
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  for (int i = 0; i < n; ++i) {
+    const double d = polydisperse ? 0.6 + 0.8 * u(rng) : 1.0;
+    add_sphere(p, 100 + 7 * i, {lx * u(rng), ly * u(rng), lz * u(rng)}, {0, 0, 0}, d, u(rng) < 0.3 ? 2 : 1);
+  }
+  return p;
+}
+
+// gid pairs (i, j) within R_i + R_j + skin under minimum image, i not frozen, not both frozen.
+std::set<std::pair<GlobalId, GlobalId>> brute_force_pairs(const HostParticles& p, double skin) {
+  std::set<std::pair<GlobalId, GlobalId>> pairs;
+  for (size_t i = 0; i < p.size(); ++i) {
+    if (p.type[i] == 2) continue;
+    for (size_t j = 0; j < p.size(); ++j) {
+      if (i == j) continue;
+      double r2 = 0;
+      for (int d = 0; d < 3; ++d) {
+        double dx = p.x[i][d] - p.x[j][d];
+        if (p.box.periodic[d]) dx -= p.box.length(d) * std::round(dx / p.box.length(d));
+        r2 += dx * dx;
+      }
+      const double cut = p.radius[i] + p.radius[j] + skin;
+      if (r2 < cut * cut) pairs.insert({p.gid[i], p.gid[j]});
+    }
+  }
+  return pairs;
+}
+
+template <class ExecSpace>
+std::set<std::pair<GlobalId, GlobalId>> list_pairs(Simulation<ExecSpace>& sim, bool* sorted) {
+  auto& s = sim.state();
+  auto gid = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), s.particles.gid);
+  auto offsets = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), s.list.offsets);
+  auto partners = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), s.list.partners);
+  std::set<std::pair<GlobalId, GlobalId>> pairs;
+  *sorted = true;
+  for (int i = 0; i < s.particles.n_owned; ++i)
+    for (int k = offsets(i); k < offsets(i + 1); ++k) {
+      const bool inserted = pairs.insert({gid(i), gid(partners(k))}).second;
+      EXPECT_TRUE(inserted) << "pair listed twice in one row";
+      if (k > offsets(i) && gid(partners(k - 1)) >= gid(partners(k))) *sorted = false;
+    }
+  return pairs;
+}
+
+}  // namespace
+
+TYPED_TEST(Neighbors, MatchesBruteForceAcrossPeriodicFaces) {
+  for (bool poly : {false, true}) {
+    HostParticles p = random_gas(600, 9.0, 7.0, 6.0, 42 + poly, poly);
+    Scene scene = plain_scene();
+    scene.particles.frozen_types = {2};
+    scene.particles.max_initial_overlap = 10.0;  // a random gas overlaps; only the list is tested
+    scene.run.skin = 0.3;
+    Simulation<TypeParam> sim(scene, p);
+    bool sorted = false;
+    const auto got = list_pairs(sim, &sorted);
+    const auto want = brute_force_pairs(p, scene.run.skin);
+    EXPECT_TRUE(sorted) << "rows must be sorted by partner gid";
+    EXPECT_EQ(got.size(), want.size());
+    EXPECT_TRUE(got == want) << "neighbor pairs differ from the brute-force search (polydisperse=" << poly << ")";
+    int across = 0;
+    for (const auto& [a, b] : want) {
+      const size_t i = (a - 100) / 7, j = (b - 100) / 7;
+      if (std::abs(p.x[i][0] - p.x[j][0]) > 4.5 || std::abs(p.x[i][1] - p.x[j][1]) > 3.5) ++across;
+    }
+    EXPECT_GT(across, 20) << "the test must include pairs across the periodic faces";
+  }
+}
+
+TYPED_TEST(Neighbors, SlotStorageGrowsInsteadOfTruncating) {
+  HostParticles p = random_gas(400, 8.0, 8.0, 4.0, 7, false);
+  Scene scene = plain_scene();
+  scene.particles.frozen_types = {2};
+  scene.particles.max_initial_overlap = 10.0;
+  scene.run.skin = 0.1;
+  Simulation<TypeParam> sim(scene, p);
+  auto& s = sim.state();
+  // A much larger skin needs several times the slots the first build allocated.
+  const int slots_before = s.list.n_slots;
+  s.skin = 1.0;
+  s.ghost_cut = 1.0 + s.skin;
+  build_periodic_ghosts(s.space, s.particles, s.box, s.ghost_cut, s.ghosts);
+  update_periodic_ghosts(s.space, s.particles, s.box, s.ghosts);
+  bin_particles<3>(s.space, s.particles, s.ghost_cut, s.bins);
+  build_neighbor_list<3>(s.space, s.particles, s.bins, s.skin, s.list);
+  EXPECT_GT(s.list.n_slots, 2 * slots_before);
+  EXPECT_GE(s.list.regrowths, 1);
+  bool sorted = false;
+  EXPECT_TRUE(list_pairs(sim, &sorted) == brute_force_pairs(p, 1.0));
+}
+
+TYPED_TEST(Neighbors, TwoDimensionalBinningMatchesBruteForce) {
+  using M = typename TypeParam::memory_space;
+  const int n = 300;
+  Particles<M> p;
+  p.reserve(n);
+  p.n_owned = n;
+  auto x = Kokkos::create_mirror_view(p.x);
+  auto radius = Kokkos::create_mirror_view(p.radius);
+  auto gid = Kokkos::create_mirror_view(p.gid);
+  auto frozen = Kokkos::create_mirror_view(p.frozen);
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  for (int i = 0; i < n; ++i) {
+    x(i, 0) = 20 * u(rng);
+    x(i, 1) = 0.0;
+    x(i, 2) = 10 * u(rng);
+    radius(i) = 0.5;
+    gid(i) = n - i;  // reversed ids: sorting is exercised
+    frozen(i) = 0;
+  }
+  Kokkos::deep_copy(p.x, x);
+  Kokkos::deep_copy(p.radius, radius);
+  Kokkos::deep_copy(p.gid, gid);
+  Kokkos::deep_copy(p.frozen, frozen);
+  CellBins<M> bins;
+  NeighborList<M> list;
+  const double skin = 0.2;
+  bin_particles<2>(TypeParam(), p, 1.0 + skin, bins);
+  EXPECT_EQ(bins.n[1], 1);
+  build_neighbor_list<2>(TypeParam(), p, bins, skin, list);
+  auto offsets = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), list.offsets);
+  auto partners = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), list.partners);
+  long brute = 0;
+  for (int i = 0; i < n; ++i) {
+    std::set<int> want, got;
+    for (int j = 0; j < n; ++j) {
+      const double dx = x(i, 0) - x(j, 0), dz = x(i, 2) - x(j, 2);
+      if (j != i && dx * dx + dz * dz < (1.0 + skin) * (1.0 + skin)) want.insert(j);
+    }
+    for (int k = offsets(i); k < offsets(i + 1); ++k) got.insert(partners(k));
+    EXPECT_EQ(got, want) << "row " << i;
+    brute += static_cast<long>(want.size());
+  }
+  EXPECT_GT(brute, 100);
+}
+
+}  // namespace bagnold::test

@@ -1,0 +1,108 @@
+// Bad input: every kind of mistake in a scene or its data file gives an error naming the file,
+// the line and the key, a non-zero exit code, and no output folder (reference: the contract in
+// README.md). Runs the real `bagnold` executable.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+namespace {
+
+namespace fs = std::filesystem;
+
+struct Outcome {
+  int exit_code;
+  std::string output;
+};
+
+Outcome run_bagnold(const std::string& args) {
+  const std::string cmd = std::string(BAGNOLD_EXECUTABLE) + " run " + args + " --no-progress 2>&1";
+  FILE* pipe = popen(cmd.c_str(), "r");
+  std::string out;
+  char buf[512];
+  while (pipe && fgets(buf, sizeof buf, pipe)) out += buf;
+  const int status = pipe ? pclose(pipe) : -1;
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
+}
+
+class SceneErrors : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() / ("bagnold-errors-" + std::to_string(::getpid()) + "-" +
+                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+    write("good.data", data_file({{1, 1, 1.0, 5.0, 5.0, 1.0}, {2, 1, 1.0, 7.0, 5.0, 1.0}, {3, 2, 1.0, 5.0, 5.0, 0.0}}));
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+
+  struct Atom { int id, type; double d, x, y, z; };
+  static std::string data_file(const std::vector<Atom>& atoms) {
+    std::string s = "test data\n\n" + std::to_string(atoms.size()) + " atoms\n2 atom types\n0 10 xlo xhi\n0 10 ylo yhi\n-1 10 zlo zhi\n\nAtoms # sphere\n\n";
+    for (const Atom& a : atoms)
+      s += std::to_string(a.id) + " " + std::to_string(a.type) + " " + std::to_string(a.d) + " 1 " + std::to_string(a.x) +
+           " " + std::to_string(a.y) + " " + std::to_string(a.z) + "\n";
+    return s;
+  }
+  fs::path write(const std::string& name, const std::string& text) {
+    std::ofstream(dir_ / name) << text;
+    return dir_ / name;
+  }
+  // A valid scene; `replace` swaps one line (by its start) for another, `extra` appends to a table.
+  std::string scene(const std::string& contact_extra = "", const std::string& run_extra = "",
+                    const std::string& data = "good.data", const std::string& top_extra = "") {
+    return top_extra + "name = \"t\"\n[particles]\nlammps_data = \"" + data + "\"\nfrozen_types = [2]\n" +
+           "[contact]\nmodel = \"L\"\nmu = 0.5\n" + contact_extra + "[gravity]\ntheta = 20.0\n[run]\nsteps = 5\n" +
+           run_extra + "[output]\ndir = \"" + (dir_ / "out").string() + "\"\n";
+  }
+  // Runs the scene and checks the failure: exit code, message parts, nothing written.
+  void expect_error(const std::string& scene_text, const std::vector<std::string>& parts) {
+    const fs::path path = write("scene.toml", scene_text);
+    const Outcome r = run_bagnold(path.string());
+    EXPECT_EQ(r.exit_code, 2) << r.output;
+    for (const std::string& part : parts) EXPECT_NE(r.output.find(part), std::string::npos) << "missing '" << part << "' in: " << r.output;
+    EXPECT_FALSE(fs::exists(dir_ / "out")) << "a failed run must write nothing";
+  }
+  fs::path dir_;
+};
+
+TEST_F(SceneErrors, ValidSceneRuns) {
+  const fs::path path = write("scene.toml", scene());
+  const Outcome r = run_bagnold(path.string());
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_TRUE(fs::exists(dir_ / "out" / "thermo.csv"));
+  EXPECT_TRUE(fs::exists(dir_ / "out" / "config.resolved.toml"));
+}
+
+TEST_F(SceneErrors, TomlSyntax) { expect_error(scene("kn = = 3\n"), {"scene.toml:8:"}); }
+TEST_F(SceneErrors, UnknownKey) { expect_error(scene("kn_typo = 3\n"), {"scene.toml:8:", "key 'contact.kn_typo'", "unknown key"}); }
+TEST_F(SceneErrors, UnknownTable) { expect_error(scene() + "[contactt]\nkn = 1\n", {"key 'contactt'", "unknown key"}); }
+TEST_F(SceneErrors, WrongType) { expect_error(scene("kn = \"stiff\"\n"), {"scene.toml:8:", "key 'contact.kn'", "expected a number"}); }
+TEST_F(SceneErrors, NegativeStiffness) { expect_error(scene("kn = -2e5\n"), {"scene.toml:8:", "key 'contact.kn'", "must be in"}); }
+TEST_F(SceneErrors, OutOfRange) { expect_error(scene("kt_over_kn = -0.1\n"), {"scene.toml:8:", "key 'contact.kt_over_kn'"}); }
+TEST_F(SceneErrors, UnknownChoice) { expect_error(scene("lever_arm = \"long\"\n"), {"scene.toml:8:", "key 'contact.lever_arm'", "half_distance"}); }
+TEST_F(SceneErrors, TimeStepAboveTenthOfCollisionTime) {
+  expect_error(scene("", "dt = 0.002\n"), {"scene.toml:12:", "key 'run.dt'", "t_col/10"});
+}
+TEST_F(SceneErrors, Overdamped) { expect_error(scene("gamma_n = 5000\n"), {"scene.toml:8:", "key 'contact.gamma_n'", "overdamps"}); }
+TEST_F(SceneErrors, MissingDataFile) { expect_error(scene("", "", "nowhere.data"), {"scene.toml:3:", "key 'particles.lammps_data'", "not found"}); }
+TEST_F(SceneErrors, FrozenTypeMatchesNothing) {
+  std::string s = scene();
+  s.replace(s.find("frozen_types = [2]"), 18, "frozen_types = [7]");
+  expect_error(s, {"scene.toml:4:", "key 'particles.frozen_types'", "type 7"});
+}
+TEST_F(SceneErrors, BadDataLine) {
+  write("bad.data", "test\n\n2 atoms\n0 10 xlo xhi\n0 10 ylo yhi\n0 10 zlo zhi\n\nAtoms\n\n1 1 1.0 1 5 5\n2 1 1.0 1 7 5 5\n");
+  expect_error(scene("", "", "bad.data"), {"bad.data:10:", "7 or 10 columns"});
+}
+TEST_F(SceneErrors, OverlappingParticles) {
+  write("overlap.data", data_file({{1, 1, 1.0, 5.0, 5.0, 1.0}, {2, 1, 1.0, 5.5, 5.0, 1.0}}));
+  std::string s = scene("", "", "overlap.data");
+  s.replace(s.find("frozen_types = [2]"), 18, "frozen_types = []");
+  expect_error(s, {"key 'particles.max_initial_overlap'", "overlap.data:11", "line 12", "overlap by 0.5"});
+}
+
+}  // namespace
