@@ -229,8 +229,13 @@ void Simulation<ExecSpace>::check_initial_overlaps(const Scene& scene, const Hos
     }
   if (worst > scene.particles.max_initial_overlap) {
     std::ostringstream why;
-    why << "particles " << initial.gid[wi] << " (" << scene.particles.lammps_data << ":" << initial.source_line[wi]
-        << ") and " << initial.gid[wj] << " (line " << initial.source_line[wj] << ") overlap by " << worst
+    auto where = [&](int k, bool first) {
+      if (initial.source_line[k] == 0) return std::string();
+      return first ? " (" + scene.particles.lammps_data + ":" + std::to_string(initial.source_line[k]) + ")"
+                   : " (line " + std::to_string(initial.source_line[k]) + ")";
+    };
+    why << "particles " << initial.gid[wi] << where(wi, true) << " and " << initial.gid[wj] << where(wj, false)
+        << " overlap by " << worst
         << " of the smaller diameter, more than max_initial_overlap = " << scene.particles.max_initial_overlap;
     scene.fail("particles.max_initial_overlap", why.str());
   }

@@ -3,10 +3,12 @@
 //    t_col = pi (k_n/m_eff - gamma_n^2/4)^(-1/2), for a moving pair (m_eff = m/2) and against a
 //    frozen sphere (m_eff = m);
 //  - Model H head-on, undamped: Hertz contact time t_c = 2.9432 delta_max / v (analytic integral);
-//  - oblique impact on a frozen sphere, undamped, k_t/k_n = 2/7: the tangential and normal
-//    oscillations share one period, so a sticking contact reverses the contact-point velocity
-//    (v_c' = -v_c) when v_c/v_n < (7/2) mu, and a sliding one takes a tangential impulse
-//    mu * 2 m v_n (spin 5 mu v_n / R) otherwise.
+//  - oblique impact on a frozen sphere, undamped, k_t/k_n = 2/7: against a frozen partner the
+//    tangential oscillation (mass m / (1 + m R^2 / I) = 2m/7, stiffness 2 k_n / 7) has the same
+//    period as the normal one, and F_t/F_n = (2/7) v_c/v_n stays constant while stuck. So the
+//    contact sticks throughout and reverses the contact-point velocity (v_c' = -v_c) when
+//    v_c/v_n < (7/2) mu; it slides throughout when v_c/v_n > 7 mu (the sliding impulse
+//    mu * 2 m v_n changes v_c by 7 mu v_n), leaving v_t' = v_t - 2 mu v_n and spin 5 mu v_n / R.
 #include "TestHarness.hpp"
 
 namespace bagnold::test {
@@ -110,36 +112,61 @@ TYPED_TEST(Collisions, ModelHHertzContactTime) {
   }
 }
 
+// Oblique impact on a frozen sphere 1000 d across: locally a flat frictional wall, so the
+// contact normal stays put while the grain slides. Analytic reference in the file header.
 TYPED_TEST(Collisions, ObliqueImpactSticksOrSlides) {
-  const double mu = 0.3, vn = 1.0, radius = 0.5;
-  for (const char* convention : {"lammps", "paper"}) {
-    const bool lammps = std::string(convention) == "lammps";
-    // (The paper's lever arm r/2 instead of R differs by delta/d ~ 2e-3 here.)
+  const double mu = 0.3, vn = 1.0, radius = 0.5, big = 1000.0;
+  const double t_col = M_PI / std::sqrt(2e5 / kMass);
+  for (HistoryUpdate update : {HistoryUpdate::Lammps, HistoryUpdate::Paper}) {
     for (double ratio : {0.5, 0.9, 6.0, 12.0}) {  // v_t / v_n: stick below (7/2) mu = 1.05, slide throughout above 7 mu = 2.1
       Scene scene = plain_scene(2e5, 0.0, mu);
-      const double t_col = M_PI / std::sqrt(2e5 / kMass);
-      // u_t starts (and ends) with a whole step's increment v_t dt although the contact begins
-      // inside the step: an O(dt) error of about (pi/2) dt / t_col in the tangential impulse.
-      const double tol = 1.5 * (M_PI / 2) / 1000 + (lammps ? 0.0 : 5e-3);
-      scene.contact.lever_arm = lammps ? LeverArm::Radius : LeverArm::HalfDistance;
-      scene.contact.history_update = lammps ? HistoryUpdate::Lammps : HistoryUpdate::Paper;
+      scene.contact.lever_arm = LeverArm::Radius;
+      scene.contact.history_update = update;
+      scene.particles.frozen_types = {2};
       scene.run.dt = t_col / 1000;
+      // u_t ends with a whole step's increment although the contact ends inside the step: an
+      // O(dt) error of about (pi/2) dt / t_col in the tangential impulse.
+      const double tol = 2 * (M_PI / 2) / 1000;
       const double vt = ratio * vn;
-      const CollisionResult r = collide<TypeParam>(scene, vn, vt, true);
-      const double vt_after = r.v_after[1];
-      const double spin = r.w_after[2];  // impact along +x, sliding along +y: spin about z
+      HostParticles p = empty_box(2500, 2500, 40);
+      add_sphere(p, 2, {1250.0, 1250.0, 10.0}, {0, 0, 0}, big, 2);
+      const double touch = 0.5 * (big + 1.0) + 1e-12;  // the contact starts with the first step
+      add_sphere(p, 1, {1250.0 - touch, 1250.0, 10.0}, {vn, vt, 0.0});
+      Simulation<TypeParam> sim(scene, p);
+      while (sim.to_host().v[0][0] > 0 || sim.step_count() < 10) sim.run(10);
+      sim.run(3000);  // well separated: velocities are final
+      const HostParticles h = sim.to_host();
+      const size_t a = h.gid[0] == 1 ? 0 : 1;
+      const double vt_after = h.v[a][1];
+      const double spin = h.omega[a][2];  // n = -x, sliding along +y: spin about -z
+      const char* rule = update == HistoryUpdate::Lammps ? "lammps update" : "paper update";
       if (ratio < 3.5 * mu) {
-        // sticking: contact-point velocity v_y + R w_z reverses; v_y' = 3/7 v_t, |w_z| = 10/7 v_t / R
-        EXPECT_NEAR(vt_after / vt, 3.0 / 7.0, tol) << convention << " ratio " << ratio;
-        EXPECT_NEAR(std::abs(spin) * radius / vt, 10.0 / 7.0, tol) << convention << " ratio " << ratio;
+        // sticking: the contact-point velocity v_y + R w_z reverses; v_y' = 3/7 v_t, w_z = -10/7 v_t / R
+        EXPECT_NEAR(vt_after / vt, 3.0 / 7.0, tol) << rule << ", ratio " << ratio;
+        EXPECT_NEAR(-spin * radius / vt, 10.0 / 7.0, tol) << rule << ", ratio " << ratio;
       } else {
-        // sliding throughout: tangential impulse mu * 2 m v_n
-        EXPECT_NEAR((vt - vt_after) / (2 * mu * vn), 1.0, tol) << convention << " ratio " << ratio;
-        EXPECT_NEAR(std::abs(spin) * radius / (5 * mu * vn), 1.0, tol) << convention << " ratio " << ratio;
+        // sliding throughout: tangential impulse mu * 2 m v_n, spin 5 mu v_n / R
+        EXPECT_NEAR((vt - vt_after) / (2 * mu * vn), 1.0, tol) << rule << ", ratio " << ratio;
+        EXPECT_NEAR(-spin * radius / (5 * mu * vn), 1.0, tol) << rule << ", ratio " << ratio;
       }
-      EXPECT_NEAR(r.restitution, 1.0, tol);
+      EXPECT_NEAR(-h.v[a][0] / vn, 1.0, tol) << "the normal part stays elastic";
     }
   }
+}
+
+// The paper's lever arm r_ij/2 equals R up to the overlap, delta/d ~ 2e-3 here (reference: the
+// LAMMPS-convention result for the same equal-sphere impact).
+TYPED_TEST(Collisions, PaperLeverArmAgreesWithRadiusForEqualSpheres) {
+  std::array<double, 3> w[2];
+  int k = 0;
+  for (LeverArm lever : {LeverArm::Radius, LeverArm::HalfDistance}) {
+    Scene scene = plain_scene(2e5, 0.0, 0.3);
+    scene.contact.lever_arm = lever;
+    scene.run.dt = M_PI / std::sqrt(2e5 / kMass) / 200;
+    w[k++] = collide<TypeParam>(scene, 1.0, 0.5, true).w_after;
+  }
+  EXPECT_GT(std::abs(w[0][2]), 0.5);
+  EXPECT_NEAR(w[1][2] / w[0][2], 1.0, 5e-3);
 }
 
 }  // namespace bagnold::test

@@ -2,7 +2,8 @@
 // a known value, and the analytic opening rule).
 //  - A gas of overlapping spheres translates as a whole (no relative motion) fast enough to
 //    rebuild the list every few steps and wrap the box several times. Forces are negligible
-//    (k_n = 1e-6), so each pair's u_t must come out as it went in, keyed by the pair's ids.
+//    (k_n = 1e-30) and mu is large, so each pair's u_t must come out as it went in (to rounding),
+//    keyed by the pair's ids.
 //  - A touching pair that separates has its u_t zeroed while its slot stays in the list.
 #include <map>
 #include <random>
@@ -39,7 +40,8 @@ PairHistory read_all(Simulation<ExecSpace>& sim) {
   return h;
 }
 
-// Give every touching pair a distinct u_t in its tangent plane, opposite in the two rows.
+// Give every pair overlapping by more than 1e-3 d a distinct u_t (|u_t| ~ 1e-3 d, so the Coulomb
+// cap |F_t| <= mu |F_n| with mu = 100 never binds) in its tangent plane, opposite in the two rows.
 template <class ExecSpace>
 void seed_history(Simulation<ExecSpace>& sim) {
   auto& s = sim.state();
@@ -56,10 +58,11 @@ void seed_history(Simulation<ExecSpace>& sim) {
       double n[3], r = 0;
       for (int d = 0; d < 3; ++d) n[d] = x(i, d) - x(j, d), r += n[d] * n[d];
       r = std::sqrt(r);
+      if (r > 1.0 - 1e-3) continue;
       const double raw[3] = {1e-3 * a, 2e-3 * b, 1e-3 * (a + b)};
       double dot = 0;
       for (int d = 0; d < 3; ++d) n[d] /= r, dot += raw[d] * n[d];
-      for (int d = 0; d < 3; ++d) shear(k, d) = sign * 1e-3 * (raw[d] - dot * n[d] * sign * sign);
+      for (int d = 0; d < 3; ++d) shear(k, d) = sign * 1e-3 * (raw[d] - dot * n[d]);
     }
   Kokkos::deep_copy(s.list.shear, shear);
 }
@@ -76,7 +79,8 @@ TYPED_TEST(History, SurvivesRebuildsAndPeriodicWraps) {
       for (int k = 0; k < 6; ++k)
         add_sphere(p, id += 3, {1.1 * i + 0.05 * u(rng), 1.1 * j + 0.05 * u(rng), 0.95 * k + 0.05 * u(rng) + 1},
                    {23.0, 17.0, 0.0});
-  Scene scene = plain_scene(1e-6, 0.0, 0.5);
+  Scene scene = plain_scene(1e-30, 0.0, 100.0);
+  scene.particles.max_initial_overlap = 0.2;  // overlaps are wanted: they make the contacts
   scene.run.dt = 1e-3;
   Simulation<TypeParam> sim(scene, p);
   seed_history(sim);
@@ -91,13 +95,18 @@ TYPED_TEST(History, SurvivesRebuildsAndPeriodicWraps) {
   EXPECT_GE(std::abs(h.image[0][1]), 4);
   ASSERT_EQ(after.size(), before.size());
   double worst = 0;
+  int seeded = 0;
   for (const auto& [key, u0] : before) {
     const auto it = after.find(key);
     ASSERT_NE(it, after.end());
-    for (int d = 0; d < 3; ++d) worst = std::max(worst, std::abs(it->second[d] - u0[d]) / 1e-3);
+    const double size = std::sqrt(u0[0] * u0[0] + u0[1] * u0[1] + u0[2] * u0[2]);
+    if (size == 0) continue;  // a barely touching pair left unseeded
+    ++seeded;
+    for (int d = 0; d < 3; ++d) worst = std::max(worst, std::abs(it->second[d] - u0[d]) / size);
   }
   // u_t is only re-projected on an unchanged tangent plane: equal to rounding
-  EXPECT_LT(worst, 1e-12);
+  EXPECT_LT(worst, 1e-10);
+  EXPECT_GT(seeded, 200);
 }
 
 TYPED_TEST(History, ZeroedWhenTheContactOpens) {
