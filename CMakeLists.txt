@@ -47,6 +47,7 @@ add_library(bagnold_core STATIC
   src/LammpsData.cpp
   src/LammpsCompare.cpp
   src/Driver.cpp
+  src/CompareCommand.cpp
   ${BAGNOLD_GENERATED})
 target_include_directories(bagnold_core PUBLIC ${CMAKE_SOURCE_DIR}/src ${CMAKE_SOURCE_DIR}/kernels)
 target_link_libraries(bagnold_core PUBLIC Kokkos::kokkos tomlplusplus::tomlplusplus ZLIB::ZLIB)
@@ -54,7 +55,7 @@ target_compile_options(bagnold_core PRIVATE $<$<COMPILE_LANG_AND_ID:CXX,GNU>:-Wa
 
 add_executable(bagnold src/main.cpp)
 target_link_libraries(bagnold PRIVATE bagnold_core CLI11::CLI11)
-target_compile_definitions(bagnold PRIVATE BAGNOLD_DEFAULT_SCENE="${CMAKE_SOURCE_DIR}/inputs/default.toml")
+target_compile_definitions(bagnold PRIVATE BAGNOLD_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 
 if(BAGNOLD_ENABLE_TESTS)
   enable_testing()

@@ -69,15 +69,18 @@ fi
 build_kokkos() {
   local name="$1"; shift
   local prefix="$DEPS/$name" stamp="$DEPS/$name/.bagnold-stamp"
-  local want="$KOKKOS_VERSION $* $(cat "$ROOT"/patches/kokkos-*.patch 2>/dev/null | sha1sum | cut -c1-12)"
+  local patches=""
+  [ "$name" != "${name%cuda}" ] && patches="$(ls "$ROOT"/patches/kokkos-*.patch 2>/dev/null || true)"
+  local want="$KOKKOS_VERSION $* $(cat $patches < /dev/null | sha1sum | cut -c1-12)"
   if [ -f "$stamp" ] && [ "$(cat "$stamp")" = "$want" ]; then
     log "Kokkos ($name): up to date"; return
   fi
   local src="$DEPS/src/kokkos-$name"
   rm -rf "$src" "$DEPS/build-$name" "$prefix"
   cp -r "$KOKKOS_SRC" "$src"
-  for p in "$ROOT"/patches/kokkos-*.patch; do
-    [ -f "$p" ] && [ "$name" != "${name%cuda}" ] && { log "applying $(basename "$p")"; patch -d "$src" -p1 -s < "$p"; }
+  for p in $patches; do
+    log "applying $(basename "$p")"
+    patch -d "$src" -p1 -s < "$p"
   done
   log "building Kokkos ($name)"
   cmake -S "$src" -B "$DEPS/build-$name" -DCMAKE_BUILD_TYPE=Release \
@@ -104,10 +107,11 @@ configure_and_build "$ROOT/build" -DKokkos_ROOT="$DEPS/openmp"
 if ((WANT_CUDA)); then
   NVCC=/usr/local/cuda/bin/nvcc
   [ -x "$NVCC" ] || { echo "setup.sh: --cuda needs nvcc at $NVCC" >&2; exit 1; }
+  export PATH="$(dirname "$NVCC"):$PATH"
+  # sm_80 machine code plus compute_80 PTX (Kokkos 3.4 knows no Hopper arch; the PTX runs on sm_90).
   build_kokkos cuda -DKokkos_ENABLE_SERIAL=ON -DKokkos_ENABLE_CUDA=ON -DKokkos_ENABLE_CUDA_LAMBDA=ON \
-      -DKokkos_ARCH_AMPERE80=ON -DCMAKE_CUDA_COMPILER="$NVCC" \
-      -DCMAKE_CXX_COMPILER="$KOKKOS_SRC/bin/nvcc_wrapper"
-  configure_and_build "$ROOT/build-cuda" -DKokkos_ROOT="$DEPS/cuda" \
+      -DKokkos_ARCH_AMPERE80=ON -DCMAKE_CXX_COMPILER="$DEPS/src/kokkos-cuda/bin/nvcc_wrapper"
+  configure_and_build "$ROOT/build-cuda" -DKokkos_ROOT="$DEPS/cuda" -DCMAKE_CXX_EXTENSIONS=OFF \
       -DCMAKE_CXX_COMPILER="$DEPS/cuda/bin/nvcc_wrapper" -DBAGNOLD_ENABLE_TESTS=ON
 fi
 log "ready: $ROOT/build/bagnold"

@@ -12,6 +12,7 @@ struct RunOptions {
   std::string out_dir;    // override output.dir when not empty
   bool progress = true;   // one-line live display, only on a terminal
   std::string backend = "default";  // "serial", "openmp", "cuda" or "default"
+  double position_jitter = -1;      // override particles.position_jitter when >= 0
 };
 
 // Runs a scene; returns the process exit code. Errors are printed, never half-written.
