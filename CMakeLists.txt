@@ -42,16 +42,27 @@ foreach(space IN LISTS BAGNOLD_SPACES)
        ${CMAKE_BINARY_DIR}/generated/ForceHertz${space}.cpp ${CMAKE_BINARY_DIR}/generated/Simulation${space}.cpp)
 endforeach()
 
-add_library(bagnold_core STATIC
+# Host-only code (scene parsing, file formats): no Kokkos, and in a CUDA build compiled by the
+# host compiler (nvcc cannot digest toml++).
+add_library(bagnold_host STATIC
   src/Scene.cpp
   src/LammpsData.cpp
   src/LammpsCompare.cpp
+  src/CompareCommand.cpp)
+target_include_directories(bagnold_host PUBLIC ${CMAKE_SOURCE_DIR}/src ${CMAKE_SOURCE_DIR}/kernels)
+target_link_libraries(bagnold_host PUBLIC tomlplusplus::tomlplusplus ZLIB::ZLIB)
+if(Kokkos_ENABLE_CUDA)
+  target_compile_options(bagnold_host PRIVATE --host-only)
+endif()
+
+add_library(bagnold_core STATIC
   src/Driver.cpp
-  src/CompareCommand.cpp
   ${BAGNOLD_GENERATED})
 target_include_directories(bagnold_core PUBLIC ${CMAKE_SOURCE_DIR}/src ${CMAKE_SOURCE_DIR}/kernels)
-target_link_libraries(bagnold_core PUBLIC Kokkos::kokkos tomlplusplus::tomlplusplus ZLIB::ZLIB)
-target_compile_options(bagnold_core PRIVATE $<$<COMPILE_LANG_AND_ID:CXX,GNU>:-Wall -Wextra>)
+target_link_libraries(bagnold_core PUBLIC bagnold_host Kokkos::kokkos)
+foreach(target bagnold_host bagnold_core)
+  target_compile_options(${target} PRIVATE $<$<AND:$<CXX_COMPILER_ID:GNU>,$<NOT:$<BOOL:${Kokkos_ENABLE_CUDA}>>>:-Wall -Wextra>)
+endforeach()
 
 add_executable(bagnold src/main.cpp)
 target_link_libraries(bagnold PRIVATE bagnold_core CLI11::CLI11)

@@ -1,6 +1,6 @@
 #pragma once
-// Neighbor build: cell binning of all local particles, then a two-pass (count, fill) Verlet list
-// whose slot storage grows when the count says it must: a row is never truncated. Rows are sorted
+// Neighbor build: cell binning of all local particles, then a Verlet list built in one candidate
+// search with overflow detection and retry: a row is never truncated. Rows are sorted
 // by partner global id, which makes the history carry-over a merge and the force sums independent
 // of the thread count. The dimension is a compile-time parameter (2D bins only in x and z).
 #include "NeighborList.hpp"
@@ -15,6 +15,10 @@ struct CellBins {
   Kokkos::View<int*, MemorySpace> count;       // particles per cell
   Kokkos::View<int*, MemorySpace> start;       // first slot of each cell in `particles`
   Kokkos::View<int*, MemorySpace> particles;   // local indices grouped by cell
+  // Copies in cell order (x, y, z, radius; frozen), so that a candidate scan reads memory in
+  // sequence instead of jumping through unsorted particle arrays.
+  Kokkos::View<double* [4], MemorySpace> binned_xr;
+  Kokkos::View<std::uint8_t*, MemorySpace> binned_frozen;
   double lo[3] = {0, 0, 0};
   double inv_width[3] = {1, 1, 1};
   int n[3] = {1, 1, 1};
@@ -89,8 +93,11 @@ void bin_particles(const ExecSpace& space, const Particles<MemorySpace>& p, doub
     Kokkos::deep_copy(space, bins.count, 0);
   }
   if (static_cast<int>(bins.cell_of.extent(0)) < n_local) {
-    bins.cell_of = Kokkos::View<int*, MemorySpace>("CellBins::cell_of", n_local + n_local / 8);
-    bins.particles = Kokkos::View<int*, MemorySpace>("CellBins::particles", n_local + n_local / 8);
+    const int cap = n_local + n_local / 8;
+    bins.cell_of = Kokkos::View<int*, MemorySpace>("CellBins::cell_of", cap);
+    bins.particles = Kokkos::View<int*, MemorySpace>("CellBins::particles", cap);
+    bins.binned_xr = Kokkos::View<double* [4], MemorySpace>("CellBins::binned_xr", cap);
+    bins.binned_frozen = Kokkos::View<std::uint8_t*, MemorySpace>("CellBins::binned_frozen", cap);
   }
   const auto x = p.x;
   const auto cell_of = bins.cell_of;
@@ -126,6 +133,20 @@ void bin_particles(const ExecSpace& space, const Particles<MemorySpace>& p, doub
         const int c = cell_of(i);
         particles(start(c) + Kokkos::atomic_fetch_add(&count(c), 1)) = i;
       });
+  const auto radius = p.radius;
+  const auto frozen = p.frozen;
+  const auto xr = bins.binned_xr;
+  const auto binned_frozen = bins.binned_frozen;
+  Kokkos::parallel_for(
+      "NeighborBuild::copy_in_cell_order", Kokkos::RangePolicy<ExecSpace>(space, 0, n_local),
+      KOKKOS_LAMBDA(const int k) {
+        const int i = particles(k);
+        xr(k, 0) = x(i, 0);
+        xr(k, 1) = x(i, 1);
+        xr(k, 2) = x(i, 2);
+        xr(k, 3) = radius(i);
+        binned_frozen(k) = frozen(i);
+      });
 }
 
 // Visit every candidate j of particle i within R_i + R_j + skin, over the neighboring cells.
@@ -135,6 +156,7 @@ KOKKOS_INLINE_FUNCTION void for_each_candidate(const CellBins<MemorySpace>& bins
                                                const Kokkos::View<double*, MemorySpace>& radius,
                                                const Kokkos::View<std::uint8_t*, MemorySpace>& frozen,
                                                int i, double skin, Visit&& visit) {
+  const auto& xr = bins.binned_xr;
   const int c = bins.cell_of(i);
   const int n0 = bins.n[0], n1 = bins.n[1], n2 = bins.n[2];
   const int cx = c % n0, cy = (c / n0) % n1, cz = c / (n0 * n1);
@@ -147,22 +169,26 @@ KOKKOS_INLINE_FUNCTION void for_each_candidate(const CellBins<MemorySpace>& bins
     for (int dy = (Dim == 3 ? -1 : 0); dy <= (Dim == 3 ? 1 : 0); ++dy) {
       const int y = cy + dy;
       if (y < 0 || y >= n1) continue;
-      for (int dx = -1; dx <= 1; ++dx) {
-        const int xx = cx + dx;
-        if (xx < 0 || xx >= n0) continue;
-        const int cell = (z * n1 + y) * n0 + xx;
-        for (int k = bins.start(cell); k < bins.start(cell + 1); ++k) {
-          const int j = bins.particles(k);
-          if (j == i || (fi && frozen(j))) continue;
-          const double cut = ri + radius(j) + skin;
-          if (norm2(xi - load(x, j)) < cut * cut) visit(j);
-        }
+      // the three cells along x are adjacent in memory: one contiguous run of candidates
+      const int row = (z * n1 + y) * n0;
+      const int first = bins.start(row + (cx > 0 ? cx - 1 : 0));
+      const int last = bins.start(row + (cx + 1 < n0 ? cx + 1 : n0 - 1) + 1);
+      for (int k = first; k < last; ++k) {
+        const double cut = ri + xr(k, 3) + skin;
+        const Vec3 d{xi.x - xr(k, 0), xi.y - xr(k, 1), xi.z - xr(k, 2)};
+        if (norm2(d) >= cut * cut || (fi && bins.binned_frozen(k))) continue;
+        const int j = bins.particles(k);
+        if (j != i) visit(j);
       }
     }
   }
 }
 
 // Build the list of rows for owned moving particles; frozen particles get empty rows.
+// One candidate search per build: rows are first written into a padded scratch table of
+// `row_capacity` slots each; a row that does not fit raises the overflow count, and the build is
+// retried with room for the longest row (never truncated). The rows are then compacted into
+// compressed storage, sorted by partner gid.
 template <int Dim, class ExecSpace, class MemorySpace>
 void build_neighbor_list(const ExecSpace& space, const Particles<MemorySpace>& p,
                          const CellBins<MemorySpace>& bins, double skin,
@@ -176,41 +202,65 @@ void build_neighbor_list(const ExecSpace& space, const Particles<MemorySpace>& p
   const auto frozen = p.frozen;
   const auto gid = p.gid;
   const CellBins<MemorySpace> cells = bins;
+  int longest = 0;
+  for (;;) {
+    const int stride = list.row_capacity;
+    if (static_cast<long>(list.padded.extent(0)) < static_cast<long>(n_owned) * stride)
+      list.padded = Kokkos::View<int*, MemorySpace>(Kokkos::view_alloc(Kokkos::WithoutInitializing, "NeighborList::padded"),
+                                                    static_cast<size_t>(n_owned) * stride + stride);
+    const auto padded = list.padded;
+    Kokkos::parallel_reduce(
+        "NeighborBuild::search", Kokkos::RangePolicy<ExecSpace>(space, 0, n_owned),
+        KOKKOS_LAMBDA(const int i, int& max_row) {
+          int n = 0;
+          if (!frozen(i)) {
+            const long row = static_cast<long>(i) * stride;
+            for_each_candidate<Dim>(cells, x, radius, frozen, i, skin, [&](int j) {
+              if (n < stride) padded(row + n) = j;
+              ++n;
+            });
+          }
+          offsets(i) = n;
+          max_row = n > max_row ? n : max_row;
+        },
+        Kokkos::Max<int>(longest));
+    if (longest <= stride) break;
+    list.row_capacity = longest + 4;  // overflow: room for the longest row, then search again
+    ++list.regrowths;
+  }
   int n_slots = 0;
   Kokkos::parallel_scan(
-      "NeighborBuild::count", Kokkos::RangePolicy<ExecSpace>(space, 0, n_owned + 1),
+      "NeighborBuild::row_offsets", Kokkos::RangePolicy<ExecSpace>(space, 0, n_owned + 1),
       KOKKOS_LAMBDA(const int i, int& offset, const bool final) {
-        int n = 0;
-        if (i < n_owned && !frozen(i))
-          for_each_candidate<Dim>(cells, x, radius, frozen, i, skin, [&](int) { ++n; });
+        const int n = i < n_owned ? offsets(i) : 0;
         if (final) offsets(i) = offset;
         offset += n;
       },
       n_slots);
-  if (static_cast<int>(list.partners.extent(0)) < n_slots) {
-    // The count found more pairs than the slot storage holds: grow it, then fill.
-    const int capacity = n_slots + n_slots / 5 + 64;
-    list.partners = Kokkos::View<int*, MemorySpace>("NeighborList::partners", capacity);
-    if (list.builds > 0) ++list.regrowths;
-  }
+  if (static_cast<int>(list.partners.extent(0)) < n_slots)
+    list.partners = Kokkos::View<int*, MemorySpace>("NeighborList::partners", n_slots + n_slots / 5 + 64);
   list.n_rows = n_owned;
   list.n_slots = n_slots;
   const auto partners = list.partners;
+  const auto padded = list.padded;
+  const int stride = list.row_capacity;
   Kokkos::parallel_for(
-      "NeighborBuild::fill", Kokkos::RangePolicy<ExecSpace>(space, 0, n_owned),
+      "NeighborBuild::compact", Kokkos::RangePolicy<ExecSpace>(space, 0, n_owned),
       KOKKOS_LAMBDA(const int i) {
-        if (frozen(i)) return;
         const int begin = offsets(i);
-        int end = begin;
-        for_each_candidate<Dim>(cells, x, radius, frozen, i, skin, [&](int j) {
+        const int end = offsets(i + 1);
+        const long row = static_cast<long>(i) * stride;
+        for (int s = begin; s < end; ++s) {
           // insertion by global id keeps the row sorted
-          int k = end++;
-          while (k > begin && gid(partners(k - 1)) > gid(j)) {
+          const int j = padded(row + (s - begin));
+          const GlobalId g = gid(j);
+          int k = s;
+          while (k > begin && gid(partners(k - 1)) > g) {
             partners(k) = partners(k - 1);
             --k;
           }
           partners(k) = j;
-        });
+        }
       });
   ++list.builds;
 }

@@ -12,10 +12,12 @@ struct NeighborList {
   Kokkos::View<int*, MemorySpace> offsets;    // n_owned + 1 row starts
   Kokkos::View<int*, MemorySpace> partners;   // local index (owned or ghost) of each slot
   Kokkos::View<double* [3], MemorySpace> shear;  // contact history u_t per slot, keyed by global ids at rebuilds
+  Kokkos::View<int*, MemorySpace> padded;     // build scratch: n_rows x row_capacity
+  int row_capacity = 16;  // slots per row in the scratch table; raised when a row overflows
   int n_rows = 0;
   int n_slots = 0;
   int builds = 0;
-  int regrowths = 0;  // times the slot storage was found too small and grown before filling
+  int regrowths = 0;  // overflows detected (a row longer than row_capacity) and retried
 };
 
 }  // namespace bagnold

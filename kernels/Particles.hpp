@@ -4,9 +4,9 @@
 #include <Kokkos_Core.hpp>
 #include <cstdint>
 
-namespace bagnold {
+#include "GlobalId.hpp"
 
-using GlobalId = std::int64_t;
+namespace bagnold {
 
 template <class MemorySpace>
 struct Particles {

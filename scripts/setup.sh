@@ -99,8 +99,10 @@ configure_and_build() {
     cmake -S "$ROOT" -B "$dir" -DCMAKE_BUILD_TYPE=Release "$@" > /dev/null
   fi
   log "building bagnold in $(basename "$dir")"
-  cmake --build "$dir" -j "$JOBS" 2>&1 | grep -vE '^\[ *[0-9]+%\]|^Consolidate|^-- ' || true
-  test "${PIPESTATUS[0]}" = 0
+  local status=0
+  cmake --build "$dir" -j "$JOBS" > "$dir/build.log" 2>&1 || status=$?
+  grep -E 'error|warning' "$dir/build.log" | head -n 40 || true
+  if [ "$status" != 0 ]; then echo "setup.sh: build failed in $dir (see $dir/build.log)" >&2; exit "$status"; fi
 }
 configure_and_build "$ROOT/build" -DKokkos_ROOT="$DEPS/openmp"
 

@@ -1,11 +1,12 @@
 #pragma once
 // A host-side particle state: what a reader produces and what output writes.
 #include <array>
+#include <cstdint>
 #include <string>
 #include <vector>
 
 #include "../kernels/Box.hpp"
-#include "../kernels/Particles.hpp"
+#include "../kernels/GlobalId.hpp"
 
 namespace bagnold {
 
