@@ -102,8 +102,10 @@ void compute_contact_forces(const ExecSpace& space, const Law& law, const Partic
           const Vec3 del = xi - load(x, j);
           const double rsq = norm2(del);
           const double radsum = ri + radius(j);
+          // Plain `if` on compile-time constants here: nvcc rejects a first capture inside
+          // `if constexpr` in an extended lambda; the dead branch is removed all the same.
           if (rsq >= radsum * radsum) {
-            if constexpr (Fx::friction) store(shear, s, Vec3{0.0, 0.0, 0.0});  // contact open
+            if (Fx::friction) store(shear, s, Vec3{0.0, 0.0, 0.0});  // contact open
             continue;
           }
           const double mj = mass(j);
@@ -113,7 +115,7 @@ void compute_contact_forces(const ExecSpace& space, const Law& law, const Partic
           contact_force<Fx>(law, del, rsq, ri, radius(j), vi - load(v, j), wi,
                             Fx::rotation ? load(omega, j) : Vec3{0.0, 0.0, 0.0}, meff, dt,
                             advance_history, u, fij, tij);
-          if constexpr (Fx::friction) store(shear, s, u);
+          if (Fx::friction) store(shear, s, u);
           fi += fij;
           ti += tij;
         }

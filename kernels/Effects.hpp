@@ -1,6 +1,6 @@
 #pragma once
 // Compile-time description of what a scene simulates. The scene picks one Effects type once
-// (src/ForceDispatch.cpp); kernels use `if constexpr` on it, so an effect that is switched off
+// (src/ForceDispatch.hpp); kernels use `if constexpr` on it, so an effect that is switched off
 // costs nothing in the inner loop.
 namespace bagnold {
 
