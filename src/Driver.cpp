@@ -56,24 +56,29 @@ int run_on(const Scene& scene, const HostParticles& initial, const RunOptions& o
   write_row(row);
   const auto start = std::chrono::steady_clock::now();
   auto last_display = start;
-  for (long k = 1; k <= steps; ++k) {
-    sim.step();
-    const bool thermo_step = k % scene.run.thermo_every == 0 || k == steps;
-    if (thermo_step) {
-      row = sim.thermo();
-      write_row(row);
+  try {
+    for (long k = 1; k <= steps; ++k) {
+      sim.step();
+      const bool thermo_step = k % scene.run.thermo_every == 0 || k == steps;
+      if (thermo_step) {
+        row = sim.thermo();
+        write_row(row);
+      }
+      if (scene.output.dump_every > 0 && k % scene.output.dump_every == 0)
+        write_lammps_dump((out / ("dump." + std::to_string(k) + ".txt")).string(), k, sim.to_host());
+      const auto now = std::chrono::steady_clock::now();
+      if (live && (std::chrono::duration<double>(now - last_display).count() > 0.25 || k == steps)) {
+        last_display = now;
+        const double elapsed = std::chrono::duration<double>(now - start).count();
+        const double rate = k / elapsed;
+        std::fprintf(stderr, "\r  step %ld/%ld  t = %.4g  %.0f steps/s  ETA %s  KE = %.6g   ", k, steps, sim.time(), rate,
+                     format_duration((steps - k) / rate).c_str(), row.ke_trans);
+        std::fflush(stderr);
+      }
     }
-    if (scene.output.dump_every > 0 && k % scene.output.dump_every == 0)
-      write_lammps_dump((out / ("dump." + std::to_string(k) + ".txt")).string(), k, sim.to_host());
-    const auto now = std::chrono::steady_clock::now();
-    if (live && (std::chrono::duration<double>(now - last_display).count() > 0.25 || k == steps)) {
-      last_display = now;
-      const double elapsed = std::chrono::duration<double>(now - start).count();
-      const double rate = k / elapsed;
-      std::fprintf(stderr, "\r  step %ld/%ld  t = %.4g  %.0f steps/s  ETA %s  KE = %.6g   ", k, steps, sim.time(), rate,
-                   format_duration((steps - k) / rate).c_str(), row.ke_trans);
-      std::fflush(stderr);
-    }
+  } catch (const NumericalError&) {
+    thermo.commit();  // keep the rows up to the failure: they show how it went wrong
+    throw;
   }
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   if (live) std::fprintf(stderr, "\n");

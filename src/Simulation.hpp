@@ -44,6 +44,9 @@ class Simulation {
   // Validates what needs the particles (time step against the collision time, damping,
   // box size, initial overlaps) and throws SceneError before anything is written.
   Simulation(const Scene& scene, const HostParticles& initial, ExecSpace space = ExecSpace());
+  // The selected kernels point at this object's state: it stays where it was built.
+  Simulation(const Simulation&) = delete;
+  Simulation& operator=(const Simulation&) = delete;
 
   void step();
   void run(long steps) { for (long n = 0; n < steps; ++n) step(); }

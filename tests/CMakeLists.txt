@@ -8,7 +8,8 @@ add_executable(bagnold_tests
   test_history.cpp
   test_conservation.cpp
   test_scene_errors.cpp
-  test_lammps_benchmark.cpp)
+  test_lammps_benchmark.cpp
+  test_numerics.cpp)
 target_link_libraries(bagnold_tests PRIVATE bagnold_core GTest::GTest)
 target_compile_definitions(bagnold_tests PRIVATE
   BAGNOLD_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
