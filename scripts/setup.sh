@@ -101,7 +101,7 @@ configure_and_build() {
   log "building bagnold in $(basename "$dir")"
   local status=0
   cmake --build "$dir" -j "$JOBS" > "$dir/build.log" 2>&1 || status=$?
-  grep -E 'error|warning' "$dir/build.log" | head -n 40 || true
+  grep -E 'error:|warning:' "$dir/build.log" | head -n 40 || true
   if [ "$status" != 0 ]; then echo "setup.sh: build failed in $dir (see $dir/build.log)" >&2; exit "$status"; fi
 }
 configure_and_build "$ROOT/build" -DKokkos_ROOT="$DEPS/openmp"

@@ -1,6 +1,6 @@
 #include "LammpsCompare.hpp"
 
-#include <zlib.h>
+#include "TextLines.hpp"
 
 #include <cmath>
 #include <fstream>
@@ -13,30 +13,11 @@ namespace bagnold {
 namespace {
 
 std::vector<std::string> read_lines(const std::string& path) {
-  gzFile f = gzopen(path.c_str(), "rb");
-  if (!f) throw std::runtime_error(path + ": cannot open");
+  TextLines in(path);
   std::vector<std::string> lines;
   std::string line;
-  char buf[8192];
-  while (gzgets(f, buf, sizeof buf)) {
-    line += buf;
-    if (line.back() == '\n') {
-      line.pop_back();
-      lines.push_back(line);
-      line.clear();
-    }
-  }
-  if (!line.empty()) lines.push_back(line);
-  gzclose(f);
+  while (in.next(line)) lines.push_back(line);
   return lines;
-}
-
-std::vector<std::string> words(const std::string& s) {
-  std::istringstream in(s);
-  std::vector<std::string> w;
-  std::string t;
-  while (in >> t) w.push_back(t);
-  return w;
 }
 
 }  // namespace
@@ -46,7 +27,7 @@ std::map<long, std::array<double, 2>> read_lammps_log_energies(const std::string
   int c_step = -1, c_ke = -1, c_rot = -1;
   size_t n_cols = 0;
   for (const std::string& line : read_lines(path)) {
-    const auto w = words(line);
+    const auto w = split_words(line);
     if (!w.empty() && w[0] == "Step") {
       c_step = c_ke = c_rot = -1;
       for (size_t i = 0; i < w.size(); ++i) {
@@ -105,9 +86,9 @@ DumpFrame read_lammps_dump(const std::string& path) {
   expect("ITEM: NUMBER OF ATOMS");
   const long n = std::stol(lines[i++]);
   expect("ITEM: BOX BOUNDS");
-  const auto flags = words(lines[i - 1]);
+  const auto flags = split_words(lines[i - 1]);
   for (int d = 0; d < 3; ++d) {
-    const auto w = words(lines[i++]);
+    const auto w = split_words(lines[i++]);
     frame.box.lo[d] = std::stod(w.at(0));
     frame.box.hi[d] = std::stod(w.at(1));
     frame.box.periodic[d] = flags.size() > static_cast<size_t>(3 + d) && flags[3 + d] == "pp";
@@ -115,7 +96,7 @@ DumpFrame read_lammps_dump(const std::string& path) {
   expect("ITEM: ATOMS id type x y z vx vy vz omegax omegay omegaz");
   for (long k = 0; k < n; ++k, ++i) {
     if (i >= lines.size()) throw std::runtime_error(path + ": fewer atoms than announced");
-    const auto w = words(lines[i]);
+    const auto w = split_words(lines[i]);
     if (w.size() != 11) throw std::runtime_error(path + ":" + std::to_string(i + 1) + ": expected 11 columns");
     std::array<double, 9> a{};
     for (int c = 0; c < 9; ++c) a[c] = std::stod(w[2 + c]);

@@ -1,5 +1,3 @@
-#include <zlib.h>
-
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -11,39 +9,25 @@
 #include "AtomicFile.hpp"
 #include "InitialState.hpp"
 #include "Scene.hpp"
+#include "TextLines.hpp"
 
 namespace bagnold {
 
 namespace {
 
-// Line reader over a plain or gzip file (zlib reads both).
-class LineReader {
+// Data-file lines, with errors that name the file and the line.
+class LineReader : public TextLines {
  public:
-  explicit LineReader(const std::string& path) : path_(path), file_(gzopen(path.c_str(), "rb")) {
-    if (!file_) throw SceneError(path + ": cannot open LAMMPS data file");
-  }
-  ~LineReader() { if (file_) gzclose(file_); }
-  bool next(std::string& line) {
-    line.clear();
-    char buf[4096];
-    while (gzgets(file_, buf, sizeof buf)) {
-      line += buf;
-      if (!line.empty() && line.back() == '\n') break;
-    }
-    if (line.empty()) return false;
-    ++number_;
-    while (!line.empty() && (line.back() == '\n' || line.back() == '\r')) line.pop_back();
-    return true;
-  }
-  long number() const { return number_; }
+  explicit LineReader(const std::string& path) : TextLines(open_checked(path)) {}
   [[noreturn]] void fail(const std::string& what) const {
-    throw SceneError(path_ + ":" + std::to_string(number_) + ": " + what);
+    throw SceneError(path() + ":" + std::to_string(number()) + ": " + what);
   }
 
  private:
-  std::string path_;
-  gzFile file_;
-  long number_ = 0;
+  static const std::string& open_checked(const std::string& path) {
+    if (!std::filesystem::is_regular_file(path)) throw SceneError(path + ": cannot open LAMMPS data file");
+    return path;
+  }
 };
 
 std::string strip_comment(const std::string& s) {
@@ -53,14 +37,6 @@ std::string strip_comment(const std::string& s) {
   if (b == std::string::npos) return "";
   const auto e = t.find_last_not_of(" \t");
   return t.substr(b, e - b + 1);
-}
-
-std::vector<std::string> split(const std::string& s) {
-  std::istringstream in(s);
-  std::vector<std::string> out;
-  std::string w;
-  while (in >> w) out.push_back(w);
-  return out;
 }
 
 double to_double(const LineReader& in, const std::string& w) {
@@ -90,7 +66,7 @@ HostParticles read_lammps_data(const std::string& path) {
   while (in.next(line)) {
     const std::string t = strip_comment(line);
     if (t.empty()) continue;
-    const auto w = split(t);
+    const auto w = split_words(t);
     if (w.size() == 2 && w[1] == "atoms") { n_atoms = to_long(in, w[0]); continue; }
     if (w.size() == 3 && w[1] == "atom" && w[2] == "types") continue;
     if (w.size() == 4 && (w[2] == "xlo" || w[2] == "ylo" || w[2] == "zlo")) {
@@ -124,7 +100,7 @@ HostParticles read_lammps_data(const std::string& path) {
     while (in.next(line)) {
       const std::string t = strip_comment(line);
       if (t.empty()) continue;
-      const auto w = split(t);
+      const auto w = split_words(t);
       if (w.size() == 1 && (w[0] == "Velocities" || w[0] == "Atoms")) { section = w[0]; break; }
       if (w.size() == 1) in.fail("unsupported section '" + w[0] + "'");
       if (current == "Atoms") {

@@ -7,6 +7,7 @@
 #include <array>
 #include <cmath>
 #include <string>
+#include <utility>
 
 #include "InitialState.hpp"
 #include "Scene.hpp"
@@ -68,18 +69,42 @@ inline void add_sphere(HostParticles& p, GlobalId id, std::array<double, 3> x, s
   p.v.back() = v;
 }
 
+template <class View>
+using HostCopy = decltype(Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), std::declval<View>()));
+
+// Host copies of a simulation's list, history and the per-particle data tests look at.
+template <class ExecSpace>
+struct HostList {
+  using M = typename ExecSpace::memory_space;
+  explicit HostList(Simulation<ExecSpace>& sim)
+      : n_owned(sim.state().particles.n_owned),
+        gid(Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), sim.state().particles.gid)),
+        x(Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), sim.state().particles.x)),
+        radius(Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), sim.state().particles.radius)),
+        offsets(Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), sim.state().list.offsets)),
+        partners(Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), sim.state().list.partners)),
+        shear(Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), sim.state().list.shear)) {}
+  double distance2(int i, int j) const {
+    double r2 = 0;
+    for (int d = 0; d < 3; ++d) r2 += (x(i, d) - x(j, d)) * (x(i, d) - x(j, d));
+    return r2;
+  }
+  int n_owned;
+  HostCopy<Kokkos::View<GlobalId*, M>> gid;
+  HostCopy<typename Particles<M>::Vec3View> x;
+  HostCopy<Kokkos::View<double*, M>> radius;
+  HostCopy<Kokkos::View<int*, M>> offsets, partners;
+  HostCopy<Kokkos::View<double* [3], M>> shear;
+};
+
 // u_t stored in the row of particle a for partner b (zero vector when no slot exists).
 template <class ExecSpace>
 std::array<double, 3> contact_history(Simulation<ExecSpace>& sim, GlobalId a, GlobalId b) {
-  auto& s = sim.state();
-  auto gid = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), s.particles.gid);
-  auto offsets = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), s.list.offsets);
-  auto partners = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), s.list.partners);
-  auto shear = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), s.list.shear);
-  for (int i = 0; i < s.particles.n_owned; ++i) {
-    if (gid(i) != a) continue;
-    for (int k = offsets(i); k < offsets(i + 1); ++k)
-      if (gid(partners(k)) == b) return {shear(k, 0), shear(k, 1), shear(k, 2)};
+  const HostList<ExecSpace> h(sim);
+  for (int i = 0; i < h.n_owned; ++i) {
+    if (h.gid(i) != a) continue;
+    for (int k = h.offsets(i); k < h.offsets(i + 1); ++k)
+      if (h.gid(h.partners(k)) == b) return {h.shear(k, 0), h.shear(k, 1), h.shear(k, 2)};
   }
   return {0, 0, 0};
 }

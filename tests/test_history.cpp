@@ -22,49 +22,35 @@ using PairHistory = std::map<std::pair<GlobalId, GlobalId>, std::array<double, 3
 
 template <class ExecSpace>
 PairHistory read_all(Simulation<ExecSpace>& sim) {
-  auto& s = sim.state();
-  auto gid = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), s.particles.gid);
-  auto offsets = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), s.list.offsets);
-  auto partners = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), s.list.partners);
-  auto shear = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), s.list.shear);
-  auto x = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), s.particles.x);
-  auto radius = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), s.particles.radius);
-  PairHistory h;
-  for (int i = 0; i < s.particles.n_owned; ++i)
-    for (int k = offsets(i); k < offsets(i + 1); ++k) {
-      const int j = partners(k);
-      double r2 = 0;
-      for (int d = 0; d < 3; ++d) r2 += (x(i, d) - x(j, d)) * (x(i, d) - x(j, d));
-      if (r2 < (radius(i) + radius(j)) * (radius(i) + radius(j))) h[{gid(i), gid(j)}] = {shear(k, 0), shear(k, 1), shear(k, 2)};
+  const HostList<ExecSpace> h(sim);
+  PairHistory out;
+  for (int i = 0; i < h.n_owned; ++i)
+    for (int k = h.offsets(i); k < h.offsets(i + 1); ++k) {
+      const int j = h.partners(k);
+      const double radsum = h.radius(i) + h.radius(j);
+      if (h.distance2(i, j) < radsum * radsum) out[{h.gid(i), h.gid(j)}] = {h.shear(k, 0), h.shear(k, 1), h.shear(k, 2)};
     }
-  return h;
+  return out;
 }
 
 // Give every pair overlapping by more than 1e-3 d a distinct u_t (|u_t| ~ 1e-3 d, so the Coulomb
 // cap |F_t| <= mu |F_n| with mu = 100 never binds) in its tangent plane, opposite in the two rows.
 template <class ExecSpace>
 void seed_history(Simulation<ExecSpace>& sim) {
-  auto& s = sim.state();
-  auto gid = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), s.particles.gid);
-  auto offsets = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), s.list.offsets);
-  auto partners = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), s.list.partners);
-  auto x = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), s.particles.x);
-  auto shear = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), s.list.shear);
-  for (int i = 0; i < s.particles.n_owned; ++i)
-    for (int k = offsets(i); k < offsets(i + 1); ++k) {
-      const int j = partners(k);
-      const GlobalId a = std::min(gid(i), gid(j)), b = std::max(gid(i), gid(j));
-      const double sign = gid(i) == a ? 1.0 : -1.0;
-      double n[3], r = 0;
-      for (int d = 0; d < 3; ++d) n[d] = x(i, d) - x(j, d), r += n[d] * n[d];
-      r = std::sqrt(r);
+  HostList<ExecSpace> h(sim);
+  for (int i = 0; i < h.n_owned; ++i)
+    for (int k = h.offsets(i); k < h.offsets(i + 1); ++k) {
+      const int j = h.partners(k);
+      const GlobalId a = std::min(h.gid(i), h.gid(j)), b = std::max(h.gid(i), h.gid(j));
+      const double sign = h.gid(i) == a ? 1.0 : -1.0;
+      const double r = std::sqrt(h.distance2(i, j));
       if (r > 1.0 - 1e-3) continue;
       const double raw[3] = {1e-3 * a, 2e-3 * b, 1e-3 * (a + b)};
-      double dot = 0;
-      for (int d = 0; d < 3; ++d) n[d] /= r, dot += raw[d] * n[d];
-      for (int d = 0; d < 3; ++d) shear(k, d) = sign * 1e-3 * (raw[d] - dot * n[d]);
+      double n[3], dot = 0;
+      for (int d = 0; d < 3; ++d) n[d] = (h.x(i, d) - h.x(j, d)) / r, dot += raw[d] * n[d];
+      for (int d = 0; d < 3; ++d) h.shear(k, d) = sign * 1e-3 * (raw[d] - dot * n[d]);
     }
-  Kokkos::deep_copy(s.list.shear, shear);
+  Kokkos::deep_copy(sim.state().list.shear, h.shear);
 }
 
 }  // namespace

@@ -48,17 +48,14 @@ std::set<std::pair<GlobalId, GlobalId>> brute_force_pairs(const HostParticles& p
 
 template <class ExecSpace>
 std::set<std::pair<GlobalId, GlobalId>> list_pairs(Simulation<ExecSpace>& sim, bool* sorted) {
-  auto& s = sim.state();
-  auto gid = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), s.particles.gid);
-  auto offsets = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), s.list.offsets);
-  auto partners = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), s.list.partners);
+  const HostList<ExecSpace> h(sim);
   std::set<std::pair<GlobalId, GlobalId>> pairs;
   *sorted = true;
-  for (int i = 0; i < s.particles.n_owned; ++i)
-    for (int k = offsets(i); k < offsets(i + 1); ++k) {
-      const bool inserted = pairs.insert({gid(i), gid(partners(k))}).second;
+  for (int i = 0; i < h.n_owned; ++i)
+    for (int k = h.offsets(i); k < h.offsets(i + 1); ++k) {
+      const bool inserted = pairs.insert({h.gid(i), h.gid(h.partners(k))}).second;
       EXPECT_TRUE(inserted) << "pair listed twice in one row";
-      if (k > offsets(i) && gid(partners(k - 1)) >= gid(partners(k))) *sorted = false;
+      if (k > h.offsets(i) && h.gid(h.partners(k - 1)) >= h.gid(h.partners(k))) *sorted = false;
     }
   return pairs;
 }
