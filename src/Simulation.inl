@@ -107,6 +107,7 @@ Simulation<ExecSpace>::Simulation(const Scene& scene, const HostParticles& initi
 
   // ---- first neighbor list and forces; LAMMPS-like set-up: the history is not advanced
   wrap_into_box(s.space, p, s.box);
+  sort_owned_by_cell(s.space, p, s.box, s.ghost_cut, s.sort_scratch);
   build_periodic_ghosts(s.space, p, s.box, s.ghost_cut, s.ghosts);
   update_ghosts();
   kernels_.bin_and_build_list();
@@ -136,12 +137,14 @@ bool Simulation<ExecSpace>::displacement_exceeds_half_skin() const {
   return max_displacement_squared(state_.space, state_.particles) > half * half;
 }
 
-// History keys are read before the ghosts are renumbered; then owners wrap and ghosts are remade.
+// History keys are read before anything is renumbered; then owners wrap, are reordered by cell
+// (memory locality for the contact loop) and the ghosts are remade.
 template <class ExecSpace>
 void Simulation<ExecSpace>::rebuild_ghosts() {
   SimulationState<ExecSpace>& s = state_;
   save_history(s.space, s.particles, s.list, s.max_gid, s.history);
   wrap_into_box(s.space, s.particles, s.box);
+  sort_owned_by_cell(s.space, s.particles, s.box, s.ghost_cut, s.sort_scratch);
   build_periodic_ghosts(s.space, s.particles, s.box, s.ghost_cut, s.ghosts);
   update_ghosts();
 }

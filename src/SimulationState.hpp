@@ -6,6 +6,7 @@
 #include "../kernels/ContactHistory.hpp"
 #include "../kernels/NeighborBuild.hpp"
 #include "../kernels/PeriodicGhosts.hpp"
+#include "../kernels/SpatialSort.hpp"
 #include "../kernels/Vec3.hpp"
 #include "Scene.hpp"
 
@@ -20,6 +21,7 @@ struct SimulationState {
   CellBins<memory_space> bins;
   GhostPlan<memory_space> ghosts;
   HistorySnapshot<memory_space> history;
+  SortScratch<memory_space> sort_scratch;
   Box box;
   Vec3 gravity{0, 0, 0};
   double dt = 0;

@@ -1,0 +1,133 @@
+#pragma once
+// Reorder owned particles by cell at neighbor rebuilds, so that grains close in space are close
+// in memory and the contact loop's partner reads hit cache. Contact history is keyed by global
+// ids (ContactHistory.hpp), so a reordering needs nothing from it. The order within a cell is by
+// index, so the result does not depend on the thread count.
+#include "Box.hpp"
+#include "Particles.hpp"
+#include "Vec3.hpp"
+
+namespace bagnold {
+
+template <class MemorySpace>
+struct SortScratch {
+  Kokkos::View<int*, MemorySpace> key, count, start, order;
+  Kokkos::View<double* [3], MemorySpace> vec3;
+  Kokkos::View<double*, MemorySpace> real;
+  Kokkos::View<int*, MemorySpace> integer;
+  Kokkos::View<int* [3], MemorySpace> integer3;
+  Kokkos::View<GlobalId*, MemorySpace> id;
+  Kokkos::View<std::uint8_t*, MemorySpace> flag;
+};
+
+namespace detail {
+
+template <class View>
+KOKKOS_INLINE_FUNCTION void copy_entry(const View& dst, int k, const View& src, int j) {
+  if constexpr (View::rank == 1) {
+    dst(k) = src(j);
+  } else {
+    for (int d = 0; d < static_cast<int>(src.extent(1)); ++d) dst(k, d) = src(j, d);
+  }
+}
+
+// a(k) <- a(order(k)) for k < n, through `scratch` (grown as needed).
+template <class ExecSpace, class View, class Order>
+void gather_in_order(const ExecSpace& space, const View& a, const Order& order, int n, View& scratch) {
+  if (static_cast<int>(scratch.extent(0)) < n) scratch = View(Kokkos::view_alloc(Kokkos::WithoutInitializing, "SpatialSort::scratch"), n);
+  const View tmp = scratch;
+  Kokkos::parallel_for(
+      "SpatialSort::gather", Kokkos::RangePolicy<ExecSpace>(space, 0, n),
+      KOKKOS_LAMBDA(const int k) { copy_entry(tmp, k, a, order(k)); });
+  Kokkos::parallel_for(
+      "SpatialSort::copy_back", Kokkos::RangePolicy<ExecSpace>(space, 0, n),
+      KOKKOS_LAMBDA(const int k) { copy_entry(a, k, tmp, k); });
+}
+
+}  // namespace detail
+
+template <class ExecSpace, class MemorySpace>
+void sort_owned_by_cell(const ExecSpace& space, Particles<MemorySpace>& p, const Box& box, double width,
+                        SortScratch<MemorySpace>& s) {
+  const int n = p.n_owned;
+  if (n == 0) return;
+  const auto x = p.x;
+  double zlo = 0, zhi = 0;
+  Kokkos::parallel_reduce(
+      "SpatialSort::z_range", Kokkos::RangePolicy<ExecSpace>(space, 0, n),
+      KOKKOS_LAMBDA(const int i, double& lo, double& hi) {
+        lo = x(i, 2) < lo ? x(i, 2) : lo;
+        hi = x(i, 2) > hi ? x(i, 2) : hi;
+      },
+      Kokkos::Min<double>(zlo), Kokkos::Max<double>(zhi));
+  const double lo[3] = {box.lo[0], box.lo[1], zlo};
+  const double range[3] = {box.length(0), box.length(1), zhi - zlo};
+  int nc[3];
+  long total = 1;
+  for (int d = 0; d < 3; ++d) {
+    nc[d] = range[d] > width ? static_cast<int>(range[d] / width) : 1;
+    if (d == 2 && total * nc[d] > 4L * n + 64) nc[d] = static_cast<int>((4L * n + 64) / total) > 0 ? static_cast<int>((4L * n + 64) / total) : 1;
+    total *= nc[d];
+  }
+  const int n_cells = static_cast<int>(total);
+  auto grow = [](auto& v, int size, const char* label) {
+    if (static_cast<int>(v.extent(0)) < size) v = std::decay_t<decltype(v)>(std::string(label), size);
+  };
+  grow(s.key, n, "SpatialSort::key");
+  grow(s.order, n, "SpatialSort::order");
+  grow(s.count, n_cells + 1, "SpatialSort::count");
+  grow(s.start, n_cells + 1, "SpatialSort::start");
+  Kokkos::deep_copy(space, s.count, 0);
+  const auto key = s.key, count = s.count, start = s.start, order = s.order;
+  const double l0 = lo[0], l1 = lo[1], l2 = lo[2];
+  const double i0 = nc[0] / range[0], i1 = nc[1] / range[1], i2 = range[2] > 0 ? nc[2] / range[2] : 0.0;
+  const int n0 = nc[0], n1 = nc[1], n2 = nc[2];
+  Kokkos::parallel_for(
+      "SpatialSort::keys", Kokkos::RangePolicy<ExecSpace>(space, 0, n), KOKKOS_LAMBDA(const int i) {
+        int c[3] = {static_cast<int>((x(i, 0) - l0) * i0), static_cast<int>((x(i, 1) - l1) * i1),
+                    static_cast<int>((x(i, 2) - l2) * i2)};
+        const int m[3] = {n0, n1, n2};
+        for (int d = 0; d < 3; ++d) c[d] = c[d] < 0 ? 0 : (c[d] >= m[d] ? m[d] - 1 : c[d]);
+        key(i) = (c[2] * n1 + c[1]) * n0 + c[0];
+        Kokkos::atomic_increment(&count(key(i)));
+      });
+  Kokkos::parallel_scan(
+      "SpatialSort::starts", Kokkos::RangePolicy<ExecSpace>(space, 0, n_cells + 1),
+      KOKKOS_LAMBDA(const int c, int& offset, const bool final) {
+        const int k = c < n_cells ? count(c) : 0;
+        if (final) {
+          start(c) = offset;
+          if (c < n_cells) count(c) = 0;
+        }
+        offset += k;
+      });
+  Kokkos::parallel_for(
+      "SpatialSort::fill", Kokkos::RangePolicy<ExecSpace>(space, 0, n), KOKKOS_LAMBDA(const int i) {
+        order(start(key(i)) + Kokkos::atomic_fetch_add(&count(key(i)), 1)) = i;
+      });
+  Kokkos::parallel_for(
+      "SpatialSort::order_cells", Kokkos::RangePolicy<ExecSpace>(space, 0, n_cells), KOKKOS_LAMBDA(const int c) {
+        for (int a = start(c) + 1; a < start(c + 1); ++a) {  // by index: thread-count independent
+          const int v = order(a);
+          int b = a;
+          while (b > start(c) && order(b - 1) > v) {
+            order(b) = order(b - 1);
+            --b;
+          }
+          order(b) = v;
+        }
+      });
+  detail::gather_in_order(space, p.x, order, n, s.vec3);
+  detail::gather_in_order(space, p.v, order, n, s.vec3);
+  detail::gather_in_order(space, p.omega, order, n, s.vec3);
+  detail::gather_in_order(space, p.force, order, n, s.vec3);
+  detail::gather_in_order(space, p.torque, order, n, s.vec3);
+  detail::gather_in_order(space, p.radius, order, n, s.real);
+  detail::gather_in_order(space, p.mass, order, n, s.real);
+  detail::gather_in_order(space, p.type, order, n, s.integer);
+  detail::gather_in_order(space, p.gid, order, n, s.id);
+  detail::gather_in_order(space, p.frozen, order, n, s.flag);
+  detail::gather_in_order(space, p.image, order, n, s.integer3);
+}
+
+}  // namespace bagnold
