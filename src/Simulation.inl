@@ -217,10 +217,10 @@ void Simulation<ExecSpace>::check_initial_overlaps(const Scene& scene, const Hos
   auto radius = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), s.particles.radius);
   auto offsets = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), s.list.offsets);
   auto partners = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), s.list.partners);
-  auto source = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), s.ghosts.source);
+  auto gid = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), s.particles.gid);
   const int n_owned = s.particles.n_owned;
   double worst = 0;
-  int wi = -1, wj = -1;
+  GlobalId worst_a = 0, worst_b = 0;  // by global id: the owned order is not the file's order
   for (int i = 0; i < n_owned; ++i)
     for (int k = offsets(i); k < offsets(i + 1); ++k) {
       const int j = partners(k);
@@ -228,16 +228,18 @@ void Simulation<ExecSpace>::check_initial_overlaps(const Scene& scene, const Hos
       for (int d = 0; d < 3; ++d) r2 += (x(i, d) - x(j, d)) * (x(i, d) - x(j, d));
       const double overlap = radius(i) + radius(j) - std::sqrt(r2);
       const double fraction = overlap / (2.0 * std::min(radius(i), radius(j)));
-      if (fraction > worst) worst = fraction, wi = i, wj = j < n_owned ? j : source(j - n_owned);
+      if (fraction > worst) worst = fraction, worst_a = std::min(gid(i), gid(j)), worst_b = std::max(gid(i), gid(j));
     }
   if (worst > scene.particles.max_initial_overlap) {
     std::ostringstream why;
-    auto where = [&](int k, bool first) {
-      if (initial.source_line[k] == 0) return std::string();
-      return first ? " (" + scene.particles.lammps_data + ":" + std::to_string(initial.source_line[k]) + ")"
-                   : " (line " + std::to_string(initial.source_line[k]) + ")";
+    auto where = [&](GlobalId id, bool first) {
+      for (size_t k = 0; k < initial.size(); ++k)
+        if (initial.gid[k] == id && initial.source_line[k] > 0)
+          return first ? " (" + scene.particles.lammps_data + ":" + std::to_string(initial.source_line[k]) + ")"
+                       : " (line " + std::to_string(initial.source_line[k]) + ")";
+      return std::string();
     };
-    why << "particles " << initial.gid[wi] << where(wi, true) << " and " << initial.gid[wj] << where(wj, false)
+    why << "particles " << worst_a << where(worst_a, true) << " and " << worst_b << where(worst_b, false)
         << " overlap by " << worst
         << " of the smaller diameter, more than max_initial_overlap = " << scene.particles.max_initial_overlap;
     scene.fail("particles.max_initial_overlap", why.str());

@@ -99,10 +99,12 @@ TEST_F(SceneErrors, BadDataLine) {
   expect_error(scene("", "", "bad.data"), {"bad.data:10:", "7 or 10 columns"});
 }
 TEST_F(SceneErrors, OverlappingParticles) {
-  write("overlap.data", data_file({{1, 1, 1.0, 5.0, 5.0, 1.0}, {2, 1, 1.0, 5.5, 5.0, 1.0}}));
+  // far-apart grains first, so that reordering by cell moves the culprits (lines 12 and 13)
+  write("overlap.data", data_file({{1, 1, 1.0, 8.0, 8.0, 1.0}, {2, 1, 1.0, 1.0, 1.0, 1.0}, {3, 1, 1.0, 1.5, 1.0, 1.0},
+                                   {4, 1, 1.0, 5.0, 5.0, 1.0}}));
   std::string s = scene("", "", "overlap.data");
   s.replace(s.find("frozen_types = [2]"), 18, "frozen_types = []");
-  expect_error(s, {"key 'particles.max_initial_overlap'", "overlap.data:11", "line 12", "overlap by 0.5"});
+  expect_error(s, {"key 'particles.max_initial_overlap'", "particles 2 (", "overlap.data:12)", "and 3 (line 13)", "overlap by 0.5"});
 }
 
 }  // namespace
