@@ -116,4 +116,4 @@ if ((WANT_CUDA)); then
   configure_and_build "$ROOT/build-cuda" -DKokkos_ROOT="$DEPS/cuda" -DCMAKE_CXX_EXTENSIONS=OFF \
       -DCMAKE_CXX_COMPILER="$DEPS/cuda/bin/nvcc_wrapper" -DBAGNOLD_ENABLE_TESTS=ON
 fi
-log "ready: $ROOT/build/bagnold"
+log "ready: $ROOT/build/bagnold$( ((WANT_CUDA)) && echo " and $ROOT/build-cuda/bagnold")"
