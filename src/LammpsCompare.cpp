@@ -81,26 +81,29 @@ DumpFrame read_lammps_dump(const std::string& path) {
       throw std::runtime_error(path + ":" + std::to_string(i + 1) + ": expected '" + prefix + "'");
     ++i;
   };
-  expect("ITEM: TIMESTEP");
-  frame.step = std::stol(lines[i++]);
-  expect("ITEM: NUMBER OF ATOMS");
-  const long n = std::stol(lines[i++]);
-  expect("ITEM: BOX BOUNDS");
-  const auto flags = split_words(lines[i - 1]);
-  for (int d = 0; d < 3; ++d) {
-    const auto w = split_words(lines[i++]);
-    frame.box.lo[d] = std::stod(w.at(0));
-    frame.box.hi[d] = std::stod(w.at(1));
-    frame.box.periodic[d] = flags.size() > static_cast<size_t>(3 + d) && flags[3 + d] == "pp";
-  }
-  expect("ITEM: ATOMS id type x y z vx vy vz omegax omegay omegaz");
-  for (long k = 0; k < n; ++k, ++i) {
-    if (i >= lines.size()) throw std::runtime_error(path + ": fewer atoms than announced");
-    const auto w = split_words(lines[i]);
-    if (w.size() != 11) throw std::runtime_error(path + ":" + std::to_string(i + 1) + ": expected 11 columns");
-    std::array<double, 9> a{};
-    for (int c = 0; c < 9; ++c) a[c] = std::stod(w[2 + c]);
-    frame.atoms[std::stol(w[0])] = a;
+  while (i < lines.size()) {  // every frame in turn: the last one is returned
+    frame = DumpFrame{};
+    expect("ITEM: TIMESTEP");
+    frame.step = std::stol(lines.at(i++));
+    expect("ITEM: NUMBER OF ATOMS");
+    const long n = std::stol(lines.at(i++));
+    expect("ITEM: BOX BOUNDS");
+    const auto flags = split_words(lines[i - 1]);
+    for (int d = 0; d < 3; ++d) {
+      const auto w = split_words(lines.at(i++));
+      frame.box.lo[d] = std::stod(w.at(0));
+      frame.box.hi[d] = std::stod(w.at(1));
+      frame.box.periodic[d] = flags.size() > static_cast<size_t>(3 + d) && flags[3 + d] == "pp";
+    }
+    expect("ITEM: ATOMS id type x y z vx vy vz omegax omegay omegaz");
+    for (long k = 0; k < n; ++k, ++i) {
+      if (i >= lines.size()) throw std::runtime_error(path + ": fewer atoms than announced");
+      const auto w = split_words(lines[i]);
+      if (w.size() != 11) throw std::runtime_error(path + ":" + std::to_string(i + 1) + ": expected 11 columns");
+      std::array<double, 9> a{};
+      for (int c = 0; c < 9; ++c) a[c] = std::stod(w[2 + c]);
+      frame.atoms[std::stol(w[0])] = a;
+    }
   }
   return frame;
 }
