@@ -3,6 +3,7 @@
 // search with overflow detection and retry: a row is never truncated. Rows are sorted
 // by partner global id, which makes the history carry-over a merge and the force sums independent
 // of the thread count. The dimension is a compile-time parameter (2D bins only in x and z).
+#include "GroupByKey.hpp"
 #include "NeighborList.hpp"
 #include "Particles.hpp"
 #include "Vec3.hpp"
@@ -86,24 +87,14 @@ void bin_particles(const ExecSpace& space, const Particles<MemorySpace>& p, doub
     total *= n;
   }
   const int n_cells = bins.n_cells();
-  if (static_cast<int>(bins.count.extent(0)) < n_cells + 1) {
-    bins.count = Kokkos::View<int*, MemorySpace>("CellBins::count", n_cells + 1);
-    bins.start = Kokkos::View<int*, MemorySpace>("CellBins::start", n_cells + 1);
-  } else {
-    Kokkos::deep_copy(space, bins.count, 0);
-  }
   if (static_cast<int>(bins.cell_of.extent(0)) < n_local) {
     const int cap = n_local + n_local / 8;
     bins.cell_of = Kokkos::View<int*, MemorySpace>("CellBins::cell_of", cap);
-    bins.particles = Kokkos::View<int*, MemorySpace>("CellBins::particles", cap);
     bins.binned_xr = Kokkos::View<double* [4], MemorySpace>("CellBins::binned_xr", cap);
     bins.binned_frozen = Kokkos::View<std::uint8_t*, MemorySpace>("CellBins::binned_frozen", cap);
   }
   const auto x = p.x;
   const auto cell_of = bins.cell_of;
-  const auto count = bins.count;
-  const auto start = bins.start;
-  const auto particles = bins.particles;
   const double lo0 = bins.lo[0], lo1 = bins.lo[1], lo2 = bins.lo[2];
   const double iw0 = bins.inv_width[0], iw1 = bins.inv_width[1], iw2 = bins.inv_width[2];
   const int n0 = bins.n[0], n1 = bins.n[1], n2 = bins.n[2];
@@ -113,26 +104,10 @@ void bin_particles(const ExecSpace& space, const Particles<MemorySpace>& p, doub
         const int cx = detail::cell_coordinate<Dim>(x(i, 0), lo0, iw0, n0);
         const int cy = Dim == 3 ? detail::cell_coordinate<Dim>(x(i, 1), lo1, iw1, n1) : 0;
         const int cz = detail::cell_coordinate<Dim>(x(i, 2), lo2, iw2, n2);
-        const int c = (cz * n1 + cy) * n0 + cx;
-        cell_of(i) = c;
-        Kokkos::atomic_increment(&count(c));
+        cell_of(i) = (cz * n1 + cy) * n0 + cx;
       });
-  Kokkos::parallel_scan(
-      "NeighborBuild::cell_starts", Kokkos::RangePolicy<ExecSpace>(space, 0, n_cells + 1),
-      KOKKOS_LAMBDA(const int c, int& offset, const bool final) {
-        const int cnt = c < n_cells ? count(c) : 0;
-        if (final) {
-          start(c) = offset;
-          if (c < n_cells) count(c) = 0;  // reused as the fill cursor below
-        }
-        offset += cnt;
-      });
-  Kokkos::parallel_for(
-      "NeighborBuild::fill_cells", Kokkos::RangePolicy<ExecSpace>(space, 0, n_local),
-      KOKKOS_LAMBDA(const int i) {
-        const int c = cell_of(i);
-        particles(start(c) + Kokkos::atomic_fetch_add(&count(c), 1)) = i;
-      });
+  group_by_key(space, bins.cell_of, n_local, n_cells, bins.count, bins.start, bins.particles);
+  const auto particles = bins.particles;
   const auto radius = p.radius;
   const auto frozen = p.frozen;
   const auto xr = bins.binned_xr;

@@ -4,6 +4,7 @@
 // ids (ContactHistory.hpp), so a reordering needs nothing from it. The order within a cell is by
 // index, so the result does not depend on the thread count.
 #include "Box.hpp"
+#include "GroupByKey.hpp"
 #include "Particles.hpp"
 #include "Vec3.hpp"
 
@@ -70,15 +71,8 @@ void sort_owned_by_cell(const ExecSpace& space, Particles<MemorySpace>& p, const
     total *= nc[d];
   }
   const int n_cells = static_cast<int>(total);
-  auto grow = [](auto& v, int size, const char* label) {
-    if (static_cast<int>(v.extent(0)) < size) v = std::decay_t<decltype(v)>(std::string(label), size);
-  };
-  grow(s.key, n, "SpatialSort::key");
-  grow(s.order, n, "SpatialSort::order");
-  grow(s.count, n_cells + 1, "SpatialSort::count");
-  grow(s.start, n_cells + 1, "SpatialSort::start");
-  Kokkos::deep_copy(space, s.count, 0);
-  const auto key = s.key, count = s.count, start = s.start, order = s.order;
+  if (static_cast<int>(s.key.extent(0)) < n) s.key = Kokkos::View<int*, MemorySpace>("SpatialSort::key", n + n / 8);
+  const auto key = s.key;
   const double l0 = lo[0], l1 = lo[1], l2 = lo[2];
   const double i0 = nc[0] / range[0], i1 = nc[1] / range[1], i2 = range[2] > 0 ? nc[2] / range[2] : 0.0;
   const int n0 = nc[0], n1 = nc[1], n2 = nc[2];
@@ -89,22 +83,10 @@ void sort_owned_by_cell(const ExecSpace& space, Particles<MemorySpace>& p, const
         const int m[3] = {n0, n1, n2};
         for (int d = 0; d < 3; ++d) c[d] = c[d] < 0 ? 0 : (c[d] >= m[d] ? m[d] - 1 : c[d]);
         key(i) = (c[2] * n1 + c[1]) * n0 + c[0];
-        Kokkos::atomic_increment(&count(key(i)));
       });
-  Kokkos::parallel_scan(
-      "SpatialSort::starts", Kokkos::RangePolicy<ExecSpace>(space, 0, n_cells + 1),
-      KOKKOS_LAMBDA(const int c, int& offset, const bool final) {
-        const int k = c < n_cells ? count(c) : 0;
-        if (final) {
-          start(c) = offset;
-          if (c < n_cells) count(c) = 0;
-        }
-        offset += k;
-      });
-  Kokkos::parallel_for(
-      "SpatialSort::fill", Kokkos::RangePolicy<ExecSpace>(space, 0, n), KOKKOS_LAMBDA(const int i) {
-        order(start(key(i)) + Kokkos::atomic_fetch_add(&count(key(i)), 1)) = i;
-      });
+  group_by_key(space, s.key, n, n_cells, s.count, s.start, s.order);
+  const auto start = s.start;
+  const auto order = s.order;
   Kokkos::parallel_for(
       "SpatialSort::order_cells", Kokkos::RangePolicy<ExecSpace>(space, 0, n_cells), KOKKOS_LAMBDA(const int c) {
         for (int a = start(c) + 1; a < start(c + 1); ++a) {  // by index: thread-count independent
