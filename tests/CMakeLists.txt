@@ -9,7 +9,8 @@ add_executable(bagnold_tests
   test_conservation.cpp
   test_scene_errors.cpp
   test_lammps_benchmark.cpp
-  test_numerics.cpp)
+  test_numerics.cpp
+  test_laws.cpp)
 target_link_libraries(bagnold_tests PRIVATE bagnold_core GTest::GTest)
 target_compile_definitions(bagnold_tests PRIVATE
   BAGNOLD_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
@@ -18,8 +19,8 @@ add_dependencies(bagnold_tests bagnold)
 
 # Host-only tests once; every typed test on every backend, OpenMP with 1 and 2 threads.
 set(BAGNOLD_TEST_ENV "OMP_PROC_BIND=false")
-add_test(NAME input_errors COMMAND bagnold_tests --gtest_filter=SceneErrors.*)
-set_tests_properties(input_errors PROPERTIES ENVIRONMENT "${BAGNOLD_TEST_ENV};OMP_NUM_THREADS=1")
+add_test(NAME input_errors_and_laws COMMAND bagnold_tests --gtest_filter=SceneErrors.*:ContactLaws.*)
+set_tests_properties(input_errors_and_laws PROPERTIES ENVIRONMENT "${BAGNOLD_TEST_ENV};OMP_NUM_THREADS=1")
 if(Kokkos_ENABLE_SERIAL)
   add_test(NAME serial COMMAND bagnold_tests --gtest_filter=*/Serial.*)
   set_tests_properties(serial PROPERTIES ENVIRONMENT "${BAGNOLD_TEST_ENV};OMP_NUM_THREADS=1")

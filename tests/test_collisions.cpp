@@ -154,6 +154,44 @@ TYPED_TEST(Collisions, ObliqueImpactSticksOrSlides) {
   }
 }
 
+// Proportional loading keeps k_t |u_t| = mu |F_n| while sliding; the paper's untruncated variant
+// lets u_t grow on (here to several times that) and caps only the force, so a contact sliding
+// throughout takes the same impulse either way (reference: the sliding analysis above).
+TYPED_TEST(Collisions, UntruncatedHistoryGrowsPastTheCoulombLimit) {
+  const double mu = 0.3, vn = 1.0, vt = 6.0, big = 1000.0, kn = 2e5;
+  const double t_col = M_PI / std::sqrt(kn / kMass);
+  for (bool truncate : {true, false}) {
+    Scene scene = plain_scene(kn, 0.0, mu);
+    scene.contact.lever_arm = LeverArm::Radius;
+    scene.contact.history_update = HistoryUpdate::Lammps;
+    scene.contact.truncate_history = truncate;
+    scene.particles.frozen_types = {2};
+    scene.run.dt = t_col / 1000;
+    HostParticles p = empty_box(2500, 2500, 40);
+    add_sphere(p, 2, {1250.0, 1250.0, 10.0}, {0, 0, 0}, big, 2);
+    add_sphere(p, 1, {1250.0 - 0.5 * (big + 1.0) - 1e-12, 1250.0, 10.0}, {vn, vt, 0.0});
+    Simulation<TypeParam> sim(scene, p);
+    sim.run(500);  // half way through the contact
+    const HostParticles h = sim.to_host();
+    const size_t a = h.gid[0] == 1 ? 0 : 1, b = 1 - a;
+    double r2 = 0;
+    for (int d = 0; d < 3; ++d) r2 += (h.x[a][d] - h.x[b][d]) * (h.x[a][d] - h.x[b][d]);
+    const double overlap = 0.5 * (big + 1.0) - std::sqrt(r2);
+    ASSERT_GT(overlap, 0.0);
+    const auto u = contact_history(sim, 1, 2);
+    const double spring = scene.contact.kt() * std::sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2]);
+    const double limit = mu * kn * overlap;
+    if (truncate)
+      EXPECT_NEAR(spring / limit, 1.0, 1e-9) << "proportional loading holds k_t|u_t| at mu|F_n|";
+    else
+      EXPECT_GT(spring / limit, 4.0) << "untruncated u_t keeps growing while the force is capped";
+    while (sim.to_host().v[a][0] > 0) sim.run(10);
+    sim.run(3000);
+    const HostParticles end = sim.to_host();
+    EXPECT_NEAR((vt - end.v[a][1]) / (2 * mu * vn), 1.0, 2 * (M_PI / 2) / 1000) << "truncate=" << truncate;
+  }
+}
+
 // The paper's lever arm r_ij/2 equals R up to the overlap, delta/d ~ 2e-3 here (reference: the
 // LAMMPS-convention result for the same equal-sphere impact).
 TYPED_TEST(Collisions, PaperLeverArmAgreesWithRadiusForEqualSpheres) {

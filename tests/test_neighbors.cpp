@@ -82,6 +82,21 @@ TYPED_TEST(Neighbors, MatchesBruteForceAcrossPeriodicFaces) {
       if (std::abs(p.x[i][0] - p.x[j][0]) > 4.5 || std::abs(p.x[i][1] - p.x[j][1]) > 3.5) ++across;
     }
     EXPECT_GT(across, 20) << "the test must include pairs across the periodic faces";
+    // the thermo contact count: touching pairs, each once (brute force again)
+    long touching = 0;
+    for (size_t i = 0; i < p.size(); ++i)
+      for (size_t j = i + 1; j < p.size(); ++j) {
+        if (p.type[i] == 2 && p.type[j] == 2) continue;
+        double r2 = 0;
+        for (int d = 0; d < 3; ++d) {
+          double dx = p.x[i][d] - p.x[j][d];
+          if (p.box.periodic[d]) dx -= p.box.length(d) * std::round(dx / p.box.length(d));
+          r2 += dx * dx;
+        }
+        if (r2 < (p.radius[i] + p.radius[j]) * (p.radius[i] + p.radius[j])) ++touching;
+      }
+    EXPECT_GT(touching, 50);
+    EXPECT_EQ(sim.thermo().contacts, touching);
   }
 }
 
