@@ -1,6 +1,7 @@
 // bagnold command line: `bagnold run [SCENE] ...` and `bagnold compare RUN_DIR ...`.
 #include <CLI/CLI.hpp>
 #include <Kokkos_Core.hpp>
+#include <cstdlib>
 
 #include "CompareCommand.hpp"
 #include "Driver.hpp"
@@ -47,6 +48,9 @@ int main(int argc, char** argv) {
   }
   if (*cmp) return bagnold::compare_command(compare);
   options.progress = !quiet;
+  // Threads stay unbound unless the user binds them (libgomp's own default); saying so up front
+  // keeps Kokkos from printing its binding advice on every run.
+  setenv("OMP_PROC_BIND", "false", 0);
   Kokkos::InitArguments kokkos_args;
   kokkos_args.num_threads = threads;
   Kokkos::ScopeGuard kokkos(kokkos_args);
