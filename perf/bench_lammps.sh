@@ -2,7 +2,8 @@
 # Side by side on this machine, in one run: LAMMPS's bench/in.chute (32 000 grains) for N steps
 # (default 1000) in bagnold at 1 and 2 OpenMP threads and in Debian's lmp on 1 and 2 MPI ranks.
 # Prints steps/s, atom-steps/s and each bagnold figure as a ratio to lmp on 1 rank. Loop times
-# only (set-up excluded on both sides). Not a gate: a measurement to record in perf/README.md.
+# only (set-up excluded on both sides), thermo output only at the end on both sides. Not a gate:
+# a measurement to record in perf/README.md.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 STEPS="${1:-1000}"
@@ -27,7 +28,7 @@ lmp_rate() {  # ranks -> steps/s from the "Loop time of T on P procs for N steps
 bagnold_rate() {  # threads -> steps/s from summary.txt
   local threads=$1
   "$ROOT/build/bagnold" run "$ROOT/inputs/lammps-bench-chute.toml" --steps "$STEPS" --threads "$threads" \
-      --out "$OUT/bagnold-$threads" --no-progress > /dev/null
+      --thermo-every "$STEPS" --out "$OUT/bagnold-$threads" --no-progress > /dev/null
   awk '/^steps_per_second:/ {print $2}' "$OUT/bagnold-$threads/summary.txt"
 }
 

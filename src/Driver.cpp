@@ -114,6 +114,7 @@ int run_scene(const RunOptions& options) {
     Scene scene = load_scene(options.scene_path);
     if (options.steps >= 0) scene.run.steps = options.steps;
     if (!options.out_dir.empty()) scene.output.dir = options.out_dir;
+    if (options.thermo_every > 0) scene.run.thermo_every = options.thermo_every;
     if (options.position_jitter >= 0) scene.particles.position_jitter = options.position_jitter;
     const HostParticles initial = read_lammps_data(scene.particles.lammps_data);
     const std::string& b = options.backend;

@@ -10,6 +10,7 @@ struct RunOptions {
   std::string scene_path;
   long steps = -1;        // override run.steps when >= 0
   std::string out_dir;    // override output.dir when not empty
+  long thermo_every = -1; // override run.thermo_every when > 0
   bool progress = true;   // one-line live display, only on a terminal
   std::string backend = "default";  // "serial", "openmp", "cuda" or "default"
   double position_jitter = -1;      // override particles.position_jitter when >= 0

@@ -20,6 +20,8 @@ int main(int argc, char** argv) {
   run->add_option("scene", options.scene_path, "scene file (TOML)")->capture_default_str();
   run->add_option("--steps", options.steps, "number of steps (overrides run.steps)")->check(CLI::NonNegativeNumber);
   run->add_option("--out", options.out_dir, "output folder (overrides output.dir)");
+  run->add_option("--thermo-every", options.thermo_every, "thermo.csv row interval (overrides run.thermo_every)")
+      ->check(CLI::PositiveNumber);
   run->add_option("--backend", options.backend, "serial, openmp, cuda or default")
       ->check(CLI::IsMember({"default", "serial", "openmp", "cuda"}));
   int threads = -1;
