@@ -3,6 +3,7 @@
 //    t_col = pi (k_n/m_eff - gamma_n^2/4)^(-1/2), for a moving pair (m_eff = m/2) and against a
 //    frozen sphere (m_eff = m);
 //  - Model H head-on, undamped: Hertz contact time t_c = 2.9432 delta_max / v (analytic integral);
+//    damped: restitution and contact time against a fine RK4 integration of the same ODE;
 //  - oblique impact on a frozen sphere, undamped, k_t/k_n = 2/7: against a frozen partner the
 //    tangential oscillation (mass m / (1 + m R^2 / I) = 2m/7, stiffness 2 k_n / 7) has the same
 //    period as the normal one, and F_t/F_n = (2/7) v_c/v_n stays constant while stuck. So the
@@ -109,6 +110,42 @@ TYPED_TEST(Collisions, ModelHHertzContactTime) {
     const CollisionResult r = collide<TypeParam>(scene, v, 0.0, false);
     EXPECT_NEAR(r.contact_time / t_hertz, 1.0, 1e-3) << "v=" << v;
     EXPECT_NEAR(r.restitution, 1.0, 1e-3) << "undamped Hertz contact is elastic";
+  }
+}
+
+// Damped Model H has no closed form; the reference is the same head-on ODE,
+// m_eff delta'' = -sqrt(delta/d) (k_n delta + gamma_n m_eff delta'), integrated by RK4 with
+// 20 000 steps per contact. The force vanishes with delta, so dt = t_c/50 is second order.
+TYPED_TEST(Collisions, ModelHDampedAgainstFineOdeIntegration) {
+  const double kn = 2e5, gamma_n = 50.0, meff = 0.5 * kMass;
+  for (double v : {0.5, 2.0}) {
+    const double v_rel = 2 * v;
+    auto accel = [&](double d, double dd) { return d > 0 ? -std::sqrt(d) * (kn * d + gamma_n * meff * dd) / meff : 0.0; };
+    const double delta_max = std::pow(5.0 * meff * v_rel * v_rel / (4.0 * kn), 0.4);
+    const double h = 2.943 * delta_max / v_rel / 20000;
+    double d = 0, dd = v_rel, t = 0;
+    do {  // RK4 on (delta, delta') until the overlap closes
+      const double k1 = dd, l1 = accel(d, dd);
+      const double k2 = dd + 0.5 * h * l1, l2 = accel(d + 0.5 * h * k1, k2);
+      const double k3 = dd + 0.5 * h * l2, l3 = accel(d + 0.5 * h * k2, k3);
+      const double k4 = dd + h * l3, l4 = accel(d + h * k3, k4);
+      const double d_next = d + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4);
+      const double dd_next = dd + h / 6 * (l1 + 2 * l2 + 2 * l3 + l4);
+      if (t > 0 && d_next <= 0) {
+        t += h * d / (d - d_next);
+        dd = dd_next;
+        break;
+      }
+      d = d_next, dd = dd_next, t += h;
+    } while (true);
+    const double eps_ref = -dd / v_rel;
+    Scene scene = plain_scene(kn, gamma_n, 0.0);
+    scene.contact.model = ContactModel::H;
+    scene.run.dt = t / 50;
+    const CollisionResult r = collide<TypeParam>(scene, v, 0.0, false);
+    EXPECT_LT(eps_ref, 0.99) << "the reference must be damped";
+    EXPECT_NEAR(r.restitution, eps_ref, 1e-3) << "v=" << v;
+    EXPECT_NEAR(r.contact_time / t, 1.0, 1e-3) << "v=" << v;
   }
 }
 
