@@ -13,6 +13,10 @@ namespace bagnold {
 
 namespace dispatch {
 
+// The compile-time value carried by a std::integral_constant argument of a generic lambda.
+template <class Constant>
+inline constexpr auto value_of = std::decay_t<Constant>::value;
+
 template <class F>
 void on(bool b, F&& f) {
   if (b) f(std::true_type{});
@@ -36,24 +40,24 @@ void with_effects(const ContactSettings& c, Run&& run) {
   constexpr HistoryUpdate kAnyUpdate = HistoryUpdate::Lammps;
   on(c.friction(), [&](auto friction) {
     on(c.tangential_damping(), [&](auto damping) {
-      constexpr bool tangential = std::decay_t<decltype(friction)>::value || std::decay_t<decltype(damping)>::value;
+      constexpr bool tangential = value_of<decltype(friction)> || value_of<decltype(damping)>;
       if constexpr (!tangential) {
         run(Effects<Dim, false, false, false, kAnyLever, kAnyUpdate, true>{});
       } else {
         on(c.rotation, [&](auto rotation) {
           auto with_lever = [&](auto lever) {
-            if constexpr (!std::decay_t<decltype(friction)>::value) {
-              run(Effects<Dim, false, std::decay_t<decltype(rotation)>::value, true, std::decay_t<decltype(lever)>::value, kAnyUpdate, true>{});
+            if constexpr (!value_of<decltype(friction)>) {
+              run(Effects<Dim, false, value_of<decltype(rotation)>, true, value_of<decltype(lever)>, kAnyUpdate, true>{});
             } else {
               on_update(c.history_update, [&](auto update) {
                 on(c.truncate_history, [&](auto truncate) {
-                  run(Effects<Dim, true, std::decay_t<decltype(rotation)>::value, std::decay_t<decltype(damping)>::value,
-                              std::decay_t<decltype(lever)>::value, std::decay_t<decltype(update)>::value, std::decay_t<decltype(truncate)>::value>{});
+                  run(Effects<Dim, true, value_of<decltype(rotation)>, value_of<decltype(damping)>,
+                              value_of<decltype(lever)>, value_of<decltype(update)>, value_of<decltype(truncate)>>{});
                 });
               });
             }
           };
-          if constexpr (std::decay_t<decltype(rotation)>::value) on_lever(c.lever_arm, with_lever);
+          if constexpr (value_of<decltype(rotation)>) on_lever(c.lever_arm, with_lever);
           else with_lever(std::integral_constant<LeverArm, kAnyLever>{});
         });
       }
@@ -105,7 +109,7 @@ StepKernels<ExecSpace> select_kernels(const Scene& scene, SimulationState<ExecSp
   constexpr int Dim = 3;
   const bool rotation = scene.contact.rotation && (scene.contact.friction() || scene.contact.tangential_damping());
   dispatch::on(rotation, [&](auto rot) {
-    using Integrator = VelocityVerlet<Dim, std::decay_t<decltype(rot)>::value, M>;
+    using Integrator = VelocityVerlet<Dim, dispatch::value_of<decltype(rot)>, M>;
     k.half_kick = [s] { Integrator(s->particles, s->dt, s->inertia_factor).half_kick(s->space, s->particles.n_owned); };
     k.drift = [s] { Integrator(s->particles, s->dt, s->inertia_factor).drift(s->space, s->particles.n_owned); };
   });
