@@ -44,7 +44,7 @@ void with_effects(const ContactSettings& c, Run&& run) {
       if constexpr (!tangential) {
         run(Effects<Dim, false, false, false, kAnyLever, kAnyUpdate, true>{});
       } else {
-        on(c.rotation, [&](auto rotation) {
+        on(c.spins(), [&](auto rotation) {
           auto with_lever = [&](auto lever) {
             if constexpr (!value_of<decltype(friction)>) {
               run(Effects<Dim, false, value_of<decltype(rotation)>, true, value_of<decltype(lever)>, kAnyUpdate, true>{});
@@ -107,8 +107,7 @@ StepKernels<ExecSpace> select_kernels(const Scene& scene, SimulationState<ExecSp
   StepKernels<ExecSpace> k;
   SimulationState<ExecSpace>* s = &state;
   constexpr int Dim = 3;
-  const bool rotation = scene.contact.rotation && (scene.contact.friction() || scene.contact.tangential_damping());
-  dispatch::on(rotation, [&](auto rot) {
+  dispatch::on(scene.contact.spins(), [&](auto rot) {
     using Integrator = VelocityVerlet<Dim, dispatch::value_of<decltype(rot)>, M>;
     k.half_kick = [s] { Integrator(s->particles, s->dt, s->inertia_factor).half_kick(s->space, s->particles.n_owned); };
     k.drift = [s] { Integrator(s->particles, s->dt, s->inertia_factor).drift(s->space, s->particles.n_owned); };

@@ -33,6 +33,8 @@ struct ContactSettings {
   double gamma_t() const { return gamma_t_over_gamma_n * gamma_n; }
   bool friction() const { return mu > 0 && kt() > 0; }
   bool tangential_damping() const { return mu > 0 && gamma_t() > 0; }
+  // Spins are integrated only when something can apply a torque.
+  bool spins() const { return rotation && (friction() || tangential_damping()); }
 };
 
 struct ParticleSettings {
