@@ -29,33 +29,28 @@ struct CellBins {
 namespace detail {
 
 struct Bounds {
-  double lo[3], hi[3], rmax;
+  double lo[3], hi[3];
 };
 
-template <class ExecSpace, class MemorySpace>
-Bounds local_bounds(const ExecSpace& space, const Particles<MemorySpace>& p) {
-  const auto x = p.x;
-  const auto radius = p.radius;
+// Bounding box of the first n positions.
+template <class ExecSpace, class PositionView>
+Bounds bounds(const ExecSpace& space, const PositionView& x, int n) {
   Bounds b{};
-  double lo0, lo1, lo2, hi0, hi1, hi2, rmax;
+  double lo0, lo1, lo2, hi0, hi1, hi2;
   Kokkos::parallel_reduce(
-      "NeighborBuild::bounds", Kokkos::RangePolicy<ExecSpace>(space, 0, p.n_local()),
-      KOKKOS_LAMBDA(const int i, double& a0, double& a1, double& a2, double& b0, double& b1,
-                    double& b2, double& r) {
+      "NeighborBuild::bounds", Kokkos::RangePolicy<ExecSpace>(space, 0, n),
+      KOKKOS_LAMBDA(const int i, double& a0, double& a1, double& a2, double& b0, double& b1, double& b2) {
         a0 = x(i, 0) < a0 ? x(i, 0) : a0;
         a1 = x(i, 1) < a1 ? x(i, 1) : a1;
         a2 = x(i, 2) < a2 ? x(i, 2) : a2;
         b0 = x(i, 0) > b0 ? x(i, 0) : b0;
         b1 = x(i, 1) > b1 ? x(i, 1) : b1;
         b2 = x(i, 2) > b2 ? x(i, 2) : b2;
-        r = radius(i) > r ? radius(i) : r;
       },
       Kokkos::Min<double>(lo0), Kokkos::Min<double>(lo1), Kokkos::Min<double>(lo2),
-      Kokkos::Max<double>(hi0), Kokkos::Max<double>(hi1), Kokkos::Max<double>(hi2),
-      Kokkos::Max<double>(rmax));
+      Kokkos::Max<double>(hi0), Kokkos::Max<double>(hi1), Kokkos::Max<double>(hi2));
   b.lo[0] = lo0; b.lo[1] = lo1; b.lo[2] = lo2;
   b.hi[0] = hi0; b.hi[1] = hi1; b.hi[2] = hi2;
-  b.rmax = rmax;
   return b;
 }
 
@@ -71,7 +66,7 @@ KOKKOS_INLINE_FUNCTION int cell_coordinate(double xd, double lo, double inv_widt
 template <int Dim, class ExecSpace, class MemorySpace>
 void bin_particles(const ExecSpace& space, const Particles<MemorySpace>& p, double cut,
                    CellBins<MemorySpace>& bins) {
-  const detail::Bounds b = detail::local_bounds(space, p);
+  const detail::Bounds b = detail::bounds(space, p.x, p.n_local());
   const int n_local = p.n_local();
   // Cap the cell count near a few per particle so an escaped grain cannot blow up the grid.
   const long max_cells = 4L * n_local + 64;

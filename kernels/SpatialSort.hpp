@@ -5,6 +5,7 @@
 // index, so the result does not depend on the thread count.
 #include "Box.hpp"
 #include "GroupByKey.hpp"
+#include "NeighborBuild.hpp"
 #include "Particles.hpp"
 #include "Vec3.hpp"
 
@@ -53,14 +54,8 @@ void sort_owned_by_cell(const ExecSpace& space, Particles<MemorySpace>& p, const
   const int n = p.n_owned;
   if (n == 0) return;
   const auto x = p.x;
-  double zlo = 0, zhi = 0;
-  Kokkos::parallel_reduce(
-      "SpatialSort::z_range", Kokkos::RangePolicy<ExecSpace>(space, 0, n),
-      KOKKOS_LAMBDA(const int i, double& lo, double& hi) {
-        lo = x(i, 2) < lo ? x(i, 2) : lo;
-        hi = x(i, 2) > hi ? x(i, 2) : hi;
-      },
-      Kokkos::Min<double>(zlo), Kokkos::Max<double>(zhi));
+  const detail::Bounds extent = detail::bounds(space, x, n);
+  const double zlo = extent.lo[2], zhi = extent.hi[2];
   const double lo[3] = {box.lo[0], box.lo[1], zlo};
   const double range[3] = {box.length(0), box.length(1), zhi - zlo};
   int nc[3];

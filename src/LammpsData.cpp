@@ -86,7 +86,6 @@ HostParticles read_lammps_data(const std::string& path) {
     if (!have_box[d]) in.fail(std::string("the header has no '") + char('x' + d) + "lo " + char('x' + d) + "hi' line");
 
   std::unordered_map<GlobalId, size_t> index_of;
-  bool have_velocities = false;
   while (!section.empty()) {
     const std::string current = section;
     section.clear();
@@ -126,7 +125,6 @@ HostParticles read_lammps_data(const std::string& path) {
         if (it == index_of.end()) in.fail("velocity for unknown atom id " + w[0]);
         p.v[it->second] = {to_double(in, w[1]), to_double(in, w[2]), to_double(in, w[3])};
         p.omega[it->second] = {to_double(in, w[4]), to_double(in, w[5]), to_double(in, w[6])};
-        have_velocities = true;
       }
       ++seen;
     }
@@ -136,7 +134,6 @@ HostParticles read_lammps_data(const std::string& path) {
       in.fail("the Velocities section has " + std::to_string(seen) + " lines for " + std::to_string(n_atoms) + " atoms");
   }
   if (p.x.empty() && n_atoms > 0) in.fail("no Atoms section");
-  (void)have_velocities;
   return p;
 }
 
