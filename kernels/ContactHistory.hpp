@@ -42,8 +42,7 @@ void save_history(const ExecSpace& space, const Particles<MemorySpace>& p,
 // Fill list.shear for the freshly built list from the snapshot; new pairs start at zero.
 template <class ExecSpace, class MemorySpace>
 void restore_history(const ExecSpace& space, const Particles<MemorySpace>& p,
-                     NeighborList<MemorySpace>& list, const HistorySnapshot<MemorySpace>& snap,
-                     bool had_history) {
+                     NeighborList<MemorySpace>& list, const HistorySnapshot<MemorySpace>& snap) {
   if (static_cast<int>(list.shear.extent(0)) < list.n_slots)
     list.shear = Kokkos::View<double* [3], MemorySpace>("NeighborList::shear", list.n_slots + list.n_slots / 5 + 64);
   const auto shear = list.shear;
@@ -57,7 +56,7 @@ void restore_history(const ExecSpace& space, const Particles<MemorySpace>& p,
   Kokkos::parallel_for(
       "ContactHistory::carry_over", Kokkos::RangePolicy<ExecSpace>(space, 0, list.n_rows),
       KOKKOS_LAMBDA(const int i) {
-        const int old_row = had_history ? row_of_gid(gid(i)) : -1;
+        const int old_row = row_of_gid(gid(i));
         int k = old_row >= 0 ? old_offsets(old_row) : 0;
         const int k_end = old_row >= 0 ? old_offsets(old_row + 1) : 0;
         for (int s = offsets(i); s < offsets(i + 1); ++s) {

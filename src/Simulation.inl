@@ -106,13 +106,9 @@ Simulation<ExecSpace>::Simulation(const Scene& scene, const HostParticles& initi
   kernels_ = select_kernels(scene, s);
 
   // ---- first neighbor list and forces; LAMMPS-like set-up: the history is not advanced
-  wrap_into_box(s.space, p, s.box);
-  sort_owned_by_cell(s.space, p, s.box, s.ghost_cut, s.sort_scratch);
-  build_periodic_ghosts(s.space, p, s.box, s.ghost_cut, s.ghosts);
-  update_ghosts();
-  kernels_.bin_and_build_list();
-  restore_history(s.space, p, s.list, s.history, false);
-  Kokkos::deep_copy(s.space, p.x_at_build, Kokkos::subview(p.x, std::make_pair(0, p.n_owned), Kokkos::ALL));
+  // (the empty list saves no history, so every pair starts at u_t = 0)
+  rebuild_ghosts();
+  rebuild_neighbors();
   check_initial_overlaps(scene, initial);
   kernels_.forces(false);
   s.space.fence();
@@ -158,7 +154,7 @@ template <class ExecSpace>
 void Simulation<ExecSpace>::rebuild_neighbors() {
   SimulationState<ExecSpace>& s = state_;
   kernels_.bin_and_build_list();
-  restore_history(s.space, s.particles, s.list, s.history, true);
+  restore_history(s.space, s.particles, s.list, s.history);
   Kokkos::deep_copy(s.space, s.particles.x_at_build,
                     Kokkos::subview(s.particles.x, std::make_pair(0, s.particles.n_owned), Kokkos::ALL));
 }
