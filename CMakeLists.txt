@@ -48,7 +48,11 @@ add_library(bagnold_host STATIC
   src/Scene.cpp
   src/LammpsData.cpp
   src/LammpsCompare.cpp
-  src/CompareCommand.cpp)
+  src/CompareCommand.cpp
+  src/BuiltScene.cpp
+  src/FlowRegime.cpp
+  src/TiltSchedule.cpp
+  src/SweepCommand.cpp)
 target_include_directories(bagnold_host PUBLIC ${CMAKE_SOURCE_DIR}/src ${CMAKE_SOURCE_DIR}/kernels)
 target_link_libraries(bagnold_host PUBLIC tomlplusplus::tomlplusplus ZLIB::ZLIB)
 if(Kokkos_ENABLE_CUDA)

@@ -87,4 +87,28 @@ bool any_not_finite(const ExecSpace& space, const Particles<MemorySpace>& p) {
   return bad != 0;
 }
 
+// Number of moving (not frozen) owned grains and their mean height z (the pile's centre of
+// mass for equal masses): the regime monitor's lift-off test.
+struct MovingGrains {
+  long count = 0;
+  double mean_z = 0;
+};
+
+template <class ExecSpace, class MemorySpace>
+MovingGrains moving_grains(const ExecSpace& space, const Particles<MemorySpace>& p) {
+  const auto x = p.x;
+  const auto frozen = p.frozen;
+  long count = 0;
+  double sum_z = 0;
+  Kokkos::parallel_reduce(
+      "Diagnostics::moving_grains", Kokkos::RangePolicy<ExecSpace>(space, 0, p.n_owned),
+      KOKKOS_LAMBDA(const int i, long& n, double& z) {
+        if (frozen(i)) return;
+        n += 1;
+        z += x(i, 2);
+      },
+      count, sum_z);
+  return {count, count > 0 ? sum_z / count : 0.0};
+}
+
 }  // namespace bagnold

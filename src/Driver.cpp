@@ -9,8 +9,10 @@
 #include <iostream>
 
 #include "AtomicFile.hpp"
-#include "InitialState.hpp"
+#include "BuildInitialState.hpp"
+#include "FlowRegime.hpp"
 #include "Simulation.hpp"
+#include "TiltSchedule.hpp"
 
 namespace bagnold {
 
@@ -30,50 +32,114 @@ std::string format_duration(double seconds) {
   return buf;
 }
 
+// Highest point of the frozen grains: pile heights are measured from it.
+double base_top(const HostParticles& p) {
+  double top = 0;
+  bool any = false;
+  for (size_t i = 0; i < p.size(); ++i)
+    if (p.frozen[i]) top = any ? std::max(top, p.x[i][2] + p.radius[i]) : p.x[i][2] + p.radius[i], any = true;
+  return top;
+}
+
+std::string number_text(double x) {
+  if (!std::isfinite(x)) return "nan";
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.10g", x);
+  return buf;
+}
+
 template <class ExecSpace>
-int run_on(const Scene& scene, const HostParticles& initial, const RunOptions& options, const char* backend) {
-  Simulation<ExecSpace> sim(scene, initial);  // validates; throws before anything is written
+int run_on(const Scene& scene, const RunOptions& options, const char* backend) {
+  const InitialState initial = build_initial_state<ExecSpace>(scene);  // a random-packing base settles first
+  Scene first = scene;  // the first segment of a tilt history sets the starting angle
+  if (!scene.tilt.empty() && scene.tilt.front().kind != TiltSegment::Kind::Ramp && std::isfinite(scene.tilt.front().theta))
+    first.theta_degrees = scene.tilt.front().theta;
+  Simulation<ExecSpace> sim(first, initial.particles);  // validates; throws before anything is written
+  HostParticles at_start = initial.particles;
+  for (size_t i = 0; i < at_start.size(); ++i)
+    for (int t : scene.particles.frozen_types) at_start.frozen[i] |= at_start.type[i] == t;
+  const double floor = initial.built ? initial.base.top : base_top(at_start);
 
   const std::filesystem::path out = scene.output.dir;
   std::filesystem::create_directories(out);
+  std::filesystem::remove(out / "summary.txt");  // a folder holds a finished run only when summary.txt is there
   write_text((out / "config.resolved.toml").string(), scene.resolved_toml());
 
   const std::string thermo_path = (out / "thermo.csv").string();
   AtomicFile thermo(thermo_path);
   std::FILE* csv = thermo.handle();
-  std::fprintf(csv, "step,time,ke_trans,ke_rot,contacts,theta\n");
-  auto write_row = [&](const ThermoRow& r) {
-    std::fprintf(csv, "%ld,%.10g,%.12g,%.12g,%ld,%.10g\n", r.step, r.time, r.ke_trans, r.ke_rot, r.contacts, r.theta_degrees);
+  std::fprintf(csv, "step,time,ke_trans,ke_rot,contacts,theta,height,regime\n");
+  RegimeMonitor monitor(scene.steady);
+  TiltSchedule tilt(scene.tilt, first.theta_degrees);
+  auto record = [&](const ThermoRow& r) {
+    const double per_grain = r.moving > 0 ? (r.ke_trans + r.ke_rot) / r.moving : 0.0;
+    monitor.add({r.time, per_grain, r.mean_z - floor});
+    std::fprintf(csv, "%ld,%.10g,%.12g,%.12g,%ld,%.10g,%.8g,%s\n", r.step, r.time, r.ke_trans, r.ke_rot, r.contacts,
+                 r.theta_degrees, r.mean_z - floor, regime_name(monitor.regime()));
   };
   const bool live = options.progress && isatty(STDERR_FILENO);
   const long steps = scene.run.steps;
   const int n = sim.n_owned();
-  std::printf("bagnold: %s, %d grains, %ld steps of dt = %g on %s (%d threads)\n", scene.name.c_str(), n, steps,
-              scene.run.dt, backend, ExecSpace::concurrency());
+  std::printf("bagnold: %s, %dD, %d grains, up to %ld steps of dt = %g on %s (%d threads)\n", scene.name.c_str(),
+              scene.dimension, n, steps, scene.run.dt, backend, ExecSpace::concurrency());
+  if (initial.built)
+    std::printf("  base: %s, %ld grains, top at z = %.4g, centres spread over %.4g d, volume fraction %.4g, coverage %.4g\n",
+                initial.base.kind.c_str(), initial.base.grains, initial.base.top, initial.base.thickness,
+                initial.base.volume_fraction, initial.base.coverage);
   std::fflush(stdout);
 
+  using StopWhen = SteadySettings::StopWhen;
+  auto reached = [&] {
+    const FlowRegime r = monitor.regime();
+    switch (scene.steady.stop_when) {
+      case StopWhen::Steady: return r == FlowRegime::Steady;
+      case StopWhen::Stopped: return r == FlowRegime::NoFlow;
+      case StopWhen::Settled: return r == FlowRegime::Steady || r == FlowRegime::NoFlow;
+      default: return false;
+    }
+  };
+  double stop_at = INFINITY;  // time at which the run ends on its own (stop_when + sample_time)
+  std::string ended = "run.steps reached";
+
   ThermoRow row = sim.thermo();
-  write_row(row);
+  record(row);
   const auto start = std::chrono::steady_clock::now();
   auto last_display = start;
+  long done = 0;
   try {
     for (long k = 1; k <= steps; ++k) {
+      if (!scene.tilt.empty()) {
+        const double theta = tilt.update(sim.time(), monitor);
+        if (theta != sim.theta_degrees()) sim.set_theta(theta);
+      }
       sim.step();
+      done = k;
       const bool thermo_step = k % scene.run.thermo_every == 0 || k == steps;
       if (thermo_step) {
         row = sim.thermo();
-        write_row(row);
+        record(row);
+        if (!std::isfinite(stop_at) && tilt.finished() && reached()) stop_at = sim.time() + scene.steady.sample_time;
       }
       if (scene.output.dump_every > 0 && k % scene.output.dump_every == 0)
         write_lammps_dump((out / ("dump." + std::to_string(k) + ".txt")).string(), k, sim.to_host());
+      const bool stop = sim.time() >= stop_at - 0.5 * scene.run.dt;
       const auto now = std::chrono::steady_clock::now();
-      if (live && (std::chrono::duration<double>(now - last_display).count() > 0.25 || k == steps)) {
+      if (live && (std::chrono::duration<double>(now - last_display).count() > 0.25 || k == steps || stop)) {
         last_display = now;
         const double elapsed = std::chrono::duration<double>(now - start).count();
         const double rate = k / elapsed;
-        std::fprintf(stderr, "\r  step %ld/%ld  t = %.4g  %.0f steps/s  ETA %s  KE = %.6g   ", k, steps, sim.time(), rate,
-                     format_duration((steps - k) / rate).c_str(), row.ke_trans);
+        std::fprintf(stderr, "\r  step %ld/%ld  t = %.4g  theta = %.3g  %.0f steps/s  ETA %s  KE = %.6g  %s   ", k, steps,
+                     sim.time(), sim.theta_degrees(), rate, format_duration((steps - k) / rate).c_str(), row.ke_trans,
+                     regime_name(monitor.regime()));
         std::fflush(stderr);
+      }
+      if (stop) {
+        if (!thermo_step) {
+          row = sim.thermo();
+          record(row);
+        }
+        ended = std::string("stop_when = ") + (monitor.regime() == FlowRegime::Steady ? "steady" : "stopped") + " reached";
+        break;
       }
     }
   } catch (const NumericalError&) {
@@ -88,10 +154,10 @@ int run_on(const Scene& scene, const HostParticles& initial, const RunOptions& o
   char buf[512];
   std::string summary;
   std::snprintf(buf, sizeof buf, "scene: %s\nbackend: %s (%d threads)\ngrains: %d\nsteps: %ld\nwall_seconds: %.3f\n",
-                scene.path.c_str(), backend, ExecSpace::concurrency(), n, steps, wall);
+                scene.path.c_str(), backend, ExecSpace::concurrency(), n, done, wall);
   summary += buf;
   std::snprintf(buf, sizeof buf, "steps_per_second: %.1f\natom_steps_per_second: %.4g\nneighbor_builds: %d\n",
-                steps / wall, double(steps) * n / wall, sim.neighbor_builds());
+                done / wall, double(done) * n / wall, sim.neighbor_builds());
   summary += buf;
   for (int p = 0; p < static_cast<int>(Phase::Count); ++p) {
     std::snprintf(buf, sizeof buf, "seconds_%s: %.3f\n", phase_name(static_cast<Phase>(p)), sim.timers().seconds[p]);
@@ -100,6 +166,22 @@ int run_on(const Scene& scene, const HostParticles& initial, const RunOptions& o
   std::snprintf(buf, sizeof buf, "final_ke_trans: %.12g\nfinal_ke_rot: %.12g\nfinal_contacts: %ld\n", row.ke_trans,
                 row.ke_rot, row.contacts);
   summary += buf;
+  summary += "dimension: " + std::to_string(scene.dimension) + "\nmoving_grains: " + std::to_string(row.moving) + "\n";
+  if (initial.built) {
+    const double area = scene.dimension == 3 ? scene.pile.length * scene.pile.width : scene.pile.length;
+    summary += "pile_H: " + number_text(row.moving * std::pow(scene.pile.diameter, scene.dimension - 1) / area) + "\n";
+    summary += "base_kind: " + initial.base.kind + "\nbase_grains: " + std::to_string(initial.base.grains) +
+               "\nbase_top: " + number_text(initial.base.top) + "\nbase_thickness: " + number_text(initial.base.thickness) +
+               "\nbase_volume_fraction: " + number_text(initial.base.volume_fraction) +
+               "\nbase_coverage: " + number_text(initial.base.coverage) +
+               "\nbase_settle_steps: " + std::to_string(initial.base.settle_steps) + "\n";
+  }
+  summary += "steps_done: " + std::to_string(done) + "\nfinal_time: " + number_text(sim.time()) + "\nended: " + ended + "\n";
+  summary += "final_theta: " + number_text(sim.theta_degrees()) + "\nfinal_height: " + number_text(row.mean_z - floor) + "\n";
+  summary += std::string("regime: ") + regime_name(monitor.regime()) + "\nregime_reason: " + monitor.reason() + "\n";
+  summary += "steady_time: " + number_text(monitor.steady_since()) + "\n";
+  summary += "theta_stop: " + number_text(tilt.theta_stop()) + "\ntheta_flow: " + number_text(tilt.theta_flow()) + "\n";
+  for (const std::string& e : tilt.events()) summary += "tilt_event: " + e + "\n";
   write_text((out / "summary.txt").string(), summary);
   std::printf("%s", summary.c_str());
   std::printf("results in %s/ (thermo.csv, summary.txt, config.resolved.toml%s)\n", out.string().c_str(),
@@ -111,21 +193,20 @@ int run_on(const Scene& scene, const HostParticles& initial, const RunOptions& o
 
 int run_scene(const RunOptions& options) {
   try {
-    Scene scene = load_scene(options.scene_path);
+    Scene scene = load_scene(options.scene_path, options.overrides);
     if (options.steps >= 0) scene.run.steps = options.steps;
     if (!options.out_dir.empty()) scene.output.dir = options.out_dir;
     if (options.thermo_every > 0) scene.run.thermo_every = options.thermo_every;
     if (options.position_jitter >= 0) scene.particles.position_jitter = options.position_jitter;
-    const HostParticles initial = read_lammps_data(scene.particles.lammps_data);
     const std::string& b = options.backend;
 #ifdef KOKKOS_ENABLE_CUDA
-    if (b == "cuda" || b == "default") return run_on<Kokkos::Cuda>(scene, initial, options, "Cuda");
+    if (b == "cuda" || b == "default") return run_on<Kokkos::Cuda>(scene, options, "Cuda");
 #endif
 #ifdef KOKKOS_ENABLE_OPENMP
-    if (b == "openmp" || b == "default") return run_on<Kokkos::OpenMP>(scene, initial, options, "OpenMP");
+    if (b == "openmp" || b == "default") return run_on<Kokkos::OpenMP>(scene, options, "OpenMP");
 #endif
 #ifdef KOKKOS_ENABLE_SERIAL
-    if (b == "serial" || b == "default") return run_on<Kokkos::Serial>(scene, initial, options, "Serial");
+    if (b == "serial" || b == "default") return run_on<Kokkos::Serial>(scene, options, "Serial");
 #endif
     std::cerr << "bagnold: backend '" << b << "' is not enabled in this build\n";
     return 2;

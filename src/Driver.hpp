@@ -1,6 +1,7 @@
 #pragma once
 // The host-side driver of `bagnold run`: scene -> simulation -> output folder.
 #include <string>
+#include <vector>
 
 #include "Scene.hpp"
 
@@ -14,6 +15,7 @@ struct RunOptions {
   bool progress = true;   // one-line live display, only on a terminal
   std::string backend = "default";  // "serial", "openmp", "cuda" or "default"
   double position_jitter = -1;      // override particles.position_jitter when >= 0
+  std::vector<std::string> overrides;  // "table.key=value", applied to the scene file
 };
 
 // Runs a scene; returns the process exit code. Errors are printed, never half-written.

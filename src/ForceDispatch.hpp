@@ -1,5 +1,5 @@
 #pragma once
-// Scene -> compile-time effects. Irrelevant switches are folded before instantiation (no
+// Scene -> compile-time effects (dimension included). Irrelevant switches are folded before instantiation (no
 // friction: no history update variant; no tangential force: no rotation or lever arm), so only
 // meaningful kernels are compiled. Each (execution space, model) pair is compiled in its own
 // translation unit (see CMakeLists.txt) to keep builds parallel.
@@ -75,12 +75,14 @@ std::function<void(bool)> force_kernel(const Scene& scene, SimulationState<ExecS
   std::function<void(bool)> kernel;
   const Law law{parameters(scene.contact)};
   SimulationState<ExecSpace>* s = &state;  // host-side closure; device lambdas copy Views only
-  with_effects<3>(scene.contact, [&](auto fx) {
+  auto choose = [&](auto fx) {
     using Fx = std::decay_t<decltype(fx)>;
     kernel = [s, law](bool advance_history) {
       compute_contact_forces<Fx>(s->space, law, s->particles, s->list, s->gravity, s->dt, advance_history);
     };
-  });
+  };
+  if (scene.dimension == 2) with_effects<2>(scene.contact, choose);
+  else with_effects<3>(scene.contact, choose);
   return kernel;
 }
 
@@ -106,16 +108,20 @@ StepKernels<ExecSpace> select_kernels(const Scene& scene, SimulationState<ExecSp
   using M = typename ExecSpace::memory_space;
   StepKernels<ExecSpace> k;
   SimulationState<ExecSpace>* s = &state;
-  constexpr int Dim = 3;
-  dispatch::on(scene.contact.spins(), [&](auto rot) {
-    using Integrator = VelocityVerlet<Dim, dispatch::value_of<decltype(rot)>, M>;
-    k.half_kick = [s] { Integrator(s->particles, s->dt, s->inertia_factor).half_kick(s->space, s->particles.n_owned); };
-    k.drift = [s] { Integrator(s->particles, s->dt, s->inertia_factor).drift(s->space, s->particles.n_owned); };
-  });
-  k.bin_and_build_list = [s] {
-    bin_particles<Dim>(s->space, s->particles, s->ghost_cut, s->bins);
-    build_neighbor_list<Dim>(s->space, s->particles, s->bins, s->skin, s->list);
+  auto with_dimension = [&](auto dim) {
+    constexpr int Dim = dispatch::value_of<decltype(dim)>;
+    dispatch::on(scene.contact.spins(), [&](auto rot) {
+      using Integrator = VelocityVerlet<Dim, dispatch::value_of<decltype(rot)>, M>;
+      k.half_kick = [s] { Integrator(s->particles, s->dt, s->inertia_factor).half_kick(s->space, s->particles.n_owned); };
+      k.drift = [s] { Integrator(s->particles, s->dt, s->inertia_factor).drift(s->space, s->particles.n_owned); };
+    });
+    k.bin_and_build_list = [s] {
+      bin_particles<Dim>(s->space, s->particles, s->ghost_cut, s->bins);
+      build_neighbor_list<Dim>(s->space, s->particles, s->bins, s->skin, s->list);
+    };
   };
+  if (scene.dimension == 2) with_dimension(std::integral_constant<int, 2>{});
+  else with_dimension(std::integral_constant<int, 3>{});
   k.forces = scene.contact.model == ContactModel::L ? dispatch::linear_force_kernel(scene, state)
                                                     : dispatch::hertz_force_kernel(scene, state);
   return k;

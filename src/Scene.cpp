@@ -12,6 +12,7 @@ std::string scene_error_text(const std::string& file, long line, const std::stri
   std::ostringstream s;
   s << file;
   if (line > 0) s << ":" << line;
+  if (line < 0) s << " (--set)";
   s << ": ";
   if (!key.empty()) s << "key '" << key << "': ";
   s << what;
@@ -24,8 +25,8 @@ namespace {
 class TableReader {
  public:
   TableReader(const std::string& file, const toml::table* table, std::string prefix, long line,
-              std::map<std::string, long>* lines)
-      : file_(file), table_(table), prefix_(std::move(prefix)), line_(line), lines_(lines) {}
+              std::map<std::string, long>* lines, const std::set<std::string>* overridden)
+      : file_(file), table_(table), prefix_(std::move(prefix)), line_(line), lines_(lines), overridden_(overridden) {}
 
   bool has(const std::string& key) const { return table_ && table_->contains(key); }
   void mark_used(const std::string& key) { used_.insert(key); }
@@ -108,6 +109,7 @@ class TableReader {
     return out;
   }
   long line_of(const std::string& key) const {
+    if (overridden_ && overridden_->count(full(key))) return -1;
     if (table_) {
       if (const toml::node* n = table_->get(key)) return static_cast<long>(n->source().begin.line);
     }
@@ -128,7 +130,7 @@ class TableReader {
   const toml::node* node(const std::string& key) {
     used_.insert(key);
     const toml::node* n = table_ ? table_->get(key) : nullptr;
-    if (n && lines_) (*lines_)[full(key)] = static_cast<long>(n->source().begin.line);
+    if (n && lines_) (*lines_)[full(key)] = line_of(key);
     return n;
   }
   static const char* type_name(const toml::node& n) {
@@ -147,6 +149,7 @@ class TableReader {
   std::string prefix_;
   long line_;
   std::map<std::string, long>* lines_;
+  const std::set<std::string>* overridden_;
   std::set<std::string> used_;
 };
 
@@ -158,12 +161,56 @@ void Scene::fail(const std::string& key, const std::string& what) const {
                                     it == key_lines.end() ? what + " (default value)" : what));
 }
 
+long PileSettings::count(int dimension) const {
+  if (grains > 0) return grains;
+  const double area = dimension == 3 ? length * width : length;  // in d^2 or d, with d = diameter
+  return std::lround(height * area / std::pow(diameter, dimension - 1));
+}
+
 double Scene::collision_time(double kn, double gamma_n, double m) {
   const double w2 = 2.0 * kn / m - 0.25 * gamma_n * gamma_n;
   return w2 > 0 ? M_PI / std::sqrt(w2) : INFINITY;
 }
 
-Scene load_scene(const std::string& path) {
+namespace {
+
+// Returns the dotted key it set.
+std::string apply_override(const std::string& path, toml::table& root, const std::string& assignment) {
+  const size_t eq = assignment.find('=');
+  auto bad = [&](const std::string& what) { throw SceneError(path + ": override '" + assignment + "': " + what); };
+  if (eq == std::string::npos || eq == 0) bad("expected KEY=VALUE, e.g. gravity.theta=22");
+  std::string key = assignment.substr(0, eq);
+  while (!key.empty() && key.back() == ' ') key.pop_back();
+  toml::table value;
+  try {
+    value = toml::parse("v = " + assignment.substr(eq + 1));
+  } catch (const toml::parse_error&) {
+    // a bare word is taken as a string: model=H
+    try {
+      value = toml::parse("v = \"" + assignment.substr(eq + 1) + "\"");
+    } catch (const toml::parse_error& e) {
+      bad("the value is not a TOML value: " + std::string(e.description()));
+    }
+  }
+  toml::table* table = &root;
+  size_t start = 0;
+  for (size_t dot; (dot = key.find('.', start)) != std::string::npos; start = dot + 1) {
+    const std::string part = key.substr(start, dot - start);
+    if (part.empty()) bad("empty table name in the key");
+    toml::node* n = table->get(part);
+    if (!n) n = &table->insert_or_assign(part, toml::table{}).first->second;
+    if (!n->is_table()) bad("'" + part + "' is not a table");
+    table = n->as_table();
+  }
+  const std::string leaf = key.substr(start);
+  if (leaf.empty()) bad("empty key");
+  table->insert_or_assign(leaf, *value.get("v"));
+  return key;
+}
+
+}  // namespace
+
+Scene load_scene(const std::string& path, const std::vector<std::string>& overrides) {
   if (!std::filesystem::is_regular_file(path)) throw SceneError(path + ": scene file not found");
   toml::table root;
   try {
@@ -171,29 +218,38 @@ Scene load_scene(const std::string& path) {
   } catch (const toml::parse_error& e) {
     throw SceneError(scene_error_text(path, static_cast<long>(e.source().begin.line), "", std::string(e.description())));
   }
+  std::set<std::string> overridden;
+  for (const std::string& o : overrides) overridden.insert(apply_override(path, root, o));
   Scene s;
   s.path = path;
   const std::filesystem::path dir = std::filesystem::path(path).parent_path();
-  TableReader top(path, &root, "", 1, &s.key_lines);
+  TableReader top(path, &root, "", 1, &s.key_lines, &overridden);
   auto sub = [&](const std::string& name) {
     const toml::node* n = root.get(name);
     if (n && !n->is_table()) top.fail(name, "expected a table [" + name + "]");
     top.mark_used(name);
-    return TableReader(path, n ? n->as_table() : nullptr, name, top.line_of(name), &s.key_lines);
+    return TableReader(path, n ? n->as_table() : nullptr, name, top.line_of(name), &s.key_lines, &overridden);
   };
 
   s.name = top.string("name", std::filesystem::path(path).stem().string());
   s.dimension = static_cast<int>(top.integer_in("dimension", 3, 2, 3));
-  if (s.dimension != 3) top.fail("dimension", "only dimension = 3 is available in this version");
 
   TableReader particles = sub("particles");
   {
     const std::string data = particles.string("lammps_data", "");
-    if (data.empty()) particles.fail("lammps_data", "a scene needs a starting state: set particles.lammps_data");
-    const std::filesystem::path p = std::filesystem::path(data).is_absolute() ? std::filesystem::path(data) : dir / data;
-    if (!std::filesystem::is_regular_file(p)) particles.fail("lammps_data", "file not found: " + p.string());
-    s.particles.lammps_data = p.string();
-    s.particles.frozen_types = particles.integers("frozen_types", {});
+    s.built = data.empty();
+    if (s.built && !root.contains("pile"))
+      particles.fail("lammps_data", "a scene needs a starting state: a [pile] table (and optionally [base]) or particles.lammps_data");
+    if (!s.built) {
+      if (root.contains("pile")) top.fail("pile", "a scene takes its grains either from particles.lammps_data or from [pile], not both");
+      if (root.contains("base")) top.fail("base", "a scene with particles.lammps_data takes its base from the file: remove [base]");
+      const std::filesystem::path p = std::filesystem::path(data).is_absolute() ? std::filesystem::path(data) : dir / data;
+      if (!std::filesystem::is_regular_file(p)) particles.fail("lammps_data", "file not found: " + p.string());
+      s.particles.lammps_data = p.string();
+    }
+    s.particles.frozen_types = particles.integers("frozen_types", s.built ? std::vector<int>{2} : std::vector<int>{});
+    if (s.built && s.particles.frozen_types != std::vector<int>{2})
+      particles.fail("frozen_types", "a built scene's base grains are type 2 (frozen_types = [2]); moving grains are type 1");
     s.particles.max_initial_overlap = particles.number_in("max_initial_overlap", 0.05, 0.0, 0.5);
     s.particles.position_jitter = particles.number_in("position_jitter", 0.0, 0.0, 0.1);
     s.particles.seed = static_cast<std::uint64_t>(particles.integer_in("seed", 1, 0, INT64_MAX));
@@ -219,23 +275,137 @@ Scene load_scene(const std::string& path) {
     c.truncate_history = contact.boolean("truncate_history", true);
   }
 
+  TableReader base = sub("base");
+  TableReader pile = sub("pile");
+  if (s.built) {
+    BaseSettings& b = s.base;
+    b.kind = base.choice<BaseKind>("kind", s.dimension == 3 ? BaseKind::RandomPacking : BaseKind::Row,
+                                   {{"random_packing", BaseKind::RandomPacking},
+                                    {"row", BaseKind::Row},
+                                    {"ordered_monolayer", BaseKind::Row},
+                                    {"disordered_monolayer", BaseKind::DisorderedMonolayer},
+                                    {"flat_wall", BaseKind::FlatWall}});
+    PileSettings& p = s.pile;
+    p.diameter = pile.number_in("diameter", 1.0, 0.0, 1e3, true);
+    b.diameter = base.number_in("diameter", s.dimension == 2 && b.kind == BaseKind::Row ? 2.0 * p.diameter : p.diameter, 0.0, 1e3, true);
+    b.thickness = base.number_in("thickness", 1.2, 0.0, 10.0, true);
+    b.coverage = base.number_in("coverage", 0.5, 0.05, s.dimension == 3 ? 0.54 : 0.74);
+    b.settle_steps = base.integer_in("settle_steps", 400000, 1000, INT64_MAX / 2);
+    if (b.kind == BaseKind::FlatWall) base.fail("kind", "the flat frictional wall is not available in this version; use row, random_packing or disordered_monolayer");
+
+    p.length = pile.number_in("length", s.dimension == 3 ? 20.0 : 100.0, 1.0, 1e6);
+    p.width = s.dimension == 3 ? pile.number_in("width", 10.0, 1.0, 1e6) : 1.0;
+    if (s.dimension == 2 && pile.has("width")) pile.fail("width", "a 2D pile has no width (y is not a direction of motion)");
+    const bool has_height = pile.has("height"), has_grains = pile.has("grains");
+    if (has_height == has_grains) pile.fail(has_height ? "grains" : "height", "give exactly one of pile.height (H) and pile.grains (N)");
+    p.height = pile.number_in("height", 0.0, 0.0, 1e5, true);
+    p.grains = pile.integer_in("grains", 0, 1, 2000000000);
+    p.lattice = pile.choice<PileLattice>("lattice", s.dimension == 3 ? PileLattice::SimpleCubic : PileLattice::Triangular,
+                                         {{"simple_cubic", PileLattice::SimpleCubic}, {"triangular", PileLattice::Triangular}});
+    if (s.dimension == 3 && p.lattice == PileLattice::Triangular) pile.fail("lattice", "the triangular lattice is for 2D piles; 3D piles use simple_cubic");
+    if (s.dimension == 2 && p.lattice == PileLattice::SimpleCubic) pile.fail("lattice", "a 2D pile uses the triangular lattice");
+    p.spacing = pile.number_in("spacing", 1.02, 1.0, 3.0);
+    p.occupancy = pile.number_in("occupancy", s.dimension == 3 ? 0.8 : 1.0, 0.05, 1.0);
+    p.velocity_spread = pile.number_in("velocity_spread", 0.0, 0.0, 100.0);
+    if (p.count(s.dimension) < 1) pile.fail("height", "the pile holds no grain");
+  }
+
   TableReader gravity = sub("gravity");
   s.gravity = gravity.number_in("g", 1.0, 0.0, 1e6);
   s.theta_degrees = gravity.number_in("theta", 0.0, -90.0, 90.0);
+
+  std::vector<TableReader> segments;
+  if (const toml::node* t = root.get("tilt")) {
+    top.mark_used("tilt");
+    const toml::array* a = t->as_array();
+    if (!a || !a->is_array_of_tables()) top.fail("tilt", "expected segments [[tilt]] (an array of tables)");
+    for (size_t k = 0; k < a->size(); ++k) {
+      const toml::table* seg = a->get(k)->as_table();
+      const long line = static_cast<long>(seg->source().begin.line);
+      segments.emplace_back(path, seg, "tilt[" + std::to_string(k + 1) + "]", line, &s.key_lines, &overridden);
+      TableReader& r = segments.back();
+      TiltSegment g;
+      g.line = line;
+      const bool ramp = r.has("ramp_to"), scan = r.has("scan");
+      if (ramp && scan) r.fail("scan", "a segment is a hold, a ramp (ramp_to) or a scan, not several");
+      using Until = TiltSegment::Until;
+      const std::vector<std::pair<std::string, Until>> untils = {
+          {"time", Until::Time}, {"steady", Until::Steady}, {"stopped", Until::Stopped},
+          {"flowing", Until::Flowing}, {"settled", Until::Settled}};
+      if (scan) {
+        g.kind = TiltSegment::Kind::Scan;
+        r.choice<std::string>("scan", "down_up", {{"down_up", "down_up"}});
+        g.theta = r.number_in("theta", NAN, -90.0, 90.0);
+        g.step = r.number_in("step", 0.5, 0.0, 45.0, true);
+        g.duration = r.number_in("duration", 0.0, 0.0, 1e9, true);
+        g.lowest = r.number_in("lowest", 0.0, -90.0, 90.0);
+        g.highest = r.number_in("highest", 60.0, -90.0, 90.0);
+        if (!r.has("duration")) r.fail("duration", "a scan needs the time it holds each angle (duration)");
+        if (g.lowest >= g.highest) r.fail("lowest", "must be below highest");
+      } else if (ramp) {
+        g.kind = TiltSegment::Kind::Ramp;
+        g.theta = r.number_in("ramp_to", 0.0, -90.0, 90.0);
+        const bool has_rate = r.has("rate"), has_duration = r.has("duration");
+        if (has_rate == has_duration) r.fail("ramp_to", "a ramp needs exactly one of duration and rate (degrees per time unit)");
+        g.duration = r.number_in("duration", 0.0, 0.0, 1e9);
+        g.rate = r.number_in("rate", 0.0, 0.0, 1e6, true);
+        g.until = r.choice<Until>("until", Until::Time, {{"time", Until::Time}, {"flowing", Until::Flowing}});
+      } else {
+        g.kind = TiltSegment::Kind::Hold;
+        g.theta = r.number_in("theta", NAN, -90.0, 90.0);
+        if (!r.has("theta") && k == 0) g.theta = s.theta_degrees;
+        g.until = r.choice<Until>("until", Until::Time, untils);
+        if (!r.has("duration")) r.fail("duration", g.until == Until::Time ? "a hold needs a duration" : "a hold with `until` needs a duration: the longest it waits");
+        g.duration = r.number_in("duration", 0.0, 0.0, 1e9, true);
+      }
+      s.tilt.push_back(g);
+    }
+    if (s.tilt.empty()) top.fail("tilt", "a tilt history needs at least one [[tilt]] segment");
+  }
+
+  TableReader steady = sub("steady");
+  {
+    SteadySettings& st = s.steady;
+    st.window = steady.number_in("window", 50.0, 0.0, 1e9, true);
+    st.tolerance = steady.number_in("tolerance", 0.05, 0.0, 10.0, true);
+    st.stopped_ke = steady.number_in("stopped_ke", 1e-5, 0.0, 1e9, true);
+    st.flowing_ke = steady.number_in("flowing_ke", 1e-3, 0.0, 1e9, true);
+    if (st.flowing_ke <= st.stopped_ke) steady.fail("flowing_ke", "must be above stopped_ke");
+    st.unstable_windows = static_cast<int>(steady.integer_in("unstable_windows", 3, 1, 1000));
+    st.liftoff_rise = steady.number_in("liftoff_rise", 0.5, 0.0, 100.0, true);
+    using W = SteadySettings::StopWhen;
+    st.stop_when = steady.choice<W>("stop_when", W::Never,
+                                    {{"never", W::Never}, {"steady", W::Steady}, {"stopped", W::Stopped}, {"settled", W::Settled}});
+    st.sample_time = steady.number_in("sample_time", 0.0, 0.0, 1e9);
+  }
+  for (size_t k = 0; k < s.tilt.size(); ++k) {
+    const TiltSegment& g = s.tilt[k];
+    const bool waits = g.kind == TiltSegment::Kind::Scan ||
+                       (g.kind == TiltSegment::Kind::Hold && g.until != TiltSegment::Until::Time &&
+                        g.until != TiltSegment::Until::Flowing);
+    if (waits && g.duration < s.steady.window) {
+      std::ostringstream why;
+      why << "is " << g.duration << ", shorter than steady.window = " << s.steady.window
+          << ": a steady or stopped pile is only recognised after a full window";
+      segments[k].fail("duration", why.str());
+    }
+  }
 
   TableReader run = sub("run");
   s.run.dt = run.number_in("dt", 1e-4, 0.0, 1.0, true);
   s.run.steps = run.integer_in("steps", 1000, 0, INT64_MAX / 2);
   s.run.skin = run.number_in("skin", 0.1, 0.0, 10.0, true);
   s.run.thermo_every = run.integer_in("thermo_every", 100, 1, INT64_MAX / 2);
-  s.run.inertia_factor = run.choice<double>("inertia", 0.4, {{"sphere", 0.4}});
+  s.run.inertia_factor = run.choice<double>("inertia", 0.4, {{"sphere", 0.4}, {"disc", 0.5}});
+  if (s.dimension == 3 && s.run.inertia_factor != 0.4) run.fail("inertia", "discs are for 2D scenes; 3D grains are spheres");
 
   TableReader output = sub("output");
   s.output.dir = output.string("dir", "out/" + s.name);
   s.output.dump_every = output.integer_in("dump_every", 0, 0, INT64_MAX / 2);
   s.output.dump_final = output.boolean("dump_final", true);
 
-  for (const TableReader* t : {&particles, &contact, &gravity, &run, &output}) t->reject_unknown_keys();
+  for (const TableReader* t : {&particles, &base, &pile, &contact, &gravity, &steady, &run, &output}) t->reject_unknown_keys();
+  for (const TableReader& t : segments) t.reject_unknown_keys();
   top.reject_unknown_keys();
   return s;
 }
@@ -257,9 +427,44 @@ std::string Scene::resolved_toml() const {
     << "\nlever_arm = " << q(contact.lever_arm == LeverArm::Radius ? "radius" : "half_distance")
     << "\nhistory_update = " << q(contact.history_update == HistoryUpdate::Lammps ? "lammps" : "paper")
     << "\ntruncate_history = " << (contact.truncate_history ? "true" : "false") << "\n\n[gravity]\n";
-  o << "g = " << gravity << "\ntheta = " << theta_degrees << "\n\n[run]\n";
+  o << "g = " << gravity << "\ntheta = " << theta_degrees << "\n";
+  if (built) {
+    const char* kinds[] = {"random_packing", "row", "disordered_monolayer", "flat_wall"};
+    o << "\n[base]\nkind = " << q(kinds[static_cast<int>(base.kind)]) << "\ndiameter = " << base.diameter
+      << "\nthickness = " << base.thickness << "\ncoverage = " << base.coverage << "\nsettle_steps = " << base.settle_steps
+      << "\n\n[pile]\nlength = " << pile.length << "\n";
+    if (dimension == 3) o << "width = " << pile.width << "\n";
+    if (pile.grains > 0) o << "grains = " << pile.grains << "\n";
+    else o << "height = " << pile.height << "\n";
+    o << "diameter = " << pile.diameter << "\nlattice = " << q(pile.lattice == PileLattice::SimpleCubic ? "simple_cubic" : "triangular")
+      << "\nspacing = " << pile.spacing << "\noccupancy = " << pile.occupancy << "\nvelocity_spread = " << pile.velocity_spread << "\n";
+  }
+  const char* untils[] = {"time", "steady", "stopped", "flowing", "settled"};
+  for (const TiltSegment& g : tilt) {
+    o << "\n[[tilt]]\n";
+    switch (g.kind) {
+      case TiltSegment::Kind::Hold:
+        if (std::isfinite(g.theta)) o << "theta = " << g.theta << "\n";
+        o << "duration = " << g.duration << "\nuntil = " << q(untils[static_cast<int>(g.until)]) << "\n";
+        break;
+      case TiltSegment::Kind::Ramp:
+        o << "ramp_to = " << g.theta << "\n" << (g.rate > 0 ? "rate = " : "duration = ") << (g.rate > 0 ? g.rate : g.duration)
+          << "\nuntil = " << q(untils[static_cast<int>(g.until)]) << "\n";
+        break;
+      case TiltSegment::Kind::Scan:
+        o << "scan = \"down_up\"\n";
+        if (std::isfinite(g.theta)) o << "theta = " << g.theta << "\n";
+        o << "step = " << g.step << "\nduration = " << g.duration << "\nlowest = " << g.lowest << "\nhighest = " << g.highest << "\n";
+        break;
+    }
+  }
+  const char* stops[] = {"never", "steady", "stopped", "settled"};
+  o << "\n[steady]\nwindow = " << steady.window << "\ntolerance = " << steady.tolerance << "\nstopped_ke = " << steady.stopped_ke
+    << "\nflowing_ke = " << steady.flowing_ke << "\nunstable_windows = " << steady.unstable_windows
+    << "\nliftoff_rise = " << steady.liftoff_rise << "\nstop_when = " << q(stops[static_cast<int>(steady.stop_when)])
+    << "\nsample_time = " << steady.sample_time << "\n\n[run]\n";
   o << "dt = " << run.dt << "\nsteps = " << run.steps << "\nskin = " << run.skin << "\nthermo_every = " << run.thermo_every
-    << "\ninertia = \"sphere\"\n\n[output]\n";
+    << "\ninertia = " << q(run.inertia_factor == 0.5 ? "disc" : "sphere") << "\n\n[output]\n";
   o << "dir = " << q(output.dir) << "\ndump_every = " << output.dump_every
     << "\ndump_final = " << (output.dump_final ? "true" : "false") << "\n";
   return o.str();

@@ -38,11 +38,43 @@ struct ContactSettings {
 };
 
 struct ParticleSettings {
-  std::string lammps_data;        // resolved path
+  std::string lammps_data;        // resolved path; empty: the scene builds its own base and pile
   std::vector<int> frozen_types;  // LAMMPS types that form the frozen base
   double max_initial_overlap = 0.05;  // of the smaller diameter
   double position_jitter = 0.0;       // uniform random shift of moving particles, in d
   std::uint64_t seed = 1;
+};
+
+// The frozen rough bottom of a built scene (no LAMMPS data file).
+enum class BaseKind {
+  RandomPacking,        // 3D: a slice of a settled random packing (the paper's 3D base)
+  Row,                  // a regular row (2D) or square lattice (3D) of touching spheres: the paper's 2D base
+  DisorderedMonolayer,  // one layer of spheres at random, non-overlapping positions in the plane
+  FlatWall              // no grains: a flat frictional wall at z = 0
+};
+
+struct BaseSettings {
+  BaseKind kind = BaseKind::RandomPacking;
+  double diameter = 1.0;        // of the base grains (the paper: d in 3D, 2d in 2D)
+  double thickness = 1.2;       // random packing: the slice's thickness, centre to centre, in d
+  double coverage = 0.5;        // disordered monolayer: projected area (3D) or length (2D) fraction
+  long settle_steps = 400000;   // random packing: the most steps its settling run may take
+};
+
+enum class PileLattice { SimpleCubic, Triangular };
+
+// The initial pile of a built scene: a lattice above the base, H = N d^2 / A (3D) or N d / L (2D).
+struct PileSettings {
+  double length = 20.0;         // L_x, in d
+  double width = 10.0;          // L_y (3D only), in d
+  double height = 0.0;          // H; or
+  long grains = 0;              // N (exactly one of the two is given)
+  double diameter = 1.0;        // of the flowing grains; their mass is 1 when the diameter is 1
+  PileLattice lattice = PileLattice::SimpleCubic;
+  double spacing = 1.02;        // smallest lattice spacing, in grain diameters
+  double occupancy = 0.8;       // simple cubic: fraction of lattice sites filled at random
+  double velocity_spread = 0.0; // standard deviation of each random initial velocity component
+  long count(int dimension) const;  // N, from height when grains is 0
 };
 
 struct RunSettings {
@@ -50,7 +82,33 @@ struct RunSettings {
   long steps = 1000;
   double skin = 0.1;
   long thermo_every = 100;
-  double inertia_factor = 0.4;  // I = factor m R^2: 2/5 for spheres
+  double inertia_factor = 0.4;  // I = factor m R^2: 2/5 for spheres (the paper's projected spheres in 2D), 1/2 for discs
+};
+
+// One segment of the tilt history theta(t).
+struct TiltSegment {
+  enum class Kind { Hold, Ramp, Scan } kind = Kind::Hold;
+  double theta = 0;        // hold: the angle (NaN: keep the current one); ramp: the target
+  double duration = 0;     // hold: how long (or the longest wait with `until`); ramp: how long
+  double rate = 0;         // ramp: degrees per time unit, instead of a duration
+  enum class Until { Time, Steady, Stopped, Flowing, Settled } until = Until::Time;
+  // scan: lower theta by `step` every `duration` until the pile stops (theta_stop), then raise it
+  // by `step` every `duration` until it flows again (theta_flow); theta bounds the scan.
+  double step = 0.5;
+  double lowest = 0, highest = 90;
+  long line = 0;           // where the segment stood in the scene file
+};
+
+// Steady-state and regime detection from the kinetic-energy time series (docs/regimes.md).
+struct SteadySettings {
+  double window = 50.0;          // time units of the plateau window
+  double tolerance = 0.05;       // |mean(2nd half) - mean(1st half)| / mean over the window
+  double stopped_ke = 1e-5;      // KE per moving grain (m g d) below which the pile is at rest
+  double flowing_ke = 1e-3;      // KE per moving grain above which the pile counts as flowing
+  int unstable_windows = 3;      // consecutive windows of growth above tolerance: accelerating
+  double liftoff_rise = 0.5;     // centre of mass risen by this fraction of its height: lifting off
+  enum class StopWhen { Never, Steady, Stopped, Settled } stop_when = StopWhen::Never;
+  double sample_time = 0.0;      // with stop_when steady/settled: keep running this long afterwards
 };
 
 struct OutputSettings {
@@ -67,6 +125,11 @@ struct Scene {
   ContactSettings contact;
   double gravity = 1.0;
   double theta_degrees = 0.0;
+  bool built = false;  // base and pile made by bagnold (no lammps_data)
+  BaseSettings base;
+  PileSettings pile;
+  std::vector<TiltSegment> tilt;  // empty: theta stays at gravity.theta
+  SteadySettings steady;
   RunSettings run;
   OutputSettings output;
 
@@ -80,7 +143,9 @@ struct Scene {
 };
 
 // Parse and validate; throws SceneError. Checks that need the particles come later (Simulation).
-Scene load_scene(const std::string& path);
+// Each override "table.key=value" (a TOML value: 22.5, "H", [1, 2]) replaces or adds that key
+// before validation, as if it stood in the file (`bagnold run --set`, `bagnold sweep`).
+Scene load_scene(const std::string& path, const std::vector<std::string>& overrides = {});
 
 // An error message "file:line: key 'k': what".
 std::string scene_error_text(const std::string& file, long line, const std::string& key, const std::string& what);

@@ -34,6 +34,8 @@ struct ThermoRow {
   double ke_rot = 0;
   long contacts = 0;
   double theta_degrees = 0;
+  long moving = 0;      // grains that are not frozen
+  double mean_z = 0;    // their mean height
 };
 
 template <class ExecSpace>

@@ -178,7 +178,9 @@ ThermoRow Simulation<ExecSpace>::thermo() const {
     throw NumericalError(why.str());
   }
   const KineticEnergies ke = kinetic_energies(s.space, s.particles, s.inertia_factor);
-  return {step_, time_, ke.translational, ke.rotational, count_contacts(s.space, s.particles, s.list), theta_degrees_};
+  const MovingGrains moving = moving_grains(s.space, s.particles);
+  return {step_,         time_,        ke.translational, ke.rotational, count_contacts(s.space, s.particles, s.list),
+          theta_degrees_, moving.count, moving.mean_z};
 }
 
 template <class ExecSpace>

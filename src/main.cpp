@@ -1,10 +1,12 @@
-// bagnold command line: `bagnold run [SCENE] ...` and `bagnold compare RUN_DIR ...`.
+// bagnold command line: `bagnold run [SCENE] ...`, `bagnold compare RUN_DIR ...` and
+// `bagnold sweep SCENE --vary KEY=v1,v2 --out DIR`.
 #include <CLI/CLI.hpp>
 #include <Kokkos_Core.hpp>
 #include <cstdlib>
 
 #include "CompareCommand.hpp"
 #include "Driver.hpp"
+#include "SweepCommand.hpp"
 
 #ifndef BAGNOLD_SOURCE_DIR
 #define BAGNOLD_SOURCE_DIR "."
@@ -26,6 +28,7 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"default", "serial", "openmp", "cuda"}));
   int threads = -1;
   run->add_option("--threads", threads, "host threads (default: OMP_NUM_THREADS or all cores)")->check(CLI::PositiveNumber);
+  run->add_option("--set", options.overrides, "override a scene key: --set gravity.theta=22 (repeatable)");
   bool quiet = false;
   run->add_flag("--no-progress", quiet, "no live progress line");
   run->add_option("--position-jitter", options.position_jitter,
@@ -42,13 +45,30 @@ int main(int argc, char** argv) {
   cmp->add_option("--dump", compare.lammps_dump, "LAMMPS dump at the last step")->capture_default_str();
   cmp->add_option("--against", compare.other_run, "another bagnold run folder instead of LAMMPS")->check(CLI::ExistingDirectory);
   cmp->add_option("--steps", compare.steps, "comma-separated steps whose energies to compare")->capture_default_str();
+
+  bagnold::SweepOptions sweep;
+  CLI::App* swp = app.add_subcommand("sweep", "run a grid of scene-key values as independent cases (resumable)");
+  swp->add_option("scene", sweep.scene_path, "scene file (TOML)")->required();
+  // One KEY=v1,v2 per --vary, so that a scene path after it is not taken for another one.
+  swp->add_option("--vary", sweep.vary, "a key and its values: --vary gravity.theta=20,22,24 (repeatable; the grid is "
+                                        "their cartesian product)")
+      ->required()
+      ->allow_extra_args(false);
+  swp->add_option("--out", sweep.out_dir, "sweep folder: cases/NAME/, cases.csv, phase-diagram.png")->required();
+  swp->add_option("--jobs", sweep.jobs, "cases at once (default: cores / threads per case)")->check(CLI::Range(1, 4096));
+  swp->add_option("--threads-per-case", sweep.threads_per_case, "host threads of each case")
+      ->check(CLI::Range(1, 4096))
+      ->capture_default_str();
+  swp->add_option("--steps", sweep.steps, "steps of each case (overrides run.steps)")->check(CLI::NonNegativeNumber);
   app.allow_extras(false);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e);
+    const int code = app.exit(e);
+    return *swp && code != 0 ? 2 : code;  // sweep: every bad argument is exit code 2
   }
   if (*cmp) return bagnold::compare_command(compare);
+  if (*swp) return bagnold::sweep_command(sweep, argv[0]);  // the parent never starts Kokkos: its cases do
   options.progress = !quiet;
   // Threads stay unbound unless the user binds them (libgomp's own default); saying so up front
   // keeps Kokkos from printing its binding advice on every run.

@@ -34,3 +34,7 @@ endif()
 if(Kokkos_ENABLE_CUDA)
   add_test(NAME cuda COMMAND bagnold_tests --gtest_filter=*/Cuda.*)
 endif()
+
+# bagnold sweep end to end: a tiny grid, resume without redoing finished cases, failures, signals.
+add_test(NAME sweep COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_sweep.sh $<TARGET_FILE:bagnold> ${CMAKE_SOURCE_DIR})
+set_tests_properties(sweep PROPERTIES ENVIRONMENT "${BAGNOLD_TEST_ENV}")

@@ -1,0 +1,107 @@
+#pragma once
+// The starting state of a scene: read from its LAMMPS data file, or built (base + lattice pile).
+// A random-packing base is made by bagnold itself: a gas of frictionless grains settles under
+// gravity onto a disordered monolayer of frozen grains, and a slice from well above that floor
+// (past the layering it induces) becomes the base.
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <sstream>
+
+#include "BuiltScene.hpp"
+#include "Simulation.hpp"
+
+namespace bagnold {
+
+struct InitialState {
+  HostParticles particles;
+  bool built = false;
+  BaseReport base;
+  long pile_grains = 0;
+};
+
+namespace detail {
+
+// Settle a random packing and cut the base slice out of it.
+template <class ExecSpace>
+HostParticles random_packing_base(const Scene& scene, SceneRandom& random, long& steps_taken) {
+  const double db = scene.base.diameter;
+  const double floor_gap = 3.5 * db;  // slice starts this far above the floor: past its layering
+  const double depth = floor_gap + scene.base.thickness + 3.0 * db;  // the loose top stays out too
+  const bool three_d = scene.dimension == 3;
+  const double area = three_d ? scene.pile.length * scene.pile.width : scene.pile.length;
+  const double grain = three_d ? M_PI * db * db * db / 6 : M_PI * db * db / 4;
+  const long count = static_cast<long>(std::ceil(depth * area * (three_d ? 0.64 : 0.84) / grain));
+
+  Scene settle = scene;  // frictionless, strongly damped, upright: a dense random packing, quickly
+  settle.contact.mu = 0;
+  settle.contact.gamma_t_over_gamma_n = 0;
+  settle.contact.model = ContactModel::L;
+  // Softer springs allow a longer step; the overlaps (about depth x m g / kn) stay below 1e-3 d.
+  settle.contact.kn = 2e4 * db * db;
+  settle.contact.gamma_n = 0.5 * std::sqrt(8.0 * settle.contact.kn / (db * db * db));  // e_n about 0.03
+  settle.theta_degrees = 0;
+  settle.run.dt = Scene::collision_time(settle.contact.kn, settle.contact.gamma_n, db * db * db) / 50;
+  settle.particles.max_initial_overlap = 0.05;
+  // A disordered floor: an ordered one would template a crystal (a square lattice grows fcc).
+  Scene floor_scene = scene;
+  floor_scene.base.coverage = three_d ? 0.45 : 0.6;
+  floor_scene.pile.diameter = db;
+  HostParticles packing = lattice_base(floor_scene, BaseKind::DisorderedMonolayer, db, random);
+  add_gas(scene, 0.5 * db, count, db, random, packing);
+  for (const auto& x : packing.x) packing.box.hi[2] = std::max(packing.box.hi[2], x[2] + db);
+
+  Simulation<ExecSpace> sim(settle, packing);
+  const long chunk = 2000;
+  const double ke_settled = 1e-6 * db;  // per grain, in m g d: speeds of about 1e-3 sqrt(g d)
+  steps_taken = 0;
+  bool settled = false;
+  while (steps_taken < scene.base.settle_steps) {
+    sim.run(chunk);
+    steps_taken += chunk;
+    const ThermoRow t = sim.thermo();
+    if ((t.ke_trans + t.ke_rot) / count < ke_settled && steps_taken > 20000) {
+      settled = true;
+      break;
+    }
+  }
+  if (!settled) {
+    std::ostringstream why;
+    why << "the random packing for the base had not settled after " << steps_taken << " steps (KE per grain above "
+        << ke_settled << "); raise base.settle_steps";
+    scene.fail("base.settle_steps", why.str());
+  }
+  return slice_as_base(sim.to_host(), 0.5 * db + floor_gap, scene.base.thickness);
+}
+
+}  // namespace detail
+
+template <class ExecSpace>
+InitialState build_initial_state(const Scene& scene) {
+  InitialState s;
+  if (!scene.built) {
+    s.particles = read_lammps_data(scene.particles.lammps_data);
+    return s;
+  }
+  s.built = true;
+  SceneRandom random(scene.particles.seed);
+  HostParticles p;
+  const char* names[] = {"random_packing", "row", "disordered_monolayer", "flat_wall"};
+  long settle_steps = 0;
+  if (scene.base.kind == BaseKind::RandomPacking) p = detail::random_packing_base<ExecSpace>(scene, random, settle_steps);
+  else p = lattice_base(scene, scene.base.kind, scene.base.diameter, random);
+  s.base = describe_base(scene, p, names[static_cast<int>(scene.base.kind)]);
+  s.base.settle_steps = settle_steps;
+  if (scene.base.kind == BaseKind::RandomPacking) {
+    // grain volume per slab volume, the slab being the slice that was cut
+    s.base.volume_fraction *= s.base.thickness / scene.base.thickness;
+  }
+  p.box = scene_box(scene, -scene.base.diameter, s.base.top + scene.pile.diameter);
+  add_lattice_pile(scene, s.base.top, random, p);
+  s.pile_grains = scene.pile.count(scene.dimension);
+  s.particles = std::move(p);
+  return s;
+}
+
+}  // namespace bagnold
