@@ -1,8 +1,8 @@
 #pragma once
 // The starting state of a scene: read from its LAMMPS data file, or built (base + lattice pile).
 // A random-packing base is made by bagnold itself: a gas of frictionless grains settles under
-// gravity onto a disordered monolayer of frozen grains, and a slice from well above that floor
-// (past the layering it induces) becomes the base.
+// gravity onto a disordered monolayer of frozen grains (backed by a square lattice), and a slice
+// from well above that floor (past the layering it induces) becomes the base.
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -25,7 +25,7 @@ namespace detail {
 
 // Settle a random packing and cut the base slice out of it.
 template <class ExecSpace>
-HostParticles random_packing_base(const Scene& scene, SceneRandom& random, long& steps_taken) {
+HostParticles random_packing_base(const Scene& scene, SceneRandom& random, long& steps_taken, double& areal_fraction) {
   const double db = scene.base.diameter;
   const double floor_gap = 3.5 * db;  // slice starts this far above the floor: past its layering
   const double depth = floor_gap + scene.base.thickness + 3.0 * db;  // the loose top stays out too
@@ -38,17 +38,25 @@ HostParticles random_packing_base(const Scene& scene, SceneRandom& random, long&
   settle.contact.mu = 0;
   settle.contact.gamma_t_over_gamma_n = 0;
   settle.contact.model = ContactModel::L;
-  // Softer springs allow a longer step; the overlaps (about depth x m g / kn) stay below 1e-3 d.
-  settle.contact.kn = 2e4 * db * db;
+  // Softer springs allow a longer step; the overlaps (about depth x m g / kn) stay near 1e-3 d.
+  settle.contact.kn = 5e3 * db * db;
   settle.contact.gamma_n = 0.5 * std::sqrt(8.0 * settle.contact.kn / (db * db * db));  // e_n about 0.03
   settle.theta_degrees = 0;
-  settle.run.dt = Scene::collision_time(settle.contact.kn, settle.contact.gamma_n, db * db * db) / 50;
+  settle.run.dt = Scene::collision_time(settle.contact.kn, settle.contact.gamma_n, db * db * db) / 25;
   settle.particles.max_initial_overlap = 0.05;
   // A disordered floor: an ordered one would template a crystal (a square lattice grows fcc).
   Scene floor_scene = scene;
   floor_scene.base.coverage = three_d ? 0.45 : 0.6;
   floor_scene.pile.diameter = db;
   HostParticles packing = lattice_base(floor_scene, BaseKind::DisorderedMonolayer, db, random);
+  // Under it a square lattice of touching grains: soft, frictionless grains hitting the monolayer
+  // could squeeze through its widest holes (just under d); none passes this one.
+  const HostParticles under = lattice_base(floor_scene, BaseKind::Row, db, random);
+  for (size_t i = 0; i < under.size(); ++i) {
+    packing.add(static_cast<GlobalId>(packing.size()) + 1, 2, under.radius[i], under.mass[i],
+                {under.x[i][0], under.x[i][1], -0.75 * db});
+    packing.frozen.back() = 1;
+  }
   add_gas(scene, 0.5 * db, count, db, random, packing);
   for (const auto& x : packing.x) packing.box.hi[2] = std::max(packing.box.hi[2], x[2] + db);
 
@@ -66,13 +74,16 @@ HostParticles random_packing_base(const Scene& scene, SceneRandom& random, long&
       break;
     }
   }
-  if (!settled) {
+  if (!settled) {  // a failure here is a scene problem (too few steps for its base), not a crash
     std::ostringstream why;
     why << "the random packing for the base had not settled after " << steps_taken << " steps (KE per grain above "
         << ke_settled << "); raise base.settle_steps";
     scene.fail("base.settle_steps", why.str());
   }
-  return slice_as_base(sim.to_host(), 0.5 * db + floor_gap, scene.base.thickness);
+  const HostParticles packed = sim.to_host();
+  const double z_from = 0.5 * db + floor_gap;
+  areal_fraction = slab_areal_fraction(scene, packed, z_from, z_from + scene.base.thickness);
+  return slice_as_base(packed, z_from, scene.base.thickness);
 }
 
 }  // namespace detail
@@ -89,14 +100,14 @@ InitialState build_initial_state(const Scene& scene) {
   HostParticles p;
   const char* names[] = {"random_packing", "row", "disordered_monolayer", "flat_wall"};
   long settle_steps = 0;
-  if (scene.base.kind == BaseKind::RandomPacking) p = detail::random_packing_base<ExecSpace>(scene, random, settle_steps);
-  else p = lattice_base(scene, scene.base.kind, scene.base.diameter, random);
+  double areal_fraction = 0;
+  if (scene.base.kind == BaseKind::RandomPacking)
+    p = detail::random_packing_base<ExecSpace>(scene, random, settle_steps, areal_fraction);
+  else
+    p = lattice_base(scene, scene.base.kind, scene.base.diameter, random);
   s.base = describe_base(scene, p, names[static_cast<int>(scene.base.kind)]);
   s.base.settle_steps = settle_steps;
-  if (scene.base.kind == BaseKind::RandomPacking) {
-    // grain volume per slab volume, the slab being the slice that was cut
-    s.base.volume_fraction *= s.base.thickness / scene.base.thickness;
-  }
+  if (scene.base.kind == BaseKind::RandomPacking) s.base.areal_fraction = areal_fraction;
   p.box = scene_box(scene, -scene.base.diameter, s.base.top + scene.pile.diameter);
   add_lattice_pile(scene, s.base.top, random, p);
   s.pile_grains = scene.pile.count(scene.dimension);

@@ -220,25 +220,47 @@ void add_lattice_pile(const Scene& scene, double base_top, SceneRandom& random, 
   p.box.hi[2] = z_hi;
 }
 
+double slab_areal_fraction(const Scene& scene, const HostParticles& p, double z_lo, double z_hi) {
+  const bool three_d = scene.dimension == 3;
+  double inside = 0;
+  for (size_t i = 0; i < p.size(); ++i) {
+    if (p.frozen[i]) continue;
+    const double r = p.radius[i], zc = p.x[i][2];
+    const double a = std::max(z_lo, zc - r) - zc, b = std::min(z_hi, zc + r) - zc;
+    if (b <= a) continue;
+    if (three_d) {
+      inside += M_PI * (r * r * (b - a) - (b * b * b - a * a * a) / 3.0);  // integral of pi (r^2 - u^2) du
+    } else {  // integral of 2 sqrt(r^2 - u^2) du
+      auto F = [r](double u) { return u * std::sqrt(std::max(0.0, r * r - u * u)) + r * r * std::asin(std::clamp(u / r, -1.0, 1.0)); };
+      inside += F(b) - F(a);
+    }
+  }
+  const double area = three_d ? scene.pile.length * scene.pile.width : scene.pile.length;
+  return inside / (area * (z_hi - z_lo));
+}
+
 BaseReport describe_base(const Scene& scene, const HostParticles& base, const std::string& kind) {
   BaseReport r;
   r.kind = kind;
   r.grains = static_cast<long>(base.size());
   if (base.size() == 0) return r;
-  double zlo = 1e300, zhi = -1e300, top = -1e300, volume = 0, projected = 0;
+  double zlo = 1e300, zhi = -1e300, top = -1e300, projected = 0, cut = 0;
   const bool three_d = scene.dimension == 3;
   for (size_t i = 0; i < base.size(); ++i) {
     const double rr = base.radius[i], z = base.x[i][2];
     zlo = std::min(zlo, z);
     zhi = std::max(zhi, z);
     top = std::max(top, z + rr);
-    volume += three_d ? 4.0 / 3.0 * M_PI * rr * rr * rr : M_PI * rr * rr;
     projected += three_d ? M_PI * rr * rr : 2.0 * rr;
+  }
+  for (size_t i = 0; i < base.size(); ++i) {  // the cut through the mean centre height
+    const double rr = base.radius[i], u = base.x[i][2] - 0.5 * (zlo + zhi);
+    if (std::fabs(u) < rr) cut += three_d ? M_PI * (rr * rr - u * u) : 2.0 * std::sqrt(rr * rr - u * u);
   }
   const double area = three_d ? scene.pile.length * scene.pile.width : scene.pile.length;
   r.top = top;
   r.thickness = zhi - zlo;
-  r.volume_fraction = r.thickness > 0 ? volume / (area * r.thickness) : 0.0;
+  r.areal_fraction = cut / area;
   r.coverage = projected / area;
   return r;
 }

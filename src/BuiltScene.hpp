@@ -17,7 +17,9 @@ struct BaseReport {
   long grains = 0;
   double top = 0;              // highest point of a base grain: the pile starts above it
   double thickness = 0;        // spread of the base grains' centres in z
-  double volume_fraction = 0;  // random packing: grain volume per slab volume (= mean areal fraction of horizontal cuts)
+  // Area fraction of horizontal cuts: through the centres for a monolayer; for a random packing
+  // the mean over the slab the base was cut from (its volume fraction there, all grains counted).
+  double areal_fraction = 0;
   double coverage = 0;         // projected area (3D) or length (2D) of the base grains per base area (or length)
   long settle_steps = 0;       // random packing: steps its settling run took
 };
@@ -49,6 +51,9 @@ void add_gas(const Scene& scene, double floor_top, long count, double diameter, 
 
 // The pile on top of the base: a randomly diluted simple-cubic (3D) or a triangular (2D) lattice.
 void add_lattice_pile(const Scene& scene, double base_top, SceneRandom& random, HostParticles& p);
+
+// Exact volume fraction (area in 2D) of grain material between z_lo and z_hi, moving grains only.
+double slab_areal_fraction(const Scene& scene, const HostParticles& p, double z_lo, double z_hi);
 
 BaseReport describe_base(const Scene& scene, const HostParticles& base, const std::string& kind);
 

@@ -52,8 +52,11 @@ template <class ExecSpace>
 int run_on(const Scene& scene, const RunOptions& options, const char* backend) {
   const InitialState initial = build_initial_state<ExecSpace>(scene);  // a random-packing base settles first
   Scene first = scene;  // the first segment of a tilt history sets the starting angle
-  if (!scene.tilt.empty() && scene.tilt.front().kind != TiltSegment::Kind::Ramp && std::isfinite(scene.tilt.front().theta))
-    first.theta_degrees = scene.tilt.front().theta;
+  if (!scene.tilt.empty()) {
+    const TiltSegment& g = scene.tilt.front();
+    const double start = g.kind == TiltSegment::Kind::Ramp ? g.from : g.theta;
+    if (std::isfinite(start)) first.theta_degrees = start;
+  }
   Simulation<ExecSpace> sim(first, initial.particles);  // validates; throws before anything is written
   HostParticles at_start = initial.particles;
   for (size_t i = 0; i < at_start.size(); ++i)
@@ -83,9 +86,9 @@ int run_on(const Scene& scene, const RunOptions& options, const char* backend) {
   std::printf("bagnold: %s, %dD, %d grains, up to %ld steps of dt = %g on %s (%d threads)\n", scene.name.c_str(),
               scene.dimension, n, steps, scene.run.dt, backend, ExecSpace::concurrency());
   if (initial.built)
-    std::printf("  base: %s, %ld grains, top at z = %.4g, centres spread over %.4g d, volume fraction %.4g, coverage %.4g\n",
+    std::printf("  base: %s, %ld grains, top at z = %.4g, centres spread over %.4g d, areal fraction %.4g, coverage %.4g\n",
                 initial.base.kind.c_str(), initial.base.grains, initial.base.top, initial.base.thickness,
-                initial.base.volume_fraction, initial.base.coverage);
+                initial.base.areal_fraction, initial.base.coverage);
   std::fflush(stdout);
 
   using StopWhen = SteadySettings::StopWhen;
@@ -172,7 +175,7 @@ int run_on(const Scene& scene, const RunOptions& options, const char* backend) {
     summary += "pile_H: " + number_text(row.moving * std::pow(scene.pile.diameter, scene.dimension - 1) / area) + "\n";
     summary += "base_kind: " + initial.base.kind + "\nbase_grains: " + std::to_string(initial.base.grains) +
                "\nbase_top: " + number_text(initial.base.top) + "\nbase_thickness: " + number_text(initial.base.thickness) +
-               "\nbase_volume_fraction: " + number_text(initial.base.volume_fraction) +
+               "\nbase_areal_fraction: " + number_text(initial.base.areal_fraction) +
                "\nbase_coverage: " + number_text(initial.base.coverage) +
                "\nbase_settle_steps: " + std::to_string(initial.base.settle_steps) + "\n";
   }

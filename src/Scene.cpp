@@ -335,7 +335,7 @@ Scene load_scene(const std::string& path, const std::vector<std::string>& overri
       if (scan) {
         g.kind = TiltSegment::Kind::Scan;
         r.choice<std::string>("scan", "down_up", {{"down_up", "down_up"}});
-        g.theta = r.number_in("theta", NAN, -90.0, 90.0);
+        g.theta = r.number_in("theta", s.theta_degrees, -90.0, 90.0);
         g.step = r.number_in("step", 0.5, 0.0, 45.0, true);
         g.duration = r.number_in("duration", 0.0, 0.0, 1e9, true);
         g.lowest = r.number_in("lowest", 0.0, -90.0, 90.0);
@@ -345,6 +345,7 @@ Scene load_scene(const std::string& path, const std::vector<std::string>& overri
       } else if (ramp) {
         g.kind = TiltSegment::Kind::Ramp;
         g.theta = r.number_in("ramp_to", 0.0, -90.0, 90.0);
+        g.from = r.number_in("from", NAN, -90.0, 90.0);
         const bool has_rate = r.has("rate"), has_duration = r.has("duration");
         if (has_rate == has_duration) r.fail("ramp_to", "a ramp needs exactly one of duration and rate (degrees per time unit)");
         g.duration = r.number_in("duration", 0.0, 0.0, 1e9);
@@ -352,8 +353,7 @@ Scene load_scene(const std::string& path, const std::vector<std::string>& overri
         g.until = r.choice<Until>("until", Until::Time, {{"time", Until::Time}, {"flowing", Until::Flowing}});
       } else {
         g.kind = TiltSegment::Kind::Hold;
-        g.theta = r.number_in("theta", NAN, -90.0, 90.0);
-        if (!r.has("theta") && k == 0) g.theta = s.theta_degrees;
+        g.theta = r.number_in("theta", s.theta_degrees, -90.0, 90.0);
         g.until = r.choice<Until>("until", Until::Time, untils);
         if (!r.has("duration")) r.fail("duration", g.until == Until::Time ? "a hold needs a duration" : "a hold with `until` needs a duration: the longest it waits");
         g.duration = r.number_in("duration", 0.0, 0.0, 1e9, true);
@@ -448,7 +448,9 @@ std::string Scene::resolved_toml() const {
         o << "duration = " << g.duration << "\nuntil = " << q(untils[static_cast<int>(g.until)]) << "\n";
         break;
       case TiltSegment::Kind::Ramp:
-        o << "ramp_to = " << g.theta << "\n" << (g.rate > 0 ? "rate = " : "duration = ") << (g.rate > 0 ? g.rate : g.duration)
+        o << "ramp_to = " << g.theta << "\n";
+        if (std::isfinite(g.from)) o << "from = " << g.from << "\n";
+        o << (g.rate > 0 ? "rate = " : "duration = ") << (g.rate > 0 ? g.rate : g.duration)
           << "\nuntil = " << q(untils[static_cast<int>(g.until)]) << "\n";
         break;
       case TiltSegment::Kind::Scan:

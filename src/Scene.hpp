@@ -88,7 +88,8 @@ struct RunSettings {
 // One segment of the tilt history theta(t).
 struct TiltSegment {
   enum class Kind { Hold, Ramp, Scan } kind = Kind::Hold;
-  double theta = 0;        // hold: the angle (NaN: keep the current one); ramp: the target
+  double theta = 0;        // hold: the angle (default gravity.theta); ramp: the target; scan: the start
+  double from = 0;         // ramp: the starting angle (NaN: wherever theta stands)
   double duration = 0;     // hold: how long (or the longest wait with `until`); ramp: how long
   double rate = 0;         // ramp: degrees per time unit, instead of a duration
   enum class Until { Time, Steady, Stopped, Flowing, Settled } until = Until::Time;

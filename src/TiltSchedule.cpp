@@ -27,6 +27,7 @@ void TiltSchedule::begin_segment(double time, RegimeMonitor& monitor) {
       else monitor.restart(time);
       break;
     case TiltSegment::Kind::Ramp:
+      if (std::isfinite(g.from) && g.from != theta_) set(time, g.from, monitor, "ramp start");
       ramp_from_ = theta_;
       ramp_duration_ = g.rate > 0 ? std::fabs(g.theta - theta_) / g.rate : g.duration;
       break;
