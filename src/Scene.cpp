@@ -298,8 +298,8 @@ Scene load_scene(const std::string& path, const std::vector<std::string>& overri
     if (s.dimension == 2 && pile.has("width")) pile.fail("width", "a 2D pile has no width (y is not a direction of motion)");
     const bool has_height = pile.has("height"), has_grains = pile.has("grains");
     if (has_height == has_grains) pile.fail(has_height ? "grains" : "height", "give exactly one of pile.height (H) and pile.grains (N)");
-    p.height = pile.number_in("height", 0.0, 0.0, 1e5, true);
-    p.grains = pile.integer_in("grains", 0, 1, 2000000000);
+    if (has_height) p.height = pile.number_in("height", 0.0, 0.0, 1e5, true);
+    if (has_grains) p.grains = pile.integer_in("grains", 0, 1, 2000000000);
     p.lattice = pile.choice<PileLattice>("lattice", s.dimension == 3 ? PileLattice::SimpleCubic : PileLattice::Triangular,
                                          {{"simple_cubic", PileLattice::SimpleCubic}, {"triangular", PileLattice::Triangular}});
     if (s.dimension == 3 && p.lattice == PileLattice::Triangular) pile.fail("lattice", "the triangular lattice is for 2D piles; 3D piles use simple_cubic");

@@ -10,7 +10,8 @@ add_executable(bagnold_tests
   test_scene_errors.cpp
   test_lammps_benchmark.cpp
   test_numerics.cpp
-  test_laws.cpp)
+  test_laws.cpp
+  test_scenes.cpp)
 target_link_libraries(bagnold_tests PRIVATE bagnold_core GTest::GTest)
 target_compile_definitions(bagnold_tests PRIVATE
   BAGNOLD_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
@@ -19,7 +20,7 @@ add_dependencies(bagnold_tests bagnold)
 
 # Host-only tests once; every typed test on every backend, OpenMP with 1 and 2 threads.
 set(BAGNOLD_TEST_ENV "OMP_PROC_BIND=false")
-add_test(NAME input_errors_and_laws COMMAND bagnold_tests --gtest_filter=SceneErrors.*:ContactLaws.*)
+add_test(NAME input_errors_and_laws COMMAND bagnold_tests --gtest_filter=SceneErrors.*:ContactLaws.*:BuiltPiles.*:TiltSchedules.*:RegimeMonitors.*)
 set_tests_properties(input_errors_and_laws PROPERTIES ENVIRONMENT "${BAGNOLD_TEST_ENV};OMP_NUM_THREADS=1")
 if(Kokkos_ENABLE_SERIAL)
   add_test(NAME serial COMMAND bagnold_tests --gtest_filter=*/Serial.*)
