@@ -11,15 +11,17 @@ namespace bagnold {
 
 // Force and torque of one contact on particle i, with the history u advanced in place.
 // del = x_i - x_j, vij = v_i - v_j; meff per the paper (moving particle's mass against a frozen one).
+// d_eff is the diameter in the Hertz factor sqrt(delta/d_eff): 4 R_i R_j/(R_i + R_j) for two
+// grains (d for equal ones), 4 R_i against a flat wall (rj = 0 there).
 template <class Fx, class Law>
-KOKKOS_INLINE_FUNCTION void contact_force(const Law& law, Vec3 del, double rsq, double ri, double rj,
+KOKKOS_INLINE_FUNCTION void contact_force(const Law& law, Vec3 del, double rsq, double ri, double rj, double d_eff,
                                           Vec3 vij, Vec3 wi, Vec3 wj, double meff, double dt,
                                           bool advance_history, Vec3& u, Vec3& force, Vec3& torque) {
   const double r = square_root(rsq);
   const double rinv = 1.0 / r;
   const Vec3 n = del * rinv;
   const double overlap = ri + rj - r;
-  const double f = law.scale(overlap, 4.0 * ri * rj / (ri + rj));
+  const double f = law.scale(overlap, d_eff);
   const double vn = dot(vij, n);
   const double fn = law.normal(f, overlap, vn, meff);
   force = fn * n;
@@ -112,7 +114,8 @@ void compute_contact_forces(const ExecSpace& space, const Law& law, const Partic
           const double meff = frozen(j) ? mi : mi * mj / (mi + mj);
           Vec3 u = Fx::friction ? load(shear, s) : Vec3{0.0, 0.0, 0.0};
           Vec3 fij, tij;
-          contact_force<Fx>(law, del, rsq, ri, radius(j), vi - load(v, j), wi,
+          const double rj = radius(j);
+          contact_force<Fx>(law, del, rsq, ri, rj, 4.0 * ri * rj / (ri + rj), vi - load(v, j), wi,
                             Fx::rotation ? load(omega, j) : Vec3{0.0, 0.0, 0.0}, meff, dt,
                             advance_history, u, fij, tij);
           if (Fx::friction) store(shear, s, u);
@@ -121,6 +124,45 @@ void compute_contact_forces(const ExecSpace& space, const Law& law, const Partic
         }
         store(force, i, fi + mi * gravity);
         store(torque, i, ti);
+      });
+}
+
+// A flat frictional wall at z = wall_z under every owned grain: the same contact law and effects
+// against a partner that never moves, with the lever arm R_i (the paper's r_ij/2 is R only for
+// two equal grains) and u_t kept per grain. Runs after compute_contact_forces and adds to it.
+template <class Fx, class Law, class ExecSpace, class MemorySpace>
+void add_wall_forces(const ExecSpace& space, const Law& law, const Particles<MemorySpace>& p, double wall_z,
+                     double dt, bool advance_history) {
+  using WallFx = Effects<Fx::dim, Fx::friction, Fx::rotation, Fx::tangential_damping, LeverArm::Radius, Fx::update,
+                         Fx::truncate>;
+  const auto x = p.x;
+  const auto v = p.v;
+  const auto omega = p.omega;
+  const auto force = p.force;
+  const auto torque = p.torque;
+  const auto radius = p.radius;
+  const auto mass = p.mass;
+  const auto frozen = p.frozen;
+  const auto shear = p.wall_shear;
+  Kokkos::parallel_for(
+      "WallForces::compute", Kokkos::RangePolicy<ExecSpace>(space, 0, p.n_owned), KOKKOS_LAMBDA(const int i) {
+        if (frozen(i)) return;
+        const double ri = radius(i);
+        // a grain that got below the wall is still pushed up, along +z
+        const double above = x(i, 2) - wall_z;
+        const double dz = above > 1e-9 * ri ? above : 1e-9 * ri;
+        if (dz >= ri) {
+          if (WallFx::friction) store(shear, i, Vec3{0.0, 0.0, 0.0});  // contact open
+          return;
+        }
+        Vec3 u = WallFx::friction ? load(shear, i) : Vec3{0.0, 0.0, 0.0};
+        Vec3 f, t;
+        contact_force<WallFx>(law, Vec3{0.0, 0.0, dz}, dz * dz, ri, 0.0, 4.0 * ri, load(v, i),
+                              WallFx::rotation ? load(omega, i) : Vec3{0.0, 0.0, 0.0}, Vec3{0.0, 0.0, 0.0}, mass(i), dt,
+                              advance_history, u, f, t);
+        if (WallFx::friction) store(shear, i, u);
+        store(force, i, load(force, i) + f);
+        if (WallFx::rotation) store(torque, i, load(torque, i) + t);
       });
 }
 

@@ -21,6 +21,7 @@ struct Particles {
   Kokkos::View<GlobalId*, MemorySpace> gid;  // global id: the key of contact history
   Kokkos::View<std::uint8_t*, MemorySpace> frozen;
   Kokkos::View<int* [3], MemorySpace> image;  // periodic image counters of owned particles
+  Vec3View wall_shear;                        // u_t of an owned grain's contact with a flat wall
 
   int n_owned = 0;
   int n_ghost = 0;
@@ -47,6 +48,7 @@ struct Particles {
   void reserve_owned_only(int n) {
     if (static_cast<int>(x_at_build.extent(0)) < n) Kokkos::resize(x_at_build, n);
     if (static_cast<int>(image.extent(0)) < n) Kokkos::resize(image, n);
+    if (static_cast<int>(wall_shear.extent(0)) < n) Kokkos::resize(wall_shear, n);
   }
 };
 

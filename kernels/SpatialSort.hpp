@@ -105,6 +105,7 @@ void sort_owned_by_cell(const ExecSpace& space, Particles<MemorySpace>& p, const
   detail::gather_in_order(space, p.gid, order, n, s.id);
   detail::gather_in_order(space, p.frozen, order, n, s.flag);
   detail::gather_in_order(space, p.image, order, n, s.integer3);
+  detail::gather_in_order(space, p.wall_shear, order, n, s.vec3);
 }
 
 }  // namespace bagnold

@@ -106,6 +106,7 @@ InitialState build_initial_state(const Scene& scene) {
   else
     p = lattice_base(scene, scene.base.kind, scene.base.diameter, random);
   s.base = describe_base(scene, p, names[static_cast<int>(scene.base.kind)]);
+  if (scene.base.kind == BaseKind::FlatWall) s.base.top = 0.0;  // the wall's plane, z = 0
   s.base.settle_steps = settle_steps;
   if (scene.base.kind == BaseKind::RandomPacking) s.base.areal_fraction = areal_fraction;
   p.box = scene_box(scene, -scene.base.diameter, s.base.top + scene.pile.diameter);

@@ -39,7 +39,8 @@ class SceneRandom {
 // An empty periodic box for the scene's pile dimensions (y is flat in 2D).
 Box scene_box(const Scene& scene, double z_lo, double z_hi);
 
-// Frozen base grains (type 2) of a row / square lattice or a disordered monolayer, centres at z = 0.
+// Frozen base grains (type 2) of a row / square lattice or a disordered monolayer, centres at
+// z = 0; none for a flat wall (the wall is the plane z = 0, a force, not grains).
 HostParticles lattice_base(const Scene& scene, BaseKind kind, double diameter, SceneRandom& random);
 
 // Keep the grains whose centres lie in [z_from, z_from + thickness), shifted down by z_from,

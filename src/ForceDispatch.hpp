@@ -77,9 +77,16 @@ std::function<void(bool)> force_kernel(const Scene& scene, SimulationState<ExecS
   SimulationState<ExecSpace>* s = &state;  // host-side closure; device lambdas copy Views only
   auto choose = [&](auto fx) {
     using Fx = std::decay_t<decltype(fx)>;
-    kernel = [s, law](bool advance_history) {
-      compute_contact_forces<Fx>(s->space, law, s->particles, s->list, s->gravity, s->dt, advance_history);
-    };
+    if (state.flat_wall) {
+      kernel = [s, law](bool advance_history) {
+        compute_contact_forces<Fx>(s->space, law, s->particles, s->list, s->gravity, s->dt, advance_history);
+        add_wall_forces<Fx>(s->space, law, s->particles, s->wall_z, s->dt, advance_history);
+      };
+    } else {
+      kernel = [s, law](bool advance_history) {
+        compute_contact_forces<Fx>(s->space, law, s->particles, s->list, s->gravity, s->dt, advance_history);
+      };
+    }
   };
   if (scene.dimension == 2) with_effects<2>(scene.contact, choose);
   else with_effects<3>(scene.contact, choose);

@@ -291,7 +291,6 @@ Scene load_scene(const std::string& path, const std::vector<std::string>& overri
     b.thickness = base.number_in("thickness", 1.2, 0.0, 10.0, true);
     b.coverage = base.number_in("coverage", 0.5, 0.05, s.dimension == 3 ? 0.54 : 0.74);
     b.settle_steps = base.integer_in("settle_steps", 400000, 1000, INT64_MAX / 2);
-    if (b.kind == BaseKind::FlatWall) base.fail("kind", "the flat frictional wall is not available in this version; use row, random_packing or disordered_monolayer");
 
     p.length = pile.number_in("length", s.dimension == 3 ? 20.0 : 100.0, 1.0, 1e6);
     p.width = s.dimension == 3 ? pile.number_in("width", 10.0, 1.0, 1e6) : 1.0;

@@ -19,6 +19,8 @@ Simulation<ExecSpace>::Simulation(const Scene& scene, const HostParticles& initi
   s.dt = scene.run.dt;
   s.skin = scene.run.skin;
   s.inertia_factor = scene.run.inertia_factor;
+  s.flat_wall = scene.built && scene.base.kind == BaseKind::FlatWall;
+  s.wall_z = 0.0;
   g_ = scene.gravity;
   set_theta(scene.theta_degrees);
 
@@ -29,7 +31,7 @@ Simulation<ExecSpace>::Simulation(const Scene& scene, const HostParticles& initi
     bool any = false;
     for (size_t i = 0; i < n; ++i)
       if (initial.type[i] == t) frozen[i] = 1, any = true;
-    if (!any) scene.fail("particles.frozen_types", "type " + std::to_string(t) + " matches no particle in " + scene.particles.lammps_data);
+    if (!any && !scene.built) scene.fail("particles.frozen_types", "type " + std::to_string(t) + " matches no particle in " + scene.particles.lammps_data);
   }
   double m_min = INFINITY, r_max = 0;
   for (size_t i = 0; i < n; ++i) {

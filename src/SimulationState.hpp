@@ -29,6 +29,8 @@ struct SimulationState {
   double ghost_cut = 0;  // ghosts within this distance of a periodic face: 2 R_max + skin
   double inertia_factor = 0.4;
   GlobalId max_gid = 0;
+  bool flat_wall = false;  // a flat frictional wall under the pile (base.kind = "flat_wall")
+  double wall_z = 0;
 };
 
 // The kernels of one time step, chosen once from the scene (compile-time effects inside).

@@ -390,4 +390,78 @@ TYPED_TEST(BuiltScenes, LowAngleStopsAndSteepAngleAccelerates) {
   fs::remove_all(dir);
 }
 
+// ---------------------------------------------------------------- typed: the flat frictional wall
+// Reference: analytic, as for a frozen partner sphere (test_collisions.cpp) with m_eff = m:
+// Model L restitution exp(-gamma_n t_col / 2), t_col = pi (k_n/m - gamma_n^2/4)^(-1/2); an undamped
+// oblique impact that slides throughout gets the impulse mu 2 m v_n: v_t' = v_t - 2 mu v_n and
+// spin 5 mu v_n / R (I = 2/5 m R^2), the lever arm being R.
+template <class T>
+class FlatWall : public ::testing::Test {};
+TYPED_TEST_SUITE(FlatWall, Backends, BackendName);
+
+namespace {
+template <class ExecSpace>
+HostParticles bounce_on_wall(double gamma_n, double mu, double vn, double vt, double* contact_time, double dt = 1e-4) {
+  HostParticles p;
+  p.box.lo[0] = p.box.lo[1] = 0, p.box.hi[0] = p.box.hi[1] = 10, p.box.lo[2] = -1, p.box.hi[2] = 10;
+  add_sphere(p, 1, {5.0, 5.0, 0.502}, {vt, 0.0, -vn});
+  p.mass.back() = 1.0;
+  Scene scene = plain_scene(2e5, gamma_n, mu);
+  scene.built = true;
+  scene.base.kind = BaseKind::FlatWall;
+  scene.run.skin = 0.5;
+  scene.run.dt = dt;
+  Simulation<ExecSpace> sim(scene, p);
+  double t_start = -1, t_end = -1, prev = 0.5 - sim.to_host().x[0][2];
+  for (long k = 1; k < 1000000 && t_end < 0; ++k) {
+    sim.step();
+    const double now = 0.5 - sim.to_host().x[0][2];
+    if (prev <= 0 && now > 0) t_start = sim.time() - scene.run.dt * now / (now - prev);
+    if (prev > 0 && now <= 0) t_end = sim.time() - scene.run.dt * now / (now - prev);
+    prev = now;
+  }
+  sim.run(5);
+  *contact_time = t_end - t_start;
+  return sim.to_host();
+}
+}  // namespace
+
+TYPED_TEST(FlatWall, NormalRestitutionAndContactTimeOfModelL) {
+  for (double gamma_n : {0.0, 50.0}) {
+    const double t_col = M_PI / std::sqrt(2e5 / 1.0 - 0.25 * gamma_n * gamma_n);
+    for (double steps_per_collision : {50.0, 500.0}) {
+      // error bound as in Collisions.ModelLRestitutionAndContactTime: the damping force's jump
+      // inside a step (gamma_n dt / 2) plus twice velocity-Verlet's phase error
+      const double dt = t_col / steps_per_collision;
+      const double tolerance = 0.5 * gamma_n * dt + 2 * std::pow(M_PI / steps_per_collision, 2) / 24;
+      double tc = 0;
+      const HostParticles h = bounce_on_wall<TypeParam>(gamma_n, 0.0, 1.0, 0.0, &tc, dt);
+      EXPECT_NEAR(tc / t_col, 1.0, tolerance) << "gamma_n = " << gamma_n << ", dt = t_col/" << steps_per_collision;
+      EXPECT_NEAR(h.v[0][2], std::exp(-0.5 * gamma_n * t_col), tolerance) << "gamma_n = " << gamma_n;
+    }
+  }
+}
+
+TYPED_TEST(FlatWall, ObliqueImpactSlidesWithTheCoulombImpulse) {
+  const double mu = 0.1, vn = 1.0, vt = 2.0;  // v_t / v_n = 2 > 7 mu: slides throughout
+  double tc = 0;
+  const HostParticles h = bounce_on_wall<TypeParam>(0.0, mu, vn, vt, &tc);
+  EXPECT_NEAR(h.v[0][2], vn, 1e-3) << "elastic normal rebound";
+  EXPECT_NEAR(h.v[0][0], vt - 2.0 * mu * vn, 2e-3);
+  EXPECT_NEAR(h.omega[0][1], 5.0 * mu * vn / 0.5, 1e-2) << "spin about y, rolling sense";
+}
+
+TYPED_TEST(FlatWall, APileSettlesOnTheWallAndNoGrainGoesThrough) {
+  const Scene scene = scene_from("dimension = 2\n[base]\nkind = \"flat_wall\"\n[pile]\nlength = 20\nheight = 4\n");
+  const InitialState s = build_initial_state<TypeParam>(scene);
+  EXPECT_EQ(s.base.grains, 0);
+  Simulation<TypeParam> sim(scene, s.particles);
+  sim.run(30000);
+  const HostParticles h = sim.to_host();
+  double lowest = 1e300;
+  for (size_t i = 0; i < h.size(); ++i) lowest = std::min(lowest, h.x[i][2]);
+  EXPECT_GT(lowest, 0.5 - 1e-3) << "resting on z = 0 with overlaps of about m g / k_n";
+  EXPECT_LT(lowest, 0.5) << "some grain touches the wall";
+}
+
 }  // namespace bagnold::test
