@@ -40,7 +40,7 @@ HostParticles random_packing_base(const Scene& scene, SceneRandom& random, long&
   settle.contact.model = ContactModel::L;
   // Softer springs allow a longer step; the overlaps (about depth x m g / kn) stay near 1e-3 d.
   settle.contact.kn = 5e3 * db * db;
-  settle.contact.gamma_n = 0.5 * std::sqrt(8.0 * settle.contact.kn / (db * db * db));  // e_n about 0.03
+  settle.contact.gamma_n = 0.5 * std::sqrt(8.0 * settle.contact.kn / (db * db * db));  // e_n about 0.16
   settle.theta_degrees = 0;
   settle.run.dt = Scene::collision_time(settle.contact.kn, settle.contact.gamma_n, db * db * db) / 25;
   settle.particles.max_initial_overlap = 0.05;

@@ -87,9 +87,9 @@ HostParticles lattice_base(const Scene& scene, BaseKind kind, double diameter, S
   const double lx = scene.pile.length, ly = scene.pile.width;
   const bool three_d = scene.dimension == 3;
   if (kind == BaseKind::Row) {
-    // touching spheres; a length that is not a multiple of the diameter spreads them slightly
-    const int nx = std::max(1, static_cast<int>(std::lround(lx / diameter)));
-    const int ny = three_d ? std::max(1, static_cast<int>(std::lround(ly / diameter))) : 1;
+    // touching spheres; a length that is not a multiple of the diameter spreads them slightly apart
+    const int nx = std::max(1, static_cast<int>(std::floor(lx / diameter + 1e-9)));
+    const int ny = three_d ? std::max(1, static_cast<int>(std::floor(ly / diameter + 1e-9))) : 1;
     for (int j = 0; j < ny; ++j)
       for (int i = 0; i < nx; ++i)
         add_grain(p, 2, diameter, {(i + 0.5) * lx / nx, three_d ? (j + 0.5) * ly / ny : 0.0, 0.0});

@@ -121,7 +121,11 @@ int run_on(const Scene& scene, const RunOptions& options, const char* backend) {
       if (thermo_step) {
         row = sim.thermo();
         record(row);
-        if (!std::isfinite(stop_at) && tilt.finished() && reached()) stop_at = sim.time() + scene.steady.sample_time;
+        if (!std::isfinite(stop_at) && tilt.finished() && reached()) {
+          stop_at = sim.time() + scene.steady.sample_time;
+          ended = std::string("stop_when: ") + regime_name(monitor.regime()) + " at t = " + number_text(sim.time()) +
+                  ", then sample_time = " + number_text(scene.steady.sample_time);
+        }
       }
       if (scene.output.dump_every > 0 && k % scene.output.dump_every == 0)
         write_lammps_dump((out / ("dump." + std::to_string(k) + ".txt")).string(), k, sim.to_host());
@@ -141,7 +145,6 @@ int run_on(const Scene& scene, const RunOptions& options, const char* backend) {
           row = sim.thermo();
           record(row);
         }
-        ended = std::string("stop_when = ") + (monitor.regime() == FlowRegime::Steady ? "steady" : "stopped") + " reached";
         break;
       }
     }
@@ -184,6 +187,11 @@ int run_on(const Scene& scene, const RunOptions& options, const char* backend) {
   summary += std::string("regime: ") + regime_name(monitor.regime()) + "\nregime_reason: " + monitor.reason() + "\n";
   summary += "steady_time: " + number_text(monitor.steady_since()) + "\n";
   summary += "theta_stop: " + number_text(tilt.theta_stop()) + "\ntheta_flow: " + number_text(tilt.theta_flow()) + "\n";
+  for (const TiltSegment& g : scene.tilt)
+    if (g.kind == TiltSegment::Kind::Scan) {
+      summary += "scan_step: " + number_text(g.step) + "\n";  // theta_flow - theta_stop > step: hysteresis
+      break;
+    }
   for (const std::string& e : tilt.events()) summary += "tilt_event: " + e + "\n";
   write_text((out / "summary.txt").string(), summary);
   std::printf("%s", summary.c_str());

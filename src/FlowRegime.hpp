@@ -30,6 +30,7 @@ class RegimeMonitor {
   double steady_since() const { return steady_since_; }  // start of the current plateau; NaN if none
   bool stopped() const { return regime_ == FlowRegime::NoFlow; }
   bool flowing() const { return !samples_.empty() && samples_.back().ke > s_.flowing_ke; }
+  bool at_rest_now() const { return !samples_.empty() && samples_.back().ke < s_.stopped_ke; }  // not yet for a window
   std::string reason() const { return reason_; }  // why the last judgement was made, for the summary
 
  private:

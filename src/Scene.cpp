@@ -241,6 +241,8 @@ Scene load_scene(const std::string& path, const std::vector<std::string>& overri
     if (s.built && !root.contains("pile"))
       particles.fail("lammps_data", "a scene needs a starting state: a [pile] table (and optionally [base]) or particles.lammps_data");
     if (!s.built) {
+      if (s.dimension == 2)
+        top.fail("dimension", "a 2D scene builds its own grains ([pile]); LAMMPS 2D data lies in the xy-plane, bagnold's 2D in the xz-plane");
       if (root.contains("pile")) top.fail("pile", "a scene takes its grains either from particles.lammps_data or from [pile], not both");
       if (root.contains("base")) top.fail("base", "a scene with particles.lammps_data takes its base from the file: remove [base]");
       const std::filesystem::path p = std::filesystem::path(data).is_absolute() ? std::filesystem::path(data) : dir / data;
@@ -336,19 +338,19 @@ Scene load_scene(const std::string& path, const std::vector<std::string>& overri
         r.choice<std::string>("scan", "down_up", {{"down_up", "down_up"}});
         g.theta = r.number_in("theta", s.theta_degrees, -90.0, 90.0);
         g.step = r.number_in("step", 0.5, 0.0, 45.0, true);
-        g.duration = r.number_in("duration", 0.0, 0.0, 1e9, true);
+        if (!r.has("duration")) r.fail("duration", "a scan needs the time it holds each angle (duration)");
+        g.duration = r.number_in("duration", 1.0, 0.0, 1e9, true);
         g.lowest = r.number_in("lowest", 0.0, -90.0, 90.0);
         g.highest = r.number_in("highest", 60.0, -90.0, 90.0);
-        if (!r.has("duration")) r.fail("duration", "a scan needs the time it holds each angle (duration)");
         if (g.lowest >= g.highest) r.fail("lowest", "must be below highest");
       } else if (ramp) {
         g.kind = TiltSegment::Kind::Ramp;
         g.theta = r.number_in("ramp_to", 0.0, -90.0, 90.0);
-        g.from = r.number_in("from", NAN, -90.0, 90.0);
+        if (r.has("from")) g.from = r.number_in("from", 0.0, -90.0, 90.0);
         const bool has_rate = r.has("rate"), has_duration = r.has("duration");
         if (has_rate == has_duration) r.fail("ramp_to", "a ramp needs exactly one of duration and rate (degrees per time unit)");
-        g.duration = r.number_in("duration", 0.0, 0.0, 1e9);
-        g.rate = r.number_in("rate", 0.0, 0.0, 1e6, true);
+        if (has_duration) g.duration = r.number_in("duration", 0.0, 0.0, 1e9);
+        if (has_rate) g.rate = r.number_in("rate", 1.0, 0.0, 1e6, true);
         g.until = r.choice<Until>("until", Until::Time, {{"time", Until::Time}, {"flowing", Until::Flowing}});
       } else {
         g.kind = TiltSegment::Kind::Hold;

@@ -2,6 +2,7 @@
 // A scene: one TOML file parsed once into this typed, validated configuration (reduced units:
 // lengths in d, times in sqrt(d/g), masses in m). Every mistake is a SceneError naming the file,
 // the line and the key.
+#include <cmath>
 #include <cstdint>
 #include <map>
 #include <stdexcept>
@@ -89,7 +90,7 @@ struct RunSettings {
 struct TiltSegment {
   enum class Kind { Hold, Ramp, Scan } kind = Kind::Hold;
   double theta = 0;        // hold: the angle (default gravity.theta); ramp: the target; scan: the start
-  double from = 0;         // ramp: the starting angle (NaN: wherever theta stands)
+  double from = std::nan("");  // ramp: the starting angle (NaN: wherever theta stands)
   double duration = 0;     // hold: how long (or the longest wait with `until`); ramp: how long
   double rate = 0;         // ramp: degrees per time unit, instead of a duration
   enum class Until { Time, Steady, Stopped, Flowing, Settled } until = Until::Time;

@@ -61,7 +61,7 @@ Simulation<ExecSpace>::Simulation(const Scene& scene, const HostParticles& initi
       std::ostringstream why;
       why << "the periodic box is " << s.box.length(d) << " d long in " << char('x' + d)
           << ", it must exceed twice the neighbor cutoff (2 x " << s.ghost_cut << ")";
-      scene.fail("particles.lammps_data", why.str());
+      scene.fail(scene.built ? (d == 0 ? "pile.length" : "pile.width") : "particles.lammps_data", why.str());
     }
 
   // ---- device arrays from the host state

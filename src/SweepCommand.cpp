@@ -381,9 +381,11 @@ void plot_phase_diagram(const fs::path& out_dir, const std::vector<VariedKey>& k
     const std::string regime = lookup(summary, "regime");
     const bool known = regime == "steady" || regime == "no_flow" || regime == "unstable";
     add_point(px, py, known ? regime : "transient", c.name);
-    double stop, flow;
+    // A scan flows again one step above where it stopped at best: hysteresis is a wider gap.
+    double stop, flow, step = 0;
+    if (!parse_number(lookup(summary, "scan_step"), step) || !std::isfinite(step)) step = 0;
     if (parse_number(lookup(summary, "theta_stop"), stop) && parse_number(lookup(summary, "theta_flow"), flow) &&
-        std::isfinite(stop) && std::isfinite(flow) && stop != flow) {
+        std::isfinite(stop) && std::isfinite(flow) && flow - stop > step + 1e-9) {
       if (x_is_theta) {
         add_point(stop, py, "hysteresis", c.name);
         add_point(flow, py, "hysteresis", c.name);

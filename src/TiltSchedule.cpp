@@ -28,6 +28,7 @@ void TiltSchedule::begin_segment(double time, RegimeMonitor& monitor) {
       break;
     case TiltSegment::Kind::Ramp:
       if (std::isfinite(g.from) && g.from != theta_) set(time, g.from, monitor, "ramp start");
+      else monitor.restart(time);  // "flowing" must be seen during the ramp, not before it
       ramp_from_ = theta_;
       ramp_duration_ = g.rate > 0 ? std::fabs(g.theta - theta_) / g.rate : g.duration;
       break;
@@ -86,7 +87,8 @@ double TiltSchedule::update(double time, RegimeMonitor& monitor) {
           scanning_up_ = true;
           segment_start_ = time;
           set(time, theta_ + g.step, monitor, "scan: stopped, now raising");
-        } else if (elapsed >= g.duration) {
+        } else if (elapsed >= g.duration && !monitor.at_rest_now()) {
+          // (a pile coming to rest as the step ends is given its full window: theta_stop is this angle)
           if (theta_ - g.step < g.lowest - 1e-12) {
             next_segment(time, monitor, "scan: still flowing at the lowest angle");
           } else {

@@ -28,7 +28,8 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"default", "serial", "openmp", "cuda"}));
   int threads = -1;
   run->add_option("--threads", threads, "host threads (default: OMP_NUM_THREADS or all cores)")->check(CLI::PositiveNumber);
-  run->add_option("--set", options.overrides, "override a scene key: --set gravity.theta=22 (repeatable)");
+  run->add_option("--set", options.overrides, "override a scene key: --set gravity.theta=22 (repeatable)")
+      ->allow_extra_args(false);
   bool quiet = false;
   run->add_flag("--no-progress", quiet, "no live progress line");
   run->add_option("--position-jitter", options.position_jitter,

@@ -107,4 +107,60 @@ TEST_F(SceneErrors, OverlappingParticles) {
   expect_error(s, {"key 'particles.max_initial_overlap'", "particles 2 (", "overlap.data:12)", "and 3 (line 13)", "overlap by 0.5"});
 }
 
+// Built scenes ([pile], [base], [[tilt]], [steady]) and --set overrides.
+namespace {
+std::string built(const std::string& extra, const std::string& out) {
+  return "dimension = 3\n[base]\nkind = \"row\"\n[pile]\nlength = 6\nwidth = 6\nheight = 2\n[gravity]\ntheta = 20\n" + extra +
+         "[run]\nsteps = 5\n[output]\ndir = \"" + out + "\"\n";
+}
+}  // namespace
+
+TEST_F(SceneErrors, BuiltSceneRunsAndBothRampFormsLoad) {
+  const std::string out = (dir_ / "out").string();
+  for (const std::string ramp : {"[[tilt]]\nramp_to = 25\nduration = 3\n", "[[tilt]]\nramp_to = 25\nrate = 2\n",
+                                 "[[tilt]]\nramp_to = 25\nfrom = 10\nrate = 2\nuntil = \"flowing\"\n"}) {
+    const fs::path path = write("scene.toml", built(ramp, out));
+    const Outcome r = run_bagnold(path.string());
+    EXPECT_EQ(r.exit_code, 0) << ramp << r.output;
+    EXPECT_TRUE(fs::exists(dir_ / "out" / "summary.txt")) << ramp;
+    fs::remove_all(dir_ / "out");
+  }
+}
+TEST_F(SceneErrors, PileNeedsExactlyOneOfHeightAndGrains) {
+  std::string s = built("", (dir_ / "out").string());
+  s.replace(s.find("height = 2"), 10, "height = 2\ngrains = 40");
+  expect_error(s, {"scene.toml:8:", "key 'pile.grains'", "exactly one of pile.height"});
+}
+TEST_F(SceneErrors, UnknownBaseKind) {
+  std::string s = built("", (dir_ / "out").string());
+  s.replace(s.find("kind = \"row\""), 12, "kind = \"bumpy\"");
+  expect_error(s, {"scene.toml:3:", "key 'base.kind'", "random_packing"});
+}
+TEST_F(SceneErrors, RampNeedsDurationOrRate) {
+  expect_error(built("[[tilt]]\nramp_to = 25\n", (dir_ / "out").string()), {"scene.toml:11:", "key 'tilt[1].ramp_to'", "exactly one of duration and rate"});
+}
+TEST_F(SceneErrors, WaitingHoldShorterThanTheWindow) {
+  expect_error(built("[[tilt]]\nuntil = \"steady\"\nduration = 10\n", (dir_ / "out").string()),
+               {"scene.toml:12:", "key 'tilt[1].duration'", "shorter than steady.window"});
+}
+TEST_F(SceneErrors, UnknownKeyInATiltSegment) {
+  expect_error(built("[[tilt]]\ntheta = 25\nduration = 3\nspeed = 1\n", (dir_ / "out").string()),
+               {"scene.toml:13:", "key 'tilt[1].speed'", "unknown key"});
+}
+TEST_F(SceneErrors, TwoDimensionalSceneFromADataFile) {
+  expect_error(scene("", "", "good.data", "dimension = 2\n"), {"scene.toml:1:", "key 'dimension'", "xz-plane"});
+}
+TEST_F(SceneErrors, BadOverrideNamesTheOverride) {
+  const fs::path path = write("scene.toml", scene());
+  const Outcome r = run_bagnold(path.string() + " --set contact.kn=-5");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("scene.toml (--set): key 'contact.kn'"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(dir_ / "out"));
+}
+TEST_F(SceneErrors, BoxTooShortForTheCutoffNamesThePileKey) {
+  std::string s = built("", (dir_ / "out").string());
+  s.replace(s.find("length = 6"), 10, "length = 2");
+  expect_error(s, {"key 'pile.length'", "must exceed twice the neighbor cutoff"});
+}
+
 }  // namespace
