@@ -20,6 +20,7 @@ void RegimeMonitor::restart(double time) {
   since_ = time;
   next_block_end_ = time + s_.window;
   growth_blocks_ = 0;
+  last_increase_ = 0;
   regime_ = FlowRegime::Transient;
   steady_since_ = NAN;
   reason_ = "not yet a full window of samples since the tilt last changed";
@@ -36,8 +37,9 @@ void RegimeMonitor::add(const FlowSample& sample) {
 // Over the last window W: the means of its two halves, m1 and m2, and of the whole, m.
 //   no flow   if every KE sample in the window is below stopped_ke;
 //   steady    if |m2 - m1| <= tolerance m;
-//   unstable  if m2 - m1 > tolerance m in `unstable_windows` consecutive non-overlapping windows
-//             (still accelerating), or if the centre of mass rose by more than liftoff_rise of its
+//   unstable  if m2 - m1 > tolerance m in `unstable_windows` consecutive non-overlapping windows,
+//             each growing by at least (1 - tolerance) of the one before (accelerating, not
+//             levelling off towards a plateau), or if the centre of mass rose by more than liftoff_rise of its
 //             lowest height in the run (lifting off);
 //   transient otherwise (decelerating, or not yet a full window since the tilt changed).
 void RegimeMonitor::judge() {
@@ -64,7 +66,12 @@ void RegimeMonitor::judge() {
   const double change = m > 0 ? (m2 - m1) / m : 0.0;
 
   if (last.time >= next_block_end_) {  // one growth verdict per non-overlapping window
-    growth_blocks_ = change > s_.tolerance ? growth_blocks_ + 1 : 0;
+    // Growth counts towards "accelerating" only while it is not slowing down: a flow approaching
+    // its plateau grows by less in each window (concave), an accelerating one by as much or more.
+    const double increase = m2 - m1;
+    const bool not_slowing = growth_blocks_ == 0 || increase >= (1.0 - s_.tolerance) * last_increase_;
+    growth_blocks_ = change > s_.tolerance && not_slowing ? growth_blocks_ + 1 : (change > s_.tolerance ? 1 : 0);
+    last_increase_ = increase;
     next_block_end_ = last.time + s_.window;
   }
   if (peak < s_.stopped_ke) {

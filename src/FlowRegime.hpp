@@ -40,7 +40,7 @@ class RegimeMonitor {
   bool started_ = false;
   double since_ = 0;                // time of the last restart
   double next_block_end_ = 0;       // non-overlapping windows for the growth count
-  double block_first_mean_ = 0;
+  double last_increase_ = 0;        // m2 - m1 of the previous window
   int growth_blocks_ = 0;
   double lowest_height_ = 1e300;    // densest state seen in the whole run (lift-off reference)
   FlowRegime regime_ = FlowRegime::Transient;

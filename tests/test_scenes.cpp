@@ -266,6 +266,10 @@ TEST(RegimeMonitors, PlateauDecayGrowthAndLiftOff) {
   const RegimeMonitor accelerates = run([](double t) { return 1 + t * t; }, flat, 16);
   EXPECT_EQ(accelerates.regime(), FlowRegime::Unstable) << accelerates.reason();
   EXPECT_NE(run([](double t) { return 1 + t * t; }, flat, 12).regime(), FlowRegime::Unstable) << "only two windows yet";
+  // a slow approach to a plateau (time constant 20 windows' worth): grows by more than 5 % per
+  // window for a long time, but by less each window: levelling off, not accelerating
+  const RegimeMonitor levelling = run([](double t) { return 10.0 - 9.0 * std::exp(-t / 30.0); }, flat, 20);
+  EXPECT_EQ(levelling.regime(), FlowRegime::Transient) << levelling.reason();
   // steady KE but the pile's centre of mass doubles its height: lifting off
   const RegimeMonitor lifts = run(flat, [](double t) { return 1.0 + 0.1 * t; }, 20);
   EXPECT_EQ(lifts.regime(), FlowRegime::Unstable) << lifts.reason();
@@ -385,7 +389,7 @@ TYPED_TEST(BuiltScenes, LowAngleStopsAndSteepAngleAccelerates) {
   auto low = run_at(12, "stopped", 400000);
   EXPECT_EQ(low["regime"], "no_flow") << low["regime_reason"];
   EXPECT_NE(low["ended"].find("stop_when"), std::string::npos) << "the run stops on its own once at rest";
-  auto steep = run_at(40, "never", 150000);
+  auto steep = run_at(40, "never", 250000);  // the lattice collapses for 6 time units, then accelerates
   EXPECT_EQ(steep["regime"], "unstable") << steep["regime_reason"];
   fs::remove_all(dir);
 }
