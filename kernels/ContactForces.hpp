@@ -27,8 +27,10 @@ KOKKOS_INLINE_FUNCTION void contact_force(const Law& law, Vec3 del, double rsq, 
   force = fn * n;
   torque = Vec3{0.0, 0.0, 0.0};
   if constexpr (Fx::tangential) {
-    const double arm_i = (Fx::lever == LeverArm::Radius) ? ri : 0.5 * r;
-    const double arm_j = (Fx::lever == LeverArm::Radius) ? rj : 0.5 * r;
+    // The paper's r_ij/2, generalised to unequal grains as each centre's share of r_ij up to the
+    // contact point (exactly r/2 for equal ones; R_i to within the overlap in general).
+    const double arm_i = (Fx::lever == LeverArm::Radius) ? ri : r * (ri / (ri + rj));
+    const double arm_j = (Fx::lever == LeverArm::Radius) ? rj : r * (rj / (ri + rj));
     Vec3 vt = vij - vn * n;
     if constexpr (Fx::rotation) vt -= cross(arm_i * wi + arm_j * wj, n);
 

@@ -6,7 +6,8 @@ namespace bagnold {
 
 // Where the tangential relative velocity and the torque take their lever arm.
 enum class LeverArm {
-  HalfDistance,  // the paper: (1/2)(w_i + w_j) x r_ij and tau_i = -(1/2) r_ij x F_t
+  HalfDistance,  // the paper: (1/2)(w_i + w_j) x r_ij and tau_i = -(1/2) r_ij x F_t for equal grains;
+                 // in general each centre's share r_ij R_i / (R_i + R_j) (a 2D base of 2d grains)
   Radius         // LAMMPS: (R_i w_i + R_j w_j) x n and tau_i = -R_i n x F_t
 };
 

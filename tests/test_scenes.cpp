@@ -329,7 +329,10 @@ TYPED_TEST(BuiltScenes, TwoDimensionalInvariantsHoldExactlyFor100000Steps) {
 // momentum about the contact point, I w0 = (I + m R^2) w_f, so the grain ends up rolling at
 // v_f = k / (1 + k) w0 R with k = I / (m R^2): 2/7 w0 R for the paper's projected spheres
 // (k = 2/5), 1/3 w0 R for discs (k = 1/2). The "table" is a frozen grain of diameter 2000.
+// Both lever conventions: R_i (LAMMPS) and the paper's r_ij/2, which for a grain on a huge one
+// must be generalised (r_ij R_i/(R_i + R_j)): plain r_ij/2 would be a lever of 500.
 TYPED_TEST(BuiltScenes, TwoDimensionalMomentOfInertiaSphereOrDisc) {
+  for (LeverArm lever : {LeverArm::Radius, LeverArm::HalfDistance})
   for (double k : {0.4, 0.5}) {
     HostParticles p;
     p.box.lo[0] = -50, p.box.hi[0] = 50;
@@ -345,7 +348,7 @@ TYPED_TEST(BuiltScenes, TwoDimensionalMomentOfInertiaSphereOrDisc) {
     Scene scene = plain_scene(2e5, 50.0, 0.5);
     scene.dimension = 2;
     scene.run.inertia_factor = k;
-    scene.contact.lever_arm = LeverArm::Radius;  // the paper's r_ij/2 is a lever for equal grains only
+    scene.contact.lever_arm = lever;
     scene.particles.frozen_types = {2};
     scene.gravity = 1.0;
     scene.theta_degrees = 0.0;
@@ -354,7 +357,7 @@ TYPED_TEST(BuiltScenes, TwoDimensionalMomentOfInertiaSphereOrDisc) {
     const HostParticles h = sim.to_host();
     size_t i = h.gid[0] == 1 ? 0 : 1;
     const double v = h.v[i][0], w = h.omega[i][1];
-    EXPECT_NEAR(v, k / (1 + k) * w0 * 0.5, 0.01 * k / (1 + k)) << "k = " << k;
+    EXPECT_NEAR(v, k / (1 + k) * w0 * 0.5, 0.01 * k / (1 + k)) << "k = " << k << ", lever " << static_cast<int>(lever);
     // rolling, w R = v, up to the stick oscillation of the undamped tangential spring (gamma_t = 0)
     EXPECT_NEAR(0.5 * w, v, 0.02 * v) << "k = " << k;
   }
