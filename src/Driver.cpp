@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -32,12 +33,13 @@ std::string format_duration(double seconds) {
   return buf;
 }
 
-// Highest point of the frozen grains: pile heights are measured from it.
-double base_top(const HostParticles& p) {
+// Highest point of the frozen grains (those of the frozen types): pile heights are measured from it.
+double base_top(const HostParticles& p, const std::vector<int>& frozen_types) {
   double top = 0;
   bool any = false;
   for (size_t i = 0; i < p.size(); ++i)
-    if (p.frozen[i]) top = any ? std::max(top, p.x[i][2] + p.radius[i]) : p.x[i][2] + p.radius[i], any = true;
+    if (std::find(frozen_types.begin(), frozen_types.end(), p.type[i]) != frozen_types.end())
+      top = any ? std::max(top, p.x[i][2] + p.radius[i]) : p.x[i][2] + p.radius[i], any = true;
   return top;
 }
 
@@ -58,10 +60,7 @@ int run_on(const Scene& scene, const RunOptions& options, const char* backend) {
     if (std::isfinite(start)) first.theta_degrees = start;
   }
   Simulation<ExecSpace> sim(first, initial.particles);  // validates; throws before anything is written
-  HostParticles at_start = initial.particles;
-  for (size_t i = 0; i < at_start.size(); ++i)
-    for (int t : scene.particles.frozen_types) at_start.frozen[i] |= at_start.type[i] == t;
-  const double floor = initial.built ? initial.base.top : base_top(at_start);
+  const double floor = initial.built ? initial.base.top : base_top(initial.particles, scene.particles.frozen_types);
 
   const std::filesystem::path out = scene.output.dir;
   std::filesystem::create_directories(out);
