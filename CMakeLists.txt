@@ -15,6 +15,8 @@ find_package(Kokkos 3.4 REQUIRED)
 find_package(tomlplusplus REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(ZLIB REQUIRED)
+find_package(HDF5 REQUIRED COMPONENTS C)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 
 # One translation unit per (execution space, contact model) for the force kernels, and one per
 # space for the simulation: the many compile-time effect combinations build in parallel.
@@ -52,9 +54,11 @@ add_library(bagnold_host STATIC
   src/BuiltScene.cpp
   src/FlowRegime.cpp
   src/TiltSchedule.cpp
-  src/SweepCommand.cpp)
+  src/SweepCommand.cpp
+  src/Hdf5.cpp)
 target_include_directories(bagnold_host PUBLIC ${CMAKE_SOURCE_DIR}/src ${CMAKE_SOURCE_DIR}/kernels)
-target_link_libraries(bagnold_host PUBLIC tomlplusplus::tomlplusplus ZLIB::ZLIB)
+target_include_directories(bagnold_host SYSTEM PUBLIC ${HDF5_INCLUDE_DIRS})
+target_link_libraries(bagnold_host PUBLIC tomlplusplus::tomlplusplus ZLIB::ZLIB ${HDF5_C_LIBRARIES} Eigen3::Eigen)
 if(Kokkos_ENABLE_CUDA)
   target_compile_options(bagnold_host PRIVATE --host-only)
 endif()
