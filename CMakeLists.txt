@@ -15,6 +15,7 @@ find_package(Kokkos 3.4 REQUIRED)
 find_package(tomlplusplus REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(ZLIB REQUIRED)
+enable_language(C)  # FindHDF5 test-compiles a C file
 find_package(HDF5 REQUIRED COMPONENTS C)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 
@@ -55,7 +56,14 @@ add_library(bagnold_host STATIC
   src/FlowRegime.cpp
   src/TiltSchedule.cpp
   src/SweepCommand.cpp
-  src/Hdf5.cpp)
+  src/Hdf5.cpp
+  src/Fits.cpp
+  src/Analysis.cpp
+  src/AnalyzeCommand.cpp
+  src/Gnuplot.cpp
+  src/Checkpoint.cpp
+  src/ProfileWindow.cpp
+  src/RunFile.cpp)
 target_include_directories(bagnold_host PUBLIC ${CMAKE_SOURCE_DIR}/src ${CMAKE_SOURCE_DIR}/kernels)
 target_include_directories(bagnold_host SYSTEM PUBLIC ${HDF5_INCLUDE_DIRS})
 target_link_libraries(bagnold_host PUBLIC tomlplusplus::tomlplusplus ZLIB::ZLIB ${HDF5_C_LIBRARIES} Eigen3::Eigen)

@@ -5,6 +5,7 @@
 #include "Effects.hpp"
 #include "NeighborList.hpp"
 #include "Particles.hpp"
+#include "Profiles.hpp"
 #include "Vec3.hpp"
 
 namespace bagnold {
@@ -70,10 +71,13 @@ KOKKOS_INLINE_FUNCTION void contact_force(const Law& law, Vec3 del, double rsq, 
 }
 
 // F_i = m_i g + sum_j F_ij and tau_i = sum_j tau_ij for every owned particle; frozen ones get zero.
-template <class Fx, class Law, class ExecSpace, class MemorySpace>
+// A StressSink (on sampling steps of a scene that asks for stress) also receives each contact's
+// branch vector and force: half of it from each row of a moving pair (the full list holds both),
+// all of it against a frozen grain (whose row is empty). The default NoStress costs nothing.
+template <class Fx, class Law, class ExecSpace, class MemorySpace, class Sink = NoStress>
 void compute_contact_forces(const ExecSpace& space, const Law& law, const Particles<MemorySpace>& p,
                             const NeighborList<MemorySpace>& list, Vec3 gravity, double dt,
-                            bool advance_history) {
+                            bool advance_history, const Sink& sink = Sink{}) {
   const auto x = p.x;
   const auto v = p.v;
   const auto omega = p.omega;
@@ -121,6 +125,7 @@ void compute_contact_forces(const ExecSpace& space, const Law& law, const Partic
                             Fx::rotation ? load(omega, j) : Vec3{0.0, 0.0, 0.0}, meff, dt,
                             advance_history, u, fij, tij);
           if (Fx::friction) store(shear, s, u);
+          if (Sink::active) sink.contact(xi, del, fij, frozen(j) ? 1.0 : 0.5);
           fi += fij;
           ti += tij;
         }
@@ -132,9 +137,9 @@ void compute_contact_forces(const ExecSpace& space, const Law& law, const Partic
 // A flat frictional wall at z = wall_z under every owned grain: the same contact law and effects
 // against a partner that never moves, with the lever arm R_i (the paper's r_ij/2 is R only for
 // two equal grains) and u_t kept per grain. Runs after compute_contact_forces and adds to it.
-template <class Fx, class Law, class ExecSpace, class MemorySpace>
+template <class Fx, class Law, class ExecSpace, class MemorySpace, class Sink = NoStress>
 void add_wall_forces(const ExecSpace& space, const Law& law, const Particles<MemorySpace>& p, double wall_z,
-                     double dt, bool advance_history) {
+                     double dt, bool advance_history, const Sink& sink = Sink{}) {
   using WallFx = Effects<Fx::dim, Fx::friction, Fx::rotation, Fx::tangential_damping, LeverArm::Radius, Fx::update,
                          Fx::truncate>;
   const auto x = p.x;
@@ -163,6 +168,7 @@ void add_wall_forces(const ExecSpace& space, const Law& law, const Particles<Mem
                               WallFx::rotation ? load(omega, i) : Vec3{0.0, 0.0, 0.0}, Vec3{0.0, 0.0, 0.0}, mass(i), dt,
                               advance_history, u, f, t);
         if (WallFx::friction) store(shear, i, u);
+        if (Sink::active) sink.contact(load(x, i), Vec3{0.0, 0.0, dz}, f, 1.0);
         store(force, i, load(force, i) + f);
         if (WallFx::rotation) store(torque, i, load(torque, i) + t);
       });

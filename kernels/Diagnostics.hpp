@@ -44,28 +44,48 @@ double max_displacement_squared(const ExecSpace& space, const Particles<MemorySp
   return result;
 }
 
-// Touching pairs, each counted once: a moving pair appears in two rows, a pair with a frozen
-// particle in one.
+struct ContactCount {
+  long pairs = 0;          // touching pairs, each once
+  long per_grain_sum = 0;  // contacts summed over moving grains: a moving pair twice, one with a frozen grain once
+};
+
+// A moving pair appears in two rows, a pair with a frozen particle in one.
 template <class ExecSpace, class MemorySpace>
-long count_contacts(const ExecSpace& space, const Particles<MemorySpace>& p, const NeighborList<MemorySpace>& list) {
+ContactCount count_contacts(const ExecSpace& space, const Particles<MemorySpace>& p, const NeighborList<MemorySpace>& list) {
   const auto x = p.x;
   const auto radius = p.radius;
   const auto frozen = p.frozen;
   const auto offsets = list.offsets;
   const auto partners = list.partners;
-  long twice = 0;
+  long twice = 0, rows = 0;
   Kokkos::parallel_reduce(
       "Diagnostics::count_contacts", Kokkos::RangePolicy<ExecSpace>(space, 0, list.n_rows),
-      KOKKOS_LAMBDA(const int i, long& n) {
+      KOKKOS_LAMBDA(const int i, long& n, long& per_grain) {
         if (frozen(i)) return;
         for (int s = offsets(i); s < offsets(i + 1); ++s) {
           const int j = partners(s);
           const double radsum = radius(i) + radius(j);
-          if (norm2(load(x, i) - load(x, j)) < radsum * radsum) n += frozen(j) ? 2 : 1;
+          if (norm2(load(x, i) - load(x, j)) < radsum * radsum) {
+            n += frozen(j) ? 2 : 1;
+            ++per_grain;
+          }
         }
       },
-      twice);
-  return twice / 2;
+      twice, rows);
+  return {twice / 2, rows};
+}
+
+// Moving grains touching a flat wall at z = wall_z.
+template <class ExecSpace, class MemorySpace>
+long wall_contacts(const ExecSpace& space, const Particles<MemorySpace>& p, double wall_z) {
+  const auto x = p.x;
+  const auto radius = p.radius;
+  const auto frozen = p.frozen;
+  long n = 0;
+  Kokkos::parallel_reduce(
+      "Diagnostics::wall_contacts", Kokkos::RangePolicy<ExecSpace>(space, 0, p.n_owned),
+      KOKKOS_LAMBDA(const int i, long& c) { c += !frozen(i) && x(i, 2) - wall_z < radius(i); }, n);
+  return n;
 }
 
 // True when some owned value is not finite: positions, velocities or spins.

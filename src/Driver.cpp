@@ -9,7 +9,15 @@
 #include <filesystem>
 #include <iostream>
 
+#include <csignal>
+#include <memory>
+#include <sstream>
+
 #include "AtomicFile.hpp"
+#include "Checkpoint.hpp"
+#include "CheckpointViews.hpp"
+#include "ProfileSampler.hpp"
+#include "RunFile.hpp"
 #include "BuildInitialState.hpp"
 #include "FlowRegime.hpp"
 #include "Simulation.hpp"
@@ -50,9 +58,124 @@ std::string number_text(double x) {
   return buf;
 }
 
+// SIGINT/SIGTERM end the run at the next step boundary with a checkpoint.
+volatile std::sig_atomic_t g_stop_signal = 0;
+extern "C" void on_stop_signal(int signal) { g_stop_signal = signal; }
+
+class StopSignals {
+ public:
+  StopSignals() {
+    g_stop_signal = 0;
+    struct sigaction a {};
+    a.sa_handler = on_stop_signal;
+    sigemptyset(&a.sa_mask);
+    sigaction(SIGINT, &a, &old_int_);
+    sigaction(SIGTERM, &a, &old_term_);
+  }
+  ~StopSignals() {
+    sigaction(SIGINT, &old_int_, nullptr);
+    sigaction(SIGTERM, &old_term_, nullptr);
+  }
+
+ private:
+  struct sigaction old_int_ {}, old_term_ {};
+};
+
+// The resolved scene without what a restart may change (steps, output folder, the scene's path).
+std::vector<std::string> restart_fingerprint(const std::string& resolved) {
+  std::vector<std::string> lines;
+  std::istringstream in(resolved);
+  std::string line;
+  while (std::getline(in, line))
+    if (line.rfind("# resolved", 0) != 0 && line.rfind("steps = ", 0) != 0 && line.rfind("dir = ", 0) != 0)
+      lines.push_back(line);
+  return lines;
+}
+
+void check_same_scene(const Scene& scene, const CheckpointReader& r) {
+  const std::vector<std::string> ours = restart_fingerprint(scene.resolved_toml());
+  const std::vector<std::string> theirs = restart_fingerprint(r.get_string("driver.scene"));
+  for (size_t k = 0; k < std::max(ours.size(), theirs.size()); ++k) {
+    const std::string a = k < ours.size() ? ours[k] : "(nothing)";
+    const std::string b = k < theirs.size() ? theirs[k] : "(nothing)";
+    if (a != b)
+      throw SceneError(scene.path + ": differs from the scene of checkpoint " + r.path() + " (scene has '" + a +
+                       "', checkpoint '" + b + "'); only run.steps and output.dir may change on a restart");
+  }
+}
+
+// Owned particles of a checkpoint, as the Simulation constructor wants them (it then reads the rest).
+HostParticles particles_from_checkpoint(const CheckpointReader& r) {
+  HostParticles h;
+  h.box = r.get_value<Box>("driver.box");
+  const int n = r.get_value<int>("sim.n_owned");
+  const auto x = r.get<double>("p.x"), v = r.get<double>("p.v"), w = r.get<double>("p.omega");
+  const auto radius = r.get<double>("p.radius"), mass = r.get<double>("p.mass");
+  const auto type = r.get<int>("p.type");
+  const auto gid = r.get<GlobalId>("p.gid");
+  const auto frozen = r.get<std::uint8_t>("p.frozen");
+  const auto image = r.get<int>("p.image");
+  for (int i = 0; i < n; ++i) {
+    h.add(gid[i], type[i], radius[i], mass[i], {x[3 * i], x[3 * i + 1], x[3 * i + 2]});
+    h.v.back() = {v[3 * i], v[3 * i + 1], v[3 * i + 2]};
+    h.omega.back() = {w[3 * i], w[3 * i + 1], w[3 * i + 2]};
+    h.image.back() = {image[3 * i], image[3 * i + 1], image[3 * i + 2]};
+    h.frozen.back() = frozen[i];
+  }
+  return h;
+}
+
+void save_window(CheckpointWriter& w, size_t k, const ProfileWindow& p) {
+  const std::string at = "window." + std::to_string(k) + ".";
+  w.put(at + "numbers", std::vector<double>{p.t_start, p.t_end, p.theta, double(p.samples), double(p.has_stress)});
+  const std::vector<const std::vector<double>*> fields = {&p.z, &p.phi, &p.rho, &p.number, &p.vx, &p.vy, &p.vz,
+      &p.shear_rate, &p.T_x, &p.T_y, &p.T_z, &p.T, &p.coordination, &p.stress_contact, &p.stress_kinetic, &p.stress};
+  for (size_t f = 0; f < fields.size(); ++f) w.put(at + std::to_string(f), *fields[f]);
+}
+
+ProfileWindow load_window(const CheckpointReader& r, size_t k) {
+  const std::string at = "window." + std::to_string(k) + ".";
+  ProfileWindow p;
+  const std::vector<double> n = r.get<double>(at + "numbers");
+  if (n.size() != 5) throw CheckpointError(r.path() + ": record '" + at + "numbers' has the wrong size");
+  p.t_start = n[0], p.t_end = n[1], p.theta = n[2], p.samples = static_cast<long>(n[3]), p.has_stress = n[4] != 0;
+  const std::vector<std::vector<double>*> fields = {&p.z, &p.phi, &p.rho, &p.number, &p.vx, &p.vy, &p.vz,
+      &p.shear_rate, &p.T_x, &p.T_y, &p.T_z, &p.T, &p.coordination, &p.stress_contact, &p.stress_kinetic, &p.stress};
+  for (size_t f = 0; f < fields.size(); ++f) *fields[f] = r.get<double>(at + std::to_string(f));
+  return p;
+}
+
+// BaseReport without its name, as one checkpoint record.
+struct BaseNumbers {
+  long grains = 0, settle_steps = 0;
+  double top = 0, thickness = 0, areal_fraction = 0, coverage = 0;
+  static BaseNumbers of(const BaseReport& b) {
+    return {b.grains, b.settle_steps, b.top, b.thickness, b.areal_fraction, b.coverage};
+  }
+  BaseReport report(const std::string& kind) const {
+    BaseReport b;
+    b.kind = kind, b.grains = grains, b.settle_steps = settle_steps, b.top = top, b.thickness = thickness;
+    b.areal_fraction = areal_fraction, b.coverage = coverage;
+    return b;
+  }
+};
+
 template <class ExecSpace>
 int run_on(const Scene& scene, const RunOptions& options, const char* backend) {
-  const InitialState initial = build_initial_state<ExecSpace>(scene);  // a random-packing base settles first
+  using M = typename ExecSpace::memory_space;
+  std::unique_ptr<CheckpointReader> restart;
+  if (!options.restart_dir.empty()) {
+    restart = std::make_unique<CheckpointReader>((std::filesystem::path(options.restart_dir) / "checkpoint.bin").string());
+    check_same_scene(scene, *restart);
+  }
+  InitialState initial;
+  if (restart) {
+    initial.particles = particles_from_checkpoint(*restart);
+    initial.built = scene.built;
+    initial.base = restart->get_value<BaseNumbers>("driver.base").report(restart->get_string("driver.base_kind"));
+  } else {
+    initial = build_initial_state<ExecSpace>(scene);  // a random-packing base settles first
+  }
   Scene first = scene;  // the first segment of a tilt history sets the starting angle
   if (!scene.tilt.empty()) {
     const TiltSegment& g = scene.tilt.front();
@@ -60,25 +183,111 @@ int run_on(const Scene& scene, const RunOptions& options, const char* backend) {
     if (std::isfinite(start)) first.theta_degrees = start;
   }
   Simulation<ExecSpace> sim(first, initial.particles);  // validates; throws before anything is written
-  const double floor = initial.built ? initial.base.top : base_top(initial.particles, scene.particles.frozen_types);
+  if (restart) sim.read_checkpoint(*restart);
+  const double floor = restart ? restart->get_value<double>("driver.floor")
+                       : initial.built ? initial.base.top
+                                       : base_top(initial.particles, scene.particles.frozen_types);
 
-  const std::filesystem::path out = scene.output.dir;
+  const std::filesystem::path out = restart && options.out_dir.empty() ? std::filesystem::path(options.restart_dir)
+                                                                         : std::filesystem::path(scene.output.dir);
   std::filesystem::create_directories(out);
   std::filesystem::remove(out / "summary.txt");  // a folder holds a finished run only when summary.txt is there
   write_text((out / "config.resolved.toml").string(), scene.resolved_toml());
 
+  // ---- what the output files describe
+  const Box& box = sim.state().box;
+  const int dim = scene.dimension;
+  const double area = dim == 3 ? box.length(0) * box.length(1) : box.length(0);
+  ThermoRow row = sim.thermo();
+  RunInfo info;
+  info.name = scene.name;
+  info.resolved_toml = scene.resolved_toml();
+  info.dimension = dim;
+  info.g = scene.gravity;
+  info.area = area;
+  info.base_top = floor;
+  info.moving_grains = row.moving;
+  {
+    const HostParticles& p = initial.particles;
+    for (size_t i = 0; i < p.size(); ++i)
+      if (!p.frozen[i] && std::find(scene.particles.frozen_types.begin(), scene.particles.frozen_types.end(), p.type[i]) ==
+                              scene.particles.frozen_types.end()) {
+        info.grain_diameter = 2 * p.radius[i];
+        info.grain_density = p.mass[i] / (dim == 3 ? M_PI / 6 * std::pow(info.grain_diameter, 3) : M_PI / 4 * std::pow(info.grain_diameter, 2));
+        break;
+      }
+  }
+  info.pile_H = row.moving * std::pow(info.grain_diameter, dim - 1) / area;
+
+  const ProfileSettings& ps = scene.profiles;
+  std::unique_ptr<ProfileSampler<ExecSpace>> sampler;
+  ProfileMeta meta;
+  if (ps.enabled()) {
+    ProfileGridShape shape;
+    shape.dim = dim;
+    shape.bin_width = ps.bin_width;
+    shape.z_lo = floor - 2.0 * info.grain_diameter;
+    const double top = floor + (ps.z_max > 0 ? ps.z_max : 2.5 * info.pile_H + 5.0 * info.grain_diameter);
+    shape.n_bins = std::max(1, static_cast<int>(std::ceil((top - shape.z_lo) / ps.bin_width)));
+    shape.gaussian = ps.method == ProfileSettings::Method::Gaussian;
+    shape.width = ps.gaussian_width;
+    sampler = std::make_unique<ProfileSampler<ExecSpace>>(ps, shape, area);
+    meta.grid = shape;
+    meta.sample_every = ps.sample_every;
+    meta.window = ps.window;
+    meta.stress = ps.stress;
+  }
+  std::vector<ProfileWindow> windows;
+  TimeSeries series;
+  MsdReference<M> msd;
+  const double length_y = dim == 3 && box.periodic[1] ? box.length(1) : 0.0;
+  RunFile run_file(out.string());
+
   const std::string thermo_path = (out / "thermo.csv").string();
   AtomicFile thermo(thermo_path);
   std::FILE* csv = thermo.handle();
-  std::fprintf(csv, "step,time,ke_trans,ke_rot,contacts,theta,height,regime\n");
+  std::vector<std::string> thermo_lines;  // kept for checkpoints: a restart rewrites thermo.csv whole
+  auto csv_line = [&](const std::string& line) {
+    thermo_lines.push_back(line);
+    std::fputs(line.c_str(), csv);
+  };
   RegimeMonitor monitor(scene.steady);
   TiltSchedule tilt(scene.tilt, first.theta_degrees);
   auto record = [&](const ThermoRow& r) {
     const double per_grain = r.moving > 0 ? (r.ke_trans + r.ke_rot) / r.moving : 0.0;
     monitor.add({r.time, per_grain, r.mean_z - floor});
-    std::fprintf(csv, "%ld,%.10g,%.12g,%.12g,%ld,%.10g,%.8g,%s\n", r.step, r.time, r.ke_trans, r.ke_rot, r.contacts,
-                 r.theta_degrees, r.mean_z - floor, regime_name(monitor.regime()));
+    const MeanSquareDisplacement d = mean_square_displacement(sim.state().space, sim.state().particles, length_y, msd);
+    const std::vector<double> values = {double(r.step), r.time, r.ke_trans, r.ke_rot, double(r.contacts), r.coordination(),
+                                        r.theta_degrees, r.mean_z - floor, d.y, d.z};
+    const auto columns = series.columns();
+    for (size_t k = 0; k < values.size(); ++k) columns[k]->push_back(values[k]);
+    char line[512];
+    std::snprintf(line, sizeof line, "%ld,%.10g,%.12g,%.12g,%ld,%.8g,%.10g,%.8g,%s,%.8g,%.8g\n", r.step, r.time, r.ke_trans,
+                  r.ke_rot, r.contacts, r.coordination(), r.theta_degrees, r.mean_z - floor, regime_name(monitor.regime()),
+                  d.y, d.z);
+    csv_line(line);
   };
+  auto snapshot_of = [&]() {
+    const HostParticles h = sim.to_host();
+    Snapshot s;
+    s.step = sim.step_count();
+    s.time = sim.time();
+    for (size_t i = 0; i < h.size(); ++i) {
+      s.id.push_back(static_cast<std::int64_t>(h.gid[i]));
+      s.type.push_back(h.type[i]);
+      s.radius.push_back(h.radius[i]);
+      for (int d = 0; d < 3; ++d) {
+        s.x.push_back(h.x[i][d]);
+        s.v.push_back(h.v[i][d]);
+        s.omega.push_back(h.omega[i][d]);
+      }
+    }
+    return s;
+  };
+  auto write_run_file = [&](const Snapshot* snap) {
+    run_file.write(info, series, sampler ? &meta : nullptr, windows, snap);
+  };
+
   const bool live = options.progress && isatty(STDERR_FILENO);
   const long steps = scene.run.steps;
   const int n = sim.n_owned();
@@ -102,38 +311,131 @@ int run_on(const Scene& scene, const RunOptions& options, const char* backend) {
   };
   double stop_at = INFINITY;  // time at which the run ends on its own (stop_when + sample_time)
   std::string ended = "run.steps reached";
+  long done = 0;
+  bool settled = false;  // stop_when reached: the steady-state sampling starts
 
-  ThermoRow row = sim.thermo();
-  record(row);
+  auto start_sampling = [&] {
+    if (!sampler || sampler->started()) return;
+    sampler->start(sim.time());
+    const double height = row.mean_z - floor;  // mean height of the moving grains: about half the pile's
+    set_msd_reference(sim.state().space, sim.state().particles, length_y, sim.state().max_gid, floor + 0.5 * height,
+                      floor + 1.5 * height, sim.time(), msd);
+    series.msd_t0 = msd.t0, series.msd_z_lo = msd.z_lo, series.msd_z_hi = msd.z_hi, series.msd_grains = msd.grains;
+  };
+  auto write_checkpoint = [&] {
+    CheckpointWriter w;
+    w.put_string("driver.scene", scene.resolved_toml());
+    w.put_value("driver.box", box);
+    w.put_value("driver.floor", floor);
+    w.put_string("driver.base_kind", initial.base.kind);
+    w.put_value("driver.base", BaseNumbers::of(initial.base));
+    w.put_value("driver.done", done);
+    w.put_value("driver.stop_at", stop_at);
+    w.put_value("driver.settled", settled);
+    w.put_string("driver.ended", ended);
+    w.put_strings("driver.thermo_lines", thermo_lines);
+    w.put_value("driver.row", row);
+    const std::vector<std::string> names = TimeSeries::names();
+    const auto columns = series.columns();
+    for (size_t k = 0; k < names.size(); ++k) w.put("series." + names[k], *columns[k]);
+    w.put("series.msd", std::vector<double>{series.msd_t0, series.msd_z_lo, series.msd_z_hi, double(series.msd_grains)});
+    w.put_value("driver.windows", static_cast<std::uint64_t>(windows.size()));
+    for (size_t k = 0; k < windows.size(); ++k) save_window(w, k, windows[k]);
+    monitor.save(w);
+    tilt.save(w);
+    if (sampler) sampler->save(w);
+    w.put_value("msd.grains", msd.grains);
+    if (msd.grains > 0) {
+      put_view(w, "msd.yz", msd.yz, static_cast<int>(msd.yz.extent(0)));
+      put_view(w, "msd.bulk", msd.bulk, static_cast<int>(msd.bulk.extent(0)));
+      w.put("msd.numbers", std::vector<double>{msd.t0, msd.z_lo, msd.z_hi});
+    }
+    sim.write_checkpoint(w);
+    w.commit((out / "checkpoint.bin").string());
+  };
+
+  long first_step = 1;
+  if (restart) {
+    const CheckpointReader& r = *restart;
+    done = r.get_value<long>("driver.done");
+    first_step = done + 1;
+    stop_at = r.get_value<double>("driver.stop_at");
+    settled = r.get_value<bool>("driver.settled");
+    ended = r.get_string("driver.ended");
+    for (const std::string& line : r.get_strings("driver.thermo_lines")) csv_line(line);
+    row = r.get_value<ThermoRow>("driver.row");
+    const std::vector<std::string> names = TimeSeries::names();
+    const auto columns = series.columns();
+    for (size_t k = 0; k < names.size(); ++k) *columns[k] = r.get<double>("series." + names[k]);
+    const std::vector<double> m = r.get<double>("series.msd");
+    series.msd_t0 = m.at(0), series.msd_z_lo = m.at(1), series.msd_z_hi = m.at(2), series.msd_grains = static_cast<long>(m.at(3));
+    const auto n_windows = r.get_value<std::uint64_t>("driver.windows");
+    for (std::uint64_t k = 0; k < n_windows; ++k) windows.push_back(load_window(r, k));
+    monitor.load(r);
+    tilt.load(r);
+    if (sampler) sampler->load(r);
+    msd.grains = r.get_value<long>("msd.grains");
+    if (msd.grains > 0) {
+      get_view(r, "msd.yz", msd.yz);
+      get_view(r, "msd.bulk", msd.bulk);
+      const std::vector<double> q = r.get<double>("msd.numbers");
+      msd.t0 = q.at(0), msd.z_lo = q.at(1), msd.z_hi = q.at(2);
+    }
+    run_file.drop_snapshots_after(done);
+    std::printf("  restarted from %s at step %ld (t = %.10g)\n", r.path().c_str(), done, sim.time());
+  } else {
+    record(row);
+    if (sampler && ps.start == ProfileSettings::Start::Time && sim.time() >= ps.start_time) start_sampling();
+  }
+  StopSignals signals;
   const auto start = std::chrono::steady_clock::now();
   auto last_display = start;
-  long done = 0;
   try {
-    for (long k = 1; k <= steps; ++k) {
+    for (long k = first_step; k <= steps; ++k) {
       if (!scene.tilt.empty()) {
         const double theta = tilt.update(sim.time(), monitor);
         if (theta != sim.theta_degrees()) sim.set_theta(theta);
       }
-      sim.step();
+      const bool sample = sampler && sampler->due(k);
+      sim.step(sample ? sampler->stress_sink() : nullptr);
       done = k;
+      if (sample) {
+        sim.sampling([&] { sampler->sample(sim.state()); });
+        if (sampler->window_full(sim.time(), scene.run.dt)) {
+          windows.push_back(sampler->finish_window(sim.time(), sim.theta_degrees(), dim));
+          sim.sampling([&] { write_run_file(nullptr); });
+        }
+      }
       const bool thermo_step = k % scene.run.thermo_every == 0 || k == steps;
       if (thermo_step) {
         row = sim.thermo();
         record(row);
-        if (!std::isfinite(stop_at) && tilt.finished() && reached()) {
+        if (!settled && tilt.finished() && reached()) {
+          settled = true;
           stop_at = sim.time() + scene.steady.sample_time;
           ended = std::string("stop_when: ") + regime_name(monitor.regime()) + " at t = " + number_text(sim.time()) +
                   ", then sample_time = " + number_text(scene.steady.sample_time);
+          if (ps.start == ProfileSettings::Start::Steady) start_sampling();
         }
+        if (sampler && ps.start == ProfileSettings::Start::Time && sim.time() >= ps.start_time - 0.5 * scene.run.dt)
+          start_sampling();
       }
       if (scene.output.dump_every > 0 && k % scene.output.dump_every == 0)
         write_lammps_dump((out / ("dump." + std::to_string(k) + ".txt")).string(), k, sim.to_host());
+      if (scene.output.snapshot_every > 0 && k % scene.output.snapshot_every == 0) {
+        const Snapshot snap = snapshot_of();
+        sim.sampling([&] { write_run_file(&snap); });
+      }
+      if (scene.output.checkpoint_every > 0 && k % scene.output.checkpoint_every == 0) {
+        write_run_file(nullptr);
+        write_checkpoint();
+      }
       const bool stop = sim.time() >= stop_at - 0.5 * scene.run.dt;
       const auto now = std::chrono::steady_clock::now();
       if (live && (std::chrono::duration<double>(now - last_display).count() > 0.25 || k == steps || stop)) {
         last_display = now;
         const double elapsed = std::chrono::duration<double>(now - start).count();
-        const double rate = k / elapsed;
+        const double rate = (k - first_step + 1) / elapsed;
         std::fprintf(stderr, "\r  step %ld/%ld  t = %.4g  theta = %.3g  %.0f steps/s  ETA %s  KE = %.6g  %s   ", k, steps,
                      sim.time(), sim.theta_degrees(), rate, format_duration((steps - k) / rate).c_str(), row.ke_trans,
                      regime_name(monitor.regime()));
@@ -146,6 +448,17 @@ int run_on(const Scene& scene, const RunOptions& options, const char* backend) {
         }
         break;
       }
+      if (g_stop_signal != 0) {
+        // a checkpoint at a step boundary; thermo.csv and run.h5 as they stand; no summary.txt
+        write_run_file(nullptr);
+        write_checkpoint();
+        thermo.commit();
+        if (live) std::fprintf(stderr, "\n");
+        const char* name = g_stop_signal == SIGINT ? "SIGINT" : "SIGTERM";
+        std::fprintf(stderr, "bagnold: %s at step %ld: checkpoint written to %s; continue with: bagnold run --restart %s\n",
+                     name, k, (out / "checkpoint.bin").c_str(), out.c_str());
+        return 128 + g_stop_signal;
+      }
     }
   } catch (const NumericalError&) {
     thermo.commit();  // keep the rows up to the failure: they show how it went wrong
@@ -155,14 +468,17 @@ int run_on(const Scene& scene, const RunOptions& options, const char* backend) {
   if (live) std::fprintf(stderr, "\n");
   thermo.commit();
   if (scene.output.dump_final) write_lammps_dump((out / "final.dump").string(), sim.step_count(), sim.to_host());
+  write_run_file(nullptr);
+  if (scene.output.checkpoint_every > 0) write_checkpoint();
+  const long steps_here = done - first_step + 1;
 
   char buf[512];
   std::string summary;
   std::snprintf(buf, sizeof buf, "scene: %s\nbackend: %s (%d threads)\ngrains: %d\nsteps: %ld\nwall_seconds: %.3f\n",
-                scene.path.c_str(), backend, ExecSpace::concurrency(), n, done, wall);
+                scene.path.c_str(), backend, ExecSpace::concurrency(), n, steps_here, wall);
   summary += buf;
   std::snprintf(buf, sizeof buf, "steps_per_second: %.1f\natom_steps_per_second: %.4g\nneighbor_builds: %d\n",
-                done / wall, double(done) * n / wall, sim.neighbor_builds());
+                steps_here / wall, double(steps_here) * n / wall, sim.neighbor_builds());
   summary += buf;
   for (int p = 0; p < static_cast<int>(Phase::Count); ++p) {
     std::snprintf(buf, sizeof buf, "seconds_%s: %.3f\n", phase_name(static_cast<Phase>(p)), sim.timers().seconds[p]);
@@ -181,6 +497,7 @@ int run_on(const Scene& scene, const RunOptions& options, const char* backend) {
                "\nbase_coverage: " + number_text(initial.base.coverage) +
                "\nbase_settle_steps: " + std::to_string(initial.base.settle_steps) + "\n";
   }
+  summary += "profile_windows: " + std::to_string(windows.size()) + "\n";
   summary += "steps_done: " + std::to_string(done) + "\nfinal_time: " + number_text(sim.time()) + "\nended: " + ended + "\n";
   summary += "final_theta: " + number_text(sim.theta_degrees()) + "\nfinal_height: " + number_text(row.mean_z - floor) + "\n";
   summary += std::string("regime: ") + regime_name(monitor.regime()) + "\nregime_reason: " + monitor.reason() + "\n";
@@ -194,8 +511,9 @@ int run_on(const Scene& scene, const RunOptions& options, const char* backend) {
   for (const std::string& e : tilt.events()) summary += "tilt_event: " + e + "\n";
   write_text((out / "summary.txt").string(), summary);
   std::printf("%s", summary.c_str());
-  std::printf("results in %s/ (thermo.csv, summary.txt, config.resolved.toml%s)\n", out.string().c_str(),
-              scene.output.dump_final ? ", final.dump" : "");
+  std::printf("results in %s/ (thermo.csv, run.h5, run.xmf, summary.txt, config.resolved.toml%s%s)\n", out.string().c_str(),
+              scene.output.dump_final ? ", final.dump" : "", scene.output.checkpoint_every > 0 ? ", checkpoint.bin" : "");
+  if (sampler) std::printf("profile windows: %zu (bagnold analyze %s)\n", windows.size(), out.string().c_str());
   return 0;
 }
 
@@ -226,6 +544,9 @@ int run_scene(const RunOptions& options) {
   } catch (const NumericalError& e) {
     std::cerr << "\nbagnold: numerical failure: " << e.what() << "\n";
     return 3;
+  } catch (const CheckpointError& e) {
+    std::cerr << "bagnold: error: " << e.what() << "\n";
+    return 2;
   } catch (const std::exception& e) {
     std::cerr << "\nbagnold: " << e.what() << "\n";
     return 1;
@@ -239,6 +560,7 @@ const char* phase_name(Phase p) {
     case Phase::Ghosts: return "ghosts";
     case Phase::Neighbors: return "neighbors";
     case Phase::Forces: return "forces";
+    case Phase::Sampling: return "sampling";
     default: return "?";
   }
 }

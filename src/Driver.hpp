@@ -16,6 +16,7 @@ struct RunOptions {
   std::string backend = "default";  // "serial", "openmp", "cuda" or "default"
   double position_jitter = -1;      // override particles.position_jitter when >= 0
   std::vector<std::string> overrides;  // "table.key=value", applied to the scene file
+  std::string restart_dir;  // continue the run whose checkpoint.bin is in this folder
 };
 
 // Runs a scene; returns the process exit code. Errors are printed, never half-written.

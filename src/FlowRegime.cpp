@@ -14,6 +14,27 @@ const char* regime_name(FlowRegime r) {
   }
 }
 
+void RegimeMonitor::save(CheckpointWriter& w) const {
+  w.put("monitor.samples", std::vector<FlowSample>(samples_.begin(), samples_.end()));
+  w.put_value("monitor.started", started_);
+  w.put("monitor.numbers", std::vector<double>{since_, next_block_end_, last_increase_, lowest_height_, steady_since_});
+  w.put_value("monitor.growth_blocks", growth_blocks_);
+  w.put_value("monitor.regime", regime_);
+  w.put_string("monitor.reason", reason_);
+}
+
+void RegimeMonitor::load(const CheckpointReader& r) {
+  const std::vector<FlowSample> samples = r.get<FlowSample>("monitor.samples");
+  samples_.assign(samples.begin(), samples.end());
+  started_ = r.get_value<bool>("monitor.started");
+  const std::vector<double> n = r.get<double>("monitor.numbers");
+  if (n.size() != 5) throw CheckpointError(r.path() + ": record 'monitor.numbers' has the wrong size");
+  since_ = n[0], next_block_end_ = n[1], last_increase_ = n[2], lowest_height_ = n[3], steady_since_ = n[4];
+  growth_blocks_ = r.get_value<int>("monitor.growth_blocks");
+  regime_ = r.get_value<FlowRegime>("monitor.regime");
+  reason_ = r.get_string("monitor.reason");
+}
+
 void RegimeMonitor::restart(double time) {
   started_ = true;
   samples_.clear();

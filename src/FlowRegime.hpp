@@ -5,6 +5,7 @@
 #include <deque>
 #include <string>
 
+#include "Checkpoint.hpp"
 #include "Scene.hpp"
 
 namespace bagnold {
@@ -32,6 +33,9 @@ class RegimeMonitor {
   bool flowing() const { return !samples_.empty() && samples_.back().ke > s_.flowing_ke; }
   bool at_rest_now() const { return !samples_.empty() && samples_.back().ke < s_.stopped_ke; }  // not yet for a window
   std::string reason() const { return reason_; }  // why the last judgement was made, for the summary
+
+  void save(CheckpointWriter& w) const;  // everything but the settings, which come from the scene
+  void load(const CheckpointReader& r);
 
  private:
   void judge();

@@ -69,24 +69,26 @@ inline SpringDashpotParameters parameters(const ContactSettings& c) {
   return {c.kn, c.gamma_n, c.kt(), c.gamma_t(), c.mu};
 }
 
-// The force kernel for one contact law; defined here, instantiated per (space, law).
+// The force kernel for one contact law; defined here, instantiated per (space, law). A non-null
+// sink selects the variant that also accumulates the contact stress (sampling steps only).
 template <class ExecSpace, class Law>
-std::function<void(bool)> force_kernel(const Scene& scene, SimulationState<ExecSpace>& state) {
-  std::function<void(bool)> kernel;
+ForceKernel<ExecSpace> force_kernel(const Scene& scene, SimulationState<ExecSpace>& state) {
+  using Sink = StressSink<typename ExecSpace::memory_space>;
+  ForceKernel<ExecSpace> kernel;
   const Law law{parameters(scene.contact)};
   SimulationState<ExecSpace>* s = &state;  // host-side closure; device lambdas copy Views only
+  const bool wall = state.flat_wall;
   auto choose = [&](auto fx) {
     using Fx = std::decay_t<decltype(fx)>;
-    if (state.flat_wall) {
-      kernel = [s, law](bool advance_history) {
+    kernel = [s, law, wall](bool advance_history, const Sink* sink) {
+      if (sink) {
+        compute_contact_forces<Fx>(s->space, law, s->particles, s->list, s->gravity, s->dt, advance_history, *sink);
+        if (wall) add_wall_forces<Fx>(s->space, law, s->particles, s->wall_z, s->dt, advance_history, *sink);
+      } else {
         compute_contact_forces<Fx>(s->space, law, s->particles, s->list, s->gravity, s->dt, advance_history);
-        add_wall_forces<Fx>(s->space, law, s->particles, s->wall_z, s->dt, advance_history);
-      };
-    } else {
-      kernel = [s, law](bool advance_history) {
-        compute_contact_forces<Fx>(s->space, law, s->particles, s->list, s->gravity, s->dt, advance_history);
-      };
-    }
+        if (wall) add_wall_forces<Fx>(s->space, law, s->particles, s->wall_z, s->dt, advance_history);
+      }
+    };
   };
   if (scene.dimension == 2) with_effects<2>(scene.contact, choose);
   else with_effects<3>(scene.contact, choose);
@@ -95,8 +97,8 @@ std::function<void(bool)> force_kernel(const Scene& scene, SimulationState<ExecS
 
 // One overload pair per enabled execution space, each defined in a generated translation unit.
 #define BAGNOLD_DECLARE_FORCE_KERNELS(SPACE)                                                  \
-  std::function<void(bool)> linear_force_kernel(const Scene& scene, SimulationState<SPACE>& state); \
-  std::function<void(bool)> hertz_force_kernel(const Scene& scene, SimulationState<SPACE>& state);
+  ForceKernel<SPACE> linear_force_kernel(const Scene& scene, SimulationState<SPACE>& state); \
+  ForceKernel<SPACE> hertz_force_kernel(const Scene& scene, SimulationState<SPACE>& state);
 #ifdef KOKKOS_ENABLE_SERIAL
 BAGNOLD_DECLARE_FORCE_KERNELS(Kokkos::Serial)
 #endif

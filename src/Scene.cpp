@@ -400,12 +400,35 @@ Scene load_scene(const std::string& path, const std::vector<std::string>& overri
   s.run.inertia_factor = run.choice<double>("inertia", 0.4, {{"sphere", 0.4}, {"disc", 0.5}});
   if (s.dimension == 3 && s.run.inertia_factor != 0.4) run.fail("inertia", "discs are for 2D scenes; 3D grains are spheres");
 
+  TableReader profiles = sub("profiles");
+  {
+    ProfileSettings& pr = s.profiles;
+    pr.sample_every = profiles.integer_in("sample_every", 0, 0, INT64_MAX / 2);
+    pr.bin_width = profiles.number_in("bin_width", 0.5, 0.0, 100.0, true);
+    pr.window = profiles.number_in("window", 10.0, 0.0, 1e9, true);
+    using Start = ProfileSettings::Start;
+    pr.start = profiles.choice<Start>("start", Start::Time, {{"time", Start::Time}, {"steady", Start::Steady}});
+    pr.start_time = profiles.number_in("start_time", 0.0, 0.0, 1e12);
+    if (pr.start == Start::Steady && s.steady.stop_when == SteadySettings::StopWhen::Never)
+      profiles.fail("start", "\"steady\" starts sampling when steady.stop_when is reached; set steady.stop_when");
+    pr.stress = profiles.boolean("stress", true);
+    using Method = ProfileSettings::Method;
+    pr.method = profiles.choice<Method>("method", Method::Bins, {{"bins", Method::Bins}, {"gaussian", Method::Gaussian}});
+    pr.gaussian_width = profiles.number_in("gaussian_width", 0.5, 0.0, 100.0, true);
+    pr.z_max = profiles.number_in("z_max", 0.0, 0.0, 1e9);
+    if (pr.enabled() && pr.window < pr.sample_every * s.run.dt)
+      profiles.fail("window", "is shorter than one sampling interval (sample_every * run.dt)");
+  }
+
   TableReader output = sub("output");
   s.output.dir = output.string("dir", "out/" + s.name);
   s.output.dump_every = output.integer_in("dump_every", 0, 0, INT64_MAX / 2);
   s.output.dump_final = output.boolean("dump_final", true);
+  s.output.snapshot_every = output.integer_in("snapshot_every", 0, 0, INT64_MAX / 2);
+  s.output.checkpoint_every = output.integer_in("checkpoint_every", 0, 0, INT64_MAX / 2);
 
-  for (const TableReader* t : {&particles, &base, &pile, &contact, &gravity, &steady, &run, &output}) t->reject_unknown_keys();
+  for (const TableReader* t : {&particles, &base, &pile, &contact, &gravity, &steady, &profiles, &run, &output})
+    t->reject_unknown_keys();
   for (const TableReader& t : segments) t.reject_unknown_keys();
   top.reject_unknown_keys();
   return s;
@@ -465,11 +488,17 @@ std::string Scene::resolved_toml() const {
   o << "\n[steady]\nwindow = " << steady.window << "\ntolerance = " << steady.tolerance << "\nstopped_ke = " << steady.stopped_ke
     << "\nflowing_ke = " << steady.flowing_ke << "\nunstable_windows = " << steady.unstable_windows
     << "\nliftoff_rise = " << steady.liftoff_rise << "\nstop_when = " << q(stops[static_cast<int>(steady.stop_when)])
-    << "\nsample_time = " << steady.sample_time << "\n\n[run]\n";
+    << "\nsample_time = " << steady.sample_time << "\n\n[profiles]\n";
+  o << "sample_every = " << profiles.sample_every << "\nbin_width = " << profiles.bin_width << "\nwindow = " << profiles.window
+    << "\nstart = " << q(profiles.start == ProfileSettings::Start::Steady ? "steady" : "time")
+    << "\nstart_time = " << profiles.start_time << "\nstress = " << (profiles.stress ? "true" : "false")
+    << "\nmethod = " << q(profiles.method == ProfileSettings::Method::Gaussian ? "gaussian" : "bins")
+    << "\ngaussian_width = " << profiles.gaussian_width << "\nz_max = " << profiles.z_max << "\n\n[run]\n";
   o << "dt = " << run.dt << "\nsteps = " << run.steps << "\nskin = " << run.skin << "\nthermo_every = " << run.thermo_every
     << "\ninertia = " << q(run.inertia_factor == 0.5 ? "disc" : "sphere") << "\n\n[output]\n";
   o << "dir = " << q(output.dir) << "\ndump_every = " << output.dump_every
-    << "\ndump_final = " << (output.dump_final ? "true" : "false") << "\n";
+    << "\ndump_final = " << (output.dump_final ? "true" : "false") << "\nsnapshot_every = " << output.snapshot_every
+    << "\ncheckpoint_every = " << output.checkpoint_every << "\n";
   return o.str();
 }
 

@@ -113,10 +113,27 @@ struct SteadySettings {
   double sample_time = 0.0;      // with stop_when steady/settled: keep running this long afterwards
 };
 
+// Depth profiles (docs/output-format.md): sampled on the device every sample_every steps from
+// the start, averaged over windows of `window` time units.
+struct ProfileSettings {
+  long sample_every = 0;         // steps between samples; 0: no profiles
+  double bin_width = 0.5;        // in d
+  double window = 10.0;          // time units per averaging window
+  enum class Start { Time, Steady } start = Start::Time;
+  double start_time = 0.0;       // start = "time": the first sample's earliest time
+  bool stress = true;            // sample the contact stress (the virial) as well
+  enum class Method { Bins, Gaussian } method = Method::Bins;
+  double gaussian_width = 0.5;   // method = "gaussian": the kernel's standard deviation, in d
+  double z_max = 0.0;            // top of the profiles above the base; 0: 2.5 H + 5 d
+  bool enabled() const { return sample_every > 0; }
+};
+
 struct OutputSettings {
   std::string dir = "out";
   long dump_every = 0;  // 0: no periodic dumps
   bool dump_final = true;
+  long snapshot_every = 0;    // particle snapshots into run.h5 every this many steps; 0: none
+  long checkpoint_every = 0;  // checkpoint.bin every this many steps; 0: only on SIGINT/SIGTERM
 };
 
 struct Scene {
@@ -132,6 +149,7 @@ struct Scene {
   PileSettings pile;
   std::vector<TiltSegment> tilt;  // empty: theta stays at gravity.theta
   SteadySettings steady;
+  ProfileSettings profiles;
   RunSettings run;
   OutputSettings output;
 

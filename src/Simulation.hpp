@@ -5,6 +5,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "Checkpoint.hpp"
 #include "InitialState.hpp"
 #include "SimulationState.hpp"
 
@@ -14,7 +15,7 @@ struct NumericalError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-enum class Phase { HalfKick, Drift, Ghosts, Neighbors, Forces, Count };
+enum class Phase { HalfKick, Drift, Ghosts, Neighbors, Forces, Sampling, Count };
 const char* phase_name(Phase p);
 
 // Wall time per phase, with a fence so that asynchronous backends are timed honestly.
@@ -36,6 +37,8 @@ struct ThermoRow {
   double theta_degrees = 0;
   long moving = 0;      // grains that are not frozen
   double mean_z = 0;    // their mean height
+  long grain_contacts = 0;  // contacts summed over moving grains (a moving pair counts twice)
+  double coordination() const { return moving > 0 ? double(grain_contacts) / moving : 0.0; }
 };
 
 template <class ExecSpace>
@@ -50,8 +53,17 @@ class Simulation {
   Simulation(const Simulation&) = delete;
   Simulation& operator=(const Simulation&) = delete;
 
-  void step();
+  // One velocity-Verlet step; with a sink, the force phase also accumulates the contact stress.
+  void step(const StressSink<memory_space>* stress = nullptr);
   void run(long steps) { for (long n = 0; n < steps; ++n) step(); }
+  // Host-side work timed as the sampling phase (profiles, output).
+  template <class F>
+  void sampling(F&& f) { phase(Phase::Sampling, f); }
+
+  // The complete device state, bit for bit: particles with their ghosts, neighbor list with the
+  // contact history, ghost plan, step, time and angle. read_checkpoint() continues the same run.
+  void write_checkpoint(CheckpointWriter& w) const;
+  void read_checkpoint(const CheckpointReader& r);
 
   long step_count() const { return step_; }
   double time() const { return time_; }

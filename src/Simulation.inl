@@ -6,6 +6,7 @@
 #include <unordered_map>
 
 #include "../kernels/Diagnostics.hpp"
+#include "CheckpointViews.hpp"
 #include "ForceDispatch.hpp"
 #include "Simulation.hpp"
 
@@ -112,18 +113,18 @@ Simulation<ExecSpace>::Simulation(const Scene& scene, const HostParticles& initi
   rebuild_ghosts();
   rebuild_neighbors();
   check_initial_overlaps(scene, initial);
-  kernels_.forces(false);
+  kernels_.forces(false, nullptr);
   s.space.fence();
 }
 
 template <class ExecSpace>
-void Simulation<ExecSpace>::step() {
+void Simulation<ExecSpace>::step(const StressSink<memory_space>* stress) {
   phase(Phase::HalfKick, kernels_.half_kick);  // v += dt/2 F/m, w += dt/2 T/I
   phase(Phase::Drift, kernels_.drift);         // x += dt v
   const bool rebuild = phase(Phase::Neighbors, [&] { return displacement_exceeds_half_skin(); });
   phase(Phase::Ghosts, [&] { rebuild ? rebuild_ghosts() : update_ghosts(); });
   phase(Phase::Neighbors, [&] { if (rebuild) rebuild_neighbors(); });
-  phase(Phase::Forces, [&] { kernels_.forces(true); });  // F, T and u_t at the new positions
+  phase(Phase::Forces, [&] { kernels_.forces(true, stress); });  // F, T and u_t at the new positions
   phase(Phase::HalfKick, kernels_.half_kick);  // v += dt/2 F/m, w += dt/2 T/I
   ++step_;
   time_ += state_.dt;
@@ -181,8 +182,96 @@ ThermoRow Simulation<ExecSpace>::thermo() const {
   }
   const KineticEnergies ke = kinetic_energies(s.space, s.particles, s.inertia_factor);
   const MovingGrains moving = moving_grains(s.space, s.particles);
-  return {step_,         time_,        ke.translational, ke.rotational, count_contacts(s.space, s.particles, s.list),
-          theta_degrees_, moving.count, moving.mean_z};
+  const ContactCount contacts = count_contacts(s.space, s.particles, s.list);
+  ThermoRow row{step_, time_, ke.translational, ke.rotational, contacts.pairs, theta_degrees_, moving.count, moving.mean_z};
+  row.grain_contacts = contacts.per_grain_sum;
+  if (s.flat_wall) {
+    const long wall = wall_contacts(s.space, s.particles, s.wall_z);
+    row.contacts += wall;
+    row.grain_contacts += wall;
+  }
+  return row;
+}
+
+template <class ExecSpace>
+void Simulation<ExecSpace>::write_checkpoint(CheckpointWriter& w) const {
+  const SimulationState<ExecSpace>& s = state_;
+  const Particles<memory_space>& p = s.particles;
+  s.space.fence();
+  w.put_value("sim.step", step_);
+  w.put_value("sim.time", time_);
+  w.put_value("sim.theta", theta_degrees_);
+  w.put_value("sim.n_owned", p.n_owned);
+  w.put_value("sim.n_ghost", p.n_ghost);
+  w.put_value("sim.max_gid", s.max_gid);
+  const int n = p.n_local();
+  put_view(w, "p.x", p.x, n);
+  put_view(w, "p.v", p.v, n);
+  put_view(w, "p.omega", p.omega, n);
+  put_view(w, "p.force", p.force, n);
+  put_view(w, "p.torque", p.torque, n);
+  put_view(w, "p.radius", p.radius, n);
+  put_view(w, "p.mass", p.mass, n);
+  put_view(w, "p.type", p.type, n);
+  put_view(w, "p.gid", p.gid, n);
+  put_view(w, "p.frozen", p.frozen, n);
+  put_view(w, "p.x_at_build", p.x_at_build, p.n_owned);
+  put_view(w, "p.image", p.image, p.n_owned);
+  put_view(w, "p.wall_shear", p.wall_shear, p.n_owned);
+  const NeighborList<memory_space>& l = s.list;
+  w.put_value("list.n_rows", l.n_rows);
+  w.put_value("list.n_slots", l.n_slots);
+  w.put_value("list.builds", l.builds);
+  w.put_value("list.row_capacity", l.row_capacity);
+  put_view(w, "list.offsets", l.offsets, l.n_rows + 1);
+  put_view(w, "list.partners", l.partners, l.n_slots);
+  put_view(w, "list.shear", l.shear, l.n_slots);
+  w.put_value("ghosts.n_ghost", s.ghosts.n_ghost);
+  put_view(w, "ghosts.source", s.ghosts.source, s.ghosts.n_ghost);
+  put_view(w, "ghosts.shift", s.ghosts.shift, s.ghosts.n_ghost);
+  put_view(w, "ghosts.first", s.ghosts.first, p.n_owned + 1);
+}
+
+template <class ExecSpace>
+void Simulation<ExecSpace>::read_checkpoint(const CheckpointReader& r) {
+  SimulationState<ExecSpace>& s = state_;
+  Particles<memory_space>& p = s.particles;
+  const int n_owned = r.get_value<int>("sim.n_owned");
+  if (n_owned != p.n_owned)
+    throw CheckpointError(r.path() + ": holds " + std::to_string(n_owned) + " grains, the scene " + std::to_string(p.n_owned));
+  step_ = r.get_value<long>("sim.step");
+  time_ = r.get_value<double>("sim.time");
+  set_theta(r.get_value<double>("sim.theta"));
+  p.n_ghost = r.get_value<int>("sim.n_ghost");
+  s.max_gid = r.get_value<GlobalId>("sim.max_gid");
+  const int n = p.n_local();
+  p.reserve(n);
+  get_view(r, "p.x", p.x);
+  get_view(r, "p.v", p.v);
+  get_view(r, "p.omega", p.omega);
+  get_view(r, "p.force", p.force);
+  get_view(r, "p.torque", p.torque);
+  get_view(r, "p.radius", p.radius);
+  get_view(r, "p.mass", p.mass);
+  get_view(r, "p.type", p.type);
+  get_view(r, "p.gid", p.gid);
+  get_view(r, "p.frozen", p.frozen);
+  get_view(r, "p.x_at_build", p.x_at_build);
+  get_view(r, "p.image", p.image);
+  get_view(r, "p.wall_shear", p.wall_shear);
+  NeighborList<memory_space>& l = s.list;
+  l.n_rows = r.get_value<int>("list.n_rows");
+  l.n_slots = r.get_value<int>("list.n_slots");
+  l.builds = r.get_value<int>("list.builds");
+  l.row_capacity = r.get_value<int>("list.row_capacity");
+  get_view(r, "list.offsets", l.offsets);
+  get_view(r, "list.partners", l.partners);
+  get_view(r, "list.shear", l.shear);
+  s.ghosts.n_ghost = r.get_value<int>("ghosts.n_ghost");
+  get_view(r, "ghosts.source", s.ghosts.source);
+  get_view(r, "ghosts.shift", s.ghosts.shift);
+  get_view(r, "ghosts.first", s.ghosts.first);
+  s.space.fence();
 }
 
 template <class ExecSpace>

@@ -6,6 +6,7 @@
 #include "../kernels/ContactHistory.hpp"
 #include "../kernels/NeighborBuild.hpp"
 #include "../kernels/PeriodicGhosts.hpp"
+#include "../kernels/Profiles.hpp"
 #include "../kernels/SpatialSort.hpp"
 #include "../kernels/Vec3.hpp"
 #include "Scene.hpp"
@@ -33,13 +34,17 @@ struct SimulationState {
   double wall_z = 0;
 };
 
+// Forces, torques and u_t for every owned grain; with a sink, the contact stress too.
+template <class ExecSpace>
+using ForceKernel = std::function<void(bool advance_history, const StressSink<typename ExecSpace::memory_space>* sink)>;
+
 // The kernels of one time step, chosen once from the scene (compile-time effects inside).
 template <class ExecSpace>
 struct StepKernels {
   std::function<void()> half_kick;
   std::function<void()> drift;
   std::function<void()> bin_and_build_list;
-  std::function<void(bool advance_history)> forces;
+  ForceKernel<ExecSpace> forces;
 };
 
 template <class ExecSpace>

@@ -8,6 +8,25 @@ namespace bagnold {
 TiltSchedule::TiltSchedule(std::vector<TiltSegment> segments, double initial_theta)
     : segments_(std::move(segments)), theta_(initial_theta) {}
 
+void TiltSchedule::save(CheckpointWriter& w) const {
+  w.put_value("tilt.segment", static_cast<std::uint64_t>(segment_));
+  w.put_value("tilt.begun", begun_);
+  w.put_value("tilt.scanning_up", scanning_up_);
+  w.put("tilt.numbers", std::vector<double>{theta_, segment_start_, ramp_from_, ramp_duration_, theta_stop_, theta_flow_});
+  w.put_strings("tilt.events", events_);
+}
+
+void TiltSchedule::load(const CheckpointReader& r) {
+  segment_ = static_cast<size_t>(r.get_value<std::uint64_t>("tilt.segment"));
+  if (segment_ > segments_.size()) throw CheckpointError(r.path() + ": its tilt history is longer than the scene's");
+  begun_ = r.get_value<bool>("tilt.begun");
+  scanning_up_ = r.get_value<bool>("tilt.scanning_up");
+  const std::vector<double> n = r.get<double>("tilt.numbers");
+  if (n.size() != 6) throw CheckpointError(r.path() + ": record 'tilt.numbers' has the wrong size");
+  theta_ = n[0], segment_start_ = n[1], ramp_from_ = n[2], ramp_duration_ = n[3], theta_stop_ = n[4], theta_flow_ = n[5];
+  events_ = r.get_strings("tilt.events");
+}
+
 void TiltSchedule::set(double time, double theta, RegimeMonitor& monitor, const std::string& why) {
   std::ostringstream e;
   e << "t = " << time << ": theta " << theta_ << " -> " << theta << " (" << why << ")";

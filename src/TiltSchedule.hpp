@@ -24,6 +24,9 @@ class TiltSchedule {
   double theta_flow() const { return theta_flow_; }
   const std::vector<std::string>& events() const { return events_; }  // "t = 120: theta 30 -> 22 (ramp)"
 
+  void save(CheckpointWriter& w) const;  // the position in the schedule; the segments come from the scene
+  void load(const CheckpointReader& r);
+
  private:
   void begin_segment(double time, RegimeMonitor& monitor);
   void next_segment(double time, RegimeMonitor& monitor, const std::string& why);

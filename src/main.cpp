@@ -30,6 +30,10 @@ int main(int argc, char** argv) {
   run->add_option("--threads", threads, "host threads (default: OMP_NUM_THREADS or all cores)")->check(CLI::PositiveNumber);
   run->add_option("--set", options.overrides, "override a scene key: --set gravity.theta=22 (repeatable)")
       ->allow_extra_args(false);
+  run->add_option("--restart", options.restart_dir,
+                  "continue the run in this folder from its checkpoint.bin (scene: the folder's config.resolved.toml "
+                  "unless given; only run.steps may differ)")
+      ->check(CLI::ExistingDirectory);
   bool quiet = false;
   run->add_flag("--no-progress", quiet, "no live progress line");
   run->add_option("--position-jitter", options.position_jitter,
@@ -71,6 +75,8 @@ int main(int argc, char** argv) {
   if (*cmp) return bagnold::compare_command(compare);
   if (*swp) return bagnold::sweep_command(sweep, argv[0]);  // the parent never starts Kokkos: its cases do
   options.progress = !quiet;
+  if (!options.restart_dir.empty() && run->count("scene") == 0)
+    options.scene_path = options.restart_dir + "/config.resolved.toml";
   // Threads stay unbound unless the user binds them (libgomp's own default); saying so up front
   // keeps Kokkos from printing its binding advice on every run.
   setenv("OMP_PROC_BIND", "false", 0);

@@ -1,0 +1,233 @@
+#pragma once
+// Depth profiles sampled on the device: per-bin sums accumulated over the samples of one window
+// (field layout below), turned into averages on the host when the window ends (src/ProfileSampler).
+// Two ways to spread a grain or a contact over the bins, chosen per sampler:
+//   bins     - exact geometry: the volume (area in 2D) of each grain inside each bin, each contact
+//              branch vector split by its length inside each bin, velocities by centre;
+//   gaussian - coarse-grained with a Gaussian kernel of standard deviation w in z, evaluated at
+//              the bin centres (the branch vector's line integral of the kernel is an erf difference).
+#include <Kokkos_Core.hpp>
+#include <cmath>
+
+#include "NeighborList.hpp"
+#include "ProfileFields.hpp"
+#include "Particles.hpp"
+#include "Vec3.hpp"
+
+namespace bagnold {
+
+// The device side of the grid: where a grain or a branch vector falls.
+struct ProfileGrid : ProfileGridShape {
+  ProfileGrid() = default;
+  explicit ProfileGrid(const ProfileGridShape& shape) : ProfileGridShape(shape) {}
+  KOKKOS_INLINE_FUNCTION double centre(int b) const { return z_lo + (b + 0.5) * bin_width; }
+  KOKKOS_INLINE_FUNCTION int bin_of(double z) const {
+    return static_cast<int>(Kokkos::Experimental::floor((z - z_lo) / bin_width));
+  }
+  KOKKOS_INLINE_FUNCTION int clamp(int b) const { return b < 0 ? 0 : (b >= n_bins ? n_bins - 1 : b); }
+  // Range of bins within `reach` of [lo, hi] (inclusive, clamped): where a kernel is non-negligible.
+  KOKKOS_INLINE_FUNCTION void span(double lo, double hi, int& first, int& last) const {
+    const double reach = gaussian ? 5.0 * width : 0.0;
+    first = clamp(bin_of(lo - reach));
+    last = clamp(bin_of(hi + reach));
+  }
+  // Gaussian kernel weight of a point at z for evaluation point b, times the bin width so that the
+  // bins' and the kernel's sums share the same normalisation (divide by area * bin_width).
+  KOKKOS_INLINE_FUNCTION double point_weight(int b, double z) const {
+    const double s = (centre(b) - z) / width;
+    return bin_width * Kokkos::Experimental::exp(-0.5 * s * s) / (width * 2.5066282746310002);
+  }
+  // Share of the segment z in [a, c] (a != c allowed in either order) attributed to point b.
+  KOKKOS_INLINE_FUNCTION double segment_weight(int b, double a, double c) const {
+    const double lo = a < c ? a : c, hi = a < c ? c : a;
+    if (!gaussian) {
+      const double b_lo = z_lo + b * bin_width, b_hi = b_lo + bin_width;
+      if (hi - lo < 1e-12 * bin_width) return (lo >= b_lo && lo < b_hi) ? 1.0 : 0.0;
+      const double in = (hi < b_hi ? hi : b_hi) - (lo > b_lo ? lo : b_lo);
+      return in > 0 ? in / (hi - lo) : 0.0;
+    }
+    if (hi - lo < 1e-6 * width) return point_weight(b, 0.5 * (lo + hi));
+    const double k = 0.7071067811865476 / width;  // 1 / (sqrt(2) w)
+    return bin_width * 0.5 * (erf(k * (centre(b) - lo)) - erf(k * (centre(b) - hi))) / (hi - lo);
+  }
+  // Volume (3D) or area (2D) of a grain of radius r centred at zc between heights lo and hi.
+  KOKKOS_INLINE_FUNCTION double slab_volume(double r, double zc, double lo, double hi) const {
+    const double s1 = (lo - zc) < -r ? -r : ((lo - zc) > r ? r : lo - zc);
+    const double s2 = (hi - zc) < -r ? -r : ((hi - zc) > r ? r : hi - zc);
+    if (s2 <= s1) return 0.0;
+    if (dim == 3) return 3.141592653589793 * (r * r * (s2 - s1) - (s2 * s2 * s2 - s1 * s1 * s1) / 3.0);
+    auto primitive = [r](double s) {
+      const double q = r * r - s * s;
+      return s * Kokkos::Experimental::sqrt(q > 0 ? q : 0.0) + r * r * Kokkos::Experimental::asin(s / r);
+    };
+    return primitive(s2) - primitive(s1);
+  }
+  KOKKOS_INLINE_FUNCTION double grain_volume(double r) const {
+    return dim == 3 ? 4.0 / 3.0 * 3.141592653589793 * r * r * r : 3.141592653589793 * r * r;
+  }
+  // Share of a grain's volume attributed to bin b.
+  KOKKOS_INLINE_FUNCTION double volume_weight(int b, double r, double zc) const {
+    if (gaussian) return grain_volume(r) * point_weight(b, zc);
+    const double b_lo = z_lo + b * bin_width;
+    return slab_volume(r, zc, b_lo, b_lo + bin_width);
+  }
+  // Weight of a grain's centre for bin b (1 for its own bin).
+  KOKKOS_INLINE_FUNCTION double centre_weight(int b, double zc) const {
+    if (gaussian) return point_weight(b, zc);
+    return bin_of(zc) == b ? 1.0 : 0.0;
+  }
+};
+
+template <class MemorySpace>
+using ProfileSums = Kokkos::View<double**, Kokkos::LayoutRight, MemorySpace>;  // (n_bins, field::Count)
+
+// Contact loops call contact(); a NoStress sink compiles to nothing.
+struct NoStress {
+  static constexpr bool active = false;
+  KOKKOS_INLINE_FUNCTION void contact(Vec3, Vec3, Vec3, double) const {}
+};
+
+// Adds weight * (x_i - x_j) (x) F_ij to the bins the branch from x_j to x_i crosses.
+template <class MemorySpace>
+struct StressSink {
+  static constexpr bool active = true;
+  ProfileGrid grid;
+  ProfileSums<MemorySpace> sums;
+  KOKKOS_INLINE_FUNCTION void contact(Vec3 xi, Vec3 del, Vec3 f, double weight) const {
+    const double zi = xi.z, zj = xi.z - del.z;
+    int first, last;
+    grid.span(zi < zj ? zi : zj, zi < zj ? zj : zi, first, last);
+    const double r[3] = {del.x, del.y, del.z};
+    const double F[3] = {f.x, f.y, f.z};
+    for (int b = first; b <= last; ++b) {
+      const double w = weight * grid.segment_weight(b, zj, zi);
+      if (w == 0.0) continue;
+      for (int a = 0; a < 3; ++a)
+        for (int c = 0; c < 3; ++c) Kokkos::atomic_add(&sums(b, field::ContactStress + 3 * a + c), w * r[a] * F[c]);
+    }
+  }
+};
+
+// Grain fields of one sample: volume and mass shares of every grain, velocity moments and
+// contact counts of moving ones. Contacts are counted geometrically from the neighbor list
+// (plus a flat wall under the pile when there is one).
+template <class ExecSpace, class MemorySpace>
+void sample_grain_fields(const ExecSpace& space, const Particles<MemorySpace>& p, const NeighborList<MemorySpace>& list,
+                         const ProfileGrid& grid, bool flat_wall, double wall_z, const ProfileSums<MemorySpace>& sums) {
+  const auto x = p.x;
+  const auto v = p.v;
+  const auto radius = p.radius;
+  const auto mass = p.mass;
+  const auto frozen = p.frozen;
+  const auto offsets = list.offsets;
+  const auto partners = list.partners;
+  const int n_rows = list.n_rows;
+  const ProfileGrid g = grid;
+  Kokkos::parallel_for(
+      "Profiles::sample_grains", Kokkos::RangePolicy<ExecSpace>(space, 0, p.n_owned), KOKKOS_LAMBDA(const int i) {
+        const double zc = x(i, 2);
+        const double r = radius(i);
+        const double m = mass(i);
+        const double share = m / g.grain_volume(r);
+        int first, last;
+        g.span(zc - r, zc + r, first, last);
+        for (int b = first; b <= last; ++b) {
+          const double vol = g.volume_weight(b, r, zc);
+          if (vol == 0.0) continue;
+          Kokkos::atomic_add(&sums(b, field::Volume), vol);
+          Kokkos::atomic_add(&sums(b, field::MassShare), share * vol);
+        }
+        if (frozen(i)) return;
+        int contacts = 0;
+        if (i < n_rows)
+          for (int s = offsets(i); s < offsets(i + 1); ++s) {
+            const int j = partners(s);
+            const double radsum = r + radius(j);
+            if (norm2(load(x, i) - load(x, j)) < radsum * radsum) ++contacts;
+          }
+        if (flat_wall && zc - wall_z < r) ++contacts;
+        const double vel[3] = {v(i, 0), v(i, 1), v(i, 2)};
+        g.span(zc, zc, first, last);
+        for (int b = first; b <= last; ++b) {
+          const double w = g.centre_weight(b, zc);
+          if (w == 0.0) continue;
+          Kokkos::atomic_add(&sums(b, field::Number), w);
+          Kokkos::atomic_add(&sums(b, field::Mass), w * m);
+          Kokkos::atomic_add(&sums(b, field::Contacts), w * contacts);
+          for (int a = 0; a < 3; ++a) {
+            Kokkos::atomic_add(&sums(b, field::Momentum + a), w * m * vel[a]);
+            for (int c = 0; c < 3; ++c) Kokkos::atomic_add(&sums(b, field::SecondMoment + 3 * a + c), w * m * vel[a] * vel[c]);
+          }
+        }
+      });
+}
+
+// Reference positions for the mean-square displacement, by global id (the owned order changes
+// at every rebuild): unwrapped y, z, and whether the grain counts as bulk.
+template <class MemorySpace>
+struct MsdReference {
+  Kokkos::View<double* [2], MemorySpace> yz;
+  Kokkos::View<std::uint8_t*, MemorySpace> bulk;
+  double t0 = std::nan("");
+  double z_lo = 0, z_hi = 0;
+  long grains = 0;
+};
+
+template <class ExecSpace, class MemorySpace>
+void set_msd_reference(const ExecSpace& space, const Particles<MemorySpace>& p, double length_y, GlobalId max_gid,
+                       double z_lo, double z_hi, double t0, MsdReference<MemorySpace>& ref) {
+  ref.yz = Kokkos::View<double* [2], MemorySpace>("Profiles::msd_yz", max_gid + 1);
+  ref.bulk = Kokkos::View<std::uint8_t*, MemorySpace>("Profiles::msd_bulk", max_gid + 1);
+  const auto x = p.x;
+  const auto image = p.image;
+  const auto gid = p.gid;
+  const auto frozen = p.frozen;
+  const auto yz = ref.yz;
+  const auto bulk = ref.bulk;
+  long grains = 0;
+  Kokkos::parallel_reduce(
+      "Profiles::msd_reference", Kokkos::RangePolicy<ExecSpace>(space, 0, p.n_owned),
+      KOKKOS_LAMBDA(const int i, long& n) {
+        const GlobalId g = gid(i);
+        yz(g, 0) = x(i, 1) + image(i, 1) * length_y;
+        yz(g, 1) = x(i, 2);
+        const bool in = !frozen(i) && x(i, 2) >= z_lo && x(i, 2) < z_hi;
+        bulk(g) = in;
+        n += in;
+      },
+      grains);
+  ref.t0 = t0;
+  ref.z_lo = z_lo;
+  ref.z_hi = z_hi;
+  ref.grains = grains;
+}
+
+struct MeanSquareDisplacement {
+  double y = 0, z = 0;
+};
+
+template <class ExecSpace, class MemorySpace>
+MeanSquareDisplacement mean_square_displacement(const ExecSpace& space, const Particles<MemorySpace>& p, double length_y,
+                                                const MsdReference<MemorySpace>& ref) {
+  if (ref.grains == 0) return {std::nan(""), std::nan("")};
+  const auto x = p.x;
+  const auto image = p.image;
+  const auto gid = p.gid;
+  const auto yz = ref.yz;
+  const auto bulk = ref.bulk;
+  double sy = 0, sz = 0;
+  Kokkos::parallel_reduce(
+      "Profiles::msd", Kokkos::RangePolicy<ExecSpace>(space, 0, p.n_owned),
+      KOKKOS_LAMBDA(const int i, double& ay, double& az) {
+        const GlobalId g = gid(i);
+        if (!bulk(g)) return;
+        const double dy = x(i, 1) + image(i, 1) * length_y - yz(g, 0);
+        const double dz = x(i, 2) - yz(g, 1);
+        ay += dy * dy;
+        az += dz * dz;
+      },
+      sy, sz);
+  return {sy / ref.grains, sz / ref.grains};
+}
+
+}  // namespace bagnold
