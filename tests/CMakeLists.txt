@@ -11,7 +11,8 @@ add_executable(bagnold_tests
   test_lammps_benchmark.cpp
   test_numerics.cpp
   test_laws.cpp
-  test_scenes.cpp)
+  test_scenes.cpp
+  test_analysis.cpp)
 target_link_libraries(bagnold_tests PRIVATE bagnold_core GTest::GTest)
 target_compile_definitions(bagnold_tests PRIVATE
   BAGNOLD_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
@@ -20,7 +21,7 @@ add_dependencies(bagnold_tests bagnold)
 
 # Host-only tests once; every typed test on every backend, OpenMP with 1 and 2 threads.
 set(BAGNOLD_TEST_ENV "OMP_PROC_BIND=false")
-add_test(NAME input_errors_and_laws COMMAND bagnold_tests --gtest_filter=SceneErrors.*:ContactLaws.*:BuiltPiles.*:TiltSchedules.*:RegimeMonitors.*)
+add_test(NAME input_errors_and_laws COMMAND bagnold_tests --gtest_filter=SceneErrors.*:ContactLaws.*:BuiltPiles.*:TiltSchedules.*:RegimeMonitors.*:Analysis.*:Fits.*)
 set_tests_properties(input_errors_and_laws PROPERTIES ENVIRONMENT "${BAGNOLD_TEST_ENV};OMP_NUM_THREADS=1")
 if(Kokkos_ENABLE_SERIAL)
   add_test(NAME serial COMMAND bagnold_tests --gtest_filter=*/Serial.*)
