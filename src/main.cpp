@@ -4,6 +4,7 @@
 #include <Kokkos_Core.hpp>
 #include <cstdlib>
 
+#include "AnalyzeCommand.hpp"
 #include "CompareCommand.hpp"
 #include "Driver.hpp"
 #include "SweepCommand.hpp"
@@ -65,6 +66,19 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(1, 4096))
       ->capture_default_str();
   swp->add_option("--steps", sweep.steps, "steps of each case (overrides run.steps)")->check(CLI::NonNegativeNumber);
+  bagnold::AnalyzeOptions analyze;
+  CLI::App* ana = app.add_subcommand("analyze", "profiles, stress and rheology of finished runs: summary.json, summary.md, PNG plots");
+  ana->add_option("runs", analyze.run_dirs, "run folders holding run.h5 (several: also the H^alpha and phi(theta) fits)")
+      ->required()
+      ->check(CLI::ExistingDirectory);
+  ana->add_option("--out", analyze.out_dir, "folder for the combined analysis of several runs (default: analysis-multi)");
+  ana->add_option("--bulk-lo", analyze.bulk_lo, "bottom of the bulk region, in d above the base (default: from the profiles)");
+  ana->add_option("--bulk-hi", analyze.bulk_hi, "top of the bulk region, in d above the base (default: from the profiles)");
+  ana->add_option("--t-min", analyze.t_min, "leave out profile windows starting before this time");
+  ana->add_option("--phi-max", analyze.phi_max, "phi(theta) extrapolation target (default: the paper's 0.590 in 3D, 0.815 in 2D)");
+  ana->add_option("--theta-r", analyze.theta_r, "report the fitted phi at this angle of repose");
+  bool no_plots = false;
+  ana->add_flag("--no-plots", no_plots, "write the plot data and gnuplot scripts but no PNGs");
   app.allow_extras(false);
   try {
     app.parse(argc, argv);
@@ -73,6 +87,10 @@ int main(int argc, char** argv) {
     return *swp && code != 0 ? 2 : code;  // sweep: every bad argument is exit code 2
   }
   if (*cmp) return bagnold::compare_command(compare);
+  if (*ana) {
+    analyze.plots = !no_plots;
+    return bagnold::analyze_command(analyze);
+  }
   if (*swp) return bagnold::sweep_command(sweep, argv[0]);  // the parent never starts Kokkos: its cases do
   options.progress = !quiet;
   if (!options.restart_dir.empty() && run->count("scene") == 0)

@@ -12,7 +12,9 @@ add_executable(bagnold_tests
   test_numerics.cpp
   test_laws.cpp
   test_scenes.cpp
-  test_analysis.cpp)
+  test_analysis.cpp
+  test_profiles.cpp
+  test_run_files.cpp)
 target_link_libraries(bagnold_tests PRIVATE bagnold_core GTest::GTest)
 target_compile_definitions(bagnold_tests PRIVATE
   BAGNOLD_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
@@ -21,7 +23,7 @@ add_dependencies(bagnold_tests bagnold)
 
 # Host-only tests once; every typed test on every backend, OpenMP with 1 and 2 threads.
 set(BAGNOLD_TEST_ENV "OMP_PROC_BIND=false")
-add_test(NAME input_errors_and_laws COMMAND bagnold_tests --gtest_filter=SceneErrors.*:ContactLaws.*:BuiltPiles.*:TiltSchedules.*:RegimeMonitors.*:Analysis.*:Fits.*)
+add_test(NAME input_errors_and_laws COMMAND bagnold_tests --gtest_filter=SceneErrors.*:ContactLaws.*:BuiltPiles.*:TiltSchedules.*:RegimeMonitors.*:Analysis.*:Fits.*:RunFiles.*)
 set_tests_properties(input_errors_and_laws PROPERTIES ENVIRONMENT "${BAGNOLD_TEST_ENV};OMP_NUM_THREADS=1")
 if(Kokkos_ENABLE_SERIAL)
   add_test(NAME serial COMMAND bagnold_tests --gtest_filter=*/Serial.*)
@@ -40,3 +42,7 @@ endif()
 # bagnold sweep end to end: a tiny grid, resume without redoing finished cases, failures, signals.
 add_test(NAME sweep COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_sweep.sh $<TARGET_FILE:bagnold> ${CMAKE_SOURCE_DIR})
 set_tests_properties(sweep PROPERTIES ENVIRONMENT "${BAGNOLD_TEST_ENV}")
+
+# bagnold run + analyze end to end: run.h5/run.xmf, restart bit identity, SIGTERM checkpoints, plots.
+add_test(NAME run_outputs COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_run_outputs.sh $<TARGET_FILE:bagnold> ${CMAKE_SOURCE_DIR})
+set_tests_properties(run_outputs PROPERTIES ENVIRONMENT "${BAGNOLD_TEST_ENV}")

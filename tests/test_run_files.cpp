@@ -1,0 +1,146 @@
+// run.h5 and checkpoint files read back exactly what was written (host-only):
+//  - a synthetic run written by RunFile reads back through the HDF5 layer value for value, in
+//    the layout docs/output-format.md gives, with its snapshots kept across rewrites and the XDMF
+//    sidecar naming each one; h5dump (when installed) accepts the file;
+//  - a checkpoint's records round-trip bit for bit; a truncated or foreign file is refused.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "Checkpoint.hpp"
+#include "Hdf5.hpp"
+#include "RunFile.hpp"
+
+namespace bagnold::test {
+
+namespace {
+std::filesystem::path fresh_dir(const std::string& name) {
+  const auto dir = std::filesystem::temp_directory_path() / ("bagnold-" + name);
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  return dir;
+}
+
+ProfileWindow synthetic_window(int n, double offset) {
+  ProfileWindow w;
+  w.t_start = 1.5 + offset, w.t_end = 2.5 + offset, w.theta = 23.5, w.samples = 7, w.has_stress = true;
+  for (auto* v : {&w.z, &w.phi, &w.rho, &w.number, &w.vx, &w.vy, &w.vz, &w.shear_rate, &w.T_x, &w.T_y, &w.T_z, &w.T,
+                  &w.coordination})
+    for (int b = 0; b < n; ++b) v->push_back(offset + 0.1 * b + 0.001 * v->size());
+  for (auto* v : {&w.stress_contact, &w.stress_kinetic, &w.stress})
+    for (int k = 0; k < 9 * n; ++k) v->push_back(offset + k * 1e-3);
+  return w;
+}
+}  // namespace
+
+TEST(RunFiles, Hdf5ReadsBackWhatWasWritten) {
+  const auto dir = fresh_dir("runfile");
+  RunFile file(dir.string());
+  RunInfo info;
+  info.name = "synthetic";
+  info.resolved_toml = "name = \"synthetic\"\n";
+  info.dimension = 3, info.area = 200, info.base_top = 0.61, info.pile_H = 40, info.moving_grains = 8000;
+  TimeSeries series;
+  for (int k = 0; k < 5; ++k)
+    for (auto* c : series.columns()) c->push_back(k * 1.25 + c->size() * 0.0);
+  series.msd_t0 = 3.0;
+  ProfileMeta meta;
+  meta.grid.n_bins = 4, meta.grid.bin_width = 0.5, meta.grid.z_lo = -1.0;
+  meta.sample_every = 100, meta.window = 10, meta.stress = true;
+  std::vector<ProfileWindow> windows = {synthetic_window(4, 0.0)};
+  Snapshot snap;
+  snap.step = 1000, snap.time = 0.1;
+  for (int i = 0; i < 3; ++i) {
+    snap.id.push_back(10 + i), snap.type.push_back(1), snap.radius.push_back(0.5);
+    for (int d = 0; d < 3; ++d) snap.x.push_back(i + 0.1 * d), snap.v.push_back(-i), snap.omega.push_back(d);
+  }
+  file.write(info, series, &meta, windows, &snap);
+  windows.push_back(synthetic_window(4, 10.0));
+  snap.step = 2000;
+  file.write(info, series, &meta, windows, &snap);  // a second window and snapshot: the first snapshot stays
+  EXPECT_FALSE(std::filesystem::exists(dir / "run.h5.tmp"));
+
+  h5::Handle f = h5::open_file((dir / "run.h5").string(), false);
+  EXPECT_EQ(h5::read_attr_string(f, "format"), "bagnold-run");
+  h5::Handle scene = h5::open_group(f, "scene");
+  EXPECT_EQ(h5::read_string(scene, "resolved_toml"), info.resolved_toml);
+  EXPECT_EQ(h5::read_attr_double(scene, "base_top"), 0.61);
+  EXPECT_EQ(h5::read_attr_long(scene, "moving_grains"), 8000);
+  h5::Handle ts = h5::open_group(f, "timeseries");
+  EXPECT_EQ(h5::read_doubles(ts, "time").data, series.time);
+  EXPECT_EQ(h5::read_attr_double(ts, "msd_t0"), 3.0);
+  h5::Handle pg = h5::open_group(f, "profiles");
+  EXPECT_EQ(h5::children(pg), (std::vector<std::string>{"window_0000", "window_0001", "z"}));
+  const h5::Doubles z = h5::read_doubles(pg, "z");
+  EXPECT_EQ(z.data, (std::vector<double>{-0.75, -0.25, 0.25, 0.75}));
+  h5::Handle w1 = h5::open_group(pg, "window_0001");
+  EXPECT_EQ(h5::read_attr_double(w1, "t_start"), 11.5);
+  EXPECT_EQ(h5::read_doubles(w1, "phi").data, windows[1].phi);
+  const h5::Doubles stress = h5::read_doubles(w1, "stress");
+  EXPECT_EQ(stress.shape, (std::vector<hsize_t>{4, 3, 3}));
+  EXPECT_EQ(stress.data, windows[1].stress);
+  h5::Handle snaps = h5::open_group(f, "snapshots");
+  EXPECT_EQ(h5::children(snaps), (std::vector<std::string>{"step_0000001000", "step_0000002000"}));
+  h5::Handle s1 = h5::open_group(snaps, "step_0000001000");
+  EXPECT_EQ(h5::read_doubles(s1, "x").data, snap.x);
+  EXPECT_EQ(h5::read_int64(s1, "id"), snap.id);
+
+  std::ifstream xmf(dir / "run.xmf");
+  std::stringstream text;
+  text << xmf.rdbuf();
+  EXPECT_NE(text.str().find("run.h5:/snapshots/step_0000002000/x"), std::string::npos);
+  EXPECT_NE(text.str().find("Polyvertex"), std::string::npos);
+
+  file.drop_snapshots_after(1500);  // a restart from step 1500
+  h5::Handle g = h5::open_file((dir / "run.h5").string(), false);
+  EXPECT_EQ(h5::children(h5::open_group(g, "snapshots")), (std::vector<std::string>{"step_0000001000"}));
+
+  if (std::system("command -v h5dump > /dev/null 2>&1") == 0) {
+    const std::string cmd = "h5dump " + (dir / "run.h5").string() + " > /dev/null 2>&1";
+    EXPECT_EQ(std::system(cmd.c_str()), 0) << "h5dump rejects run.h5";
+  }
+  std::filesystem::remove_all(dir);
+}
+
+TEST(RunFiles, MissingOrForeignHdf5FileIsAClearError) {
+  const auto dir = fresh_dir("runfile-bad");
+  std::ofstream((dir / "run.h5").string()) << "not hdf5";
+  try {
+    h5::open_file((dir / "run.h5").string(), false);
+    FAIL() << "opened a text file as HDF5";
+  } catch (const h5::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("run.h5"), std::string::npos);
+  }
+  std::filesystem::remove_all(dir);
+}
+
+TEST(RunFiles, CheckpointRecordsRoundTrip) {
+  const auto dir = fresh_dir("checkpoint");
+  const std::string path = (dir / "c.bin").string();
+  CheckpointWriter w;
+  const std::vector<double> values = {1.0, -0.0, std::nextafter(1.0, 2.0), 1e-300, std::nan("")};
+  w.put("values", values);
+  w.put_value("count", 42L);
+  w.put_strings("lines", {"a,b\n", "", "third"});
+  w.commit(path);
+  const CheckpointReader r(path);
+  const std::vector<double> back = r.get<double>("values");
+  ASSERT_EQ(back.size(), values.size());
+  for (size_t k = 0; k < values.size(); ++k) EXPECT_EQ(std::memcmp(&back[k], &values[k], sizeof(double)), 0);
+  EXPECT_EQ(r.get_value<long>("count"), 42);
+  EXPECT_EQ(r.get_strings("lines"), (std::vector<std::string>{"a,b\n", "", "third"}));
+  EXPECT_THROW(r.get<double>("missing"), CheckpointError);
+  // truncated: the end record is gone
+  std::filesystem::resize_file(path, std::filesystem::file_size(path) - 5);
+  EXPECT_THROW(CheckpointReader{path}, CheckpointError);
+  std::ofstream(path) << "something else";
+  EXPECT_THROW(CheckpointReader{path}, CheckpointError);
+  std::filesystem::remove_all(dir);
+}
+
+}  // namespace bagnold::test

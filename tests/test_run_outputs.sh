@@ -1,0 +1,104 @@
+#!/usr/bin/env bash
+# bagnold run end to end: run.h5 (h5dump-valid, h5diff-identical across a restart), restart bit
+# identity (2N steps against N + restart + N, compared byte for byte in final.dump, thermo.csv and
+# run.h5), SIGTERM writes a checkpoint and the restart continues the same run, a restart with a
+# different scene is refused, and `bagnold analyze` makes every plot from the real data.
+# Usage: test_run_outputs.sh BAGNOLD_BINARY SOURCE_DIR
+set -u
+BIN=$1
+WORK=$(mktemp -d)
+trap 'rm -rf "$WORK"' EXIT
+export OMP_NUM_THREADS=${OMP_NUM_THREADS:-2}
+fails=0
+fail() { echo "FAIL: $*"; fails=$((fails + 1)); }
+pass() { echo "ok: $*"; }
+
+cat > "$WORK/scene.toml" <<'TOML'
+name = "outputs"
+dimension = 3
+[base]
+kind = "disordered_monolayer"
+[pile]
+length = 6
+width = 6
+height = 4
+[gravity]
+theta = 26.0
+[profiles]
+sample_every = 20
+window = 0.1
+stress = true
+[run]
+dt = 1e-4
+steps = 4000
+thermo_every = 200
+[output]
+dir = "unused"
+snapshot_every = 1000
+checkpoint_every = 2000
+TOML
+run() { "$BIN" run "$WORK/scene.toml" --no-progress "$@" > /dev/null 2> "$WORK/stderr"; }
+
+run --out "$WORK/a" || fail "straight run: $(cat "$WORK/stderr")"
+run --out "$WORK/b" --steps 2000 || fail "first half: $(cat "$WORK/stderr")"
+"$BIN" run --restart "$WORK/b" --steps 4000 --no-progress > /dev/null 2> "$WORK/stderr" || fail "restart: $(cat "$WORK/stderr")"
+for f in final.dump thermo.csv; do
+  cmp -s "$WORK/a/$f" "$WORK/b/$f" && pass "restart: $f identical" || fail "restart: $f differs"
+done
+if command -v h5diff > /dev/null; then
+  h5diff -q "$WORK/a/run.h5" "$WORK/b/run.h5" && pass "restart: run.h5 identical (h5diff)" || fail "restart: run.h5 differs (h5diff)"
+fi
+if command -v h5dump > /dev/null; then
+  h5dump "$WORK/a/run.h5" > /dev/null 2>&1 && pass "h5dump reads run.h5" || fail "h5dump rejects run.h5"
+  n=$(h5dump -n "$WORK/a/run.h5" | grep -c "group      /profiles/window_")
+  [ "$n" -ge 3 ] && pass "$n profile windows" || fail "expected at least 3 profile windows, found $n"
+fi
+grep -q "run.h5:/snapshots/step_0000004000/x" "$WORK/a/run.xmf" && pass "run.xmf lists the snapshots" || fail "run.xmf lacks a snapshot"
+[ ! -e "$WORK/a/run.h5.tmp" ] || fail "run.h5.tmp left behind"
+
+# a restart with a different scene is refused, naming the difference, and writes nothing
+before=$(stat -c %Y "$WORK/b/thermo.csv")
+"$BIN" run "$WORK/scene.toml" --restart "$WORK/b" --set contact.mu=0.3 --no-progress > /dev/null 2> "$WORK/stderr"
+rc=$?
+[ $rc -eq 2 ] && grep -q "differs from the scene of checkpoint" "$WORK/stderr" && pass "changed scene refused" ||
+  fail "changed scene: rc $rc, $(cat "$WORK/stderr")"
+[ "$(stat -c %Y "$WORK/b/thermo.csv")" = "$before" ] || fail "a refused restart touched thermo.csv"
+
+# SIGTERM: a checkpoint at a step boundary, exit 143, no summary.txt; the restart continues the run
+"$BIN" run "$WORK/scene.toml" --out "$WORK/c" --steps 400000 --set output.checkpoint_every=0 --no-progress > "$WORK/c.log" 2>&1 &
+pid=$!
+for _ in $(seq 100); do [ -s "$WORK/c/config.resolved.toml" ] && break; sleep 0.1; done
+sleep 1.5
+kill -TERM $pid
+wait $pid
+rc=$?
+[ $rc -eq 143 ] && pass "SIGTERM: exit 143" || fail "SIGTERM: exit code $rc"
+[ -s "$WORK/c/checkpoint.bin" ] && pass "SIGTERM: checkpoint written" || fail "SIGTERM: no checkpoint"
+[ ! -e "$WORK/c/summary.txt" ] || fail "SIGTERM: summary.txt written for an unfinished run"
+grep -q "continue with: bagnold run --restart" "$WORK/c.log" || fail "SIGTERM: no restart hint"
+at=$(sed -n 's/.*SIGTERM at step \([0-9]*\).*/\1/p' "$WORK/c.log")
+if [ -n "$at" ]; then
+  total=$((at + 1500))
+  "$BIN" run --restart "$WORK/c" --steps $total --no-progress > /dev/null 2> "$WORK/stderr" || fail "restart after SIGTERM: $(cat "$WORK/stderr")"
+  run --out "$WORK/d" --steps $total --set output.checkpoint_every=0 || fail "straight run to $total"
+  cmp -s "$WORK/c/final.dump" "$WORK/d/final.dump" && pass "SIGTERM at step $at + restart = straight run of $total steps" ||
+    fail "SIGTERM restart differs from the straight run"
+else
+  fail "SIGTERM: no step in the message: $(cat "$WORK/c.log")"
+fi
+
+# analyze: every plot from the real run, non-empty
+"$BIN" analyze "$WORK/a" > "$WORK/analyze.log" 2>&1 && pass "analyze ran" || fail "analyze: $(cat "$WORK/analyze.log")"
+[ -s "$WORK/a/analysis/summary.json" ] && [ -s "$WORK/a/analysis/summary.md" ] || fail "analyze: no summary"
+pngs=0
+for p in "$WORK"/a/analysis/*.png; do
+  [ -s "$p" ] && pngs=$((pngs + 1)) || fail "empty plot $p"
+done
+[ $pngs -ge 6 ] && pass "$pngs plots" || fail "only $pngs plots"
+echo "garbage" > "$WORK/b/run.h5"
+"$BIN" analyze "$WORK/b" > /dev/null 2> "$WORK/stderr"
+rc=$?
+[ $rc -eq 2 ] && grep -q "run.h5" "$WORK/stderr" && pass "broken run.h5: exit 2 naming the file" || fail "broken run.h5: rc $rc"
+
+[ $fails -eq 0 ] && echo "all run-output checks passed" || echo "$fails run-output checks failed"
+exit $((fails > 0))
