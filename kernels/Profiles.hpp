@@ -202,6 +202,8 @@ void set_msd_reference(const ExecSpace& space, const Particles<MemorySpace>& p, 
   ref.grains = grains;
 }
 
+// Mean-square displacement about the bulk grains' mean displacement (a drift of the whole pile,
+// in y from momentum the base has not yet taken out, or a dilation in z, is not diffusion).
 struct MeanSquareDisplacement {
   double y = 0, z = 0;
 };
@@ -215,19 +217,22 @@ MeanSquareDisplacement mean_square_displacement(const ExecSpace& space, const Pa
   const auto gid = p.gid;
   const auto yz = ref.yz;
   const auto bulk = ref.bulk;
-  double sy = 0, sz = 0;
+  double sy = 0, sz = 0, syy = 0, szz = 0;
   Kokkos::parallel_reduce(
       "Profiles::msd", Kokkos::RangePolicy<ExecSpace>(space, 0, p.n_owned),
-      KOKKOS_LAMBDA(const int i, double& ay, double& az) {
+      KOKKOS_LAMBDA(const int i, double& ay, double& az, double& ayy, double& azz) {
         const GlobalId g = gid(i);
         if (!bulk(g)) return;
         const double dy = x(i, 1) + image(i, 1) * length_y - yz(g, 0);
         const double dz = x(i, 2) - yz(g, 1);
-        ay += dy * dy;
-        az += dz * dz;
+        ay += dy;
+        az += dz;
+        ayy += dy * dy;
+        azz += dz * dz;
       },
-      sy, sz);
-  return {sy / ref.grains, sz / ref.grains};
+      sy, sz, syy, szz);
+  const double n = static_cast<double>(ref.grains);
+  return {syy / n - (sy / n) * (sy / n), szz / n - (sz / n) * (sz / n)};
 }
 
 }  // namespace bagnold

@@ -16,7 +16,11 @@ double degrees(double radians) { return radians * 180.0 / pi; }
 double radians(double degrees) { return degrees * pi / 180.0; }
 
 enum Component { XX = 0, XY = 1, XZ = 2, YX = 3, YY = 4, YZ = 5, ZX = 6, ZY = 7, ZZ = 8 };
-double symmetric_xz(const Tensor& s) { return 0.5 * (s[XZ] + s[ZX]); }
+// The shear stress in the paper's sign, positive for flow down +x. run.h5 stores r_a F_b with
+// compression positive (docs/output-format.md): the grains below hold those above back, so its xz
+// and zx components are negative in downhill flow. The paper quotes sigma_xz / sigma_zz = +tan theta;
+// its sign is that of the mirror image x -> -x, which leaves every other quantity used here alone.
+double symmetric_xz(const Tensor& s) { return -0.5 * (s[XZ] + s[ZX]); }
 
 using BinValue = std::function<double(const ProfileWindow&, std::size_t)>;
 

@@ -328,7 +328,11 @@ std::string run_markdown(const RunAnalysis& a) {
           " deg (Fig. 10)");
   const bool stress = !a.sigma_zz.mean.empty();
   if (stress) {
-    row("h (sigma_zz = rho g cos(theta) (h - z))", with_error(a.h), "close to H = " + plain(a.pile_H));
+    // the weight per area fixes h: rho_bulk h = N m / A, so h = H (grain volume / d^D) / phi_bulk
+    const double grain_share = a.dimension == 3 ? M_PI / 6.0 : M_PI / 4.0;
+    row("h (sigma_zz = rho g cos(theta) (h - z))", with_error(a.h),
+        "H x " + plain(grain_share) + " / phi_bulk = " + plain(a.pile_H * grain_share / a.phi_bulk.value) +
+            " (mass balance); H = " + plain(a.pile_H));
     row("sigma_zz slope / (-rho g cos theta)", with_error(a.slope_ratio), "1 (Cauchy, constant density)");
     row("Cauchy: max / rms relative deviation of sigma_zz", plain(a.cauchy_max_rel_dev) + " / " + plain(a.cauchy_rms_rel_dev), "0");
     row("sigma_xz / sigma_zz", with_error(a.shear_ratio), "tan theta = " + plain(a.tan_theta));

@@ -262,8 +262,8 @@ int run_on(const Scene& scene, const RunOptions& options, const char* backend) {
     const auto columns = series.columns();
     for (size_t k = 0; k < values.size(); ++k) columns[k]->push_back(values[k]);
     char line[512];
-    std::snprintf(line, sizeof line, "%ld,%.10g,%.12g,%.12g,%ld,%.8g,%.10g,%.8g,%s,%.8g,%.8g\n", r.step, r.time, r.ke_trans,
-                  r.ke_rot, r.contacts, r.coordination(), r.theta_degrees, r.mean_z - floor, regime_name(monitor.regime()),
+    std::snprintf(line, sizeof line, "%ld,%.10g,%.12g,%.12g,%ld,%.10g,%.8g,%s,%.8g,%.8g,%.8g\n", r.step, r.time, r.ke_trans,
+                  r.ke_rot, r.contacts, r.theta_degrees, r.mean_z - floor, regime_name(monitor.regime()), r.coordination(),
                   d.y, d.z);
     csv_line(line);
   };
@@ -384,6 +384,7 @@ int run_on(const Scene& scene, const RunOptions& options, const char* backend) {
     run_file.drop_snapshots_after(done);
     std::printf("  restarted from %s at step %ld (t = %.10g)\n", r.path().c_str(), done, sim.time());
   } else {
+    csv_line("step,time,ke_trans,ke_rot,contacts,theta,height,regime,coordination,msd_y,msd_z\n");
     record(row);
     if (sampler && ps.start == ProfileSettings::Start::Time && sim.time() >= ps.start_time) start_sampling();
   }

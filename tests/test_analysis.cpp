@@ -244,7 +244,7 @@ analysis::ProfileWindow flow_window(const FlowSpec& s, const std::vector<double>
       t[0] = noisy(sxx);
       t[4] = s.dimension == 3 ? noisy(s.syy_ratio * szz) : 0;
       t[8] = noisy(szz);
-      t[2] = noisy(sxz);
+      t[2] = -noisy(sxz);  // run.h5's sign: r_a F_b, negative xz for flow down +x
       t[6] = t[2];
     }
     analysis::Tensor k{};

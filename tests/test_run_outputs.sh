@@ -46,7 +46,10 @@ for f in final.dump thermo.csv; do
   cmp -s "$WORK/a/$f" "$WORK/b/$f" && pass "restart: $f identical" || fail "restart: $f differs"
 done
 if command -v h5diff > /dev/null; then
-  h5diff -q "$WORK/a/run.h5" "$WORK/b/run.h5" && pass "restart: run.h5 identical (h5diff)" || fail "restart: run.h5 differs (h5diff)"
+  # resolved_toml names the scene file and run.steps, which a restart may change; profile sums are
+  # atomic adds whose order follows thread timing, so they agree to rounding, not always bit for bit
+  h5diff -q -p 1e-12 --exclude-path /scene/resolved_toml "$WORK/a/run.h5" "$WORK/b/run.h5" &&
+    pass "restart: run.h5 the same (h5diff)" || fail "restart: run.h5 differs (h5diff)"
 fi
 if command -v h5dump > /dev/null; then
   h5dump "$WORK/a/run.h5" > /dev/null 2>&1 && pass "h5dump reads run.h5" || fail "h5dump rejects run.h5"
