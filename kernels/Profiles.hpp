@@ -56,11 +56,12 @@ struct ProfileGrid : ProfileGridShape {
     const double s2 = (hi - zc) < -r ? -r : ((hi - zc) > r ? r : hi - zc);
     if (s2 <= s1) return 0.0;
     if (dim == 3) return 3.141592653589793 * (r * r * (s2 - s1) - (s2 * s2 * s2 - s1 * s1 * s1) / 3.0);
-    auto primitive = [r](double s) {
-      const double q = r * r - s * s;
-      return s * Kokkos::Experimental::sqrt(q > 0 ? q : 0.0) + r * r * Kokkos::Experimental::asin(s / r);
-    };
-    return primitive(s2) - primitive(s1);
+    return chord_integral(r, s2) - chord_integral(r, s1);
+  }
+  // integral of the chord length 2 sqrt(r^2 - s^2) from 0 to s: a disc's area below height s
+  KOKKOS_INLINE_FUNCTION static double chord_integral(double r, double s) {
+    const double q = r * r - s * s;
+    return s * Kokkos::Experimental::sqrt(q > 0 ? q : 0.0) + r * r * Kokkos::Experimental::asin(s / r);
   }
   KOKKOS_INLINE_FUNCTION double grain_volume(double r) const {
     return dim == 3 ? 4.0 / 3.0 * 3.141592653589793 * r * r * r : 3.141592653589793 * r * r;
