@@ -205,7 +205,7 @@ void analyze_cauchy(RunAnalysis& a, const RunData& run, const std::vector<std::s
   a.cauchy_rms_rel_dev = std::sqrt(squares / bulk.size());
 }
 
-// Bagnold: A_Bag = gamma_dot / sqrt(sigma_xz), the definition of the paper's Fig. 13 caption and the
+// Bagnold: A_Bag = gamma_dot / sqrt(sigma_xz), the definition of the paper's Fig. 18 caption and the
 // one its velocity profile (Eq. for v_x(z)) follows from. The paper's constitutive equation writes
 // sigma_xz = A^2 gamma_dot^2, i.e. A = sqrt(sigma_xz) / gamma_dot, which contradicts both: we use
 // gamma_dot = A sqrt(sigma_xz), so sigma_xz = gamma_dot^2 / A^2.

@@ -325,7 +325,7 @@ std::string run_markdown(const RunAnalysis& a) {
   const double paper_phi_max = analysis::paper_phi_max(a.dimension);
   row("bulk phi", with_error(a.phi_bulk),
       "decreases linearly with theta to " + plain(paper_phi_max) + " at theta_r " + (a.dimension == 3 ? "19.4" : "17.8") +
-          " deg (Fig. 10)");
+          " deg (Fig. 12)");
   const bool stress = !a.sigma_zz.mean.empty();
   if (stress) {
     // the weight per area fixes h: rho_bulk h = N m / A, so h = H (grain volume / d^D) / phi_bulk
@@ -336,14 +336,14 @@ std::string run_markdown(const RunAnalysis& a) {
     row("sigma_zz slope / (-rho g cos theta)", with_error(a.slope_ratio), "1 (Cauchy, constant density)");
     row("Cauchy: max / rms relative deviation of sigma_zz", plain(a.cauchy_max_rel_dev) + " / " + plain(a.cauchy_rms_rel_dev), "0");
     row("sigma_xz / sigma_zz", with_error(a.shear_ratio), "tan theta = " + plain(a.tan_theta));
-    row("A_Bag = gamma_dot / sqrt(sigma_xz) (rheology fit)", with_error(a.A_bagnold), "Fig. 13; -> 0 at theta_r in 3D");
+    row("A_Bag = gamma_dot / sqrt(sigma_xz) (rheology fit)", with_error(a.A_bagnold), "Fig. 18; -> 0 at theta_r in 3D");
     row("A_Bag from the v_x(z) profile", with_error(a.A_velocity), "same as above for Bagnold flow");
-    row("chi = (sigma_zz - sigma_xx) / sigma_zz", with_error(a.chi), "small, either sign (Fig. 12)");
+    row("chi = (sigma_zz - sigma_xx) / sigma_zz", with_error(a.chi), "small, either sign (Fig. 16)");
     if (a.dimension == 3) {
       row("sigma_yy / sigma_zz", with_error(a.syy_over_szz), "0.80 - 0.85 (15-20% below)");
       row("sigma_yy / sigma_xx", with_error(a.syy_over_sxx), "0.80 - 0.85");
     }
-    row("2 phi surface (deg)", with_error(a.stress_angle_surface_deg), a.dimension == 3 ? "-> 0 near theta_r (Fig. 11b)" : "Fig. 11a");
+    row("2 phi surface (deg)", with_error(a.stress_angle_surface_deg), a.dimension == 3 ? "-> 0 near theta_r (Fig. 14b)" : "Fig. 14a");
     row("2 phi bulk (deg)", with_error(a.stress_angle_bulk_deg),
         "close to asin(tan theta) = " + plain(a.stress_angle_fluid_deg));
     row("2 phi decay length delta (d)", with_error(a.stress_angle_delta), "1.3 - 2.2");
@@ -351,7 +351,7 @@ std::string run_markdown(const RunAnalysis& a) {
         with_error(a.kinetic_share_xz) + " / " + with_error(a.kinetic_share_zz) + " / " + with_error(a.kinetic_share_xx),
         "about 0.01");
   }
-  row("D_z (msd_z = 2 D_z t)", with_error(a.D_z), "diffusive (Fig. 8), no value quoted");
+  row("D_z (msd_z = 2 D_z t)", with_error(a.D_z), "diffusive (Fig. 5), no value quoted");
   if (a.dimension == 3) row("D_y", with_error(a.D_y), "no value quoted");
   row("<v^2>^(1/2) (rho-weighted vx^2 over the pile)", with_error(a.v_rms), "~ H^1.52");
   if (!a.unavailable.empty()) {
@@ -583,7 +583,7 @@ std::string multi_markdown(const MultiResult& m) {
   if (m.scaling.empty()) md += "| alpha | n/a: no tilt with two pile heights or more | 1.52 ± 0.05 |\n";
   if (m.have_packing) {
     const auto& p = m.packing;
-    md += "| d phi / d theta (per deg) | " + with_error({p.line.b, p.line.sigma_b}) + " | linear near theta_r (Fig. 10) |\n";
+    md += "| d phi / d theta (per deg) | " + with_error({p.line.b, p.line.sigma_b}) + " | linear near theta_r (Fig. 12) |\n";
     md += "| theta_r where phi = " + plain(p.phi_max) + " | " + with_error(p.theta_r) + " | 19.4 (3D), 17.8 (2D) |\n";
     if (std::isfinite(p.theta_r_given))
       md += "| phi at theta_r = " + plain(p.theta_r_given) + " | " + with_error(p.phi_at_theta_r_given) +
