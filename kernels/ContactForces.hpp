@@ -10,32 +10,34 @@
 
 namespace bagnold {
 
-// Force and torque of one contact on particle i, with the history u advanced in place.
+// Force and torque of one contact on particle i, with the history u advanced in place, all in
+// the run's arithmetic R = Fx::Real (kernels/Precision.hpp).
 // del = x_i - x_j, vij = v_i - v_j; meff per the paper (moving particle's mass against a frozen one).
 // d_eff is the diameter in the Hertz factor sqrt(delta/d_eff): 4 R_i R_j/(R_i + R_j) for two
 // grains (d for equal ones), 4 R_i against a flat wall (rj = 0 there).
-template <class Fx, class Law>
-KOKKOS_INLINE_FUNCTION void contact_force(const Law& law, Vec3 del, double rsq, double ri, double rj, double d_eff,
-                                          Vec3 vij, Vec3 wi, Vec3 wj, double meff, double dt,
-                                          bool advance_history, Vec3& u, Vec3& force, Vec3& torque) {
-  const double r = square_root(rsq);
-  const double rinv = 1.0 / r;
-  const Vec3 n = del * rinv;
-  const double overlap = ri + rj - r;
-  const double f = law.scale(overlap, d_eff);
-  const double vn = dot(vij, n);
-  const double fn = law.normal(f, overlap, vn, meff);
+template <class Fx, class Law, class R = typename Fx::Real>
+KOKKOS_INLINE_FUNCTION void contact_force(const Law& law, Vec3T<R> del, R rsq, R ri, R rj, R d_eff,
+                                          Vec3T<R> vij, Vec3T<R> wi, Vec3T<R> wj, R meff, R dt,
+                                          bool advance_history, Vec3T<R>& u, Vec3T<R>& force, Vec3T<R>& torque) {
+  const R r = square_root(rsq);
+  const R rinv = R(1) / r;
+  const Vec3T<R> n = del * rinv;
+  const R overlap = ri + rj - r;
+  const R f = law.scale(overlap, d_eff);
+  const R vn = dot(vij, n);
+  const R fn = law.normal(f, overlap, vn, meff);
   force = fn * n;
-  torque = Vec3{0.0, 0.0, 0.0};
+  torque = Vec3T<R>{0, 0, 0};
   if constexpr (Fx::tangential) {
     // The paper's r_ij/2, generalised to unequal grains as each centre's share of r_ij up to the
     // contact point (exactly r/2 for equal ones; R_i to within the overlap in general).
-    const double arm_i = (Fx::lever == LeverArm::Radius) ? ri : r * (ri / (ri + rj));
-    const double arm_j = (Fx::lever == LeverArm::Radius) ? rj : r * (rj / (ri + rj));
-    Vec3 vt = vij - vn * n;
+    const R arm_i = (Fx::lever == LeverArm::Radius) ? ri : r * (ri / (ri + rj));
+    const R arm_j = (Fx::lever == LeverArm::Radius) ? rj : r * (rj / (ri + rj));
+    Vec3T<R> vt = vij - vn * n;
     if constexpr (Fx::rotation) vt -= cross(arm_i * wi + arm_j * wj, n);
 
-    Vec3 ft{0.0, 0.0, 0.0};
+    const R kt = R(law.p.kt), gamma_t = R(law.p.gamma_t);
+    Vec3T<R> ft{0, 0, 0};
     if constexpr (Fx::friction) {
       if (advance_history) {
         if constexpr (Fx::update == HistoryUpdate::Lammps) {
@@ -45,19 +47,19 @@ KOKKOS_INLINE_FUNCTION void contact_force(const Law& law, Vec3 del, double rsq, 
           u += dt * (vt - (dot(u, vij) * rinv) * n);
         }
       }
-      ft = -(f * law.p.kt) * u;
+      ft = -(f * kt) * u;
     }
-    if constexpr (Fx::tangential_damping) ft -= (f * law.p.gamma_t * meff) * vt;
+    if constexpr (Fx::tangential_damping) ft -= (f * gamma_t * meff) * vt;
 
     // Coulomb: |F_t| <= mu |F_n|, F_n including its damping part.
-    const double ft2 = norm2(ft);
-    const double ft_max = law.p.mu * Kokkos::Experimental::fabs(fn);
+    const R ft2 = norm2(ft);
+    const R ft_max = R(law.p.mu) * Kokkos::Experimental::fabs(fn);
     if (ft2 > ft_max * ft_max) {
-      const double ratio = ft_max / square_root(ft2);
+      const R ratio = ft_max / square_root(ft2);
       if constexpr (Fx::friction && Fx::truncate) {
         // proportional loading: shrink u_t so that the spring and damping parts give the capped force
         if constexpr (Fx::tangential_damping) {
-          const Vec3 damping_part = (law.p.gamma_t * meff / law.p.kt) * vt;
+          const Vec3T<R> damping_part = (gamma_t * meff / kt) * vt;
           u = ratio * (u + damping_part) - damping_part;
         } else {
           u = ratio * u;
@@ -68,6 +70,15 @@ KOKKOS_INLINE_FUNCTION void contact_force(const Law& law, Vec3 del, double rsq, 
     force += ft;
     if constexpr (Fx::rotation) torque = -arm_i * cross(n, ft);
   }
+}
+
+// The branch vector x_i - x_j in the run's arithmetic: formed in double and then rounded (relative
+// coordinates: double and mixed), or from positions rounded as float storage would hold them.
+template <class Fx>
+KOKKOS_INLINE_FUNCTION Vec3T<typename Fx::Real> branch(Vec3 xi, Vec3 xj) {
+  using R = typename Fx::Real;
+  using P = typename Fx::Position;
+  return convert<R>(convert<P>(xi) - convert<P>(xj));
 }
 
 // F_i = m_i g + sum_j F_ij and tau_i = sum_j tau_ij for every owned particle; frozen ones get zero.
@@ -93,44 +104,47 @@ void compute_contact_forces(const ExecSpace& space, const Law& law, const Partic
   Kokkos::parallel_for(
       "ContactForces::compute", Kokkos::RangePolicy<ExecSpace>(space, 0, p.n_owned),
       KOKKOS_LAMBDA(const int i) {
+        using R = typename Fx::Real;
+        using Sum = typename Fx::Sum;
         if (frozen(i)) {
           store(force, i, Vec3{0.0, 0.0, 0.0});
           store(torque, i, Vec3{0.0, 0.0, 0.0});
           return;
         }
         const Vec3 xi = load(x, i);
-        const Vec3 vi = load(v, i);
-        const Vec3 wi = Fx::rotation ? load(omega, i) : Vec3{0.0, 0.0, 0.0};
-        const double ri = radius(i);
-        const double mi = mass(i);
-        Vec3 fi{0.0, 0.0, 0.0};
-        Vec3 ti{0.0, 0.0, 0.0};
+        const Vec3T<R> vi = convert<R>(load(v, i));
+        const Vec3T<R> wi = Fx::rotation ? convert<R>(load(omega, i)) : Vec3T<R>{0, 0, 0};
+        const R ri = R(radius(i));
+        const R mi = R(mass(i));
+        Vec3T<Sum> fi{0, 0, 0};
+        Vec3T<Sum> ti{0, 0, 0};
         for (int s = offsets(i); s < offsets(i + 1); ++s) {
           const int j = partners(s);
-          const Vec3 del = xi - load(x, j);
-          const double rsq = norm2(del);
-          const double radsum = ri + radius(j);
+          const Vec3T<R> del = branch<Fx>(xi, load(x, j));
+          const R rsq = norm2(del);
+          const R rj = R(radius(j));
+          const R radsum = ri + rj;
           // Plain `if` on compile-time constants here: nvcc rejects a first capture inside
           // `if constexpr` in an extended lambda; the dead branch is removed all the same.
           if (rsq >= radsum * radsum) {
             if (Fx::friction) store(shear, s, Vec3{0.0, 0.0, 0.0});  // contact open
             continue;
           }
-          const double mj = mass(j);
-          const double meff = frozen(j) ? mi : mi * mj / (mi + mj);
-          Vec3 u = Fx::friction ? load(shear, s) : Vec3{0.0, 0.0, 0.0};
-          Vec3 fij, tij;
-          const double rj = radius(j);
-          contact_force<Fx>(law, del, rsq, ri, rj, 4.0 * ri * rj / (ri + rj), vi - load(v, j), wi,
-                            Fx::rotation ? load(omega, j) : Vec3{0.0, 0.0, 0.0}, meff, dt,
+          const R mj = R(mass(j));
+          const R meff = frozen(j) ? mi : mi * mj / (mi + mj);
+          Vec3T<R> u = Fx::friction ? convert<R>(load(shear, s)) : Vec3T<R>{0, 0, 0};
+          Vec3T<R> fij, tij;
+          contact_force<Fx>(law, del, rsq, ri, rj, R(4) * ri * rj / (ri + rj), vi - convert<R>(load(v, j)), wi,
+                            Fx::rotation ? convert<R>(load(omega, j)) : Vec3T<R>{0, 0, 0}, meff, R(dt),
                             advance_history, u, fij, tij);
           if (Fx::friction) store(shear, s, u);
-          if (Sink::active) sink.contact(xi, del, fij, frozen(j) ? 1.0 : 0.5);
-          fi += fij;
-          ti += tij;
+          if (Sink::active) sink.contact(xi, convert<double>(del), convert<double>(fij), frozen(j) ? 1.0 : 0.5);
+          fi += convert<Sum>(fij);
+          ti += convert<Sum>(tij);
         }
-        store(force, i, fi + mi * gravity);
-        store(torque, i, ti);
+        // rounded to the mode's type as it is stored (the half-kick reads it in that type)
+        store(force, i, convert<R>(fi + convert<Sum>(Vec3T<R>{mi * R(gravity.x), mi * R(gravity.y), mi * R(gravity.z)})));
+        store(torque, i, convert<R>(ti));
       });
 }
 
@@ -141,7 +155,7 @@ template <class Fx, class Law, class ExecSpace, class MemorySpace, class Sink = 
 void add_wall_forces(const ExecSpace& space, const Law& law, const Particles<MemorySpace>& p, double wall_z,
                      double dt, bool advance_history, const Sink& sink = Sink{}) {
   using WallFx = Effects<Fx::dim, Fx::friction, Fx::rotation, Fx::tangential_damping, LeverArm::Radius, Fx::update,
-                         Fx::truncate>;
+                         Fx::truncate, Fx::precision>;
   const auto x = p.x;
   const auto v = p.v;
   const auto omega = p.omega;
@@ -153,24 +167,25 @@ void add_wall_forces(const ExecSpace& space, const Law& law, const Particles<Mem
   const auto shear = p.wall_shear;
   Kokkos::parallel_for(
       "WallForces::compute", Kokkos::RangePolicy<ExecSpace>(space, 0, p.n_owned), KOKKOS_LAMBDA(const int i) {
+        using R = typename Fx::Real;
         if (frozen(i)) return;
-        const double ri = radius(i);
+        const R ri = R(radius(i));
         // a grain that got below the wall is still pushed up, along +z
-        const double above = x(i, 2) - wall_z;
-        const double dz = above > 1e-9 * ri ? above : 1e-9 * ri;
+        const R above = R(typename Fx::Position(x(i, 2)) - typename Fx::Position(wall_z));
+        const R dz = above > R(1e-9) * ri ? above : R(1e-9) * ri;
         if (dz >= ri) {
           if (WallFx::friction) store(shear, i, Vec3{0.0, 0.0, 0.0});  // contact open
           return;
         }
-        Vec3 u = WallFx::friction ? load(shear, i) : Vec3{0.0, 0.0, 0.0};
-        Vec3 f, t;
-        contact_force<WallFx>(law, Vec3{0.0, 0.0, dz}, dz * dz, ri, 0.0, 4.0 * ri, load(v, i),
-                              WallFx::rotation ? load(omega, i) : Vec3{0.0, 0.0, 0.0}, Vec3{0.0, 0.0, 0.0}, mass(i), dt,
-                              advance_history, u, f, t);
+        Vec3T<R> u = WallFx::friction ? convert<R>(load(shear, i)) : Vec3T<R>{0, 0, 0};
+        Vec3T<R> f, t;
+        contact_force<WallFx>(law, Vec3T<R>{0, 0, dz}, dz * dz, ri, R(0), R(4) * ri, convert<R>(load(v, i)),
+                              WallFx::rotation ? convert<R>(load(omega, i)) : Vec3T<R>{0, 0, 0}, Vec3T<R>{0, 0, 0},
+                              R(mass(i)), R(dt), advance_history, u, f, t);
         if (WallFx::friction) store(shear, i, u);
-        if (Sink::active) sink.contact(load(x, i), Vec3{0.0, 0.0, dz}, f, 1.0);
-        store(force, i, load(force, i) + f);
-        if (WallFx::rotation) store(torque, i, load(torque, i) + t);
+        if (Sink::active) sink.contact(load(x, i), Vec3{0.0, 0.0, double(dz)}, convert<double>(f), 1.0);
+        store(force, i, convert<R>(convert<R>(load(force, i)) + f));
+        if (WallFx::rotation) store(torque, i, convert<R>(convert<R>(load(torque, i)) + t));
       });
 }
 

@@ -17,10 +17,13 @@ struct SpringDashpotParameters {
 // Model L: f(delta/d) = 1.
 struct LinearSpringDashpot {
   SpringDashpotParameters p;
-  KOKKOS_INLINE_FUNCTION double scale(double /*overlap*/, double /*d_eff*/) const { return 1.0; }
-  // Normal force along n (positive pushes i away from j): f (k_n delta - gamma_n m_eff v_n).
-  KOKKOS_INLINE_FUNCTION double normal(double f, double overlap, double vn, double meff) const {
-    return f * (p.kn * overlap - p.gamma_n * meff * vn);
+  template <class R>
+  KOKKOS_INLINE_FUNCTION R scale(R /*overlap*/, R /*d_eff*/) const { return R(1); }
+  // Normal force along n (positive pushes i away from j): f (k_n delta - gamma_n m_eff v_n),
+  // in the arithmetic R of the run's precision.
+  template <class R>
+  KOKKOS_INLINE_FUNCTION R normal(R f, R overlap, R vn, R meff) const {
+    return f * (R(p.kn) * overlap - R(p.gamma_n) * meff * vn);
   }
 };
 
@@ -28,9 +31,11 @@ struct LinearSpringDashpot {
 // (equal to d for a monodisperse pile, and the Hertz reduced radius 4 R_i R_j/(R_i+R_j) in general).
 struct HertzSpringDashpot {
   SpringDashpotParameters p;
-  KOKKOS_INLINE_FUNCTION double scale(double overlap, double d_eff) const { return square_root(overlap / d_eff); }
-  KOKKOS_INLINE_FUNCTION double normal(double f, double overlap, double vn, double meff) const {
-    return f * (p.kn * overlap - p.gamma_n * meff * vn);
+  template <class R>
+  KOKKOS_INLINE_FUNCTION R scale(R overlap, R d_eff) const { return square_root(overlap / d_eff); }
+  template <class R>
+  KOKKOS_INLINE_FUNCTION R normal(R f, R overlap, R vn, R meff) const {
+    return f * (R(p.kn) * overlap - R(p.gamma_n) * meff * vn);
   }
 };
 

@@ -37,7 +37,8 @@ double max_displacement_squared(const ExecSpace& space, const Particles<MemorySp
   Kokkos::parallel_reduce(
       "Diagnostics::max_displacement", Kokkos::RangePolicy<ExecSpace>(space, 0, p.n_owned),
       KOKKOS_LAMBDA(const int i, double& m) {
-        const double d2 = norm2(load(x, i) - load(x0, i));
+        double d2 = norm2(load(x, i) - load(x0, i));
+        if (!(d2 == d2)) d2 = 1e300;  // a NaN position must not hide from the skin check (Simulation::step stops on it)
         m = d2 > m ? d2 : m;
       },
       Kokkos::Max<double>(result));
@@ -88,23 +89,49 @@ long wall_contacts(const ExecSpace& space, const Particles<MemorySpace>& p, doub
   return n;
 }
 
-// True when some owned value is not finite: positions, velocities or spins.
+// The lowest owned index whose position, velocity, spin, force or torque is NaN or infinite;
+// -1 when every value is finite.
 template <class ExecSpace, class MemorySpace>
-bool any_not_finite(const ExecSpace& space, const Particles<MemorySpace>& p) {
+int first_not_finite(const ExecSpace& space, const Particles<MemorySpace>& p) {
   const auto x = p.x;
   const auto v = p.v;
   const auto omega = p.omega;
-  long bad = 0;
+  const auto force = p.force;
+  const auto torque = p.torque;
+  int first = p.n_owned;  // the reducer starts from its own identity (INT_MAX) whatever this holds
   Kokkos::parallel_reduce(
-      "Diagnostics::any_not_finite", Kokkos::RangePolicy<ExecSpace>(space, 0, p.n_owned),
-      KOKKOS_LAMBDA(const int i, long& b) {
+      "Diagnostics::first_not_finite", Kokkos::RangePolicy<ExecSpace>(space, 0, p.n_owned),
+      KOKKOS_LAMBDA(const int i, int& f) {
         for (int d = 0; d < 3; ++d) {
-          const double s = x(i, d) + v(i, d) + omega(i, d);
-          if (!(s - s == 0.0)) ++b;  // NaN or infinity
+          const double s = x(i, d) + v(i, d) + omega(i, d) + force(i, d) + torque(i, d);
+          if (!(s - s == 0.0) && i < f) f = i;  // NaN or infinity
         }
       },
-      bad);
-  return bad != 0;
+      Kokkos::Min<int>(first));
+  return first < p.n_owned ? first : -1;
+}
+
+// The deepest overlap of any listed contact, as a fraction of the smaller diameter.
+template <class ExecSpace, class MemorySpace>
+double max_overlap_fraction(const ExecSpace& space, const Particles<MemorySpace>& p, const NeighborList<MemorySpace>& list) {
+  const auto x = p.x;
+  const auto radius = p.radius;
+  const auto offsets = list.offsets;
+  const auto partners = list.partners;
+  double worst = 0;
+  Kokkos::parallel_reduce(
+      "Diagnostics::max_overlap", Kokkos::RangePolicy<ExecSpace>(space, 0, list.n_rows),
+      KOKKOS_LAMBDA(const int i, double& m) {
+        for (int s = offsets(i); s < offsets(i + 1); ++s) {
+          const int j = partners(s);
+          const double overlap = radius(i) + radius(j) - square_root(norm2(load(x, i) - load(x, j)));
+          const double smaller = radius(i) < radius(j) ? radius(i) : radius(j);
+          const double fraction = overlap / (2.0 * smaller);
+          m = fraction > m ? fraction : m;
+        }
+      },
+      Kokkos::Max<double>(worst));
+  return worst;
 }
 
 // Number of moving (not frozen) owned grains and their mean height z (the pile's centre of

@@ -2,6 +2,8 @@
 // Compile-time description of what a scene simulates. The scene picks one Effects type once
 // (src/ForceDispatch.hpp); kernels use `if constexpr` on it, so an effect that is switched off
 // costs nothing in the inner loop.
+#include "Precision.hpp"
+
 namespace bagnold {
 
 // Where the tangential relative velocity and the torque take their lever arm.
@@ -18,7 +20,7 @@ enum class HistoryUpdate {
 };
 
 template <int Dim_, bool Friction_, bool Rotation_, bool TangentialDamping_, LeverArm Lever_,
-          HistoryUpdate Update_, bool Truncate_>
+          HistoryUpdate Update_, bool Truncate_, Precision Precision_ = Precision::Double>
 struct Effects {
   static_assert(Dim_ == 2 || Dim_ == 3, "dimension must be 2 or 3");
   static constexpr int dim = Dim_;
@@ -29,6 +31,10 @@ struct Effects {
   static constexpr HistoryUpdate update = Update_;
   static constexpr bool truncate = Truncate_;  // proportional loading (true) or the paper's untruncated u_t
   static constexpr bool tangential = friction || tangential_damping;
+  static constexpr Precision precision = Precision_;
+  using Real = typename PrecisionTraits<Precision_>::Real;
+  using Position = typename PrecisionTraits<Precision_>::Position;
+  using Sum = typename PrecisionTraits<Precision_>::Sum;
 };
 
 }  // namespace bagnold

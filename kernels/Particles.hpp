@@ -22,6 +22,9 @@ struct Particles {
   Kokkos::View<std::uint8_t*, MemorySpace> frozen;
   Kokkos::View<int* [3], MemorySpace> image;  // periodic image counters of owned particles
   Vec3View wall_shear;                        // u_t of an owned grain's contact with a flat wall
+  // Gear predictor-corrector only (empty under velocity-Verlet): the higher time derivatives of
+  // owned grains: acceleration and its rate for translation, angular acceleration and its rate.
+  Vec3View acceleration, jerk, spin_acceleration, spin_jerk;
 
   int n_owned = 0;
   int n_ghost = 0;
@@ -49,6 +52,11 @@ struct Particles {
     if (static_cast<int>(x_at_build.extent(0)) < n) Kokkos::resize(x_at_build, n);
     if (static_cast<int>(image.extent(0)) < n) Kokkos::resize(image, n);
     if (static_cast<int>(wall_shear.extent(0)) < n) Kokkos::resize(wall_shear, n);
+  }
+  bool has_gear_derivatives() const { return acceleration.extent(0) > 0; }
+  void reserve_gear_derivatives(int n) {
+    for (Vec3View* d : {&acceleration, &jerk, &spin_acceleration, &spin_jerk})
+      if (static_cast<int>(d->extent(0)) < n) Kokkos::resize(*d, n);
   }
 };
 

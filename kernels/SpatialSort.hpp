@@ -106,6 +106,12 @@ void sort_owned_by_cell(const ExecSpace& space, Particles<MemorySpace>& p, const
   detail::gather_in_order(space, p.frozen, order, n, s.flag);
   detail::gather_in_order(space, p.image, order, n, s.integer3);
   detail::gather_in_order(space, p.wall_shear, order, n, s.vec3);
+  if (p.has_gear_derivatives()) {
+    detail::gather_in_order(space, p.acceleration, order, n, s.vec3);
+    detail::gather_in_order(space, p.jerk, order, n, s.vec3);
+    detail::gather_in_order(space, p.spin_acceleration, order, n, s.vec3);
+    detail::gather_in_order(space, p.spin_jerk, order, n, s.vec3);
+  }
 }
 
 }  // namespace bagnold

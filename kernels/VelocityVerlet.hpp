@@ -1,12 +1,17 @@
 #pragma once
 // Velocity-Verlet for translation and rotation (LAMMPS fix nve/sphere arithmetic): a functor
 // with one tag per phase. Frozen particles never move. In 2D only x, z and the spin about y move.
+// Velocities and spins are advanced in the precision's Real, positions in its Position type
+// (kernels/Precision.hpp); in double precision this is exactly LAMMPS's arithmetic.
 #include "Particles.hpp"
+#include "Precision.hpp"
 
 namespace bagnold {
 
-template <int Dim, bool Rotation, class MemorySpace>
+template <int Dim, bool Rotation, class MemorySpace, Precision P = Precision::Double>
 struct VelocityVerlet {
+  using R = typename PrecisionTraits<P>::Real;
+  using X = typename PrecisionTraits<P>::Position;
   struct HalfKick {};
   struct Drift {};
 
@@ -24,23 +29,23 @@ struct VelocityVerlet {
 
   KOKKOS_INLINE_FUNCTION void operator()(HalfKick, const int i) const {
     if (frozen(i)) return;
-    const double dtfm = half_dt / mass(i);
-    v(i, 0) += dtfm * force(i, 0);
-    if constexpr (Dim == 3) v(i, 1) += dtfm * force(i, 1);
-    v(i, 2) += dtfm * force(i, 2);
+    const R dtfm = R(half_dt) / R(mass(i));
+    v(i, 0) = R(v(i, 0)) + dtfm * R(force(i, 0));
+    if constexpr (Dim == 3) v(i, 1) = R(v(i, 1)) + dtfm * R(force(i, 1));
+    v(i, 2) = R(v(i, 2)) + dtfm * R(force(i, 2));
     if constexpr (Rotation) {
-      const double dtirotate = half_dt_over_inertia_factor / (radius(i) * radius(i) * mass(i));
-      if constexpr (Dim == 3) omega(i, 0) += dtirotate * torque(i, 0);
-      omega(i, 1) += dtirotate * torque(i, 1);
-      if constexpr (Dim == 3) omega(i, 2) += dtirotate * torque(i, 2);
+      const R dtirotate = R(half_dt_over_inertia_factor) / (R(radius(i)) * R(radius(i)) * R(mass(i)));
+      if constexpr (Dim == 3) omega(i, 0) = R(omega(i, 0)) + dtirotate * R(torque(i, 0));
+      omega(i, 1) = R(omega(i, 1)) + dtirotate * R(torque(i, 1));
+      if constexpr (Dim == 3) omega(i, 2) = R(omega(i, 2)) + dtirotate * R(torque(i, 2));
     }
   }
 
   KOKKOS_INLINE_FUNCTION void operator()(Drift, const int i) const {
     if (frozen(i)) return;
-    x(i, 0) += dt * v(i, 0);
-    if constexpr (Dim == 3) x(i, 1) += dt * v(i, 1);
-    x(i, 2) += dt * v(i, 2);
+    x(i, 0) = X(x(i, 0)) + X(dt) * X(v(i, 0));
+    if constexpr (Dim == 3) x(i, 1) = X(x(i, 1)) + X(dt) * X(v(i, 1));
+    x(i, 2) = X(x(i, 2)) + X(dt) * X(v(i, 2));
   }
 
   template <class ExecSpace>

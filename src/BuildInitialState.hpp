@@ -42,6 +42,11 @@ HostParticles random_packing_base(const Scene& scene, SceneRandom& random, long&
   settle.contact.kn = 5e3 * db * db;
   settle.contact.gamma_n = 0.5 * std::sqrt(8.0 * settle.contact.kn / (db * db * db));  // e_n about 0.16
   settle.theta_degrees = 0;
+  settle.contact.restitution = std::nan("");  // the settling run's own damping and step, in double
+  settle.run.steps_per_collision = 0;
+  settle.run.integrator = Integrator::Verlet;
+  settle.run.precision = Precision::Double;
+  settle.run.rebuild_every = 0;
   settle.run.dt = Scene::collision_time(settle.contact.kn, settle.contact.gamma_n, db * db * db) / 25;
   settle.particles.max_initial_overlap = 0.05;
   // A disordered floor: an ordered one would template a crystal (a square lattice grows fcc).

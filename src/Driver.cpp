@@ -86,10 +86,26 @@ std::vector<std::string> restart_fingerprint(const std::string& resolved) {
   std::vector<std::string> lines;
   std::istringstream in(resolved);
   std::string line;
-  while (std::getline(in, line))
+  while (std::getline(in, line)) {
+    const size_t note = line.find("  # ");  // derived values (dt, gamma_n) follow the grains, not the scene
+    if (note != std::string::npos) line.erase(note);
     if (line.rfind("# resolved", 0) != 0 && line.rfind("steps = ", 0) != 0 && line.rfind("dir = ", 0) != 0)
       lines.push_back(line);
+  }
   return lines;
+}
+
+// The scene with the settings given relative to the grains resolved (dt, gamma_n), as the
+// Simulation resolves them: for the lightest moving grains.
+Scene resolved_for(const Scene& scene, const HostParticles& p) {
+  double m_min = INFINITY;
+  for (size_t i = 0; i < p.size(); ++i)
+    if (std::find(scene.particles.frozen_types.begin(), scene.particles.frozen_types.end(), p.type[i]) ==
+        scene.particles.frozen_types.end())
+      m_min = std::min(m_min, p.mass[i]);
+  Scene r = scene;
+  r.resolve_for_grains(m_min);
+  return r;
 }
 
 void check_same_scene(const Scene& scene, const CheckpointReader& r) {
@@ -192,7 +208,8 @@ int run_on(const Scene& scene, const RunOptions& options, const char* backend) {
                                                                          : std::filesystem::path(scene.output.dir);
   std::filesystem::create_directories(out);
   std::filesystem::remove(out / "summary.txt");  // a folder holds a finished run only when summary.txt is there
-  write_text((out / "config.resolved.toml").string(), scene.resolved_toml());
+  const std::string resolved_toml = resolved_for(scene, initial.particles).resolved_toml();
+  write_text((out / "config.resolved.toml").string(), resolved_toml);
 
   // ---- what the output files describe
   const Box& box = sim.state().box;
@@ -201,7 +218,7 @@ int run_on(const Scene& scene, const RunOptions& options, const char* backend) {
   ThermoRow row = sim.thermo();
   RunInfo info;
   info.name = scene.name;
-  info.resolved_toml = scene.resolved_toml();
+  info.resolved_toml = resolved_toml;
   info.dimension = dim;
   info.g = scene.gravity;
   info.area = area;
@@ -253,7 +270,20 @@ int run_on(const Scene& scene, const RunOptions& options, const char* backend) {
   };
   RegimeMonitor monitor(scene.steady);
   TiltSchedule tilt(scene.tilt, first.theta_degrees);
+  double max_overlap = 0;
+  long overlap_warnings = 0;
   auto record = [&](const ThermoRow& r) {
+    // overlap monitor: a warning the first time the scene's level is passed, and again each time
+    // the deepest overlap seen doubles
+    const double overlap = sim.max_overlap();
+    if (overlap > sim.overlap_warning() && overlap > 2 * max_overlap) {
+      ++overlap_warnings;
+      std::fprintf(stderr, "%sbagnold: warning: step %ld: a contact overlaps by %.3g of the smaller diameter, above "
+                   "run.overlap_warning = %g (dt = t_col/%.3g); forces that deep are outside the contact model\n",
+                   options.progress && isatty(STDERR_FILENO) ? "\n" : "", r.step, overlap, sim.overlap_warning(),
+                   sim.collision_time() / sim.dt());
+    }
+    max_overlap = std::max(max_overlap, overlap);
     const double per_grain = r.moving > 0 ? (r.ke_trans + r.ke_rot) / r.moving : 0.0;
     monitor.add({r.time, per_grain, r.mean_z - floor});
     const MeanSquareDisplacement d = mean_square_displacement(sim.state().space, sim.state().particles, length_y, msd);
@@ -291,8 +321,12 @@ int run_on(const Scene& scene, const RunOptions& options, const char* backend) {
   const bool live = options.progress && isatty(STDERR_FILENO);
   const long steps = scene.run.steps;
   const int n = sim.n_owned();
-  std::printf("bagnold: %s, %dD, %d grains, up to %ld steps of dt = %g on %s (%d threads)\n", scene.name.c_str(),
-              scene.dimension, n, steps, scene.run.dt, backend, ExecSpace::concurrency());
+  const char* integrators[] = {"velocity-Verlet", "Gear predictor-corrector"};
+  const char* precisions[] = {"double", "mixed", "float"};
+  std::printf("bagnold: %s, %dD, %d grains, up to %ld steps of dt = %g = t_col/%.4g (%s, %s precision) on %s (%d threads)\n",
+              scene.name.c_str(), scene.dimension, n, steps, sim.dt(), sim.collision_time() / sim.dt(),
+              integrators[static_cast<int>(scene.run.integrator)], precisions[static_cast<int>(scene.run.precision)], backend,
+              ExecSpace::concurrency());
   if (initial.built)
     std::printf("  base: %s, %ld grains, top at z = %.4g, centres spread over %.4g d, areal fraction %.4g, coverage %.4g\n",
                 initial.base.kind.c_str(), initial.base.grains, initial.base.top, initial.base.thickness,
@@ -322,9 +356,9 @@ int run_on(const Scene& scene, const RunOptions& options, const char* backend) {
                       floor + 1.5 * height, sim.time(), msd);
     series.msd_t0 = msd.t0, series.msd_z_lo = msd.z_lo, series.msd_z_hi = msd.z_hi, series.msd_grains = msd.grains;
   };
-  auto write_checkpoint = [&] {
+  auto write_checkpoint = [&](const char* name = "checkpoint.bin") {
     CheckpointWriter w;
-    w.put_string("driver.scene", scene.resolved_toml());
+    w.put_string("driver.scene", resolved_toml);
     w.put_value("driver.box", box);
     w.put_value("driver.floor", floor);
     w.put_string("driver.base_kind", initial.base.kind);
@@ -351,7 +385,7 @@ int run_on(const Scene& scene, const RunOptions& options, const char* backend) {
       w.put("msd.numbers", std::vector<double>{msd.t0, msd.z_lo, msd.z_hi});
     }
     sim.write_checkpoint(w);
-    w.commit((out / "checkpoint.bin").string());
+    w.commit((out / name).string());
   };
 
   long first_step = 1;
@@ -402,7 +436,7 @@ int run_on(const Scene& scene, const RunOptions& options, const char* backend) {
       done = k;
       if (sample) {
         sim.sampling([&] { sampler->sample(sim.state()); });
-        if (sampler->window_full(sim.time(), scene.run.dt)) {
+        if (sampler->window_full(sim.time(), sim.dt())) {
           windows.push_back(sampler->finish_window(sim.time(), sim.theta_degrees(), dim));
           sim.sampling([&] { write_run_file(nullptr); });
         }
@@ -418,7 +452,7 @@ int run_on(const Scene& scene, const RunOptions& options, const char* backend) {
                   ", then sample_time = " + number_text(scene.steady.sample_time);
           if (ps.start == ProfileSettings::Start::Steady) start_sampling();
         }
-        if (sampler && ps.start == ProfileSettings::Start::Time && sim.time() >= ps.start_time - 0.5 * scene.run.dt)
+        if (sampler && ps.start == ProfileSettings::Start::Time && sim.time() >= ps.start_time - 0.5 * sim.dt())
           start_sampling();
       }
       if (scene.output.dump_every > 0 && k % scene.output.dump_every == 0)
@@ -431,7 +465,7 @@ int run_on(const Scene& scene, const RunOptions& options, const char* backend) {
         write_run_file(nullptr);
         write_checkpoint();
       }
-      const bool stop = sim.time() >= stop_at - 0.5 * scene.run.dt;
+      const bool stop = sim.time() >= stop_at - 0.5 * sim.dt();
       const auto now = std::chrono::steady_clock::now();
       if (live && (std::chrono::duration<double>(now - last_display).count() > 0.25 || k == steps || stop)) {
         last_display = now;
@@ -461,8 +495,14 @@ int run_on(const Scene& scene, const RunOptions& options, const char* backend) {
         return 128 + g_stop_signal;
       }
     }
-  } catch (const NumericalError&) {
+  } catch (const NumericalError& e) {
     thermo.commit();  // keep the rows up to the failure: they show how it went wrong
+    if (scene.output.checkpoint_every > 0) {
+      // the failing state, for inspection; checkpoint.bin still holds the last good one
+      write_checkpoint("emergency-checkpoint.bin");
+      throw NumericalError(std::string(e.what()) + "\n  the failing state is in " + (out / "emergency-checkpoint.bin").string() +
+                           "; the last good checkpoint (if one was due) is " + (out / "checkpoint.bin").string());
+    }
     throw;
   }
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
@@ -498,6 +538,9 @@ int run_on(const Scene& scene, const RunOptions& options, const char* backend) {
                "\nbase_coverage: " + number_text(initial.base.coverage) +
                "\nbase_settle_steps: " + std::to_string(initial.base.settle_steps) + "\n";
   }
+  std::snprintf(buf, sizeof buf, "dt: %.10g\nsteps_per_collision: %.6g\nmax_overlap: %.6g\noverlap_warnings: %ld\n", sim.dt(),
+                sim.collision_time() / sim.dt(), max_overlap, overlap_warnings);
+  summary += buf;
   summary += "profile_windows: " + std::to_string(windows.size()) + "\n";
   summary += "steps_done: " + std::to_string(done) + "\nfinal_time: " + number_text(sim.time()) + "\nended: " + ended + "\n";
   summary += "final_theta: " + number_text(sim.theta_degrees()) + "\nfinal_height: " + number_text(row.mean_z - floor) + "\n";
@@ -558,6 +601,8 @@ const char* phase_name(Phase p) {
   switch (p) {
     case Phase::HalfKick: return "half_kick";
     case Phase::Drift: return "drift";
+    case Phase::Predict: return "predict";
+    case Phase::Correct: return "correct";
     case Phase::Ghosts: return "ghosts";
     case Phase::Neighbors: return "neighbors";
     case Phase::Forces: return "forces";

@@ -1,11 +1,12 @@
 #pragma once
-// Scene -> compile-time effects (dimension included). Irrelevant switches are folded before instantiation (no
+// Scene -> compile-time effects (dimension and precision included). Irrelevant switches are folded before instantiation (no
 // friction: no history update variant; no tangential force: no rotation or lever arm), so only
 // meaningful kernels are compiled. Each (execution space, model) pair is compiled in its own
 // translation unit (see CMakeLists.txt) to keep builds parallel.
 #include <type_traits>
 
 #include "../kernels/ContactForces.hpp"
+#include "../kernels/GearPredictorCorrector.hpp"
 #include "../kernels/VelocityVerlet.hpp"
 #include "SimulationState.hpp"
 
@@ -33,8 +34,15 @@ void on_update(HistoryUpdate u, F&& f) {
   else f(std::integral_constant<HistoryUpdate, HistoryUpdate::Paper>{});
 }
 
+template <class F>
+void on_precision(Precision p, F&& f) {
+  if (p == Precision::Float) f(std::integral_constant<Precision, Precision::Float>{});
+  else if (p == Precision::Mixed) f(std::integral_constant<Precision, Precision::Mixed>{});
+  else f(std::integral_constant<Precision, Precision::Double>{});
+}
+
 // Calls run(Effects<...>{}) for the scene's effects.
-template <int Dim, class Run>
+template <int Dim, Precision P, class Run>
 void with_effects(const ContactSettings& c, Run&& run) {
   constexpr LeverArm kAnyLever = LeverArm::Radius;
   constexpr HistoryUpdate kAnyUpdate = HistoryUpdate::Lammps;
@@ -42,17 +50,17 @@ void with_effects(const ContactSettings& c, Run&& run) {
     on(c.tangential_damping(), [&](auto damping) {
       constexpr bool tangential = value_of<decltype(friction)> || value_of<decltype(damping)>;
       if constexpr (!tangential) {
-        run(Effects<Dim, false, false, false, kAnyLever, kAnyUpdate, true>{});
+        run(Effects<Dim, false, false, false, kAnyLever, kAnyUpdate, true, P>{});
       } else {
         on(c.spins(), [&](auto rotation) {
           auto with_lever = [&](auto lever) {
             if constexpr (!value_of<decltype(friction)>) {
-              run(Effects<Dim, false, value_of<decltype(rotation)>, true, value_of<decltype(lever)>, kAnyUpdate, true>{});
+              run(Effects<Dim, false, value_of<decltype(rotation)>, true, value_of<decltype(lever)>, kAnyUpdate, true, P>{});
             } else {
               on_update(c.history_update, [&](auto update) {
                 on(c.truncate_history, [&](auto truncate) {
                   run(Effects<Dim, true, value_of<decltype(rotation)>, value_of<decltype(damping)>,
-                              value_of<decltype(lever)>, value_of<decltype(update)>, value_of<decltype(truncate)>>{});
+                              value_of<decltype(lever)>, value_of<decltype(update)>, value_of<decltype(truncate)>, P>{});
                 });
               });
             }
@@ -90,8 +98,11 @@ ForceKernel<ExecSpace> force_kernel(const Scene& scene, SimulationState<ExecSpac
       }
     };
   };
-  if (scene.dimension == 2) with_effects<2>(scene.contact, choose);
-  else with_effects<3>(scene.contact, choose);
+  on_precision(scene.run.precision, [&](auto precision) {
+    constexpr Precision P = value_of<decltype(precision)>;
+    if (scene.dimension == 2) with_effects<2, P>(scene.contact, choose);
+    else with_effects<3, P>(scene.contact, choose);
+  });
   return kernel;
 }
 
@@ -120,9 +131,20 @@ StepKernels<ExecSpace> select_kernels(const Scene& scene, SimulationState<ExecSp
   auto with_dimension = [&](auto dim) {
     constexpr int Dim = dispatch::value_of<decltype(dim)>;
     dispatch::on(scene.contact.spins(), [&](auto rot) {
-      using Integrator = VelocityVerlet<Dim, dispatch::value_of<decltype(rot)>, M>;
-      k.half_kick = [s] { Integrator(s->particles, s->dt, s->inertia_factor).half_kick(s->space, s->particles.n_owned); };
-      k.drift = [s] { Integrator(s->particles, s->dt, s->inertia_factor).drift(s->space, s->particles.n_owned); };
+      dispatch::on_precision(scene.run.precision, [&](auto precision) {
+        constexpr bool Rot = dispatch::value_of<decltype(rot)>;
+        constexpr Precision P = dispatch::value_of<decltype(precision)>;
+        if (scene.run.integrator == Integrator::Gear) {
+          using Gear = GearPredictorCorrector<Dim, Rot, M, P>;
+          k.start = [s] { Gear(s->particles, s->dt, s->inertia_factor).start(s->space, s->particles.n_owned); };
+          k.predict = [s] { Gear(s->particles, s->dt, s->inertia_factor).predict(s->space, s->particles.n_owned); };
+          k.correct = [s] { Gear(s->particles, s->dt, s->inertia_factor).correct(s->space, s->particles.n_owned); };
+        } else {
+          using Verlet = VelocityVerlet<Dim, Rot, M, P>;
+          k.half_kick = [s] { Verlet(s->particles, s->dt, s->inertia_factor).half_kick(s->space, s->particles.n_owned); };
+          k.drift = [s] { Verlet(s->particles, s->dt, s->inertia_factor).drift(s->space, s->particles.n_owned); };
+        }
+      });
     });
     k.bin_and_build_list = [s] {
       bin_particles<Dim>(s->space, s->particles, s->ghost_cut, s->bins);

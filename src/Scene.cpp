@@ -172,6 +172,29 @@ double Scene::collision_time(double kn, double gamma_n, double m) {
   return w2 > 0 ? M_PI / std::sqrt(w2) : INFINITY;
 }
 
+double Scene::damping_for_restitution(double kn, double e, double m) {
+  // e = exp(-gamma t_col / 2) with t_col = pi / w and w^2 = 2 kn / m - gamma^2 / 4:
+  // gamma = -2 w ln(e) / pi, so w^2 (1 + (ln e / pi)^2) = 2 kn / m.
+  const double q = std::log(e) / M_PI;
+  const double w = std::sqrt(2.0 * kn / m / (1.0 + q * q));
+  return -2.0 * w * std::log(e) / M_PI;
+}
+
+namespace {
+std::string precise_text(double x) {
+  std::ostringstream o;
+  o.precision(10);
+  o << x;
+  return o.str();
+}
+}  // namespace
+
+void Scene::resolve_for_grains(double m_min) {
+  if (!std::isfinite(m_min) || m_min <= 0) return;  // nothing moves: nothing collides
+  if (std::isfinite(contact.restitution)) contact.gamma_n = damping_for_restitution(contact.kn, contact.restitution, m_min);
+  if (run.steps_per_collision > 0) run.dt = collision_time(contact.kn, contact.gamma_n, m_min) / run.steps_per_collision;
+}
+
 namespace {
 
 // Returns the dotted key it set.
@@ -262,7 +285,10 @@ Scene load_scene(const std::string& path, const std::vector<std::string>& overri
     ContactSettings& c = s.contact;
     c.model = contact.choice<ContactModel>("model", ContactModel::L, {{"L", ContactModel::L}, {"H", ContactModel::H}});
     c.kn = contact.number_in("kn", 2e5, 0.0, 1e12, true);
+    if (contact.has("gamma_n") && contact.has("restitution"))
+      contact.fail("restitution", "give either gamma_n or restitution, not both");
     c.gamma_n = contact.number_in("gamma_n", 50.0, 0.0, 1e9);
+    if (contact.has("restitution")) c.restitution = contact.number_in("restitution", 0.5, 0.0, 1.0, true);
     c.kt_over_kn = contact.number_in("kt_over_kn", 2.0 / 7.0, 0.0, 10.0);
     c.gamma_t_over_gamma_n = contact.number_in("gamma_t_over_gamma_n", 0.0, 0.0, 10.0);
     c.mu = contact.number_in("mu", 0.5, 0.0, 100.0);
@@ -393,7 +419,15 @@ Scene load_scene(const std::string& path, const std::vector<std::string>& overri
   }
 
   TableReader run = sub("run");
+  if (run.has("dt") && run.has("steps_per_collision"))
+    run.fail("steps_per_collision", "give either dt or steps_per_collision, not both");
   s.run.dt = run.number_in("dt", 1e-4, 0.0, 1.0, true);
+  if (run.has("steps_per_collision")) s.run.steps_per_collision = run.number_in("steps_per_collision", 50.0, 1.0, 1e6);
+  s.run.integrator = run.choice<Integrator>("integrator", Integrator::Verlet, {{"verlet", Integrator::Verlet}, {"gear", Integrator::Gear}});
+  s.run.precision = run.choice<Precision>("precision", Precision::Double,
+                                          {{"double", Precision::Double}, {"mixed", Precision::Mixed}, {"float", Precision::Float}});
+  s.run.rebuild_every = run.integer_in("rebuild_every", 0, 0, INT64_MAX / 2);
+  s.run.overlap_warning = run.number_in("overlap_warning", 0.05, 0.0, 1.0, true);
   s.run.steps = run.integer_in("steps", 1000, 0, INT64_MAX / 2);
   s.run.skin = run.number_in("skin", 0.1, 0.0, 10.0, true);
   s.run.thermo_every = run.integer_in("thermo_every", 100, 1, INT64_MAX / 2);
@@ -445,7 +479,10 @@ std::string Scene::resolved_toml() const {
   o << "]\nmax_initial_overlap = " << particles.max_initial_overlap << "\nposition_jitter = " << particles.position_jitter
     << "\nseed = " << particles.seed << "\n\n[contact]\n";
   o << "model = " << q(contact.model == ContactModel::L ? "L" : "H") << "\nkn = " << contact.kn
-    << "\ngamma_n = " << contact.gamma_n << "\nkt_over_kn = " << contact.kt_over_kn
+    << (std::isfinite(contact.restitution) ? "\nrestitution = " : "\ngamma_n = ")
+    << (std::isfinite(contact.restitution) ? contact.restitution : contact.gamma_n)
+    << (std::isfinite(contact.restitution) ? "  # gamma_n = " + precise_text(contact.gamma_n) + " for the lightest grains" : std::string())
+    << "\nkt_over_kn = " << contact.kt_over_kn
     << "\ngamma_t_over_gamma_n = " << contact.gamma_t_over_gamma_n << "\nmu = " << contact.mu
     << "\nrotation = " << (contact.rotation ? "true" : "false")
     << "\nlever_arm = " << q(contact.lever_arm == LeverArm::Radius ? "radius" : "half_distance")
@@ -494,7 +531,13 @@ std::string Scene::resolved_toml() const {
     << "\nstart_time = " << profiles.start_time << "\nstress = " << (profiles.stress ? "true" : "false")
     << "\nmethod = " << q(profiles.method == ProfileSettings::Method::Gaussian ? "gaussian" : "bins")
     << "\ngaussian_width = " << profiles.gaussian_width << "\nz_max = " << profiles.z_max << "\n\n[run]\n";
-  o << "dt = " << run.dt << "\nsteps = " << run.steps << "\nskin = " << run.skin << "\nthermo_every = " << run.thermo_every
+  const char* integrators[] = {"verlet", "gear"};
+  const char* precisions[] = {"double", "mixed", "float"};
+  if (run.steps_per_collision > 0) o << "steps_per_collision = " << run.steps_per_collision << "  # dt = " << precise_text(run.dt);
+  else o << "dt = " << run.dt;
+  o << "\nintegrator = " << q(integrators[static_cast<int>(run.integrator)])
+    << "\nprecision = " << q(precisions[static_cast<int>(run.precision)]) << "\nrebuild_every = " << run.rebuild_every
+    << "\noverlap_warning = " << run.overlap_warning << "\nsteps = " << run.steps << "\nskin = " << run.skin << "\nthermo_every = " << run.thermo_every
     << "\ninertia = " << q(run.inertia_factor == 0.5 ? "disc" : "sphere") << "\n\n[output]\n";
   o << "dir = " << q(output.dir) << "\ndump_every = " << output.dump_every
     << "\ndump_final = " << (output.dump_final ? "true" : "false") << "\nsnapshot_every = " << output.snapshot_every

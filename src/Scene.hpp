@@ -26,6 +26,10 @@ struct ContactSettings {
   double kt_over_kn = 2.0 / 7.0;
   double gamma_t_over_gamma_n = 0.0;
   double mu = 0.5;
+  // Given instead of gamma_n: the normal restitution coefficient of two moving grains of the
+  // lightest mass (Model L's e_n = exp(-gamma_n t_col / 2)), so that k_n can change at fixed e_n.
+  // NaN: gamma_n is given. Scene::resolve_for_grains turns it into gamma_n.
+  double restitution = std::nan("");
   bool rotation = true;
   LeverArm lever_arm = LeverArm::HalfDistance;
   HistoryUpdate history_update = HistoryUpdate::Paper;
@@ -78,8 +82,17 @@ struct PileSettings {
   long count(int dimension) const;  // N, from height when grains is 0
 };
 
+enum class Integrator { Verlet, Gear };  // velocity-Verlet (LAMMPS) or third-order Gear predictor-corrector (the paper)
+
 struct RunSettings {
   double dt = 1e-4;
+  // Given instead of dt: dt = t_col / steps_per_collision for the lightest moving grains
+  // (Scene::resolve_for_grains); 0: dt is given.
+  double steps_per_collision = 0;
+  Integrator integrator = Integrator::Verlet;
+  Precision precision = Precision::Double;
+  long rebuild_every = 0;          // 0: rebuild when a grain has moved half the skin; N: every N steps, unchecked
+  double overlap_warning = 0.05;   // warn when a contact overlaps by more than this fraction of the smaller diameter
   long steps = 1000;
   double skin = 0.1;
   long thermo_every = 100;
@@ -155,6 +168,11 @@ struct Scene {
 
   // Collision time of two moving particles of mass m under Model L (paper, Table 1 note).
   static double collision_time(double kn, double gamma_n, double m);
+  // gamma_n giving restitution e for two moving particles of mass m under Model L.
+  static double damping_for_restitution(double kn, double e, double m);
+  // Turn the settings given relative to the grains (contact.restitution, run.steps_per_collision)
+  // into gamma_n and dt for the lightest moving grains, of mass m_min. Idempotent.
+  void resolve_for_grains(double m_min);
   std::string resolved_toml() const;  // every setting, defaults included
 
   std::map<std::string, long> key_lines;  // where each key stood in the file ("contact.kn" -> 12)

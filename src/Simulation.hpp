@@ -11,11 +11,13 @@
 
 namespace bagnold {
 
+// A state that stopped being finite: which grain, at which step, what it held.
 struct NumericalError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-enum class Phase { HalfKick, Drift, Ghosts, Neighbors, Forces, Sampling, Count };
+// Velocity-Verlet times half-kick and drift, Gear predict and correct; the rest is shared.
+enum class Phase { HalfKick, Drift, Predict, Ghosts, Neighbors, Forces, Correct, Sampling, Count };
 const char* phase_name(Phase p);
 
 // Wall time per phase, with a fence so that asynchronous backends are timed honestly.
@@ -47,13 +49,17 @@ class Simulation {
   using memory_space = typename ExecSpace::memory_space;
 
   // Validates what needs the particles (time step against the collision time, damping,
-  // box size, initial overlaps) and throws SceneError before anything is written.
+  // box size, initial overlaps, finite values) and throws SceneError before anything is
+  // written. Settings given relative to the grains (steps_per_collision, restitution) are
+  // resolved here for the lightest moving grains (Scene::resolve_for_grains).
   Simulation(const Scene& scene, const HostParticles& initial, ExecSpace space = ExecSpace());
   // The selected kernels point at this object's state: it stays where it was built.
   Simulation(const Simulation&) = delete;
   Simulation& operator=(const Simulation&) = delete;
 
-  // One velocity-Verlet step; with a sink, the force phase also accumulates the contact stress.
+  // One time step (velocity-Verlet or Gear); with a sink, the force phase also accumulates the
+  // contact stress. Throws NumericalError, naming the grain and the step, as soon as a position
+  // is no longer finite (the skin check sees it every step, at no extra cost).
   void step(const StressSink<memory_space>* stress = nullptr);
   void run(long steps) { for (long n = 0; n < steps; ++n) step(); }
   // Host-side work timed as the sampling phase (profiles, output).
@@ -71,6 +77,11 @@ class Simulation {
   void set_theta(double degrees);
 
   ThermoRow thermo() const;      // also checks that no value has become NaN or infinite
+  // The deepest contact overlap as a fraction of the smaller diameter, and the scene's warning level.
+  double max_overlap() const;
+  double overlap_warning() const { return overlap_warning_; }
+  double dt() const { return state_.dt; }
+  double collision_time() const { return t_col_; }  // of the lightest moving grains (Model L formula)
   HostParticles to_host() const;  // owned particles, for output and tests
   const PhaseTimers& timers() const { return timers_; }
   int neighbor_builds() const { return state_.list.builds; }
@@ -91,7 +102,8 @@ class Simulation {
     } stop{timers_, p, t0, state_.space};
     return f();
   }
-  bool displacement_exceeds_half_skin() const;
+  bool needs_rebuild() const;
+  [[noreturn]] void report_not_finite(int index) const;
   void rebuild_ghosts();
   void update_ghosts();
   void rebuild_neighbors();
@@ -104,6 +116,10 @@ class Simulation {
   double time_ = 0;
   double theta_degrees_ = 0;
   double g_ = 1;
+  bool gear_ = false;
+  long rebuild_every_ = 0;
+  double overlap_warning_ = 0.05;
+  double t_col_ = 0;
 };
 
 }  // namespace bagnold

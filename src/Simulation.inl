@@ -12,9 +12,47 @@
 
 namespace bagnold {
 
+namespace detail {
+// A starting state made in code or read from a checkpoint must be finite as well (the data-file
+// reader already refuses "nan" and "inf" with their line).
+inline void check_finite_start(const Scene& scene, const HostParticles& initial) {
+  for (size_t i = 0; i < initial.size(); ++i) {
+    bool finite = std::isfinite(initial.radius[i]) && initial.radius[i] > 0 && std::isfinite(initial.mass[i]) && initial.mass[i] > 0;
+    for (int d = 0; d < 3; ++d)
+      finite = finite && std::isfinite(initial.x[i][d]) && std::isfinite(initial.v[i][d]) && std::isfinite(initial.omega[i][d]);
+    if (!finite) {
+      std::ostringstream why;
+      why << "grain " << initial.gid[i];
+      if (initial.source_line[i] > 0) why << " (" << scene.particles.lammps_data << ":" << initial.source_line[i] << ")";
+      why << " starts with a position, velocity, spin, radius or mass that is not a finite positive number";
+      scene.fail(scene.built ? "pile" : "particles.lammps_data", why.str());
+    }
+  }
+}
+}  // namespace detail
+
 template <class ExecSpace>
-Simulation<ExecSpace>::Simulation(const Scene& scene, const HostParticles& initial, ExecSpace space) {
+Simulation<ExecSpace>::Simulation(const Scene& given, const HostParticles& initial, ExecSpace space) {
   SimulationState<ExecSpace>& s = state_;
+  // ---- checks that need the particles
+  const size_t n = initial.size();
+  std::vector<std::uint8_t> frozen(n, 0);
+  for (int t : given.particles.frozen_types) {
+    bool any = false;
+    for (size_t i = 0; i < n; ++i)
+      if (initial.type[i] == t) frozen[i] = 1, any = true;
+    if (!any && !given.built) given.fail("particles.frozen_types", "type " + std::to_string(t) + " matches no particle in " + given.particles.lammps_data);
+  }
+  double m_min = INFINITY, r_max = 0;
+  for (size_t i = 0; i < n; ++i) {
+    if (!frozen[i]) m_min = std::min(m_min, initial.mass[i]);
+    r_max = std::max(r_max, initial.radius[i]);
+    s.max_gid = std::max(s.max_gid, initial.gid[i]);
+  }
+  detail::check_finite_start(given, initial);
+  Scene scene = given;
+  scene.resolve_for_grains(m_min);
+
   s.space = space;
   s.box = initial.box;
   s.dt = scene.run.dt;
@@ -23,23 +61,11 @@ Simulation<ExecSpace>::Simulation(const Scene& scene, const HostParticles& initi
   s.flat_wall = scene.built && scene.base.kind == BaseKind::FlatWall;
   s.wall_z = 0.0;
   g_ = scene.gravity;
+  gear_ = scene.run.integrator == Integrator::Gear;
+  rebuild_every_ = scene.run.rebuild_every;
+  overlap_warning_ = scene.run.overlap_warning;
   set_theta(scene.theta_degrees);
 
-  // ---- checks that need the particles
-  const size_t n = initial.size();
-  std::vector<std::uint8_t> frozen(n, 0);
-  for (int t : scene.particles.frozen_types) {
-    bool any = false;
-    for (size_t i = 0; i < n; ++i)
-      if (initial.type[i] == t) frozen[i] = 1, any = true;
-    if (!any && !scene.built) scene.fail("particles.frozen_types", "type " + std::to_string(t) + " matches no particle in " + scene.particles.lammps_data);
-  }
-  double m_min = INFINITY, r_max = 0;
-  for (size_t i = 0; i < n; ++i) {
-    if (!frozen[i]) m_min = std::min(m_min, initial.mass[i]);
-    r_max = std::max(r_max, initial.radius[i]);
-    s.max_gid = std::max(s.max_gid, initial.gid[i]);
-  }
   const ContactSettings& c = scene.contact;
   if (std::isfinite(m_min)) {
     std::ostringstream why;
@@ -48,12 +74,14 @@ Simulation<ExecSpace>::Simulation(const Scene& scene, const HostParticles& initi
           << "): needs gamma_n < sqrt(8 kn / m) = " << std::sqrt(8.0 * c.kn / m_min);
       scene.fail("contact.gamma_n", why.str());
     }
-    // For Model H, sqrt(delta/d) <= 1 makes the linear collision time a lower bound.
-    const double t_col = Scene::collision_time(c.kn, c.gamma_n, m_min);
-    if (s.dt > t_col / 10) {
-      why << "dt = " << s.dt << " is above t_col/10 = " << t_col / 10 << " (t_col = " << t_col
+    // For Model H, sqrt(delta/d) <= 1 makes the linear collision time a lower bound. Above
+    // t_col/10 velocity-Verlet's restitution error passes a few per cent for one pair, and a
+    // grain with several contacts sees a higher frequency still (docs/accuracy-cost.md).
+    t_col_ = Scene::collision_time(c.kn, c.gamma_n, m_min);
+    if (s.dt > t_col_ / 10 * (1 + 1e-12)) {
+      why << "dt = " << s.dt << " is above t_col/10 = " << t_col_ / 10 << " (t_col = " << t_col_
           << " for the lightest grains, m = " << m_min << "); the paper uses about t_col/50";
-      scene.fail("run.dt", why.str());
+      scene.fail(scene.run.steps_per_collision > 0 ? "run.steps_per_collision" : "run.dt", why.str());
     }
   }
   s.ghost_cut = 2.0 * r_max + s.skin;
@@ -83,11 +111,15 @@ Simulation<ExecSpace>::Simulation(const Scene& scene, const HostParticles& initi
     auto image = Kokkos::create_mirror_view(p.image);
     std::mt19937_64 rng(scene.particles.seed);
     std::uniform_real_distribution<double> jitter(-scene.particles.position_jitter, scene.particles.position_jitter);
+    // the state starts as the precision's storage would hold it
+    const Precision precision = scene.run.precision;
+    auto as_position = [precision](double a) { return precision == Precision::Float ? double(float(a)) : a; };
+    auto as_real = [precision](double a) { return precision == Precision::Double ? a : double(float(a)); };
     for (size_t i = 0; i < n; ++i) {
       for (int d = 0; d < 3; ++d) {
-        x(i, d) = initial.x[i][d] + (frozen[i] || scene.particles.position_jitter == 0 ? 0.0 : jitter(rng));
-        v(i, d) = frozen[i] ? 0.0 : initial.v[i][d];
-        w(i, d) = frozen[i] ? 0.0 : initial.omega[i][d];
+        x(i, d) = as_position(initial.x[i][d] + (frozen[i] || scene.particles.position_jitter == 0 ? 0.0 : jitter(rng)));
+        v(i, d) = frozen[i] ? 0.0 : as_real(initial.v[i][d]);
+        w(i, d) = frozen[i] ? 0.0 : as_real(initial.omega[i][d]);
         image(i, d) = initial.image[i][d];
       }
       radius(i) = initial.radius[i];
@@ -106,6 +138,7 @@ Simulation<ExecSpace>::Simulation(const Scene& scene, const HostParticles& initi
     Kokkos::deep_copy(p.frozen, fr);
     Kokkos::deep_copy(p.image, image);
   }
+  if (gear_) p.reserve_gear_derivatives(static_cast<int>(n));
   kernels_ = select_kernels(scene, s);
 
   // ---- first neighbor list and forces; LAMMPS-like set-up: the history is not advanced
@@ -114,26 +147,61 @@ Simulation<ExecSpace>::Simulation(const Scene& scene, const HostParticles& initi
   rebuild_neighbors();
   check_initial_overlaps(scene, initial);
   kernels_.forces(false, nullptr);
+  if (gear_) kernels_.start();  // x'' and w' from these forces
   s.space.fence();
 }
 
 template <class ExecSpace>
 void Simulation<ExecSpace>::step(const StressSink<memory_space>* stress) {
-  phase(Phase::HalfKick, kernels_.half_kick);  // v += dt/2 F/m, w += dt/2 T/I
-  phase(Phase::Drift, kernels_.drift);         // x += dt v
-  const bool rebuild = phase(Phase::Neighbors, [&] { return displacement_exceeds_half_skin(); });
+  if (gear_) {
+    phase(Phase::Predict, kernels_.predict);   // x, v, a, a' (w, w', w'') by their Taylor series
+  } else {
+    phase(Phase::HalfKick, kernels_.half_kick);  // v += dt/2 F/m, w += dt/2 T/I
+    phase(Phase::Drift, kernels_.drift);         // x += dt v
+  }
+  const bool rebuild = phase(Phase::Neighbors, [&] { return needs_rebuild(); });
   phase(Phase::Ghosts, [&] { rebuild ? rebuild_ghosts() : update_ghosts(); });
   phase(Phase::Neighbors, [&] { if (rebuild) rebuild_neighbors(); });
   phase(Phase::Forces, [&] { kernels_.forces(true, stress); });  // F, T and u_t at the new positions
-  phase(Phase::HalfKick, kernels_.half_kick);  // v += dt/2 F/m, w += dt/2 T/I
+  if (gear_) phase(Phase::Correct, kernels_.correct);            // every value by a'' - a''_predicted
+  else phase(Phase::HalfKick, kernels_.half_kick);               // v += dt/2 F/m, w += dt/2 T/I
   ++step_;
   time_ += state_.dt;
 }
 
+// LAMMPS's check: some grain moved more than half the skin since the last build. The same
+// reduction catches a position that is no longer finite, so the guard costs nothing extra.
+// With rebuild_every = N the list is rebuilt every N steps and never checked (LAMMPS's
+// "neigh_modify every N check no"): cheaper, and it misses contacts if N is too long.
 template <class ExecSpace>
-bool Simulation<ExecSpace>::displacement_exceeds_half_skin() const {
+bool Simulation<ExecSpace>::needs_rebuild() const {
   const double half = 0.5 * state_.skin;
-  return max_displacement_squared(state_.space, state_.particles) > half * half;
+  const double moved2 = max_displacement_squared(state_.space, state_.particles);
+  if (!(moved2 < 1e300)) {
+    const int bad = first_not_finite(state_.space, state_.particles);
+    if (bad >= 0) report_not_finite(bad);
+  }
+  if (rebuild_every_ > 0) return (step_ + 1) % rebuild_every_ == 0;
+  return moved2 > half * half;
+}
+
+template <class ExecSpace>
+void Simulation<ExecSpace>::report_not_finite(int index) const {
+  const Particles<memory_space>& p = state_.particles;
+  auto one = [&](const auto& view) {
+    auto h = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), Kokkos::subview(view, std::make_pair(index, index + 1), Kokkos::ALL));
+    std::ostringstream o;
+    o << "(" << h(0, 0) << ", " << h(0, 1) << ", " << h(0, 2) << ")";
+    return o.str();
+  };
+  auto gid = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), Kokkos::subview(p.gid, std::make_pair(index, index + 1)));
+  std::ostringstream why;
+  why << "step " << step_ + 1 << " (t = " << time_ + state_.dt << "): grain " << gid(0)
+      << " is no longer finite: x = " << one(p.x) << ", v = " << one(p.v) << ", w = " << one(p.omega)
+      << ", F = " << one(p.force) << ", T = " << one(p.torque)
+      << "; the time step is probably too large for the stiffness (dt = " << state_.dt << ", t_col = " << t_col_
+      << "), or grains overlap too much";
+  throw NumericalError(why.str());
 }
 
 // History keys are read before anything is renumbered; then owners wrap, are reordered by cell
@@ -174,12 +242,8 @@ void Simulation<ExecSpace>::set_theta(double degrees) {
 template <class ExecSpace>
 ThermoRow Simulation<ExecSpace>::thermo() const {
   const SimulationState<ExecSpace>& s = state_;
-  if (any_not_finite(s.space, s.particles)) {
-    std::ostringstream why;
-    why << "step " << step_ << ": a position, velocity or spin is no longer finite"
-        << " (the time step is probably too large for the stiffness, or grains overlap too much)";
-    throw NumericalError(why.str());
-  }
+  const int bad = first_not_finite(s.space, s.particles);
+  if (bad >= 0) report_not_finite(bad);
   const KineticEnergies ke = kinetic_energies(s.space, s.particles, s.inertia_factor);
   const MovingGrains moving = moving_grains(s.space, s.particles);
   const ContactCount contacts = count_contacts(s.space, s.particles, s.list);
@@ -191,6 +255,11 @@ ThermoRow Simulation<ExecSpace>::thermo() const {
     row.grain_contacts += wall;
   }
   return row;
+}
+
+template <class ExecSpace>
+double Simulation<ExecSpace>::max_overlap() const {
+  return max_overlap_fraction(state_.space, state_.particles, state_.list);
 }
 
 template <class ExecSpace>
@@ -218,6 +287,12 @@ void Simulation<ExecSpace>::write_checkpoint(CheckpointWriter& w) const {
   put_view(w, "p.x_at_build", p.x_at_build, p.n_owned);
   put_view(w, "p.image", p.image, p.n_owned);
   put_view(w, "p.wall_shear", p.wall_shear, p.n_owned);
+  if (gear_) {
+    put_view(w, "p.acceleration", p.acceleration, p.n_owned);
+    put_view(w, "p.jerk", p.jerk, p.n_owned);
+    put_view(w, "p.spin_acceleration", p.spin_acceleration, p.n_owned);
+    put_view(w, "p.spin_jerk", p.spin_jerk, p.n_owned);
+  }
   const NeighborList<memory_space>& l = s.list;
   w.put_value("list.n_rows", l.n_rows);
   w.put_value("list.n_slots", l.n_slots);
@@ -259,6 +334,12 @@ void Simulation<ExecSpace>::read_checkpoint(const CheckpointReader& r) {
   get_view(r, "p.x_at_build", p.x_at_build);
   get_view(r, "p.image", p.image);
   get_view(r, "p.wall_shear", p.wall_shear);
+  if (gear_) {
+    get_view(r, "p.acceleration", p.acceleration);
+    get_view(r, "p.jerk", p.jerk);
+    get_view(r, "p.spin_acceleration", p.spin_acceleration);
+    get_view(r, "p.spin_jerk", p.spin_jerk);
+  }
   NeighborList<memory_space>& l = s.list;
   l.n_rows = r.get_value<int>("list.n_rows");
   l.n_slots = r.get_value<int>("list.n_slots");

@@ -41,8 +41,11 @@ using ForceKernel = std::function<void(bool advance_history, const StressSink<ty
 // The kernels of one time step, chosen once from the scene (compile-time effects inside).
 template <class ExecSpace>
 struct StepKernels {
-  std::function<void()> half_kick;
+  std::function<void()> half_kick;  // velocity-Verlet
   std::function<void()> drift;
+  std::function<void()> start;      // Gear predictor-corrector
+  std::function<void()> predict;
+  std::function<void()> correct;
   std::function<void()> bin_and_build_list;
   ForceKernel<ExecSpace> forces;
 };

@@ -1,0 +1,28 @@
+#pragma once
+// Floating-point precision of a run, a compile-time choice like the physical effects.
+//
+//   double: every operation in double.
+//   mixed:  contact arithmetic, velocities, spins, forces and u_t in float; positions kept and
+//           advanced in double, and each pair's branch vector x_i - x_j formed in double before it
+//           is rounded (relative coordinates), so a long box costs no resolution; per-grain force
+//           sums accumulate in double.
+//   float:  everything in float, positions included, so a grain at x = 1000 d is resolved to
+//           about 6e-5 d.
+//
+// The Views stay double in all three modes. A value is rounded to its mode's type wherever it is
+// stored, so the trajectory is the one float storage would give; the memory traffic is not halved
+// (docs/accuracy-cost.md says what that means for the cost figures).
+#include <type_traits>
+
+namespace bagnold {
+
+enum class Precision { Double, Mixed, Float };
+
+template <Precision P>
+struct PrecisionTraits {
+  using Real = std::conditional_t<P == Precision::Double, double, float>;      // forces, velocities, u_t
+  using Position = std::conditional_t<P == Precision::Float, float, double>;   // positions
+  using Sum = std::conditional_t<P == Precision::Float, float, double>;        // per-grain force sums
+};
+
+}  // namespace bagnold
