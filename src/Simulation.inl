@@ -177,9 +177,14 @@ template <class ExecSpace>
 bool Simulation<ExecSpace>::needs_rebuild() const {
   const double half = 0.5 * state_.skin;
   const double moved2 = max_displacement_squared(state_.space, state_.particles);
-  if (!(moved2 < 1e300)) {
+  const double runaway = 1e3 * std::max({state_.box.length(0), state_.box.length(1), state_.box.length(2)});
+  if (!(moved2 < runaway * runaway)) {
     const int bad = first_not_finite(state_.space, state_.particles);
     if (bad >= 0) report_not_finite(bad);
+    std::ostringstream why;  // finite but absurd: wrapping it back into the box would take forever
+    why << "step " << step_ + 1 << ": a grain moved " << std::sqrt(moved2) << " d since the last neighbor build, more than 1000 box lengths"
+        << " (dt = " << state_.dt << "); its velocity is not physical";
+    throw NumericalError(why.str());
   }
   if (rebuild_every_ > 0) return (step_ + 1) % rebuild_every_ == 0;
   return moved2 > half * half;

@@ -14,7 +14,8 @@ add_executable(bagnold_tests
   test_scenes.cpp
   test_analysis.cpp
   test_profiles.cpp
-  test_run_files.cpp)
+  test_run_files.cpp
+  test_hard_cases.cpp)
 target_link_libraries(bagnold_tests PRIVATE bagnold_core GTest::GTest)
 target_compile_definitions(bagnold_tests PRIVATE
   BAGNOLD_SOURCE_DIR="${CMAKE_SOURCE_DIR}"

@@ -10,7 +10,7 @@
 //    contact sticks throughout and reverses the contact-point velocity (v_c' = -v_c) when
 //    v_c/v_n < (7/2) mu; it slides throughout when v_c/v_n > 7 mu (the sliding impulse
 //    mu * 2 m v_n changes v_c by 7 mu v_n), leaving v_t' = v_t - 2 mu v_n and spin 5 mu v_n / R.
-#include "TestHarness.hpp"
+#include "CollisionHarness.hpp"
 
 namespace bagnold::test {
 
@@ -19,54 +19,6 @@ class Collisions : public ::testing::Test {};
 TYPED_TEST_SUITE(Collisions, Backends, BackendName);
 
 namespace {
-
-struct CollisionResult {
-  double contact_time = 0;    // interpolated between the steps where the overlap changes sign
-  double restitution = 0;     // -v_n' / v_n
-  std::array<double, 3> v_after{}, w_after{};
-};
-
-// Sphere 1 (moving, at the origin side) approaches sphere 2 along x; sphere 2 is moving or frozen.
-template <class ExecSpace>
-CollisionResult collide(Scene scene, double vn, double vt, bool frozen_partner) {
-  HostParticles p = empty_box(40, 40, 40);
-  const double gap = 0.002;
-  add_sphere(p, 1, {10.0, 20.0, 20.0}, {vn, vt, 0.0});
-  add_sphere(p, 2, {11.0 + gap, 20.0, 20.0}, {frozen_partner ? 0.0 : -vn, frozen_partner ? 0.0 : -vt, 0.0}, 1.0,
-             frozen_partner ? 2 : 1);
-  if (frozen_partner) scene.particles.frozen_types = {2};
-  scene.run.skin = 0.5;
-  Simulation<ExecSpace> sim(scene, p);
-  auto overlap = [&]() {
-    const HostParticles h = sim.to_host();
-    const size_t a = h.gid[0] == 1 ? 0 : 1, b = 1 - a;
-    double r2 = 0;
-    for (int d = 0; d < 3; ++d) r2 += (h.x[a][d] - h.x[b][d]) * (h.x[a][d] - h.x[b][d]);
-    return std::make_pair(1.0 - std::sqrt(r2), h);
-  };
-  CollisionResult out;
-  double t_start = -1, t_end = -1;
-  double prev = overlap().first;
-  const double v_rel = frozen_partner ? vn : 2 * vn;
-  for (long k = 1; k < 2000000 && t_end < 0; ++k) {
-    sim.step();
-    const auto [now, h] = overlap();
-    if (prev <= 0 && now > 0) t_start = sim.time() - scene.run.dt * now / (now - prev);
-    if (prev > 0 && now <= 0) t_end = sim.time() - scene.run.dt * now / (now - prev);
-    prev = now;
-  }
-  EXPECT_GT(t_start, 0);
-  EXPECT_GT(t_end, t_start);
-  // a few steps more: the pair has separated, velocities are final
-  sim.run(5);
-  const HostParticles h = sim.to_host();
-  const size_t a = h.gid[0] == 1 ? 0 : 1, b = 1 - a;
-  out.contact_time = t_end - t_start;
-  out.restitution = -(h.v[a][0] - h.v[b][0]) / v_rel;
-  out.v_after = h.v[a];
-  out.w_after = h.omega[a];
-  return out;
-}
 
 constexpr double kMass = M_PI / 6.0;  // unit diameter, unit density
 

@@ -1,5 +1,6 @@
 // No NaN propagates silently (reference: the contract in README.md): a state that stops being
-// finite is reported by the next thermo evaluation, which the driver turns into exit code 3.
+// finite is reported by the next thermo evaluation, and a position that does by the next step
+// (tests/test_hard_cases.cpp); the driver turns either into exit code 3.
 #include <limits>
 
 #include "TestHarness.hpp"
@@ -18,11 +19,11 @@ TYPED_TEST(Numerics, NonFiniteStateIsReported) {
   Simulation<TypeParam> sim(scene, p);
   sim.run(3);
   EXPECT_NO_THROW(sim.thermo());
-  auto v = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), sim.state().particles.v);
-  v(1, 0) = std::numeric_limits<double>::quiet_NaN();
-  Kokkos::deep_copy(sim.state().particles.v, v);
-  sim.run(3);  // the NaN reaches the partner through the contact force
-  EXPECT_THROW(sim.thermo(), NumericalError);
+  auto f = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), sim.state().particles.force);
+  f(1, 0) = std::numeric_limits<double>::quiet_NaN();
+  Kokkos::deep_copy(sim.state().particles.force, f);
+  EXPECT_THROW(sim.thermo(), NumericalError);  // a force, before any position is touched
+  EXPECT_THROW(sim.run(3), NumericalError);    // the half-kick and drift carry it into a position
 }
 
 }  // namespace bagnold::test
