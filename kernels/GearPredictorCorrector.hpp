@@ -32,9 +32,9 @@ struct GearPredictorCorrector {
         spin_acc(p.spin_acceleration), spin_jerk(p.spin_jerk), radius(p.radius), mass(p.mass), frozen(p.frozen),
         dt(dt_), inertia_factor(inertia_factor_) {}
 
-  static constexpr int translated(int k) { return Dim == 3 ? k : 2 * k; }  // the moving components: x, z in 2D
+  KOKKOS_INLINE_FUNCTION static constexpr int translated(int k) { return Dim == 3 ? k : 2 * k; }  // the moving components: x, z in 2D
   static constexpr int n_translated = Dim == 3 ? 3 : 2;
-  static constexpr int spun(int k) { return Dim == 3 ? k : 1; }            // the spin about y in 2D
+  KOKKOS_INLINE_FUNCTION static constexpr int spun(int k) { return Dim == 3 ? k : 1; }            // the spin about y in 2D
   static constexpr int n_spun = Dim == 3 ? 3 : 1;
 
   KOKKOS_INLINE_FUNCTION double inverse_inertia(int i) const {
