@@ -60,7 +60,7 @@ void collision(const Knobs& k) {
   const CollisionResult r = measure_collision<Space>(scene, 1.0, 0.0, false);
   const double wall = seconds_since(t0);
   Scene resolved = scene;
-  const double m = M_PI / 6;
+  const double m = kUnitSphereMass;
   resolved.resolve_for_grains(m);
   const double t_col = Scene::collision_time(resolved.contact.kn, resolved.contact.gamma_n, m);
   const double e = std::exp(-0.5 * resolved.contact.gamma_n * t_col);
@@ -102,7 +102,7 @@ void gas(const Knobs& k) {
   for (int i = 0; i < per_side; ++i)
     for (int j = 0; j < per_side; ++j)
       for (int l = 0; l < per_side; ++l) {
-        p.add(id++, 1, 0.5, M_PI / 6, {(i + 0.5) * a + jitter(rng), (j + 0.5) * a + jitter(rng), (l + 0.5) * a + jitter(rng)});
+        p.add(id++, 1, 0.5, kUnitSphereMass, {(i + 0.5) * a + jitter(rng), (j + 0.5) * a + jitter(rng), (l + 0.5) * a + jitter(rng)});
         p.v.back() = {normal(rng), normal(rng), normal(rng)};
       }
   Simulation<Space> sim(scene, p);

@@ -11,6 +11,8 @@
 
 namespace bagnold {
 
+constexpr double kUnitSphereMass = M_PI / 6.0;  // unit diameter and density, like LAMMPS
+
 struct CollisionResult {
   double contact_time = 0;    // interpolated between the steps where the overlap changes sign
   double restitution = 0;     // -v_n' / v_n
@@ -37,7 +39,7 @@ CollisionResult measure_collision(Scene scene, double vn, double vt, bool frozen
   const double gap = 0.002;
   const double relative = frozen_partner ? 1.0 : 2.0;
   const double approach = aimed ? gap / (relative * vn) : 0.0;  // time to the first touch
-  const double mass = M_PI / 6.0;  // unit diameter and density, like LAMMPS
+  const double mass = kUnitSphereMass;
   p.add(1, 1, 0.5, mass, {x0, 20.0, 20.0});
   p.v.back() = {vn, vt, 0.0};
   p.omega.back() = {0.0, 0.0, spin_z};

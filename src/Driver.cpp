@@ -95,19 +95,6 @@ std::vector<std::string> restart_fingerprint(const std::string& resolved) {
   return lines;
 }
 
-// The scene with the settings given relative to the grains resolved (dt, gamma_n), as the
-// Simulation resolves them: for the lightest moving grains.
-Scene resolved_for(const Scene& scene, const HostParticles& p) {
-  double m_min = INFINITY;
-  for (size_t i = 0; i < p.size(); ++i)
-    if (std::find(scene.particles.frozen_types.begin(), scene.particles.frozen_types.end(), p.type[i]) ==
-        scene.particles.frozen_types.end())
-      m_min = std::min(m_min, p.mass[i]);
-  Scene r = scene;
-  r.resolve_for_grains(m_min);
-  return r;
-}
-
 void check_same_scene(const Scene& scene, const CheckpointReader& r) {
   const std::vector<std::string> ours = restart_fingerprint(scene.resolved_toml());
   const std::vector<std::string> theirs = restart_fingerprint(r.get_string("driver.scene"));
@@ -208,7 +195,9 @@ int run_on(const Scene& scene, const RunOptions& options, const char* backend) {
                                                                          : std::filesystem::path(scene.output.dir);
   std::filesystem::create_directories(out);
   std::filesystem::remove(out / "summary.txt");  // a folder holds a finished run only when summary.txt is there
-  const std::string resolved_toml = resolved_for(scene, initial.particles).resolved_toml();
+  Scene resolved = scene;  // dt and gamma_n as the Simulation derived them from the grains
+  resolved.resolve_for_grains(sim.lightest_moving_mass());
+  const std::string resolved_toml = resolved.resolved_toml();
   write_text((out / "config.resolved.toml").string(), resolved_toml);
 
   // ---- what the output files describe

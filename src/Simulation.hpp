@@ -2,6 +2,7 @@
 // One chute simulation on one execution space: the velocity-Verlet time step over device data.
 #include <array>
 #include <chrono>
+#include <cmath>
 #include <stdexcept>
 #include <string>
 
@@ -82,6 +83,7 @@ class Simulation {
   double overlap_warning() const { return overlap_warning_; }
   double dt() const { return state_.dt; }
   double collision_time() const { return t_col_; }  // of the lightest moving grains (Model L formula)
+  double lightest_moving_mass() const { return lightest_moving_mass_; }  // what Scene::resolve_for_grains was given
   HostParticles to_host() const;  // owned particles, for output and tests
   const PhaseTimers& timers() const { return timers_; }
   int neighbor_builds() const { return state_.list.builds; }
@@ -120,6 +122,7 @@ class Simulation {
   long rebuild_every_ = 0;
   double overlap_warning_ = 0.05;
   double t_col_ = 0;
+  double lightest_moving_mass_ = INFINITY;
 };
 
 }  // namespace bagnold

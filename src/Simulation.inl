@@ -43,7 +43,8 @@ Simulation<ExecSpace>::Simulation(const Scene& given, const HostParticles& initi
       if (initial.type[i] == t) frozen[i] = 1, any = true;
     if (!any && !given.built) given.fail("particles.frozen_types", "type " + std::to_string(t) + " matches no particle in " + given.particles.lammps_data);
   }
-  double m_min = INFINITY, r_max = 0;
+  double& m_min = lightest_moving_mass_;
+  double r_max = 0;
   for (size_t i = 0; i < n; ++i) {
     if (!frozen[i]) m_min = std::min(m_min, initial.mass[i]);
     r_max = std::max(r_max, initial.radius[i]);
@@ -387,6 +388,8 @@ HostParticles Simulation<ExecSpace>::to_host() const {
 
 template <class ExecSpace>
 void Simulation<ExecSpace>::check_initial_overlaps(const Scene& scene, const HostParticles& initial) const {
+  if (max_overlap() <= scene.particles.max_initial_overlap) return;
+  // too deep: find the pair on the host to name it
   const SimulationState<ExecSpace>& s = state_;
   auto x = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), s.particles.x);
   auto radius = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), s.particles.radius);

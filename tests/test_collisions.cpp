@@ -18,12 +18,6 @@ template <class T>
 class Collisions : public ::testing::Test {};
 TYPED_TEST_SUITE(Collisions, Backends, BackendName);
 
-namespace {
-
-constexpr double kMass = M_PI / 6.0;  // unit diameter, unit density
-
-}  // namespace
-
 TYPED_TEST(Collisions, ModelLRestitutionAndContactTime) {
   for (bool frozen : {false, true}) {
     for (double gamma_n : {0.0, 50.0, 200.0}) {
@@ -31,18 +25,13 @@ TYPED_TEST(Collisions, ModelLRestitutionAndContactTime) {
       const double meff = frozen ? kMass : 0.5 * kMass;
       const double t_col = M_PI / std::sqrt(2e5 / meff - 0.25 * gamma_n * gamma_n);
       const double eps = std::exp(-0.5 * gamma_n * t_col);
-      scene.run.dt = t_col / 50;
-      const CollisionResult r = collide<TypeParam>(scene, 1.0, 0.0, frozen);
-      // The damping force jumps by gamma_n m_eff v when a contact starts and ends, somewhere
-      // inside a step: an O(dt) error of at most about gamma_n dt / 2 in both measures, on top of
-      // the O(dt^2) phase error of velocity-Verlet, (pi dt / t_col)^2 / 24.
+      // within verlet_bound (CollisionHarness.hpp): the damping jump's O(dt) and Verlet's O(dt^2)
       for (double steps_per_collision : {50.0, 500.0}) {
         scene.run.dt = t_col / steps_per_collision;
-        const double verlet = std::pow(M_PI / steps_per_collision, 2) / 24;
         const CollisionResult r = collide<TypeParam>(scene, 1.0, 0.0, frozen);
-        EXPECT_NEAR(r.restitution, eps, 0.5 * gamma_n * scene.run.dt + 2 * verlet)
+        EXPECT_NEAR(r.restitution, eps, verlet_bound(gamma_n, scene.run.dt, steps_per_collision))
             << "gamma_n=" << gamma_n << " frozen=" << frozen << " dt=t_col/" << steps_per_collision;
-        EXPECT_NEAR(r.contact_time / t_col, 1.0, 0.5 * gamma_n * scene.run.dt + 2 * verlet)
+        EXPECT_NEAR(r.contact_time / t_col, 1.0, verlet_bound(gamma_n, scene.run.dt, steps_per_collision))
             << "gamma_n=" << gamma_n << " frozen=" << frozen << " dt=t_col/" << steps_per_collision;
       }
     }

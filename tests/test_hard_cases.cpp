@@ -33,19 +33,10 @@ TYPED_TEST_SUITE(HardCases, Backends, BackendName);
 
 namespace {
 
-constexpr double kMass = M_PI / 6.0;  // unit diameter, unit density
-
 // Model L head-on collision of two equal moving grains: (restitution, contact time).
 std::pair<double, double> analytic_collision(double kn, double gamma_n, double m) {
   const double t_col = Scene::collision_time(kn, gamma_n, m);
   return {std::exp(-0.5 * gamma_n * t_col), t_col};
-}
-
-// The collision tests' error bound (test_collisions.cpp): the damping force jumps by
-// gamma_n m_eff v inside a step, O(gamma_n dt / 2), on top of velocity-Verlet's phase error
-// (pi / N)^2 / 24 for N steps per collision.
-double verlet_bound(double gamma_n, double dt, double steps_per_collision) {
-  return 0.5 * gamma_n * dt + 2 * std::pow(M_PI / steps_per_collision, 2) / 24;
 }
 
 Scene load_text(const std::string& text) {
