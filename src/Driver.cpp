@@ -497,7 +497,12 @@ int run_on(const Scene& scene, const RunOptions& options, const char* backend) {
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   if (live) std::fprintf(stderr, "\n");
   thermo.commit();
-  if (scene.output.dump_final) write_lammps_dump((out / "final.dump").string(), sim.step_count(), sim.to_host());
+  if (scene.output.dump_final) {
+    const HostParticles final_state = sim.to_host();
+    write_lammps_dump((out / "final.dump").string(), sim.step_count(), final_state);
+    write_lammps_data((out / "final.data").string(), "bagnold " + scene.name + " at step " + std::to_string(sim.step_count()) +
+                      ", t = " + number_text(sim.time()), final_state);
+  }
   write_run_file(nullptr);
   if (scene.output.checkpoint_every > 0) write_checkpoint();
   const long steps_here = done - first_step + 1;
@@ -545,7 +550,7 @@ int run_on(const Scene& scene, const RunOptions& options, const char* backend) {
   write_text((out / "summary.txt").string(), summary);
   std::printf("%s", summary.c_str());
   std::printf("results in %s/ (thermo.csv, run.h5, run.xmf, summary.txt, config.resolved.toml%s%s)\n", out.string().c_str(),
-              scene.output.dump_final ? ", final.dump" : "", scene.output.checkpoint_every > 0 ? ", checkpoint.bin" : "");
+              scene.output.dump_final ? ", final.dump, final.data" : "", scene.output.checkpoint_every > 0 ? ", checkpoint.bin" : "");
   if (sampler) std::printf("profile windows: %zu (bagnold analyze %s)\n", windows.size(), out.string().c_str());
   return 0;
 }

@@ -33,6 +33,11 @@ struct HostParticles {
 // Masses follow LAMMPS: m = 4/3 pi R^3 density. Throws SceneError naming the file and line.
 HostParticles read_lammps_data(const std::string& path);
 
+// LAMMPS data file that read_lammps_data (and LAMMPS's read_data with atom_style sphere) reads
+// back: atoms sorted by id with image flags, and a Velocities section. A run's final.data
+// starts another run where this one ended (a warm start with other settings).
+void write_lammps_data(const std::string& path, const std::string& title, const HostParticles& p);
+
 // LAMMPS-style text dump, sorted by id: "id type x y z vx vy vz omegax omegay omegaz".
 void write_lammps_dump(const std::string& path, long step, const HostParticles& p);
 

@@ -137,10 +137,17 @@ HostParticles read_lammps_data(const std::string& path) {
   return p;
 }
 
-void write_lammps_dump(const std::string& path, long step, const HostParticles& p) {
+namespace {
+std::vector<size_t> by_id(const HostParticles& p) {  // output lists grains by id
   std::vector<size_t> order(p.size());
   std::iota(order.begin(), order.end(), 0);
   std::sort(order.begin(), order.end(), [&](size_t a, size_t b) { return p.gid[a] < p.gid[b]; });
+  return order;
+}
+}  // namespace
+
+void write_lammps_dump(const std::string& path, long step, const HostParticles& p) {
+  const std::vector<size_t> order = by_id(p);
   AtomicFile file(path);
   std::FILE* f = file.handle();
   std::fprintf(f, "ITEM: TIMESTEP\n%ld\nITEM: NUMBER OF ATOMS\n%zu\nITEM: BOX BOUNDS pp pp fs\n", step, p.size());
@@ -150,6 +157,28 @@ void write_lammps_dump(const std::string& path, long step, const HostParticles& 
     std::fprintf(f, "%lld %d %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g\n",
                  static_cast<long long>(p.gid[k]), p.type[k], p.x[k][0], p.x[k][1], p.x[k][2], p.v[k][0],
                  p.v[k][1], p.v[k][2], p.omega[k][0], p.omega[k][1], p.omega[k][2]);
+  file.commit();
+}
+
+void write_lammps_data(const std::string& path, const std::string& title, const HostParticles& p) {
+  const std::vector<size_t> order = by_id(p);
+  int types = 0;
+  for (int t : p.type) types = std::max(types, t);
+  AtomicFile file(path);
+  std::FILE* f = file.handle();
+  std::fprintf(f, "%s\n\n%zu atoms\n%d atom types\n", title.c_str(), p.size(), types);
+  for (int d = 0; d < 3; ++d) std::fprintf(f, "%.17g %.17g %clo %chi\n", p.box.lo[d], p.box.hi[d], 'x' + d, 'x' + d);
+  std::fprintf(f, "\nAtoms # sphere\n\n");
+  for (size_t k : order) {
+    const double r = p.radius[k];
+    std::fprintf(f, "%lld %d %.17g %.17g %.17g %.17g %.17g %d %d %d\n", static_cast<long long>(p.gid[k]), p.type[k], 2 * r,
+                 p.mass[k] / (4.0 * M_PI / 3.0 * r * r * r), p.x[k][0], p.x[k][1], p.x[k][2], p.image[k][0], p.image[k][1],
+                 p.image[k][2]);
+  }
+  std::fprintf(f, "\nVelocities\n\n");
+  for (size_t k : order)
+    std::fprintf(f, "%lld %.17g %.17g %.17g %.17g %.17g %.17g\n", static_cast<long long>(p.gid[k]), p.v[k][0], p.v[k][1],
+                 p.v[k][2], p.omega[k][0], p.omega[k][1], p.omega[k][2]);
   file.commit();
 }
 

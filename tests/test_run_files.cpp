@@ -11,9 +11,11 @@
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <unistd.h>
 
 #include "Checkpoint.hpp"
 #include "Hdf5.hpp"
+#include "InitialState.hpp"
 #include "RunFile.hpp"
 
 namespace bagnold::test {
@@ -141,6 +143,40 @@ TEST(RunFiles, CheckpointRecordsRoundTrip) {
   std::ofstream(path) << "something else";
   EXPECT_THROW(CheckpointReader{path}, CheckpointError);
   std::filesystem::remove_all(dir);
+}
+
+// final.data (reference: the LAMMPS data format read_lammps_data accepts): every grain comes back
+// with its id, type, radius, image flags, position, velocity and spin to the bit, and its mass
+// from diameter and density to rounding.
+TEST(RunFiles, FinalDataRoundTrips) {
+  HostParticles p;
+  p.box.lo[0] = 0, p.box.hi[0] = 10, p.box.lo[1] = -2, p.box.hi[1] = 3, p.box.lo[2] = -1, p.box.hi[2] = 20.5;
+  p.add(7, 1, 0.5, 1.0, {1.25, -1.0 / 3.0, 4.0});
+  p.v.back() = {0.1, -2.0 / 7.0, 3e-9};
+  p.omega.back() = {-1.0, 0.5, 1.0 / 9.0};
+  p.image.back() = {-3, 2, 0};
+  p.add(2, 2, 0.5, M_PI / 6.0, {9.999, 2.5, -0.5});
+  const std::string path = (std::filesystem::temp_directory_path() / ("bagnold-final-" + std::to_string(::getpid()) + ".data")).string();
+  write_lammps_data(path, "round trip", p);
+  const HostParticles q = read_lammps_data(path);
+  std::filesystem::remove(path);
+  ASSERT_EQ(q.size(), 2u);
+  for (int d = 0; d < 3; ++d) {
+    EXPECT_EQ(q.box.lo[d], p.box.lo[d]);
+    EXPECT_EQ(q.box.hi[d], p.box.hi[d]);
+  }
+  for (size_t k = 0; k < 2; ++k) {
+    const size_t i = p.gid[k] == q.gid[0] ? 0 : 1;  // written sorted by id
+    EXPECT_EQ(q.gid[i], p.gid[k]);
+    EXPECT_EQ(q.type[i], p.type[k]);
+    EXPECT_EQ(q.radius[i], p.radius[k]);
+    EXPECT_NEAR(q.mass[i], p.mass[k], 1e-15 * p.mass[k]);
+    EXPECT_EQ(q.x[i], p.x[k]);
+    EXPECT_EQ(q.v[i], p.v[k]);
+    EXPECT_EQ(q.omega[i], p.omega[k]);
+    EXPECT_EQ(q.image[i], p.image[k]);
+  }
+  EXPECT_EQ(q.gid[0], 2);
 }
 
 }  // namespace bagnold::test
