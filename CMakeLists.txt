@@ -18,6 +18,7 @@ find_package(ZLIB REQUIRED)
 enable_language(C)  # FindHDF5 test-compiles a C file
 find_package(HDF5 REQUIRED COMPONENTS C)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(MPI REQUIRED COMPONENTS C)  # src/Comm.cpp only: the rest of the code sees bagnold::Comm
 
 # One translation unit per (execution space, contact model) for the force kernels, and one per
 # space for the simulation: the many compile-time effect combinations build in parallel.
@@ -48,6 +49,7 @@ endforeach()
 # Host-only code (scene parsing, file formats): no Kokkos, and in a CUDA build compiled by the
 # host compiler (nvcc cannot digest toml++).
 add_library(bagnold_host STATIC
+  src/Comm.cpp
   src/Scene.cpp
   src/LammpsData.cpp
   src/LammpsCompare.cpp
@@ -66,7 +68,7 @@ add_library(bagnold_host STATIC
   src/RunFile.cpp)
 target_include_directories(bagnold_host PUBLIC ${CMAKE_SOURCE_DIR}/src ${CMAKE_SOURCE_DIR}/kernels)
 target_include_directories(bagnold_host SYSTEM PUBLIC ${HDF5_INCLUDE_DIRS})
-target_link_libraries(bagnold_host PUBLIC tomlplusplus::tomlplusplus ZLIB::ZLIB ${HDF5_C_LIBRARIES} Eigen3::Eigen)
+target_link_libraries(bagnold_host PUBLIC tomlplusplus::tomlplusplus ZLIB::ZLIB ${HDF5_C_LIBRARIES} Eigen3::Eigen MPI::MPI_C)
 if(Kokkos_ENABLE_CUDA)
   target_compile_options(bagnold_host PRIVATE --host-only)
 endif()

@@ -14,6 +14,7 @@ struct HistorySnapshot {
   Kokkos::View<GlobalId*, MemorySpace> partner_gid;
   Kokkos::View<double* [3], MemorySpace> shear;
   Kokkos::View<int*, MemorySpace> row_of_gid;  // gid -> old row, -1 where none
+  int n_rows = 0;  // old rows, and rows of grains that arrived from other ranks since (src/HaloExchange.hpp)
 };
 
 // Take the history out of `list` (which is about to be rebuilt) while ghost gids are still valid.
@@ -27,6 +28,7 @@ void save_history(const ExecSpace& space, const Particles<MemorySpace>& p,
   if (static_cast<GlobalId>(snap.row_of_gid.extent(0)) < max_gid + 1)
     snap.row_of_gid = Kokkos::View<int*, MemorySpace>("HistorySnapshot::row_of_gid", max_gid + 1);
   Kokkos::deep_copy(space, snap.row_of_gid, -1);
+  snap.n_rows = list.n_rows;
   const auto gid = p.gid;
   const auto partners = list.partners;
   const auto partner_gid = snap.partner_gid;

@@ -48,6 +48,7 @@ double max_displacement_squared(const ExecSpace& space, const Particles<MemorySp
 struct ContactCount {
   long pairs = 0;          // touching pairs, each once
   long per_grain_sum = 0;  // contacts summed over moving grains: a moving pair twice, one with a frozen grain once
+  long twice = 0;          // 2 x pairs: what sums over ranks (a pair's two rows may sit on two ranks)
 };
 
 // A moving pair appears in two rows, a pair with a frozen particle in one.
@@ -73,7 +74,7 @@ ContactCount count_contacts(const ExecSpace& space, const Particles<MemorySpace>
         }
       },
       twice, rows);
-  return {twice / 2, rows};
+  return {twice / 2, rows, twice};
 }
 
 // Moving grains touching a flat wall at z = wall_z.
@@ -139,6 +140,7 @@ double max_overlap_fraction(const ExecSpace& space, const Particles<MemorySpace>
 struct MovingGrains {
   long count = 0;
   double mean_z = 0;
+  double sum_z = 0;
 };
 
 template <class ExecSpace, class MemorySpace>
@@ -155,7 +157,7 @@ MovingGrains moving_grains(const ExecSpace& space, const Particles<MemorySpace>&
         z += x(i, 2);
       },
       count, sum_z);
-  return {count, count > 0 ? sum_z / count : 0.0};
+  return {count, count > 0 ? sum_z / count : 0.0, sum_z};
 }
 
 }  // namespace bagnold

@@ -53,6 +53,16 @@ struct Particles {
     if (static_cast<int>(image.extent(0)) < n) Kokkos::resize(image, n);
     if (static_cast<int>(wall_shear.extent(0)) < n) Kokkos::resize(wall_shear, n);
   }
+  // Every array an owned grain carries when it changes rank or is written to a checkpoint (ghosts
+  // need fewer: kernels/Halo.hpp). x_at_build is left out: a rebuild follows every move.
+  template <class F>
+  void for_each_owned_field(F&& f) {
+    f("x", x); f("v", v); f("omega", omega); f("force", force); f("torque", torque); f("radius", radius);
+    f("mass", mass); f("type", type); f("gid", gid); f("frozen", frozen); f("image", image); f("wall_shear", wall_shear);
+    if (has_gear_derivatives()) {
+      f("acceleration", acceleration); f("jerk", jerk); f("spin_acceleration", spin_acceleration); f("spin_jerk", spin_jerk);
+    }
+  }
   bool has_gear_derivatives() const { return acceleration.extent(0) > 0; }
   void reserve_gear_derivatives(int n) {
     for (Vec3View* d : {&acceleration, &jerk, &spin_acceleration, &spin_jerk})

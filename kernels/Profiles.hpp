@@ -209,10 +209,18 @@ struct MeanSquareDisplacement {
   double y = 0, z = 0;
 };
 
+// Sums over one rank's bulk grains of dy, dz, dy^2, dz^2; they add up over ranks.
+struct MsdSums {
+  double y = 0, z = 0, yy = 0, zz = 0;
+  MeanSquareDisplacement of(long grains) const {
+    const double n = static_cast<double>(grains);
+    return {yy / n - (y / n) * (y / n), zz / n - (z / n) * (z / n)};
+  }
+};
+
 template <class ExecSpace, class MemorySpace>
-MeanSquareDisplacement mean_square_displacement(const ExecSpace& space, const Particles<MemorySpace>& p, double length_y,
-                                                const MsdReference<MemorySpace>& ref) {
-  if (ref.grains == 0) return {std::nan(""), std::nan("")};
+MsdSums msd_sums(const ExecSpace& space, const Particles<MemorySpace>& p, double length_y, const MsdReference<MemorySpace>& ref) {
+  if (ref.grains == 0) return {};
   const auto x = p.x;
   const auto image = p.image;
   const auto gid = p.gid;
@@ -232,8 +240,15 @@ MeanSquareDisplacement mean_square_displacement(const ExecSpace& space, const Pa
         azz += dz * dz;
       },
       sy, sz, syy, szz);
-  const double n = static_cast<double>(ref.grains);
-  return {syy / n - (sy / n) * (sy / n), szz / n - (sz / n) * (sz / n)};
+  return {sy, sz, syy, szz};
+}
+
+// One rank's mean-square displacement (src/Driver.cpp adds the sums of all ranks first).
+template <class ExecSpace, class MemorySpace>
+MeanSquareDisplacement mean_square_displacement(const ExecSpace& space, const Particles<MemorySpace>& p, double length_y,
+                                                const MsdReference<MemorySpace>& ref) {
+  if (ref.grains == 0) return {std::nan(""), std::nan("")};
+  return msd_sums(space, p, length_y, ref).of(ref.grains);
 }
 
 }  // namespace bagnold

@@ -16,6 +16,8 @@
 #include "AtomicFile.hpp"
 #include "Checkpoint.hpp"
 #include "CheckpointViews.hpp"
+#include "Comm.hpp"
+#include "ParticleMessages.hpp"
 #include "ProfileSampler.hpp"
 #include "RunFile.hpp"
 #include "BuildInitialState.hpp"
@@ -89,7 +91,9 @@ std::vector<std::string> restart_fingerprint(const std::string& resolved) {
   while (std::getline(in, line)) {
     const size_t note = line.find("  # ");  // derived values (dt, gamma_n) follow the grains, not the scene
     if (note != std::string::npos) line.erase(note);
-    if (line.rfind("# resolved", 0) != 0 && line.rfind("steps = ", 0) != 0 && line.rfind("dir = ", 0) != 0)
+    // the rank layout may change too: checkpoints hold grains by global id, not by rank
+    if (line.rfind("# resolved", 0) != 0 && line.rfind("steps = ", 0) != 0 && line.rfind("dir = ", 0) != 0 &&
+        line.rfind("decomposition = ", 0) != 0)
       lines.push_back(line);
   }
   return lines;
@@ -105,27 +109,6 @@ void check_same_scene(const Scene& scene, const CheckpointReader& r) {
       throw SceneError(scene.path + ": differs from the scene of checkpoint " + r.path() + " (scene has '" + a +
                        "', checkpoint '" + b + "'); only run.steps and output.dir may change on a restart");
   }
-}
-
-// Owned particles of a checkpoint, as the Simulation constructor wants them (it then reads the rest).
-HostParticles particles_from_checkpoint(const CheckpointReader& r) {
-  HostParticles h;
-  h.box = r.get_value<Box>("driver.box");
-  const int n = r.get_value<int>("sim.n_owned");
-  const auto x = r.get<double>("p.x"), v = r.get<double>("p.v"), w = r.get<double>("p.omega");
-  const auto radius = r.get<double>("p.radius"), mass = r.get<double>("p.mass");
-  const auto type = r.get<int>("p.type");
-  const auto gid = r.get<GlobalId>("p.gid");
-  const auto frozen = r.get<std::uint8_t>("p.frozen");
-  const auto image = r.get<int>("p.image");
-  for (int i = 0; i < n; ++i) {
-    h.add(gid[i], type[i], radius[i], mass[i], {x[3 * i], x[3 * i + 1], x[3 * i + 2]});
-    h.v.back() = {v[3 * i], v[3 * i + 1], v[3 * i + 2]};
-    h.omega.back() = {w[3 * i], w[3 * i + 1], w[3 * i + 2]};
-    h.image.back() = {image[3 * i], image[3 * i + 1], image[3 * i + 2]};
-    h.frozen.back() = frozen[i];
-  }
-  return h;
 }
 
 void save_window(CheckpointWriter& w, size_t k, const ProfileWindow& p) {
@@ -163,9 +146,43 @@ struct BaseNumbers {
   }
 };
 
+// The base report as bytes, so that every rank holds the root's.
+void broadcast_base(const Comm& comm, BaseReport& b) {
+  if (comm.size() == 1) return;
+  BaseNumbers numbers = BaseNumbers::of(b);
+  std::vector<char> bytes;
+  append_bytes(bytes, &numbers, 1);
+  comm.broadcast(bytes);
+  std::memcpy(&numbers, bytes.data(), sizeof numbers);
+  std::string kind = b.kind;
+  comm.broadcast(kind);
+  b = numbers.report(kind);
+}
+
+// Reference positions of the mean-square displacement for every gid on every rank (each rank
+// set those of its own grains, zeros elsewhere), so that grains may change rank afterwards.
+template <class M>
+void share_msd_reference(const Comm& comm, MsdReference<M>& msd) {
+  msd.grains = comm.sum(msd.grains);
+  if (comm.size() == 1) return;
+  auto yz = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), msd.yz);
+  auto bulk = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), msd.bulk);
+  std::vector<double> values(yz.data(), yz.data() + yz.size());
+  std::vector<double> flags(bulk.extent(0));
+  for (size_t g = 0; g < flags.size(); ++g) flags[g] = bulk(g);
+  comm.sum_in_place(values.data(), values.size());
+  comm.sum_in_place(flags.data(), flags.size());
+  std::copy(values.begin(), values.end(), yz.data());
+  for (size_t g = 0; g < flags.size(); ++g) bulk(g) = flags[g] != 0;
+  Kokkos::deep_copy(msd.yz, yz);
+  Kokkos::deep_copy(msd.bulk, bulk);
+}
+
 template <class ExecSpace>
 int run_on(const Scene& scene, const RunOptions& options, const char* backend) {
   using M = typename ExecSpace::memory_space;
+  const Comm& comm = options.comm;
+  const bool root = comm.is_root();
   std::unique_ptr<CheckpointReader> restart;
   if (!options.restart_dir.empty()) {
     restart = std::make_unique<CheckpointReader>((std::filesystem::path(options.restart_dir) / "checkpoint.bin").string());
@@ -173,11 +190,25 @@ int run_on(const Scene& scene, const RunOptions& options, const char* backend) {
   }
   InitialState initial;
   if (restart) {
-    initial.particles = particles_from_checkpoint(*restart);
+    initial.particles = Simulation<ExecSpace>::particles_in_checkpoint(*restart);
     initial.built = scene.built;
     initial.base = restart->get_value<BaseNumbers>("driver.base").report(restart->get_string("driver.base_kind"));
   } else {
-    initial = build_initial_state<ExecSpace>(scene);  // a random-packing base settles first
+    // the root makes the starting state (a random-packing base settles first) and hands it to
+    // every rank, so that all of them cut the same grains into blocks
+    std::string error;
+    if (root) {
+      try {
+        initial = build_initial_state<ExecSpace>(scene);
+      } catch (const SceneError& e) {
+        error = e.what();
+      }
+    }
+    error = comm.first_message(error);
+    if (!error.empty()) throw SceneError(error);
+    initial.built = scene.built;
+    broadcast_particles(comm, initial.particles);
+    broadcast_base(comm, initial.base);
   }
   Scene first = scene;  // the first segment of a tilt history sets the starting angle
   if (!scene.tilt.empty()) {
@@ -185,7 +216,8 @@ int run_on(const Scene& scene, const RunOptions& options, const char* backend) {
     const double start = g.kind == TiltSegment::Kind::Ramp ? g.from : g.theta;
     if (std::isfinite(start)) first.theta_degrees = start;
   }
-  Simulation<ExecSpace> sim(first, initial.particles);  // validates; throws before anything is written
+  if (restart) first.particles.position_jitter = 0;  // the checkpoint's positions are the run's own
+  Simulation<ExecSpace> sim(first, initial.particles, ExecSpace(), comm);  // validates; throws before anything is written
   if (restart) sim.read_checkpoint(*restart);
   const double floor = restart ? restart->get_value<double>("driver.floor")
                        : initial.built ? initial.base.top
@@ -193,12 +225,17 @@ int run_on(const Scene& scene, const RunOptions& options, const char* backend) {
 
   const std::filesystem::path out = restart && options.out_dir.empty() ? std::filesystem::path(options.restart_dir)
                                                                          : std::filesystem::path(scene.output.dir);
-  std::filesystem::create_directories(out);
-  std::filesystem::remove(out / "summary.txt");  // a folder holds a finished run only when summary.txt is there
+  // only the root writes files; the others compute and send it what it writes
+  if (root) {
+    std::filesystem::create_directories(out);
+    std::filesystem::remove(out / "summary.txt");  // a folder holds a finished run only when summary.txt is there
+  }
   Scene resolved = scene;  // dt and gamma_n as the Simulation derived them from the grains
   resolved.resolve_for_grains(sim.lightest_moving_mass());
   const std::string resolved_toml = resolved.resolved_toml();
-  write_text((out / "config.resolved.toml").string(), resolved_toml);
+  if (root) write_text((out / "config.resolved.toml").string(), resolved_toml);
+  const DomainGrid& grid = sim.decomposition();
+  const std::string decomposition = std::to_string(grid.ranks[0]) + " x " + std::to_string(grid.ranks[1]);
 
   // ---- what the output files describe
   const Box& box = sim.state().box;
@@ -213,6 +250,8 @@ int run_on(const Scene& scene, const RunOptions& options, const char* backend) {
   info.area = area;
   info.base_top = floor;
   info.moving_grains = row.moving;
+  info.ranks = comm.size();
+  info.decomposition = decomposition;
   {
     const HostParticles& p = initial.particles;
     for (size_t i = 0; i < p.size(); ++i)
@@ -250,12 +289,14 @@ int run_on(const Scene& scene, const RunOptions& options, const char* backend) {
   RunFile run_file(out.string());
 
   const std::string thermo_path = (out / "thermo.csv").string();
-  AtomicFile thermo(thermo_path);
-  std::FILE* csv = thermo.handle();
+  std::unique_ptr<AtomicFile> thermo = root ? std::make_unique<AtomicFile>(thermo_path) : nullptr;
   std::vector<std::string> thermo_lines;  // kept for checkpoints: a restart rewrites thermo.csv whole
   auto csv_line = [&](const std::string& line) {
     thermo_lines.push_back(line);
-    std::fputs(line.c_str(), csv);
+    if (thermo) std::fputs(line.c_str(), thermo->handle());
+  };
+  auto commit_thermo = [&] {
+    if (thermo) thermo->commit();
   };
   RegimeMonitor monitor(scene.steady);
   TiltSchedule tilt(scene.tilt, first.theta_degrees);
@@ -267,7 +308,7 @@ int run_on(const Scene& scene, const RunOptions& options, const char* backend) {
     const double overlap = sim.max_overlap();
     if (overlap > sim.overlap_warning() && overlap > 2 * max_overlap) {
       ++overlap_warnings;
-      std::fprintf(stderr, "%sbagnold: warning: step %ld: a contact overlaps by %.3g of the smaller diameter, above "
+      if (root) std::fprintf(stderr, "%sbagnold: warning: step %ld: a contact overlaps by %.3g of the smaller diameter, above "
                    "run.overlap_warning = %g (dt = t_col/%.3g); forces that deep are outside the contact model\n",
                    options.progress && isatty(STDERR_FILENO) ? "\n" : "", r.step, overlap, sim.overlap_warning(),
                    sim.collision_time() / sim.dt());
@@ -275,7 +316,9 @@ int run_on(const Scene& scene, const RunOptions& options, const char* backend) {
     max_overlap = std::max(max_overlap, overlap);
     const double per_grain = r.moving > 0 ? (r.ke_trans + r.ke_rot) / r.moving : 0.0;
     monitor.add({r.time, per_grain, r.mean_z - floor});
-    const MeanSquareDisplacement d = mean_square_displacement(sim.state().space, sim.state().particles, length_y, msd);
+    MsdSums sums = msd_sums(sim.state().space, sim.state().particles, length_y, msd);
+    comm.sum_in_place(&sums.y, 4);
+    const MeanSquareDisplacement d = msd.grains > 0 ? sums.of(msd.grains) : MeanSquareDisplacement{std::nan(""), std::nan("")};
     const std::vector<double> values = {double(r.step), r.time, r.ke_trans, r.ke_rot, double(r.contacts), r.coordination(),
                                         r.theta_degrees, r.mean_z - floor, d.y, d.z};
     const auto columns = series.columns();
@@ -304,19 +347,22 @@ int run_on(const Scene& scene, const RunOptions& options, const char* backend) {
     return s;
   };
   auto write_run_file = [&](const Snapshot* snap) {
-    run_file.write(info, series, sampler ? &meta : nullptr, windows, snap);
+    if (root) run_file.write(info, series, sampler ? &meta : nullptr, windows, snap);
   };
 
   const bool live = options.progress && isatty(STDERR_FILENO);
   const long steps = scene.run.steps;
-  const int n = sim.n_owned();
+  const long n = sim.total_grains();
   const char* integrators[] = {"velocity-Verlet", "Gear predictor-corrector"};
   const char* precisions[] = {"double", "mixed", "float"};
-  std::printf("bagnold: %s, %dD, %d grains, up to %ld steps of dt = %g = t_col/%.4g (%s, %s precision) on %s (%d threads)\n",
-              scene.name.c_str(), scene.dimension, n, steps, sim.dt(), sim.collision_time() / sim.dt(),
-              integrators[static_cast<int>(scene.run.integrator)], precisions[static_cast<int>(scene.run.precision)], backend,
-              ExecSpace::concurrency());
-  if (initial.built)
+  if (root)
+    std::printf("bagnold: %s, %dD, %ld grains, up to %ld steps of dt = %g = t_col/%.4g (%s, %s precision) on %s (%d threads)"
+                " x %d ranks (%s blocks of %.4g x %.4g d)\n",
+                scene.name.c_str(), scene.dimension, n, steps, sim.dt(), sim.collision_time() / sim.dt(),
+                integrators[static_cast<int>(scene.run.integrator)], precisions[static_cast<int>(scene.run.precision)], backend,
+                ExecSpace::concurrency(), comm.size(), decomposition.c_str(), box.length(0) / grid.ranks[0],
+                box.length(1) / grid.ranks[1]);
+  if (initial.built && root)
     std::printf("  base: %s, %ld grains, top at z = %.4g, centres spread over %.4g d, areal fraction %.4g, coverage %.4g\n",
                 initial.base.kind.c_str(), initial.base.grains, initial.base.top, initial.base.thickness,
                 initial.base.areal_fraction, initial.base.coverage);
@@ -343,6 +389,7 @@ int run_on(const Scene& scene, const RunOptions& options, const char* backend) {
     const double height = row.mean_z - floor;  // mean height of the moving grains: about half the pile's
     set_msd_reference(sim.state().space, sim.state().particles, length_y, sim.state().max_gid, floor + 0.5 * height,
                       floor + 1.5 * height, sim.time(), msd);
+    share_msd_reference(comm, msd);
     series.msd_t0 = msd.t0, series.msd_z_lo = msd.z_lo, series.msd_z_hi = msd.z_hi, series.msd_grains = msd.grains;
   };
   auto write_checkpoint = [&](const char* name = "checkpoint.bin") {
@@ -366,15 +413,15 @@ int run_on(const Scene& scene, const RunOptions& options, const char* backend) {
     for (size_t k = 0; k < windows.size(); ++k) save_window(w, k, windows[k]);
     monitor.save(w);
     tilt.save(w);
-    if (sampler) sampler->save(w);
+    if (sampler) sampler->save(w, comm);
     w.put_value("msd.grains", msd.grains);
     if (msd.grains > 0) {
       put_view(w, "msd.yz", msd.yz, static_cast<int>(msd.yz.extent(0)));
       put_view(w, "msd.bulk", msd.bulk, static_cast<int>(msd.bulk.extent(0)));
       w.put("msd.numbers", std::vector<double>{msd.t0, msd.z_lo, msd.z_hi});
     }
-    sim.write_checkpoint(w);
-    w.commit((out / name).string());
+    sim.write_checkpoint(w);  // collective: every rank's grains reach the root's writer
+    if (root) w.commit((out / name).string());
   };
 
   long first_step = 1;
@@ -396,7 +443,7 @@ int run_on(const Scene& scene, const RunOptions& options, const char* backend) {
     for (std::uint64_t k = 0; k < n_windows; ++k) windows.push_back(load_window(r, k));
     monitor.load(r);
     tilt.load(r);
-    if (sampler) sampler->load(r);
+    if (sampler) sampler->load(r, comm);
     msd.grains = r.get_value<long>("msd.grains");
     if (msd.grains > 0) {
       get_view(r, "msd.yz", msd.yz);
@@ -404,8 +451,8 @@ int run_on(const Scene& scene, const RunOptions& options, const char* backend) {
       const std::vector<double> q = r.get<double>("msd.numbers");
       msd.t0 = q.at(0), msd.z_lo = q.at(1), msd.z_hi = q.at(2);
     }
-    run_file.drop_snapshots_after(done);
-    std::printf("  restarted from %s at step %ld (t = %.10g)\n", r.path().c_str(), done, sim.time());
+    if (root) run_file.drop_snapshots_after(done);
+    if (root) std::printf("  restarted from %s at step %ld (t = %.10g)\n", r.path().c_str(), done, sim.time());
   } else {
     csv_line("step,time,ke_trans,ke_rot,contacts,theta,height,regime,coordination,msd_y,msd_z\n");
     record(row);
@@ -426,7 +473,7 @@ int run_on(const Scene& scene, const RunOptions& options, const char* backend) {
       if (sample) {
         sim.sampling([&] { sampler->sample(sim.state()); });
         if (sampler->window_full(sim.time(), sim.dt())) {
-          windows.push_back(sampler->finish_window(sim.time(), sim.theta_degrees(), dim));
+          windows.push_back(sampler->finish_window(sim.time(), sim.theta_degrees(), dim, comm));
           sim.sampling([&] { write_run_file(nullptr); });
         }
       }
@@ -444,8 +491,10 @@ int run_on(const Scene& scene, const RunOptions& options, const char* backend) {
         if (sampler && ps.start == ProfileSettings::Start::Time && sim.time() >= ps.start_time - 0.5 * sim.dt())
           start_sampling();
       }
-      if (scene.output.dump_every > 0 && k % scene.output.dump_every == 0)
-        write_lammps_dump((out / ("dump." + std::to_string(k) + ".txt")).string(), k, sim.to_host());
+      if (scene.output.dump_every > 0 && k % scene.output.dump_every == 0) {
+        const HostParticles all = sim.to_host();
+        if (root) write_lammps_dump((out / ("dump." + std::to_string(k) + ".txt")).string(), k, all);
+      }
       if (scene.output.snapshot_every > 0 && k % scene.output.snapshot_every == 0) {
         const Snapshot snap = snapshot_of();
         sim.sampling([&] { write_run_file(&snap); });
@@ -456,7 +505,7 @@ int run_on(const Scene& scene, const RunOptions& options, const char* backend) {
       }
       const bool stop = sim.time() >= stop_at - 0.5 * sim.dt();
       const auto now = std::chrono::steady_clock::now();
-      if (live && (std::chrono::duration<double>(now - last_display).count() > 0.25 || k == steps || stop)) {
+      if (live && root && (std::chrono::duration<double>(now - last_display).count() > 0.25 || k == steps || stop)) {
         last_display = now;
         const double elapsed = std::chrono::duration<double>(now - start).count();
         const double rate = (k - first_step + 1) / elapsed;
@@ -472,20 +521,22 @@ int run_on(const Scene& scene, const RunOptions& options, const char* backend) {
         }
         break;
       }
-      if (g_stop_signal != 0) {
+      // mpirun passes a signal to every rank, not necessarily at the same step: they agree first
+      const int signal = comm.size() == 1 ? g_stop_signal : static_cast<int>(comm.max(static_cast<long>(g_stop_signal)));
+      if (signal != 0) {
         // a checkpoint at a step boundary; thermo.csv and run.h5 as they stand; no summary.txt
         write_run_file(nullptr);
         write_checkpoint();
-        thermo.commit();
-        if (live) std::fprintf(stderr, "\n");
-        const char* name = g_stop_signal == SIGINT ? "SIGINT" : "SIGTERM";
-        std::fprintf(stderr, "bagnold: %s at step %ld: checkpoint written to %s; continue with: bagnold run --restart %s\n",
+        commit_thermo();
+        if (live && root) std::fprintf(stderr, "\n");
+        const char* name = signal == SIGINT ? "SIGINT" : "SIGTERM";
+        if (root) std::fprintf(stderr, "bagnold: %s at step %ld: checkpoint written to %s; continue with: bagnold run --restart %s\n",
                      name, k, (out / "checkpoint.bin").c_str(), out.c_str());
-        return 128 + g_stop_signal;
+        return 128 + signal;
       }
     }
   } catch (const NumericalError& e) {
-    thermo.commit();  // keep the rows up to the failure: they show how it went wrong
+    commit_thermo();  // keep the rows up to the failure: they show how it went wrong
     if (scene.output.checkpoint_every > 0) {
       // the failing state, for inspection; checkpoint.bin still holds the last good one
       write_checkpoint("emergency-checkpoint.bin");
@@ -495,12 +546,12 @@ int run_on(const Scene& scene, const RunOptions& options, const char* backend) {
     throw;
   }
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  if (live) std::fprintf(stderr, "\n");
-  thermo.commit();
+  if (live && root) std::fprintf(stderr, "\n");
+  commit_thermo();
   if (scene.output.dump_final) {
     const HostParticles final_state = sim.to_host();
-    write_lammps_dump((out / "final.dump").string(), sim.step_count(), final_state);
-    write_lammps_data((out / "final.data").string(), "bagnold " + scene.name + " at step " + std::to_string(sim.step_count()) +
+    if (root) write_lammps_dump((out / "final.dump").string(), sim.step_count(), final_state);
+    if (root) write_lammps_data((out / "final.data").string(), "bagnold " + scene.name + " at step " + std::to_string(sim.step_count()) +
                       ", t = " + number_text(sim.time()), final_state);
   }
   write_run_file(nullptr);
@@ -509,9 +560,11 @@ int run_on(const Scene& scene, const RunOptions& options, const char* backend) {
 
   char buf[512];
   std::string summary;
-  std::snprintf(buf, sizeof buf, "scene: %s\nbackend: %s (%d threads)\ngrains: %d\nsteps: %ld\nwall_seconds: %.3f\n",
+  std::snprintf(buf, sizeof buf, "scene: %s\nbackend: %s (%d threads)\ngrains: %ld\nsteps: %ld\nwall_seconds: %.3f\n",
                 scene.path.c_str(), backend, ExecSpace::concurrency(), n, steps_here, wall);
   summary += buf;
+  summary += "ranks: " + std::to_string(comm.size()) + "\ndecomposition: " + decomposition + "\n";
+  // the phase timers below are the root rank's
   std::snprintf(buf, sizeof buf, "steps_per_second: %.1f\natom_steps_per_second: %.4g\nneighbor_builds: %d\n",
                 steps_here / wall, double(steps_here) * n / wall, sim.neighbor_builds());
   summary += buf;
@@ -547,6 +600,7 @@ int run_on(const Scene& scene, const RunOptions& options, const char* backend) {
       break;
     }
   for (const std::string& e : tilt.events()) summary += "tilt_event: " + e + "\n";
+  if (!root) return 0;
   write_text((out / "summary.txt").string(), summary);
   std::printf("%s", summary.c_str());
   std::printf("results in %s/ (thermo.csv, run.h5, run.xmf, summary.txt, config.resolved.toml%s%s)\n", out.string().c_str(),
@@ -576,17 +630,18 @@ int run_scene(const RunOptions& options) {
 #endif
     std::cerr << "bagnold: backend '" << b << "' is not enabled in this build\n";
     return 2;
-  } catch (const SceneError& e) {
-    std::cerr << "bagnold: error: " << e.what() << "\n";
+  } catch (const SceneError& e) {  // these three are the same on every rank: the root says it once
+    if (options.comm.is_root()) std::cerr << "bagnold: error: " << e.what() << "\n";
     return 2;
   } catch (const NumericalError& e) {
-    std::cerr << "\nbagnold: numerical failure: " << e.what() << "\n";
+    if (options.comm.is_root()) std::cerr << "\nbagnold: numerical failure: " << e.what() << "\n";
     return 3;
   } catch (const CheckpointError& e) {
-    std::cerr << "bagnold: error: " << e.what() << "\n";
+    if (options.comm.is_root()) std::cerr << "bagnold: error: " << e.what() << "\n";
     return 2;
   } catch (const std::exception& e) {
-    std::cerr << "\nbagnold: " << e.what() << "\n";
+    std::cerr << "\nbagnold: " << (options.comm.size() > 1 ? "rank " + std::to_string(options.comm.rank()) + ": " : "")
+              << e.what() << "\n";
     return 1;
   }
 }

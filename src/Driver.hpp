@@ -3,6 +3,7 @@
 #include <string>
 #include <vector>
 
+#include "Comm.hpp"
 #include "Scene.hpp"
 
 namespace bagnold {
@@ -17,9 +18,11 @@ struct RunOptions {
   double position_jitter = -1;      // override particles.position_jitter when >= 0
   std::vector<std::string> overrides;  // "table.key=value", applied to the scene file
   std::string restart_dir;  // continue the run whose checkpoint.bin is in this folder
+  Comm comm = Comm::self();  // the ranks of an mpirun start (MpiSession)
 };
 
-// Runs a scene; returns the process exit code. Errors are printed, never half-written.
+// Runs a scene; returns the process exit code. Errors are printed, never half-written. With
+// several ranks each runs this, and the root writes the output folder.
 int run_scene(const RunOptions& options);
 
 }  // namespace bagnold

@@ -3,6 +3,7 @@
 // sink for sampling steps, and turns the sums into a ProfileWindow when a window is full.
 #include "../kernels/Profiles.hpp"
 #include "CheckpointViews.hpp"
+#include "Comm.hpp"
 #include "ProfileWindow.hpp"
 #include "SimulationState.hpp"
 
@@ -36,9 +37,9 @@ class ProfileSampler {
   bool window_full(double time, double dt) const {
     return samples_ > 0 && time >= window_start_ + settings_.window - 0.5 * dt;
   }
-  ProfileWindow finish_window(double time, double theta, int dimension) {
-    auto h = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), sums_);
-    std::vector<double> sums(h.data(), h.data() + h.size());
+  // Collective: the bin sums of every rank add up (MPI_Allreduce) before the window is made.
+  ProfileWindow finish_window(double time, double theta, int dimension, const Comm& comm = Comm::self()) {
+    std::vector<double> sums = global_sums(comm);
     ProfileWindow w = bagnold::finish_window(sums, grid_, area_, samples_, settings_.stress, dimension);
     w.t_start = window_start_;
     w.t_end = time;
@@ -49,23 +50,31 @@ class ProfileSampler {
     return w;
   }
 
-  void save(CheckpointWriter& w) const {
-    put_view(w, "profiles.sums", flat(), grid_.n_bins * field::Count);
+  // Collective; the checkpoint holds the sum over ranks, and only the root takes it back.
+  void save(CheckpointWriter& w, const Comm& comm = Comm::self()) const {
+    w.put("profiles.sums", global_sums(comm));
     w.put_value("profiles.samples", samples_);
     w.put_value("profiles.window_start", window_start_);
     w.put_value("profiles.started", started_);
   }
-  void load(const CheckpointReader& r) {
+  void load(const CheckpointReader& r, const Comm& comm = Comm::self()) {
     if (r.get<double>("profiles.sums").size() != sums_.size())
       throw CheckpointError(r.path() + ": its profile bins differ from the scene's");
     Kokkos::View<double*, memory_space> f = flat();
-    get_view(r, "profiles.sums", f);
+    if (comm.is_root()) get_view(r, "profiles.sums", f);
+    else Kokkos::deep_copy(f, 0.0);
     samples_ = r.get_value<long>("profiles.samples");
     window_start_ = r.get_value<double>("profiles.window_start");
     started_ = r.get_value<bool>("profiles.started");
   }
 
  private:
+  std::vector<double> global_sums(const Comm& comm) const {
+    auto h = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), sums_);
+    std::vector<double> sums(h.data(), h.data() + h.size());
+    comm.sum_in_place(sums.data(), sums.size());
+    return sums;
+  }
   Kokkos::View<double*, memory_space> flat() const {  // the sums as one row-major vector
     return Kokkos::View<double*, memory_space>(sums_.data(), sums_.size());
   }

@@ -60,6 +60,8 @@ void RunFile::write(const RunInfo& info, const TimeSeries& series, const Profile
     h5::write_attr(scene, "base_top", info.base_top);
     h5::write_attr(scene, "moving_grains", info.moving_grains);
     h5::write_attr(scene, "pile_H", info.pile_H);
+    h5::write_attr(scene, "ranks", info.ranks);
+    h5::write_attr(scene, "decomposition", info.decomposition);
 
     h5::Handle ts = h5::create_group(file, "timeseries");
     TimeSeries copy = series;

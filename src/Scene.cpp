@@ -427,6 +427,13 @@ Scene load_scene(const std::string& path, const std::vector<std::string>& overri
   s.run.precision = run.choice<Precision>("precision", Precision::Double,
                                           {{"double", Precision::Double}, {"mixed", Precision::Mixed}, {"float", Precision::Float}});
   s.run.rebuild_every = run.integer_in("rebuild_every", 0, 0, INT64_MAX / 2);
+  s.run.decomposition = run.integers("decomposition", {});
+  if (!s.run.decomposition.empty()) {
+    if (s.run.decomposition.size() != 2 || s.run.decomposition[0] < 1 || s.run.decomposition[1] < 1)
+      run.fail("decomposition", "expected two positive integers [ranks in x, ranks in y]");
+    if (s.dimension == 2 && s.run.decomposition[1] != 1)
+      run.fail("decomposition", "a 2D scene has no y extent to split: use [ranks, 1]");
+  }
   s.run.overlap_warning = run.number_in("overlap_warning", 0.05, 0.0, 1.0, true);
   s.run.steps = run.integer_in("steps", 1000, 0, INT64_MAX / 2);
   s.run.skin = run.number_in("skin", 0.1, 0.0, 10.0, true);
@@ -536,8 +543,9 @@ std::string Scene::resolved_toml() const {
   if (run.steps_per_collision > 0) o << "steps_per_collision = " << run.steps_per_collision << "  # dt = " << precise_text(run.dt);
   else o << "dt = " << run.dt;
   o << "\nintegrator = " << q(integrators[static_cast<int>(run.integrator)])
-    << "\nprecision = " << q(precisions[static_cast<int>(run.precision)]) << "\nrebuild_every = " << run.rebuild_every
-    << "\noverlap_warning = " << run.overlap_warning << "\nsteps = " << run.steps << "\nskin = " << run.skin << "\nthermo_every = " << run.thermo_every
+    << "\nprecision = " << q(precisions[static_cast<int>(run.precision)]) << "\nrebuild_every = " << run.rebuild_every;
+  if (!run.decomposition.empty()) o << "\ndecomposition = [" << run.decomposition[0] << ", " << run.decomposition[1] << "]";
+  o << "\noverlap_warning = " << run.overlap_warning << "\nsteps = " << run.steps << "\nskin = " << run.skin << "\nthermo_every = " << run.thermo_every
     << "\ninertia = " << q(run.inertia_factor == 0.5 ? "disc" : "sphere") << "\n\n[output]\n";
   o << "dir = " << q(output.dir) << "\ndump_every = " << output.dump_every
     << "\ndump_final = " << (output.dump_final ? "true" : "false") << "\nsnapshot_every = " << output.snapshot_every

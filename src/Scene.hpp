@@ -91,6 +91,8 @@ struct RunSettings {
   double steps_per_collision = 0;
   Integrator integrator = Integrator::Verlet;
   Precision precision = Precision::Double;
+  // MPI ranks in x and y ([] = chosen from the box shape); their product must be the rank count
+  std::vector<int> decomposition;
   long rebuild_every = 0;          // 0: rebuild when a grain has moved half the skin; N: every N steps, unchecked
   double overlap_warning = 0.05;   // warn when a contact overlaps by more than this fraction of the smaller diameter
   long steps = 1000;

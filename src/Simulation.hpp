@@ -7,6 +7,7 @@
 #include <string>
 
 #include "Checkpoint.hpp"
+#include "Comm.hpp"
 #include "InitialState.hpp"
 #include "SimulationState.hpp"
 
@@ -53,7 +54,10 @@ class Simulation {
   // box size, initial overlaps, finite values) and throws SceneError before anything is
   // written. Settings given relative to the grains (steps_per_collision, restitution) are
   // resolved here for the lightest moving grains (Scene::resolve_for_grains).
-  Simulation(const Scene& scene, const HostParticles& initial, ExecSpace space = ExecSpace());
+  // With several ranks every rank passes the same `initial` (all grains) and keeps those in its
+  // block of the decomposition (run.decomposition, or chosen from the box shape); every call
+  // below is then collective, and results (thermo, to_host) are global.
+  Simulation(const Scene& scene, const HostParticles& initial, ExecSpace space = ExecSpace(), Comm comm = Comm::self());
   // The selected kernels point at this object's state: it stays where it was built.
   Simulation(const Simulation&) = delete;
   Simulation& operator=(const Simulation&) = delete;
@@ -67,10 +71,13 @@ class Simulation {
   template <class F>
   void sampling(F&& f) { phase(Phase::Sampling, f); }
 
-  // The complete device state, bit for bit: particles with their ghosts, neighbor list with the
-  // contact history, ghost plan, step, time and angle. read_checkpoint() continues the same run.
+  // Every grain's state by global id (gathered on the root, whose writer is the one to commit),
+  // its position at the last neighbor build and its contact history, with step, time and angle.
+  // A Simulation made from particles_in_checkpoint() continues the same run with read_checkpoint(),
+  // on any number of ranks: it rebuilds the neighbor list the run had, from the build positions.
   void write_checkpoint(CheckpointWriter& w) const;
   void read_checkpoint(const CheckpointReader& r);
+  static HostParticles particles_in_checkpoint(const CheckpointReader& r);
 
   long step_count() const { return step_; }
   double time() const { return time_; }
@@ -84,7 +91,11 @@ class Simulation {
   double dt() const { return state_.dt; }
   double collision_time() const { return t_col_; }  // of the lightest moving grains (Model L formula)
   double lightest_moving_mass() const { return lightest_moving_mass_; }  // what Scene::resolve_for_grains was given
-  HostParticles to_host() const;  // owned particles, for output and tests
+  HostParticles to_host() const;        // every grain, on the root rank (no grains elsewhere)
+  HostParticles local_to_host() const;  // this rank's grains
+  const Comm& comm() const { return comm_; }
+  const DomainGrid& decomposition() const { return state_.halo.grid(); }
+  long total_grains() const { return total_grains_; }
   const PhaseTimers& timers() const { return timers_; }
   int neighbor_builds() const { return state_.list.builds; }
   int n_owned() const { return state_.particles.n_owned; }
@@ -105,12 +116,15 @@ class Simulation {
     return f();
   }
   bool needs_rebuild() const;
-  [[noreturn]] void report_not_finite(int index) const;
+  std::string not_finite_message(int index) const;
+  void stop_if_not_finite() const;  // collective: every rank throws the same NumericalError
   void rebuild_ghosts();
   void update_ghosts();
   void rebuild_neighbors();
   void check_initial_overlaps(const Scene& scene, const HostParticles& initial) const;
 
+  Comm comm_ = Comm::self();
+  long total_grains_ = 0;
   SimulationState<ExecSpace> state_;
   StepKernels<ExecSpace> kernels_;
   PhaseTimers timers_;

@@ -7,7 +7,9 @@
 
 #include "../kernels/Diagnostics.hpp"
 #include "CheckpointViews.hpp"
+#include "Decomposition.hpp"
 #include "ForceDispatch.hpp"
+#include "ParticleMessages.hpp"
 #include "Simulation.hpp"
 
 namespace bagnold {
@@ -32,7 +34,8 @@ inline void check_finite_start(const Scene& scene, const HostParticles& initial)
 }  // namespace detail
 
 template <class ExecSpace>
-Simulation<ExecSpace>::Simulation(const Scene& given, const HostParticles& initial, ExecSpace space) {
+Simulation<ExecSpace>::Simulation(const Scene& given, const HostParticles& initial, ExecSpace space, Comm comm)
+    : comm_(comm) {
   SimulationState<ExecSpace>& s = state_;
   // ---- checks that need the particles
   const size_t n = initial.size();
@@ -93,12 +96,31 @@ Simulation<ExecSpace>::Simulation(const Scene& given, const HostParticles& initi
           << ", it must exceed twice the neighbor cutoff (2 x " << s.ghost_cut << ")";
       scene.fail(scene.built ? (d == 0 ? "pile.length" : "pile.width") : "particles.lammps_data", why.str());
     }
+  const std::array<int, 2> ranks = choose_decomposition(scene, s.box, comm_.size(), s.ghost_cut);
+  const DomainGrid grid = DomainGrid::of(s.box, ranks[0], ranks[1], comm_.rank());
+  s.halo.set_grid(grid, comm_);
+  total_grains_ = static_cast<long>(n);
 
-  // ---- device arrays from the host state
+  // ---- device arrays from the host state: this rank's grains
+  // the starting state as the precision's storage would hold it; the jitter draws for every
+  // grain in file order, so all ranks agree on every position
+  std::mt19937_64 rng(scene.particles.seed);
+  std::uniform_real_distribution<double> jitter(-scene.particles.position_jitter, scene.particles.position_jitter);
+  const Precision precision = scene.run.precision;
+  auto as_position = [precision](double a) { return precision == Precision::Float ? double(float(a)) : a; };
+  auto as_real = [precision](double a) { return precision == Precision::Double ? a : double(float(a)); };
+  std::vector<std::array<double, 3>> start(n);
+  std::vector<size_t> mine;
+  for (size_t i = 0; i < n; ++i) {
+    for (int d = 0; d < 3; ++d)
+      start[i][d] = as_position(initial.x[i][d] + (frozen[i] || scene.particles.position_jitter == 0 ? 0.0 : jitter(rng)));
+    if (grid.owner(wrapped(s.box, 0, start[i][0]), wrapped(s.box, 1, start[i][1])) == comm_.rank()) mine.push_back(i);
+  }
+  const int n_mine = static_cast<int>(mine.size());
   Particles<memory_space>& p = s.particles;
-  p.reserve(static_cast<int>(n));
-  p.reserve_owned_only(static_cast<int>(n));
-  p.n_owned = static_cast<int>(n);
+  p.reserve(n_mine);
+  p.reserve_owned_only(n_mine);
+  p.n_owned = n_mine;
   p.n_ghost = 0;
   {
     auto x = Kokkos::create_mirror_view(p.x);
@@ -110,24 +132,19 @@ Simulation<ExecSpace>::Simulation(const Scene& given, const HostParticles& initi
     auto gid = Kokkos::create_mirror_view(p.gid);
     auto fr = Kokkos::create_mirror_view(p.frozen);
     auto image = Kokkos::create_mirror_view(p.image);
-    std::mt19937_64 rng(scene.particles.seed);
-    std::uniform_real_distribution<double> jitter(-scene.particles.position_jitter, scene.particles.position_jitter);
-    // the state starts as the precision's storage would hold it
-    const Precision precision = scene.run.precision;
-    auto as_position = [precision](double a) { return precision == Precision::Float ? double(float(a)) : a; };
-    auto as_real = [precision](double a) { return precision == Precision::Double ? a : double(float(a)); };
-    for (size_t i = 0; i < n; ++i) {
+    for (int k = 0; k < n_mine; ++k) {
+      const size_t i = mine[k];
       for (int d = 0; d < 3; ++d) {
-        x(i, d) = as_position(initial.x[i][d] + (frozen[i] || scene.particles.position_jitter == 0 ? 0.0 : jitter(rng)));
-        v(i, d) = frozen[i] ? 0.0 : as_real(initial.v[i][d]);
-        w(i, d) = frozen[i] ? 0.0 : as_real(initial.omega[i][d]);
-        image(i, d) = initial.image[i][d];
+        x(k, d) = start[i][d];
+        v(k, d) = frozen[i] ? 0.0 : as_real(initial.v[i][d]);
+        w(k, d) = frozen[i] ? 0.0 : as_real(initial.omega[i][d]);
+        image(k, d) = initial.image[i][d];
       }
-      radius(i) = initial.radius[i];
-      mass(i) = initial.mass[i];
-      type(i) = initial.type[i];
-      gid(i) = initial.gid[i];
-      fr(i) = frozen[i];
+      radius(k) = initial.radius[i];
+      mass(k) = initial.mass[i];
+      type(k) = initial.type[i];
+      gid(k) = initial.gid[i];
+      fr(k) = frozen[i];
     }
     Kokkos::deep_copy(p.x, x);
     Kokkos::deep_copy(p.v, v);
@@ -139,7 +156,7 @@ Simulation<ExecSpace>::Simulation(const Scene& given, const HostParticles& initi
     Kokkos::deep_copy(p.frozen, fr);
     Kokkos::deep_copy(p.image, image);
   }
-  if (gear_) p.reserve_gear_derivatives(static_cast<int>(n));
+  if (gear_) p.reserve_gear_derivatives(n_mine);
   kernels_ = select_kernels(scene, s);
 
   // ---- first neighbor list and forces; LAMMPS-like set-up: the history is not advanced
@@ -174,14 +191,18 @@ void Simulation<ExecSpace>::step(const StressSink<memory_space>* stress) {
 // reduction catches a position that is no longer finite, so the guard costs nothing extra.
 // With rebuild_every = N the list is rebuilt every N steps and never checked (LAMMPS's
 // "neigh_modify every N check no"): cheaper, and it misses contacts if N is too long.
+// LAMMPS's check: some grain moved more than half the skin since the last build. The same
+// reduction catches a position that is no longer finite, so the guard costs nothing extra. The
+// maximum is over all ranks, so every rank rebuilds at the same step as one rank would.
+// With rebuild_every = N the list is rebuilt every N steps and never checked (LAMMPS's
+// "neigh_modify every N check no"): cheaper, and it misses contacts if N is too long.
 template <class ExecSpace>
 bool Simulation<ExecSpace>::needs_rebuild() const {
   const double half = 0.5 * state_.skin;
-  const double moved2 = max_displacement_squared(state_.space, state_.particles);
+  const double moved2 = comm_.max(max_displacement_squared(state_.space, state_.particles));
   const double runaway = 1e3 * std::max({state_.box.length(0), state_.box.length(1), state_.box.length(2)});
   if (!(moved2 < runaway * runaway)) {
-    const int bad = first_not_finite(state_.space, state_.particles);
-    if (bad >= 0) report_not_finite(bad);
+    stop_if_not_finite();
     std::ostringstream why;  // finite but absurd: wrapping it back into the box would take forever
     why << "step " << step_ + 1 << ": a grain moved " << std::sqrt(moved2) << " d since the last neighbor build, more than 1000 box lengths"
         << " (dt = " << state_.dt << "); its velocity is not physical";
@@ -192,7 +213,7 @@ bool Simulation<ExecSpace>::needs_rebuild() const {
 }
 
 template <class ExecSpace>
-void Simulation<ExecSpace>::report_not_finite(int index) const {
+std::string Simulation<ExecSpace>::not_finite_message(int index) const {
   const Particles<memory_space>& p = state_.particles;
   auto one = [&](const auto& view) {
     auto h = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), Kokkos::subview(view, std::make_pair(index, index + 1), Kokkos::ALL));
@@ -207,24 +228,33 @@ void Simulation<ExecSpace>::report_not_finite(int index) const {
       << ", F = " << one(p.force) << ", T = " << one(p.torque)
       << "; the time step is probably too large for the stiffness (dt = " << state_.dt << ", t_col = " << t_col_
       << "), or grains overlap too much";
-  throw NumericalError(why.str());
+  return why.str();
 }
 
-// History keys are read before anything is renumbered; then owners wrap, are reordered by cell
-// (memory locality for the contact loop) and the ghosts are remade.
+// The rank that holds a non-finite grain names it; every rank throws the same error.
+template <class ExecSpace>
+void Simulation<ExecSpace>::stop_if_not_finite() const {
+  const int bad = first_not_finite(state_.space, state_.particles);
+  const std::string why = comm_.first_message(bad >= 0 ? not_finite_message(bad) : std::string());
+  if (!why.empty()) throw NumericalError(why);
+}
+
+// History keys are read before anything moves; then owners wrap, go to the rank whose block
+// holds them (history rows with them), are reordered by cell (memory locality for the contact
+// loop) and the ghosts are remade.
 template <class ExecSpace>
 void Simulation<ExecSpace>::rebuild_ghosts() {
   SimulationState<ExecSpace>& s = state_;
   save_history(s.space, s.particles, s.list, s.max_gid, s.history);
   wrap_into_box(s.space, s.particles, s.box);
-  sort_owned_by_cell(s.space, s.particles, s.box, s.ghost_cut, s.sort_scratch);
-  build_periodic_ghosts(s.space, s.particles, s.box, s.ghost_cut, s.ghosts);
-  update_ghosts();
+  s.halo.migrate(s.space, s.particles, s.history);
+  sort_owned_by_cell(s.space, s.particles, s.halo.grid().block_box(), s.ghost_cut, s.sort_scratch);
+  s.halo.build(s.space, s.particles, s.ghost_cut);
 }
 
 template <class ExecSpace>
 void Simulation<ExecSpace>::update_ghosts() {
-  update_periodic_ghosts(state_.space, state_.particles, state_.box, state_.ghosts);
+  state_.halo.update(state_.space, state_.particles);
 }
 
 template <class ExecSpace>
@@ -232,8 +262,9 @@ void Simulation<ExecSpace>::rebuild_neighbors() {
   SimulationState<ExecSpace>& s = state_;
   kernels_.bin_and_build_list();
   restore_history(s.space, s.particles, s.list, s.history);
-  Kokkos::deep_copy(s.space, s.particles.x_at_build,
-                    Kokkos::subview(s.particles.x, std::make_pair(0, s.particles.n_owned), Kokkos::ALL));
+  const auto owned = std::make_pair(0, s.particles.n_owned);  // the owned count changes as grains change rank
+  Kokkos::deep_copy(s.space, Kokkos::subview(s.particles.x_at_build, owned, Kokkos::ALL),
+                    Kokkos::subview(s.particles.x, owned, Kokkos::ALL));
 }
 
 template <class ExecSpace>
@@ -248,121 +279,239 @@ void Simulation<ExecSpace>::set_theta(double degrees) {
 template <class ExecSpace>
 ThermoRow Simulation<ExecSpace>::thermo() const {
   const SimulationState<ExecSpace>& s = state_;
-  const int bad = first_not_finite(s.space, s.particles);
-  if (bad >= 0) report_not_finite(bad);
+  stop_if_not_finite();
   const KineticEnergies ke = kinetic_energies(s.space, s.particles, s.inertia_factor);
   const MovingGrains moving = moving_grains(s.space, s.particles);
   const ContactCount contacts = count_contacts(s.space, s.particles, s.list);
-  ThermoRow row{step_, time_, ke.translational, ke.rotational, contacts.pairs, theta_degrees_, moving.count, moving.mean_z};
-  row.grain_contacts = contacts.per_grain_sum;
-  if (s.flat_wall) {
-    const long wall = wall_contacts(s.space, s.particles, s.wall_z);
-    row.contacts += wall;
-    row.grain_contacts += wall;
-  }
+  const long wall = s.flat_wall ? wall_contacts(s.space, s.particles, s.wall_z) : 0;
+  double real[3] = {ke.translational, ke.rotational, moving.sum_z};
+  long integer[4] = {moving.count, contacts.twice, contacts.per_grain_sum, wall};
+  comm_.sum_in_place(real, 3);
+  comm_.sum_in_place(integer, 4);
+  ThermoRow row{step_, time_, real[0], real[1], integer[1] / 2 + integer[3], theta_degrees_, integer[0],
+                integer[0] > 0 ? real[2] / integer[0] : 0.0};
+  row.grain_contacts = integer[2] + integer[3];
   return row;
 }
 
 template <class ExecSpace>
 double Simulation<ExecSpace>::max_overlap() const {
-  return max_overlap_fraction(state_.space, state_.particles, state_.list);
+  return comm_.max(max_overlap_fraction(state_.space, state_.particles, state_.list));
 }
 
+namespace detail {
+// Host copies of a view's first `rows` rows, flattened row-major, as doubles.
+template <class View>
+std::vector<double> rows_as_doubles(const View& view, int rows) {
+  auto h = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), view);
+  const int width = View::rank == 1 ? 1 : static_cast<int>(h.extent(1));
+  std::vector<double> out(static_cast<size_t>(rows) * width);
+  for (int i = 0; i < rows; ++i)
+    for (int c = 0; c < width; ++c) out[static_cast<size_t>(i) * width + c] = static_cast<double>(entry(h, i, c));
+  return out;
+}
+
+// A checkpoint's per-grain record: the owned fields, then x_at_build.
+template <class M>
+std::vector<std::pair<std::string, int>> checkpoint_fields(Particles<M>& p) {
+  std::vector<std::pair<std::string, int>> fields;
+  p.for_each_owned_field([&](const char* name, auto& view) {
+    fields.emplace_back(name, field_width<std::remove_reference_t<decltype(view)>>());
+  });
+  fields.emplace_back("x_at_build", 3);
+  return fields;
+}
+}  // namespace detail
+
+// Each rank sends [n, gids, records, history lengths, history (partner gid, u_t)] to the root,
+// which orders everything by gid and writes one record per field: "grain.x", "grain.v", ...
 template <class ExecSpace>
 void Simulation<ExecSpace>::write_checkpoint(CheckpointWriter& w) const {
   const SimulationState<ExecSpace>& s = state_;
-  const Particles<memory_space>& p = s.particles;
+  Particles<memory_space> p = s.particles;  // shallow: the field visitor is not const
   s.space.fence();
+  const int n = p.n_owned;
+  const auto fields = detail::checkpoint_fields(p);
+  std::vector<std::vector<double>> columns;
+  p.for_each_owned_field([&](const char*, auto& view) { columns.push_back(detail::rows_as_doubles(view, n)); });
+  columns.push_back(detail::rows_as_doubles(p.x_at_build, n));
+  auto gid = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), p.gid);
+  auto offsets = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), s.list.offsets);
+  auto partners = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), s.list.partners);
+  auto shear = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), s.list.shear);
+  std::vector<char> bytes;
+  const long count = n;
+  append_bytes(bytes, &count, 1);
+  append_bytes(bytes, gid.data(), n);
+  for (const auto& c : columns) append_bytes(bytes, c.data(), c.size());
+  std::vector<int> lengths(n);
+  std::vector<double> history;
+  for (int i = 0; i < n; ++i) {
+    lengths[i] = offsets(i + 1) - offsets(i);
+    for (int k = offsets(i); k < offsets(i + 1); ++k) {
+      history.push_back(static_cast<double>(gid(partners(k))));
+      for (int d = 0; d < 3; ++d) history.push_back(shear(k, d));
+    }
+  }
+  append_bytes(bytes, lengths.data(), n);
+  append_bytes(bytes, history.data(), history.size());
+  const std::vector<char> all = comm_.gather(bytes);
+  if (!comm_.is_root()) return;
+  // ---- root: unpack every rank's part, then write by gid
+  std::vector<GlobalId> ids;
+  std::vector<std::vector<double>> merged(fields.size());
+  std::vector<int> all_lengths;
+  std::vector<std::vector<double>> rows;  // history of each grain
+  const char* c = all.data();
+  const char* end = c + all.size();
+  while (c < end) {
+    long m = 0;
+    std::memcpy(&m, c, sizeof m);
+    c += sizeof m;
+    const GlobalId* g = reinterpret_cast<const GlobalId*>(c);
+    ids.insert(ids.end(), g, g + m);
+    c += m * sizeof(GlobalId);
+    for (size_t f = 0; f < fields.size(); ++f) {
+      const double* v = reinterpret_cast<const double*>(c);
+      merged[f].insert(merged[f].end(), v, v + m * fields[f].second);
+      c += m * fields[f].second * sizeof(double);
+    }
+    const int* len = reinterpret_cast<const int*>(c);
+    std::vector<int> here(len, len + m);
+    c += m * sizeof(int);
+    for (long k = 0; k < m; ++k) {
+      const double* h = reinterpret_cast<const double*>(c);
+      rows.emplace_back(h, h + 4 * here[k]);
+      c += 4 * here[k] * sizeof(double);
+    }
+  }
+  std::vector<size_t> order(ids.size());
+  for (size_t k = 0; k < order.size(); ++k) order[k] = k;
+  std::sort(order.begin(), order.end(), [&](size_t a, size_t b) { return ids[a] < ids[b]; });
   w.put_value("sim.step", step_);
   w.put_value("sim.time", time_);
   w.put_value("sim.theta", theta_degrees_);
-  w.put_value("sim.n_owned", p.n_owned);
-  w.put_value("sim.n_ghost", p.n_ghost);
   w.put_value("sim.max_gid", s.max_gid);
-  const int n = p.n_local();
-  put_view(w, "p.x", p.x, n);
-  put_view(w, "p.v", p.v, n);
-  put_view(w, "p.omega", p.omega, n);
-  put_view(w, "p.force", p.force, n);
-  put_view(w, "p.torque", p.torque, n);
-  put_view(w, "p.radius", p.radius, n);
-  put_view(w, "p.mass", p.mass, n);
-  put_view(w, "p.type", p.type, n);
-  put_view(w, "p.gid", p.gid, n);
-  put_view(w, "p.frozen", p.frozen, n);
-  put_view(w, "p.x_at_build", p.x_at_build, p.n_owned);
-  put_view(w, "p.image", p.image, p.n_owned);
-  put_view(w, "p.wall_shear", p.wall_shear, p.n_owned);
-  if (gear_) {
-    put_view(w, "p.acceleration", p.acceleration, p.n_owned);
-    put_view(w, "p.jerk", p.jerk, p.n_owned);
-    put_view(w, "p.spin_acceleration", p.spin_acceleration, p.n_owned);
-    put_view(w, "p.spin_jerk", p.spin_jerk, p.n_owned);
+  w.put_value("sim.box", s.box);
+  w.put_value("sim.grains", static_cast<long>(ids.size()));
+  w.put_value("sim.ranks", comm_.size());
+  w.put_value("list.builds", s.list.builds);
+  std::vector<GlobalId> sorted_ids;
+  for (size_t k : order) sorted_ids.push_back(ids[k]);
+  w.put("grain.gid_order", sorted_ids);
+  for (size_t f = 0; f < fields.size(); ++f) {
+    const int width = fields[f].second;
+    std::vector<double> column;
+    column.reserve(merged[f].size());
+    for (size_t k : order) column.insert(column.end(), merged[f].begin() + k * width, merged[f].begin() + (k + 1) * width);
+    w.put("grain." + fields[f].first, column);
   }
-  const NeighborList<memory_space>& l = s.list;
-  w.put_value("list.n_rows", l.n_rows);
-  w.put_value("list.n_slots", l.n_slots);
-  w.put_value("list.builds", l.builds);
-  w.put_value("list.row_capacity", l.row_capacity);
-  put_view(w, "list.offsets", l.offsets, l.n_rows + 1);
-  put_view(w, "list.partners", l.partners, l.n_slots);
-  put_view(w, "list.shear", l.shear, l.n_slots);
-  w.put_value("ghosts.n_ghost", s.ghosts.n_ghost);
-  put_view(w, "ghosts.source", s.ghosts.source, s.ghosts.n_ghost);
-  put_view(w, "ghosts.shift", s.ghosts.shift, s.ghosts.n_ghost);
-  put_view(w, "ghosts.first", s.ghosts.first, p.n_owned + 1);
+  std::vector<int> sorted_lengths;
+  std::vector<double> sorted_history;
+  for (size_t k : order) {
+    sorted_lengths.push_back(static_cast<int>(rows[k].size() / 4));
+    sorted_history.insert(sorted_history.end(), rows[k].begin(), rows[k].end());
+  }
+  w.put("history.lengths", sorted_lengths);
+  w.put("history.entries", sorted_history);
+}
+
+// The grains as they were at the last neighbor build (x = x_at_build): the Simulation made from
+// them builds the same list that run had; read_checkpoint() then puts back the present state.
+template <class ExecSpace>
+HostParticles Simulation<ExecSpace>::particles_in_checkpoint(const CheckpointReader& r) {
+  HostParticles h;
+  h.box = r.get_value<Box>("sim.box");
+  const auto ids = r.get<GlobalId>("grain.gid_order");
+  const auto x = r.get<double>("grain.x_at_build"), v = r.get<double>("grain.v"), w = r.get<double>("grain.omega");
+  const auto radius = r.get<double>("grain.radius"), mass = r.get<double>("grain.mass"), type = r.get<double>("grain.type");
+  const auto frozen = r.get<double>("grain.frozen"), image = r.get<double>("grain.image");
+  const size_t n = ids.size();
+  if (x.size() != 3 * n || radius.size() != n || image.size() != 3 * n)
+    throw CheckpointError(r.path() + ": its grain records disagree in length");
+  for (size_t i = 0; i < n; ++i) {
+    h.add(ids[i], static_cast<int>(type[i]), radius[i], mass[i], {x[3 * i], x[3 * i + 1], x[3 * i + 2]});
+    h.v.back() = {v[3 * i], v[3 * i + 1], v[3 * i + 2]};
+    h.omega.back() = {w[3 * i], w[3 * i + 1], w[3 * i + 2]};
+    h.image.back() = {int(image[3 * i]), int(image[3 * i + 1]), int(image[3 * i + 2])};
+    h.frozen.back() = frozen[i] != 0;
+  }
+  return h;
 }
 
 template <class ExecSpace>
 void Simulation<ExecSpace>::read_checkpoint(const CheckpointReader& r) {
   SimulationState<ExecSpace>& s = state_;
   Particles<memory_space>& p = s.particles;
-  const int n_owned = r.get_value<int>("sim.n_owned");
-  if (n_owned != p.n_owned)
-    throw CheckpointError(r.path() + ": holds " + std::to_string(n_owned) + " grains, the scene " + std::to_string(p.n_owned));
+  const long grains = r.get_value<long>("sim.grains");
+  if (grains != total_grains_)
+    throw CheckpointError(r.path() + ": holds " + std::to_string(grains) + " grains, the scene " + std::to_string(total_grains_));
   step_ = r.get_value<long>("sim.step");
   time_ = r.get_value<double>("sim.time");
   set_theta(r.get_value<double>("sim.theta"));
-  p.n_ghost = r.get_value<int>("sim.n_ghost");
-  s.max_gid = r.get_value<GlobalId>("sim.max_gid");
-  const int n = p.n_local();
-  p.reserve(n);
-  get_view(r, "p.x", p.x);
-  get_view(r, "p.v", p.v);
-  get_view(r, "p.omega", p.omega);
-  get_view(r, "p.force", p.force);
-  get_view(r, "p.torque", p.torque);
-  get_view(r, "p.radius", p.radius);
-  get_view(r, "p.mass", p.mass);
-  get_view(r, "p.type", p.type);
-  get_view(r, "p.gid", p.gid);
-  get_view(r, "p.frozen", p.frozen);
-  get_view(r, "p.x_at_build", p.x_at_build);
-  get_view(r, "p.image", p.image);
-  get_view(r, "p.wall_shear", p.wall_shear);
-  if (gear_) {
-    get_view(r, "p.acceleration", p.acceleration);
-    get_view(r, "p.jerk", p.jerk);
-    get_view(r, "p.spin_acceleration", p.spin_acceleration);
-    get_view(r, "p.spin_jerk", p.spin_jerk);
+  s.list.builds = r.get_value<int>("list.builds");
+  const auto ids = r.get<GlobalId>("grain.gid_order");
+  std::unordered_map<GlobalId, size_t> where;
+  for (size_t k = 0; k < ids.size(); ++k) where[ids[k]] = k;
+  const int n = p.n_owned;
+  auto gid = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), p.gid);
+  std::vector<size_t> record(n);
+  for (int i = 0; i < n; ++i) record[i] = where.at(gid(i));
+  // every owned field, by gid
+  auto fill = [&](const std::string& name, auto& view) {
+    const std::vector<double> column = r.get<double>("grain." + name);
+    auto h = Kokkos::create_mirror_view(view);
+    Kokkos::deep_copy(h, view);
+    const int width = std::remove_reference_t<decltype(view)>::rank == 1 ? 1 : static_cast<int>(h.extent(1));
+    if (column.size() != ids.size() * width) throw CheckpointError(r.path() + ": record 'grain." + name + "' has the wrong size");
+    using T = typename std::remove_reference_t<decltype(view)>::non_const_value_type;
+    for (int i = 0; i < n; ++i)
+      for (int c = 0; c < width; ++c) detail::entry(h, i, c) = static_cast<T>(column[record[i] * width + c]);
+    Kokkos::deep_copy(view, h);
+  };
+  p.for_each_owned_field([&](const char* name, auto& view) { fill(name, view); });
+  fill("x_at_build", p.x_at_build);
+  // the history of the rows this rank owns, as a snapshot that the rebuilt list takes it from
+  const auto lengths = r.get<int>("history.lengths");
+  const auto entries = r.get<double>("history.entries");
+  std::vector<size_t> first(ids.size() + 1, 0);
+  for (size_t k = 0; k < ids.size(); ++k) first[k + 1] = first[k] + lengths.at(k);
+  if (entries.size() != 4 * first.back()) throw CheckpointError(r.path() + ": record 'history.entries' has the wrong size");
+  HistorySnapshot<memory_space>& snap = s.history;
+  std::vector<int> offsets(n + 1, 0);
+  for (int i = 0; i < n; ++i) offsets[i + 1] = offsets[i] + lengths[record[i]];
+  snap.offsets = Kokkos::View<int*, memory_space>("HistorySnapshot::offsets", n + 1);
+  snap.partner_gid = Kokkos::View<GlobalId*, memory_space>("HistorySnapshot::partner_gid", offsets[n]);
+  snap.shear = Kokkos::View<double* [3], memory_space>("HistorySnapshot::shear", offsets[n]);
+  snap.row_of_gid = Kokkos::View<int*, memory_space>("HistorySnapshot::row_of_gid", s.max_gid + 1);
+  snap.n_rows = n;
+  {
+    auto o = Kokkos::create_mirror_view(snap.offsets);
+    auto pg = Kokkos::create_mirror_view(snap.partner_gid);
+    auto sh = Kokkos::create_mirror_view(snap.shear);
+    auto row = Kokkos::create_mirror_view(snap.row_of_gid);
+    Kokkos::deep_copy(row, -1);
+    for (int i = 0; i <= n; ++i) o(i) = offsets[i];
+    for (int i = 0; i < n; ++i) {
+      row(gid(i)) = i;
+      for (int k = 0; k < lengths[record[i]]; ++k) {
+        const size_t e = 4 * (first[record[i]] + k);
+        pg(offsets[i] + k) = static_cast<GlobalId>(entries[e]);
+        for (int d = 0; d < 3; ++d) sh(offsets[i] + k, d) = entries[e + 1 + d];
+      }
+    }
+    Kokkos::deep_copy(snap.offsets, o);
+    Kokkos::deep_copy(snap.partner_gid, pg);
+    Kokkos::deep_copy(snap.shear, sh);
+    Kokkos::deep_copy(snap.row_of_gid, row);
   }
-  NeighborList<memory_space>& l = s.list;
-  l.n_rows = r.get_value<int>("list.n_rows");
-  l.n_slots = r.get_value<int>("list.n_slots");
-  l.builds = r.get_value<int>("list.builds");
-  l.row_capacity = r.get_value<int>("list.row_capacity");
-  get_view(r, "list.offsets", l.offsets);
-  get_view(r, "list.partners", l.partners);
-  get_view(r, "list.shear", l.shear);
-  s.ghosts.n_ghost = r.get_value<int>("ghosts.n_ghost");
-  get_view(r, "ghosts.source", s.ghosts.source);
-  get_view(r, "ghosts.shift", s.ghosts.shift);
-  get_view(r, "ghosts.first", s.ghosts.first);
+  restore_history(s.space, p, s.list, snap);
+  update_ghosts();
   s.space.fence();
 }
 
 template <class ExecSpace>
-HostParticles Simulation<ExecSpace>::to_host() const {
+HostParticles Simulation<ExecSpace>::local_to_host() const {
   const Particles<memory_space>& p = state_.particles;
   HostParticles h;
   h.box = state_.box;
@@ -387,9 +536,15 @@ HostParticles Simulation<ExecSpace>::to_host() const {
 }
 
 template <class ExecSpace>
+HostParticles Simulation<ExecSpace>::to_host() const {
+  return gather_particles(comm_, local_to_host());
+}
+
+template <class ExecSpace>
 void Simulation<ExecSpace>::check_initial_overlaps(const Scene& scene, const HostParticles& initial) const {
-  if (max_overlap() <= scene.particles.max_initial_overlap) return;
-  // too deep: find the pair on the host to name it
+  const double deepest = max_overlap();
+  if (deepest <= scene.particles.max_initial_overlap) return;
+  // too deep: a rank holding such a pair finds it on the host and names it
   const SimulationState<ExecSpace>& s = state_;
   auto x = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), s.particles.x);
   auto radius = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), s.particles.radius);
@@ -408,8 +563,8 @@ void Simulation<ExecSpace>::check_initial_overlaps(const Scene& scene, const Hos
       const double fraction = overlap / (2.0 * std::min(radius(i), radius(j)));
       if (fraction > worst) worst = fraction, worst_a = std::min(gid(i), gid(j)), worst_b = std::max(gid(i), gid(j));
     }
+  std::ostringstream why;
   if (worst > scene.particles.max_initial_overlap) {
-    std::ostringstream why;
     auto where = [&](GlobalId id, bool first) {
       for (size_t k = 0; k < initial.size(); ++k)
         if (initial.gid[k] == id && initial.source_line[k] > 0)
@@ -420,8 +575,9 @@ void Simulation<ExecSpace>::check_initial_overlaps(const Scene& scene, const Hos
     why << "particles " << worst_a << where(worst_a, true) << " and " << worst_b << where(worst_b, false)
         << " overlap by " << worst
         << " of the smaller diameter, more than max_initial_overlap = " << scene.particles.max_initial_overlap;
-    scene.fail("particles.max_initial_overlap", why.str());
   }
+  const std::string agreed = comm_.first_message(why.str());
+  if (!agreed.empty()) scene.fail("particles.max_initial_overlap", agreed);
 }
 
 }  // namespace bagnold

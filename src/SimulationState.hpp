@@ -5,10 +5,10 @@
 #include "../kernels/Box.hpp"
 #include "../kernels/ContactHistory.hpp"
 #include "../kernels/NeighborBuild.hpp"
-#include "../kernels/PeriodicGhosts.hpp"
 #include "../kernels/Profiles.hpp"
 #include "../kernels/SpatialSort.hpp"
 #include "../kernels/Vec3.hpp"
+#include "HaloExchange.hpp"
 #include "Scene.hpp"
 
 namespace bagnold {
@@ -20,14 +20,14 @@ struct SimulationState {
   Particles<memory_space> particles;
   NeighborList<memory_space> list;
   CellBins<memory_space> bins;
-  GhostPlan<memory_space> ghosts;
+  HaloExchange<ExecSpace> halo;  // migration and ghosts: periodic images and neighbor ranks
   HistorySnapshot<memory_space> history;
   SortScratch<memory_space> sort_scratch;
   Box box;
   Vec3 gravity{0, 0, 0};
   double dt = 0;
   double skin = 0;
-  double ghost_cut = 0;  // ghosts within this distance of a periodic face: 2 R_max + skin
+  double ghost_cut = 0;  // ghosts within this distance of a block's face: 2 R_max + skin
   double inertia_factor = 0.4;
   GlobalId max_gid = 0;
   bool flat_wall = false;  // a flat frictional wall under the pile (base.kind = "flat_wall")

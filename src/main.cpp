@@ -5,6 +5,7 @@
 #include <cstdlib>
 
 #include "AnalyzeCommand.hpp"
+#include "Comm.hpp"
 #include "CompareCommand.hpp"
 #include "Driver.hpp"
 #include "SweepCommand.hpp"
@@ -98,6 +99,10 @@ int main(int argc, char** argv) {
   // Threads stay unbound unless the user binds them (libgomp's own default); saying so up front
   // keeps Kokkos from printing its binding advice on every run.
   setenv("OMP_PROC_BIND", "false", 0);
+  // under mpirun every rank runs the scene on its block; a plain start is one rank without MPI
+  bagnold::MpiSession mpi(&argc, &argv);
+  options.comm = mpi.comm();
+  if (!mpi.comm().is_root()) options.progress = false;
   Kokkos::InitArguments kokkos_args;
   kokkos_args.num_threads = threads;
   Kokkos::ScopeGuard kokkos(kokkos_args);

@@ -112,8 +112,7 @@ TYPED_TEST(Neighbors, SlotStorageGrowsInsteadOfTruncating) {
   const int slots_before = s.list.n_slots;
   s.skin = 1.0;
   s.ghost_cut = 1.0 + s.skin;
-  build_periodic_ghosts(s.space, s.particles, s.box, s.ghost_cut, s.ghosts);
-  update_periodic_ghosts(s.space, s.particles, s.box, s.ghosts);
+  s.halo.build(s.space, s.particles, s.ghost_cut);
   bin_particles<3>(s.space, s.particles, s.ghost_cut, s.bins);
   build_neighbor_list<3>(s.space, s.particles, s.bins, s.skin, s.list);
   EXPECT_GT(s.list.n_slots, 2 * slots_before);
