@@ -12,7 +12,8 @@
 namespace bagnold {
 
 inline std::array<int, 2> choose_decomposition(const Scene& scene, const Box& box, int n_ranks, double cut) {
-  auto fits = [&](int rx, int ry) { return box.length(0) / rx >= cut && (ry == 1 || box.length(1) / ry >= cut); };
+  // one block in a direction needs nothing (the periodic box check covers it)
+  auto fits = [&](int rx, int ry) { return (rx == 1 || box.length(0) / rx >= cut) && (ry == 1 || box.length(1) / ry >= cut); };
   const std::vector<int>& given = scene.run.decomposition;
   if (!given.empty()) {
     std::ostringstream why;

@@ -564,6 +564,15 @@ int run_on(const Scene& scene, const RunOptions& options, const char* backend) {
                 scene.path.c_str(), backend, ExecSpace::concurrency(), n, steps_here, wall);
   summary += buf;
   summary += "ranks: " + std::to_string(comm.size()) + "\ndecomposition: " + decomposition + "\n";
+  {
+    // the halo at the last rebuild, summed over ranks: what perf/mpi_scaling's model counts
+    const HaloCounts& h = sim.state().halo.counts();
+    long counts[4] = {h.ghosts_local, h.ghosts_remote, h.messages, h.migrated_total};
+    comm.sum_in_place(counts, 4);
+    summary += "ghosts_local: " + std::to_string(counts[0]) + "\nghosts_remote: " + std::to_string(counts[1]) +
+               "\nhalo_messages_per_step: " + std::to_string(counts[2]) + "\nhalo_bytes_per_step: " +
+               std::to_string(counts[1] * kGhostMoving * 8) + "\nmigrated_grains: " + std::to_string(counts[3]) + "\n";
+  }
   // the phase timers below are the root rank's
   std::snprintf(buf, sizeof buf, "steps_per_second: %.1f\natom_steps_per_second: %.4g\nneighbor_builds: %d\n",
                 steps_here / wall, double(steps_here) * n / wall, sim.neighbor_builds());

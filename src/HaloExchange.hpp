@@ -22,6 +22,7 @@ struct HaloCounts {
   long ghosts_remote = 0;  // ghosts received from other ranks
   long messages = 0;       // point-to-point messages per step
   long migrated = 0;       // grains that arrived at the last rebuild
+  long migrated_total = 0; // ... and at every rebuild so far
 };
 
 template <class ExecSpace>
@@ -159,6 +160,7 @@ class HaloExchange {
       append_history(space, p, n_stay, arrived_lengths, arrived_history, snap);
     }
     counts_.migrated = n_arrive;
+    counts_.migrated_total += n_arrive;
     space.fence();
   }
 
@@ -225,38 +227,8 @@ class HaloExchange {
     }
   }
 
- private:
-  void send_and_receive(const ExecSpace& space, Particles<M>& p, const Swap& s, int tag, bool with_static) {
-    const int stride = kGhostMoving + (with_static ? kGhostStatic : 0);
-    grow(send_, static_cast<size_t>(s.n_send) * stride);
-    grow(recv_, static_cast<size_t>(s.n_recv) * stride);
-    pack_swap(space, p, index_plan_, s.send_first, s.n_send, s.shift, with_static, send_);
-    space.fence();
-    auto send_h = Kokkos::create_mirror_view(send_);
-    auto recv_h = Kokkos::create_mirror_view(recv_);
-    Kokkos::deep_copy(send_h, send_);
-    comm_.exchange(s.to, send_h.data(), static_cast<size_t>(s.n_send) * stride, s.from, recv_h.data(),
-                   static_cast<size_t>(s.n_recv) * stride, tag);
-    Kokkos::deep_copy(recv_, recv_h);
-    unpack_swap(space, p, s.recv_first, s.n_recv, with_static, recv_);
-  }
-
-  static void grow(Kokkos::View<double*, M>& v, size_t n) {
-    if (v.extent(0) < n) v = Kokkos::View<double*, M>("Halo::buffer", n + n / 4 + 64);
-  }
-  static Kokkos::View<int*, M> to_device(const std::vector<int>& values, Kokkos::View<int*, M>& keep) {
-    if (keep.extent(0) < values.size()) keep = Kokkos::View<int*, M>("Halo::index", values.size() + values.size() / 4 + 16);
-    auto h = Kokkos::create_mirror_view(keep);
-    std::copy(values.begin(), values.end(), h.data());
-    Kokkos::deep_copy(keep, h);
-    return keep;
-  }
-  static void copy_to(const Kokkos::View<double*, M>& d, const std::vector<double>& values) {
-    Kokkos::View<const double*, Kokkos::HostSpace, Kokkos::MemoryTraits<Kokkos::Unmanaged>> h(values.data(), values.size());
-    Kokkos::deep_copy(d, h);
-  }
-
-  // The arrivals' rows become rows n_rows.. of the snapshot, found through their gids.
+  // The arrivals' rows become rows n_rows.. of the snapshot, found through their gids. (Public
+  // only because nvcc's device lambdas may not sit in private member functions.)
   void append_history(const ExecSpace& space, const Particles<M>& p, int first, const std::vector<int>& lengths,
                       const std::vector<double>& entries, HistorySnapshot<M>& snap) {
     auto offsets_h = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), snap.offsets);
@@ -290,12 +262,45 @@ class HaloExchange {
     snap.n_rows = old_rows + n_arrive;
   }
 
+ private:
+  void send_and_receive(const ExecSpace& space, Particles<M>& p, const Swap& s, int tag, bool with_static) {
+    const int stride = kGhostMoving + (with_static ? kGhostStatic : 0);
+    grow(send_, send_h_, static_cast<size_t>(s.n_send) * stride);
+    grow(recv_, recv_h_, static_cast<size_t>(s.n_recv) * stride);
+    pack_swap(space, p, index_plan_, s.send_first, s.n_send, s.shift, with_static, send_);
+    space.fence();
+    Kokkos::deep_copy(send_h_, send_);  // nothing to copy on a host backend: the mirror is the view
+    comm_.exchange(s.to, send_h_.data(), static_cast<size_t>(s.n_send) * stride, s.from, recv_h_.data(),
+                   static_cast<size_t>(s.n_recv) * stride, tag);
+    Kokkos::deep_copy(recv_, recv_h_);
+    unpack_swap(space, p, s.recv_first, s.n_recv, with_static, recv_);
+  }
+
+  using HostBuffer = typename Kokkos::View<double*, M>::HostMirror;
+  static void grow(Kokkos::View<double*, M>& v, HostBuffer& h, size_t n) {
+    if (v.extent(0) >= n && h.extent(0) == v.extent(0)) return;
+    if (v.extent(0) < n) v = Kokkos::View<double*, M>("Halo::buffer", n + n / 4 + 64);
+    h = Kokkos::create_mirror_view(v);
+  }
+  static Kokkos::View<int*, M> to_device(const std::vector<int>& values, Kokkos::View<int*, M>& keep) {
+    if (keep.extent(0) < values.size()) keep = Kokkos::View<int*, M>("Halo::index", values.size() + values.size() / 4 + 16);
+    auto h = Kokkos::create_mirror_view(keep);
+    std::copy(values.begin(), values.end(), h.data());
+    Kokkos::deep_copy(keep, h);
+    return keep;
+  }
+  static void copy_to(const Kokkos::View<double*, M>& d, const std::vector<double>& values) {
+    Kokkos::View<const double*, Kokkos::HostSpace, Kokkos::MemoryTraits<Kokkos::Unmanaged>> h(values.data(), values.size());
+    Kokkos::deep_copy(d, h);
+  }
+
   DomainGrid grid_;
   Comm comm_ = Comm::self();
   std::vector<Swap> swaps_;
   Kokkos::View<int*, M> index_plan_;  // every swap's send list, concatenated
   Kokkos::View<int*, M> dest_, stay_, index_, hist_at_;
   Kokkos::View<double*, M> send_, recv_;
+  HostBuffer send_h_, recv_h_;
   HaloCounts counts_;
 };
 

@@ -40,6 +40,20 @@ if(Kokkos_ENABLE_CUDA)
   add_test(NAME cuda COMMAND bagnold_tests --gtest_filter=*/Cuda.*)
 endif()
 
+# One scene on 1, 2 and 4 ranks (MPI), against the same scene on one rank without MPI; 4 ranks
+# on 2 cores need --oversubscribe. CI runs as root, which Open MPI refuses unless told.
+add_executable(bagnold_mpi_tests mpi_main.cpp test_mpi.cpp)
+target_link_libraries(bagnold_mpi_tests PRIVATE bagnold_core GTest::GTest)
+target_compile_definitions(bagnold_mpi_tests PRIVATE BAGNOLD_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+set(BAGNOLD_MPI_ENV "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1")
+foreach(ranks 1 2 4)
+  add_test(NAME mpi_${ranks}_ranks COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} ${ranks} --oversubscribe
+           -x OMP_NUM_THREADS=1 -x OMP_PROC_BIND=false $<TARGET_FILE:bagnold_mpi_tests>)
+  set_tests_properties(mpi_${ranks}_ranks PROPERTIES ENVIRONMENT "${BAGNOLD_MPI_ENV}")
+endforeach()
+add_test(NAME mpi_runs COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_mpi_runs.sh $<TARGET_FILE:bagnold> ${CMAKE_SOURCE_DIR})
+set_tests_properties(mpi_runs PROPERTIES ENVIRONMENT "${BAGNOLD_TEST_ENV};${BAGNOLD_MPI_ENV}")
+
 # bagnold sweep end to end: a tiny grid, resume without redoing finished cases, failures, signals.
 add_test(NAME sweep COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_sweep.sh $<TARGET_FILE:bagnold> ${CMAKE_SOURCE_DIR})
 set_tests_properties(sweep PROPERTIES ENVIRONMENT "${BAGNOLD_TEST_ENV}")

@@ -1,0 +1,194 @@
+// One scene on many ranks, run under `mpirun -np 1|2|4` (tests/CMakeLists.txt). The reference is
+// the same scene on one rank without MPI, run by the root: a brute-force reference for the
+// decomposition. Every grain's force is summed over its partners in global-id order, and every
+// rank takes the rebuild decision from the same global maximum, so positions, velocities and
+// spins must agree bit for bit on any rank count; sums over grains (energies) add the ranks'
+// partial sums in another order and agree to rounding (1e-12 relative).
+#include <map>
+#include <tuple>
+
+#include "Checkpoint.hpp"
+#include "Decomposition.hpp"
+#include "ParticleMessages.hpp"
+#include "TestHarness.hpp"
+
+namespace bagnold::test {
+
+template <class T>
+class MpiRanks : public ::testing::Test {};
+TYPED_TEST_SUITE(MpiRanks, Backends, BackendName);
+
+namespace {
+
+Comm world() { return MpiSession::launched_by_mpirun() ? Comm::world() : Comm::self(); }
+
+Scene bench_scene() {
+  return load_scene(std::string(BAGNOLD_SOURCE_DIR) + "/inputs/lammps-bench-chute.toml");
+}
+
+struct State {
+  std::map<GlobalId, std::array<double, 9>> grains;  // x, v, omega
+  std::map<std::pair<GlobalId, GlobalId>, std::array<double, 3>> history;  // (i, j) -> u_t of row i
+};
+
+State by_gid(const HostParticles& h) {
+  State s;
+  for (size_t i = 0; i < h.size(); ++i)
+    s.grains[h.gid[i]] = {h.x[i][0], h.x[i][1], h.x[i][2], h.v[i][0], h.v[i][1], h.v[i][2], h.omega[i][0], h.omega[i][1], h.omega[i][2]};
+  return s;
+}
+
+// Every rank's contact history as (gid, partner gid, u_t), gathered on the root.
+template <class ExecSpace>
+void add_history(Simulation<ExecSpace>& sim, State& s) {
+  auto& st = sim.state();
+  auto gid = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), st.particles.gid);
+  auto offsets = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), st.list.offsets);
+  auto partners = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), st.list.partners);
+  auto shear = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), st.list.shear);
+  std::vector<double> mine;
+  for (int i = 0; i < st.particles.n_owned; ++i)
+    for (int k = offsets(i); k < offsets(i + 1); ++k)
+      if (shear(k, 0) != 0 || shear(k, 1) != 0 || shear(k, 2) != 0)
+        mine.insert(mine.end(), {double(gid(i)), double(gid(partners(k))), shear(k, 0), shear(k, 1), shear(k, 2)});
+  std::vector<char> bytes;
+  append_bytes(bytes, mine.data(), mine.size());
+  const std::vector<char> all = sim.comm().gather(bytes);
+  const double* e = reinterpret_cast<const double*>(all.data());
+  for (size_t k = 0; k + 5 <= all.size() / sizeof(double); k += 5)
+    s.history[{GlobalId(e[k]), GlobalId(e[k + 1])}] = {e[k + 2], e[k + 3], e[k + 4]};
+}
+
+template <class ExecSpace>
+State state_of(Simulation<ExecSpace>& sim) {
+  State s = by_gid(sim.to_host());
+  add_history(sim, s);
+  return s;
+}
+
+void expect_same(const State& a, const State& b) {
+  ASSERT_EQ(a.grains.size(), b.grains.size());
+  long differ = 0;
+  for (const auto& [id, values] : a.grains) differ += b.grains.count(id) == 0 || b.grains.at(id) != values;
+  EXPECT_EQ(differ, 0) << "grains whose x, v or omega differ in some bit";
+  EXPECT_EQ(a.history.size(), b.history.size());
+  long history_differ = 0;
+  for (const auto& [pair, u] : a.history) history_differ += b.history.count(pair) == 0 || b.history.at(pair) != u;
+  EXPECT_EQ(history_differ, 0) << "contacts whose u_t differs in some bit";
+}
+
+double rel(double a, double b) { return std::abs(a - b) / std::max(std::abs(b), 1e-300); }
+
+}  // namespace
+
+// The LAMMPS benchmark (32 000 grains) for 100 steps: the comparison.
+TYPED_TEST(MpiRanks, BenchmarkGivesTheSamePositionsAndEnergiesOnEveryRankCount) {
+  const Comm comm = world();
+  const Scene scene = bench_scene();
+  const HostParticles initial = read_lammps_data(scene.particles.lammps_data);
+  Simulation<TypeParam> sim(scene, initial, TypeParam(), comm);
+  EXPECT_EQ(sim.decomposition().n_ranks(), comm.size());
+  sim.run(100);
+  const ThermoRow row = sim.thermo();
+  const State many = state_of(sim);
+  const long remote = comm.sum(static_cast<long>(sim.state().halo.counts().ghosts_remote));
+  if (comm.size() > 1) EXPECT_GT(remote, 1000) << "ghosts from other ranks";
+  if (!comm.is_root()) return;
+  Simulation<TypeParam> one(scene, initial);
+  one.run(100);
+  const ThermoRow ref = one.thermo();
+  expect_same(many, state_of(one));
+  EXPECT_LT(rel(row.ke_trans, ref.ke_trans), 1e-12);
+  EXPECT_LT(rel(row.ke_rot, ref.ke_rot), 1e-12);
+  EXPECT_EQ(row.contacts, ref.contacts);
+  EXPECT_EQ(row.moving, ref.moving);
+  EXPECT_EQ(sim.neighbor_builds(), one.neighbor_builds());
+}
+
+// 1000 steps of the flowing benchmark: grains cross block faces at many rebuilds while they
+// keep sticking contacts. Lost or misrouted history would change u_t and then the positions.
+TYPED_TEST(MpiRanks, ContactHistorySurvivesMigration) {
+  const Comm comm = world();
+  const Scene scene = bench_scene();
+  const HostParticles initial = read_lammps_data(scene.particles.lammps_data);
+  Simulation<TypeParam> sim(scene, initial, TypeParam(), comm);
+  long migrated = 0;
+  for (int k = 0; k < 10; ++k) {
+    sim.run(100);
+    migrated += comm.sum(sim.state().halo.counts().migrated);  // at the last rebuild of each 100 steps
+  }
+  const State many = state_of(sim);
+  if (comm.size() > 1) EXPECT_GT(migrated, 10) << "grains that changed rank";
+  if (!comm.is_root()) return;
+  Simulation<TypeParam> one(scene, initial);
+  one.run(1000);
+  const State ref = state_of(one);
+  EXPECT_GT(ref.history.size(), 10000u) << "sticking contacts";
+  expect_same(many, ref);
+}
+
+// A checkpoint written by all ranks continues on one rank (the root, without MPI) exactly as
+// the all-rank run goes on; tests/test_mpi_runs.sh does 4 ranks -> 2 ranks with `bagnold run`.
+TYPED_TEST(MpiRanks, CheckpointContinuesOnAnotherRankCount) {
+  const Comm comm = world();
+  const Scene scene = bench_scene();
+  const HostParticles initial = read_lammps_data(scene.particles.lammps_data);
+  Simulation<TypeParam> sim(scene, initial, TypeParam(), comm);
+  sim.run(150);
+  CheckpointWriter w;
+  sim.write_checkpoint(w);
+  const std::string path = testing::TempDir() + "/bagnold-mpi-" + std::to_string(comm.size()) + ".bin";
+  if (comm.is_root()) w.commit(path);
+  sim.run(150);
+  const State many = state_of(sim);
+  if (!comm.is_root()) return;
+  const CheckpointReader r(path);
+  Simulation<TypeParam> one(scene, Simulation<TypeParam>::particles_in_checkpoint(r));
+  one.read_checkpoint(r);
+  EXPECT_EQ(one.step_count(), 150);
+  one.run(150);
+  expect_same(many, state_of(one));
+  std::remove(path.c_str());
+}
+
+// A decomposition that does not fit is refused before anything runs, naming the key.
+TYPED_TEST(MpiRanks, DecompositionErrorsNameTheKey) {
+  const Comm comm = world();
+  Scene scene = bench_scene();
+  const HostParticles initial = read_lammps_data(scene.particles.lammps_data);
+  scene.run.decomposition = {comm.size() + 1, 1};
+  try {
+    Simulation<TypeParam> sim(scene, initial, TypeParam(), comm);
+    ADD_FAILURE() << "a decomposition into more blocks than ranks ran";
+  } catch (const SceneError& e) {
+    EXPECT_NE(std::string(e.what()).find("run.decomposition"), std::string::npos) << e.what();
+  }
+}
+
+// The automatic split sends the fewest ghost grains between ranks and keeps every block at
+// least one cutoff wide (counted by hand for these boxes).
+TEST(Decomposition, ChosenFromTheBoxShape) {
+  Scene scene = bench_scene();
+  Box box;
+  box.hi[0] = 40, box.hi[1] = 20;
+  EXPECT_EQ(choose_decomposition(scene, box, 1, 1.1), (std::array<int, 2>{1, 1}));
+  EXPECT_EQ(choose_decomposition(scene, box, 2, 1.1), (std::array<int, 2>{2, 1}));  // cut across the long side
+  EXPECT_EQ(choose_decomposition(scene, box, 4, 1.1), (std::array<int, 2>{4, 1}));  // 20 per block < 2 x 20 / 2 + 40 / 2
+  box.hi[1] = 40;
+  EXPECT_EQ(choose_decomposition(scene, box, 4, 1.1), (std::array<int, 2>{1, 4}));  // a tie with 2 x 2: the first, fewer messages
+  EXPECT_EQ(choose_decomposition(scene, box, 64, 1.1), (std::array<int, 2>{8, 8}));
+  EXPECT_EQ(choose_decomposition(scene, box, 40, 1.1), (std::array<int, 2>{5, 8}));  // 8 + 5 per block beats 10 + 4; a tie goes to the first
+  EXPECT_THROW(choose_decomposition(scene, box, 2000, 1.1), SceneError);  // blocks under a cutoff wide
+  box.hi[0] = 80, box.hi[1] = 80;
+  EXPECT_EQ(choose_decomposition(scene, box, 16, 1.1), (std::array<int, 2>{4, 4}));  // 20 + 20 beats 10 + 40 and 80
+  box.hi[0] = 40, box.hi[1] = 40;
+  scene.run.decomposition = {3, 1};
+  EXPECT_THROW(choose_decomposition(scene, box, 4, 1.1), SceneError);
+  scene.run.decomposition = {40, 1};
+  EXPECT_THROW(choose_decomposition(scene, box, 40, 1.1), SceneError);  // 1 d wide blocks
+  scene.dimension = 2;
+  scene.run.decomposition.clear();
+  EXPECT_EQ(choose_decomposition(scene, box, 4, 1.1), (std::array<int, 2>{4, 1}));
+}
+
+}  // namespace bagnold::test

@@ -1,0 +1,51 @@
+#!/usr/bin/env bash
+# `bagnold run` under mpirun as a user runs it: the LAMMPS benchmark on 1, 2 and 4 ranks gives
+# the same final.dump bit for bit and the same thermo.csv; the log, summary.txt and run.h5 record
+# the ranks and the decomposition; a checkpoint written on 4 ranks continues on 2 ranks to the
+# same final state as the uninterrupted 1-rank run (reference: that run).
+set -euo pipefail
+bagnold=$1
+source_dir=$2
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+mpi=(mpirun --oversubscribe -x OMP_NUM_THREADS=1 -x OMP_PROC_BIND=false)
+scene="$source_dir/inputs/lammps-bench-chute.toml"
+common=(--thermo-every 50 --no-progress --set output.checkpoint_every=300)
+fail() { echo "FAIL: $*" >&2; exit 1; }
+
+OMP_NUM_THREADS=1 "$bagnold" run "$scene" --steps 600 --out "$work/one" "${common[@]}" > "$work/one.log"
+for n in 2 4; do
+  "${mpi[@]}" -np $n "$bagnold" run "$scene" --steps 600 --out "$work/r$n" "${common[@]}" > "$work/r$n.log"
+  cmp "$work/one/final.dump" "$work/r$n/final.dump" || fail "final.dump on $n ranks differs from 1 rank"
+  # energies are sums over grains in another order: equal to the 12 printed digits
+  cmp "$work/one/thermo.csv" "$work/r$n/thermo.csv" || fail "thermo.csv on $n ranks differs from 1 rank"
+  grep -q "^ranks: $n$" "$work/r$n/summary.txt" || fail "summary.txt does not record $n ranks"
+  grep -q "x $n ranks" "$work/r$n.log" || fail "the log does not show $n ranks"
+done
+grep -q "^decomposition: 4 x 1$" "$work/r4/summary.txt" || fail "4 ranks on the 40 x 20 box should cut x only"
+if command -v h5dump > /dev/null; then
+  h5dump -a /scene/ranks "$work/r4/run.h5" | grep -q "(0): 4" || fail "run.h5 does not record the ranks"
+fi
+
+# 4 ranks to step 300 (checkpoint), then 2 ranks on to 600, against the 1-rank run
+"${mpi[@]}" -np 4 "$bagnold" run "$scene" --steps 300 --out "$work/moved" "${common[@]}" > /dev/null
+"${mpi[@]}" -np 2 "$bagnold" run "$scene" --restart "$work/moved" --steps 600 "${common[@]}" > "$work/moved.log"
+grep -q "restarted from" "$work/moved.log" || fail "the 2-rank run did not restart"
+cmp "$work/one/final.dump" "$work/moved/final.dump" || fail "4 -> 2 rank restart does not continue the same run"
+cmp "$work/one/thermo.csv" "$work/moved/thermo.csv" || fail "4 -> 2 rank restart: thermo.csv differs"
+
+# ranks x threads: 2 ranks of 2 threads each (forces do not depend on the thread count)
+mpirun --oversubscribe -x OMP_NUM_THREADS=2 -x OMP_PROC_BIND=false --bind-to none -np 2 "$bagnold" run "$scene" --steps 600 \
+  --out "$work/hybrid" "${common[@]}" > /dev/null
+cmp "$work/one/final.dump" "$work/hybrid/final.dump" || fail "2 ranks x 2 threads differ from 1 rank"
+
+# a decomposition that does not match the rank count: exit 2, the key named, no output written
+set +e
+"${mpi[@]}" -np 2 "$bagnold" run "$scene" --steps 10 --out "$work/bad" --set 'run.decomposition=[3,1]' --no-progress 2> "$work/bad.err"
+code=$?
+set -e
+[ $code -ne 0 ] || fail "a [3, 1] decomposition on 2 ranks ran"
+grep -q "run.decomposition" "$work/bad.err" || fail "the error does not name run.decomposition: $(cat "$work/bad.err")"
+[ "$(grep -c "run.decomposition" "$work/bad.err")" -eq 1 ] || fail "the error is printed more than once"
+[ ! -e "$work/bad/thermo.csv" ] || fail "a refused run wrote thermo.csv"
+echo "mpi runs: all checks passed"
