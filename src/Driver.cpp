@@ -521,8 +521,11 @@ int run_on(const Scene& scene, const RunOptions& options, const char* backend) {
         }
         break;
       }
-      // mpirun passes a signal to every rank, not necessarily at the same step: they agree first
-      const int signal = comm.size() == 1 ? g_stop_signal : static_cast<int>(comm.max(static_cast<long>(g_stop_signal)));
+      // mpirun passes a signal to every rank, not necessarily at the same step: they agree at the
+      // next thermo row (one more global synchronisation per step would slow every step)
+      const int signal = comm.size() == 1 ? g_stop_signal
+                         : thermo_step   ? static_cast<int>(comm.max(static_cast<long>(g_stop_signal)))
+                                         : 0;
       if (signal != 0) {
         // a checkpoint at a step boundary; thermo.csv and run.h5 as they stand; no summary.txt
         write_run_file(nullptr);
@@ -580,6 +583,13 @@ int run_on(const Scene& scene, const RunOptions& options, const char* backend) {
   for (int p = 0; p < static_cast<int>(Phase::Count); ++p) {
     std::snprintf(buf, sizeof buf, "seconds_%s: %.3f\n", phase_name(static_cast<Phase>(p)), sim.timers().seconds[p]);
     summary += buf;
+  }
+  if (comm.size() > 1) {  // the same phases on the slowest rank: the others wait for it at the next message
+    for (int p = 0; p < static_cast<int>(Phase::Count); ++p) {
+      std::snprintf(buf, sizeof buf, "slowest_rank_seconds_%s: %.3f\n", phase_name(static_cast<Phase>(p)),
+                    comm.max(sim.timers().seconds[p]));
+      summary += buf;
+    }
   }
   std::snprintf(buf, sizeof buf, "final_ke_trans: %.12g\nfinal_ke_rot: %.12g\nfinal_contacts: %ld\n", row.ke_trans,
                 row.ke_rot, row.contacts);
