@@ -35,8 +35,8 @@ class HaloExchange {
     int send_first = 0, n_send = 0;
     int recv_first = 0, n_recv = 0;
     Vec3 shift{0, 0, 0};
-    bool local() const { return to == from && to >= 0 && local_rank; }
-    bool local_rank = false;
+    bool local_rank = false;  // to and from are this rank: a local copy (periodic images)
+    bool local() const { return local_rank; }
   };
 
   void set_grid(const DomainGrid& grid, const Comm& comm) { grid_ = grid, comm_ = comm; }
@@ -50,10 +50,7 @@ class HaloExchange {
     if (comm_.size() == 1) return;
     const int me = comm_.rank();
     const int n = p.n_owned;
-    if (static_cast<int>(dest_.extent(0)) < n) {
-      dest_ = Kokkos::View<int*, M>("Halo::dest", n + n / 8 + 16);
-      stay_ = Kokkos::View<int*, M>("Halo::stay", n + n / 8 + 16);
-    }
+    if (static_cast<int>(dest_.extent(0)) < n) dest_ = Kokkos::View<int*, M>("Halo::dest", n + n / 8 + 16);
     const auto dest = dest_;
     const auto x = p.x;
     const DomainGrid g = grid_;
