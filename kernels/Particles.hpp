@@ -1,6 +1,6 @@
 #pragma once
 // Particle storage: structure of arrays in Kokkos Views, owned particles first, ghosts after.
-// Ghosts are periodic images today and MPI halo copies later: the same index range serves both.
+// Ghosts are periodic images and copies of other ranks' grains alike (kernels/Halo.hpp): one index range.
 #include <Kokkos_Core.hpp>
 #include <cstdint>
 
