@@ -27,36 +27,22 @@ Comm::Comm(bool world) : mpi_(world) {
   MPI_Comm_size(MPI_COMM_WORLD, &size_);
 }
 
-double Comm::sum(double x) const {
-  if (!mpi_) return x;
-  double r = 0;
-  check(MPI_Allreduce(&x, &r, 1, MPI_DOUBLE, MPI_SUM, MPI_COMM_WORLD), "Allreduce");
+namespace {
+// One value reduced over every rank (one rank: the value itself).
+template <class T>
+T all_reduce(bool mpi, T x, MPI_Datatype type, MPI_Op op) {
+  if (!mpi) return x;
+  T r{};
+  check(MPI_Allreduce(&x, &r, 1, type, op, MPI_COMM_WORLD), "Allreduce");
   return r;
 }
-long Comm::sum(long x) const {
-  if (!mpi_) return x;
-  long r = 0;
-  check(MPI_Allreduce(&x, &r, 1, MPI_LONG, MPI_SUM, MPI_COMM_WORLD), "Allreduce");
-  return r;
-}
-double Comm::max(double x) const {
-  if (!mpi_) return x;
-  double r = 0;
-  check(MPI_Allreduce(&x, &r, 1, MPI_DOUBLE, MPI_MAX, MPI_COMM_WORLD), "Allreduce");
-  return r;
-}
-long Comm::max(long x) const {
-  if (!mpi_) return x;
-  long r = 0;
-  check(MPI_Allreduce(&x, &r, 1, MPI_LONG, MPI_MAX, MPI_COMM_WORLD), "Allreduce");
-  return r;
-}
-int Comm::min(int x) const {
-  if (!mpi_) return x;
-  int r = 0;
-  check(MPI_Allreduce(&x, &r, 1, MPI_INT, MPI_MIN, MPI_COMM_WORLD), "Allreduce");
-  return r;
-}
+}  // namespace
+
+double Comm::sum(double x) const { return all_reduce(mpi_, x, MPI_DOUBLE, MPI_SUM); }
+long Comm::sum(long x) const { return all_reduce(mpi_, x, MPI_LONG, MPI_SUM); }
+double Comm::max(double x) const { return all_reduce(mpi_, x, MPI_DOUBLE, MPI_MAX); }
+long Comm::max(long x) const { return all_reduce(mpi_, x, MPI_LONG, MPI_MAX); }
+int Comm::min(int x) const { return all_reduce(mpi_, x, MPI_INT, MPI_MIN); }
 void Comm::sum_in_place(double* data, size_t n) const {
   if (!mpi_ || n == 0) return;
   check(MPI_Allreduce(MPI_IN_PLACE, data, static_cast<int>(n), MPI_DOUBLE, MPI_SUM, MPI_COMM_WORLD), "Allreduce");

@@ -316,9 +316,11 @@ int run_on(const Scene& scene, const RunOptions& options, const char* backend) {
     max_overlap = std::max(max_overlap, overlap);
     const double per_grain = r.moving > 0 ? (r.ke_trans + r.ke_rot) / r.moving : 0.0;
     monitor.add({r.time, per_grain, r.mean_z - floor});
-    MsdSums sums = msd_sums(sim.state().space, sim.state().particles, length_y, msd);
-    comm.sum_in_place(&sums.y, 4);
-    const MeanSquareDisplacement d = msd.grains > 0 ? sums.of(msd.grains) : MeanSquareDisplacement{std::nan(""), std::nan("")};
+    const MsdSums mine = msd_sums(sim.state().space, sim.state().particles, length_y, msd);
+    double sums[4] = {mine.y, mine.z, mine.yy, mine.zz};
+    comm.sum_in_place(sums, 4);
+    const MeanSquareDisplacement d = msd.grains > 0 ? MsdSums{sums[0], sums[1], sums[2], sums[3]}.of(msd.grains)
+                                                    : MeanSquareDisplacement{std::nan(""), std::nan("")};
     const std::vector<double> values = {double(r.step), r.time, r.ke_trans, r.ke_rot, double(r.contacts), r.coordination(),
                                         r.theta_degrees, r.mean_z - floor, d.y, d.z};
     const auto columns = series.columns();
