@@ -10,6 +10,9 @@ endif()
 
 option(BAGNOLD_ENABLE_TESTS "Build the GoogleTest suite" ON)
 option(BAGNOLD_ENABLE_PERF "Build the benchmarks in perf/" ON)
+# Host code tuned for the machine that builds it (AVX-512/FMA here): bagnold is built where it
+# runs. Turn off for a binary that must run on an older CPU.
+option(BAGNOLD_NATIVE_ARCH "Compile host code with -march=native" ON)
 
 find_package(Kokkos 3.4 REQUIRED)
 find_package(tomlplusplus REQUIRED)
@@ -18,7 +21,10 @@ find_package(ZLIB REQUIRED)
 enable_language(C)  # FindHDF5 test-compiles a C file
 find_package(HDF5 REQUIRED COMPONENTS C)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
-find_package(MPI REQUIRED COMPONENTS C)  # src/Comm.cpp only: the rest of the code sees bagnold::Comm
+find_package(MPI REQUIRED COMPONENTS C)
+if(BAGNOLD_NATIVE_ARCH AND NOT Kokkos_ENABLE_CUDA)
+  add_compile_options(-march=native)
+endif()  # src/Comm.cpp only: the rest of the code sees bagnold::Comm
 
 # One translation unit per (execution space, contact model) for the force kernels, and one per
 # space for the simulation: the many compile-time effect combinations build in parallel.
@@ -75,6 +81,7 @@ endif()
 
 add_library(bagnold_core STATIC
   src/Driver.cpp
+  src/MemoryTracker.cpp
   ${BAGNOLD_GENERATED})
 target_include_directories(bagnold_core PUBLIC ${CMAKE_SOURCE_DIR}/src ${CMAKE_SOURCE_DIR}/kernels)
 target_link_libraries(bagnold_core PUBLIC bagnold_host Kokkos::kokkos)

@@ -1,6 +1,7 @@
 #pragma once
 // The generic contact loop: neighbor access, contact history and accumulation for any contact
-// law and any compile-time set of effects. One row per owned particle; no atomics.
+// law and any compile-time set of effects, over a full or a half neighbor list; no atomics.
+
 #include "ContactLaws.hpp"
 #include "Effects.hpp"
 #include "NeighborList.hpp"
@@ -11,14 +12,16 @@
 namespace bagnold {
 
 // Force and torque of one contact on particle i, with the history u advanced in place, all in
-// the run's arithmetic R = Fx::Real (kernels/Precision.hpp).
+// the run's arithmetic R = Fx::Real (kernels/Precision.hpp); torque_j is the torque the same
+// contact puts on j (a half list adds it there; it is dead code otherwise).
 // del = x_i - x_j, vij = v_i - v_j; meff per the paper (moving particle's mass against a frozen one).
 // d_eff is the diameter in the Hertz factor sqrt(delta/d_eff): 4 R_i R_j/(R_i + R_j) for two
 // grains (d for equal ones), 4 R_i against a flat wall (rj = 0 there).
 template <class Fx, class Law, class R = typename Fx::Real>
-KOKKOS_INLINE_FUNCTION void contact_force(const Law& law, Vec3T<R> del, R rsq, R ri, R rj, R d_eff,
+KOKKOS_FORCEINLINE_FUNCTION void contact_force(const Law& law, Vec3T<R> del, R rsq, R ri, R rj, R d_eff,
                                           Vec3T<R> vij, Vec3T<R> wi, Vec3T<R> wj, R meff, R dt,
-                                          bool advance_history, Vec3T<R>& u, Vec3T<R>& force, Vec3T<R>& torque) {
+                                          bool advance_history, Vec3T<R>& u, Vec3T<R>& force, Vec3T<R>& torque,
+                                          Vec3T<R>& torque_j) {
   const R r = square_root(rsq);
   const R rinv = R(1) / r;
   const Vec3T<R> n = del * rinv;
@@ -28,6 +31,7 @@ KOKKOS_INLINE_FUNCTION void contact_force(const Law& law, Vec3T<R> del, R rsq, R
   const R fn = law.normal(f, overlap, vn, meff);
   force = fn * n;
   torque = Vec3T<R>{0, 0, 0};
+  torque_j = Vec3T<R>{0, 0, 0};
   if constexpr (Fx::tangential) {
     // The paper's r_ij/2, generalised to unequal grains as each centre's share of r_ij up to the
     // contact point (exactly r/2 for equal ones; R_i to within the overlap in general).
@@ -68,84 +72,171 @@ KOKKOS_INLINE_FUNCTION void contact_force(const Law& law, Vec3T<R> del, R rsq, R
       ft = ratio * ft;
     }
     force += ft;
-    if constexpr (Fx::rotation) torque = -arm_i * cross(n, ft);
+    if constexpr (Fx::rotation) {
+      const Vec3T<R> n_x_ft = cross(n, ft);  // j sees -n and -F_t: the same product
+      torque = -arm_i * n_x_ft;
+      torque_j = -arm_j * n_x_ft;
+    }
   }
 }
 
 // The branch vector x_i - x_j in the run's arithmetic: formed in double and then rounded (relative
 // coordinates: double and mixed), or from positions rounded as float storage would hold them.
 template <class Fx>
-KOKKOS_INLINE_FUNCTION Vec3T<typename Fx::Real> branch(Vec3 xi, Vec3 xj) {
+KOKKOS_FORCEINLINE_FUNCTION Vec3T<typename Fx::Real> branch(Vec3 xi, Vec3 xj) {
   using R = typename Fx::Real;
   using P = typename Fx::Position;
   return convert<R>(convert<P>(xi) - convert<P>(xj));
 }
 
+namespace detail {
+
+// a(i) += b, each component rounded to the sum type as its storage would hold it.
+template <class Sum, class View>
+KOKKOS_FORCEINLINE_FUNCTION void accumulate(const View& a, int i, Vec3T<Sum> b) {
+  a(i, 0) = Sum(a(i, 0)) + b.x;
+  a(i, 1) = Sum(a(i, 1)) + b.y;
+  a(i, 2) = Sum(a(i, 2)) + b.z;
+}
+
+// The one contact loop, over the rows of a full or a half list (kernels/NeighborList.hpp).
+// Full: row i sums its contacts and stores F_i = m_i g + sum, T_i = sum. Half: F and T hold m g
+// and 0 beforehand (StartSums); row i adds its sum to i and each contact's reaction to an owned
+// moving partner j. Rows of a half list run slab by slab (operator() with a slab number). The
+// list kind is a run-time flag, not a template parameter: it is the same for every row of a
+// launch (a branch the processor always predicts), and one instantiation per effect set keeps
+// the build time of the many effect combinations where it was.
+template <class Fx, class Law, class MemorySpace, class Sink>
+struct ContactLoop {
+  using R = typename Fx::Real;
+  using Sum = typename Fx::Sum;
+  Law law;
+  typename Particles<MemorySpace>::Vec3View x, v, omega, force, torque;
+  Kokkos::View<double*, MemorySpace> radius, mass;
+  Kokkos::View<std::uint8_t*, MemorySpace> frozen;
+  Kokkos::View<int*, MemorySpace> offsets, partners, slab_start;
+  Kokkos::View<double* [3], MemorySpace> shear;
+  Kokkos::View<std::uint8_t*, MemorySpace> touching;
+  Vec3 gravity;
+  double dt;
+  bool advance_history;
+  Sink sink;
+  bool half;
+  int n_owned, n_slabs, colour;
+
+  KOKKOS_INLINE_FUNCTION Vec3T<R> weight(int i) const {
+    const R mi = R(mass(i));
+    return Vec3T<R>{mi * R(gravity.x), mi * R(gravity.y), mi * R(gravity.z)};
+  }
+
+  KOKKOS_INLINE_FUNCTION void row(const int i) const {
+    if (frozen(i)) {
+      if (!half) {  // a half list's start_sums zeroed it
+        store(force, i, Vec3{0.0, 0.0, 0.0});
+        store(torque, i, Vec3{0.0, 0.0, 0.0});
+      }
+      return;
+    }
+    const Vec3 xi = load(x, i);
+    const Vec3T<R> vi = convert<R>(load(v, i));
+    const Vec3T<R> wi = Fx::rotation ? convert<R>(load(omega, i)) : Vec3T<R>{0, 0, 0};
+    const R ri = R(radius(i));
+    const R mi = R(mass(i));
+    Vec3T<Sum> fi{0, 0, 0};
+    Vec3T<Sum> ti{0, 0, 0};
+    for (int s = offsets(i); s < offsets(i + 1); ++s) {
+      const int j = partners(s);
+      const Vec3T<R> del = branch<Fx>(xi, load(x, j));
+      const R rsq = norm2(del);
+      const R rj = R(radius(j));
+      const R radsum = ri + rj;
+      if (rsq >= radsum * radsum) {
+        if (Fx::friction && touching(s)) {  // contact just opened
+          store(shear, s, Vec3{0.0, 0.0, 0.0});
+          touching(s) = 0;
+        }
+        continue;
+      }
+      const bool frozen_j = frozen(j);
+      const R mj = R(mass(j));
+      const R meff = frozen_j ? mi : mi * mj / (mi + mj);
+      Vec3T<R> u = Fx::friction ? convert<R>(load(shear, s)) : Vec3T<R>{0, 0, 0};
+      Vec3T<R> fij, tij, tji;
+      contact_force<Fx>(law, del, rsq, ri, rj, R(4) * ri * rj / (ri + rj), vi - convert<R>(load(v, j)), wi,
+                        Fx::rotation ? convert<R>(load(omega, j)) : Vec3T<R>{0, 0, 0}, meff, R(dt),
+                        advance_history, u, fij, tij, tji);
+      if (Fx::friction) {
+        store(shear, s, u);
+        touching(s) = 1;
+      }
+      const bool reaction = half && j < n_owned && !frozen_j;  // j's row does not hold this pair
+      // the stress of a pair held in two rows comes half from each
+      if (Sink::active) sink.contact(xi, convert<double>(del), convert<double>(fij), frozen_j || reaction ? 1.0 : 0.5);
+      fi += convert<Sum>(fij);
+      ti += convert<Sum>(tij);
+      if (reaction) {
+        accumulate(force, j, -convert<Sum>(fij));
+        if (Fx::rotation) accumulate(torque, j, convert<Sum>(tji));
+      }
+    }
+    if (half) {
+      accumulate(force, i, fi);
+      if (Fx::rotation) accumulate(torque, i, ti);
+    } else {
+      // rounded to the mode's type as it is stored (the half-kick reads it in that type)
+      store(force, i, convert<R>(fi + convert<Sum>(weight(i))));
+      store(torque, i, convert<R>(ti));
+    }
+  }
+
+  KOKKOS_INLINE_FUNCTION void operator()(const int i) const { row(i); }  // full list: one row
+
+  struct Slab {};  // half list: every row of slab colour + 3 k, in order
+  KOKKOS_INLINE_FUNCTION void operator()(Slab, const int k) const {
+    const int slab = colour + 3 * k;
+    const int first = n_slabs > 0 ? slab_start(slab) : 0;
+    const int last = n_slabs > 0 ? slab_start(slab + 1) : n_owned;
+    for (int i = first; i < last; ++i) row(i);
+  }
+
+  struct StartSums {};
+  KOKKOS_INLINE_FUNCTION void operator()(StartSums, const int i) const {
+    store(force, i, frozen(i) ? Vec3{0.0, 0.0, 0.0} : convert<double>(convert<Sum>(weight(i))));
+    store(torque, i, Vec3{0.0, 0.0, 0.0});
+  }
+};
+
+}  // namespace detail
+
 // F_i = m_i g + sum_j F_ij and tau_i = sum_j tau_ij for every owned particle; frozen ones get zero.
 // A StressSink (on sampling steps of a scene that asks for stress) also receives each contact's
-// branch vector and force: half of it from each row of a moving pair (the full list holds both),
-// all of it against a frozen grain (whose row is empty). The default NoStress costs nothing.
+// branch vector and force: half of it from each row of a pair that two rows hold, all of it
+// otherwise. The default NoStress costs nothing. A half list needs a host backend (Simulation
+// refuses it elsewhere): its three colours run one after another.
 template <class Fx, class Law, class ExecSpace, class MemorySpace, class Sink = NoStress>
 void compute_contact_forces(const ExecSpace& space, const Law& law, const Particles<MemorySpace>& p,
                             const NeighborList<MemorySpace>& list, Vec3 gravity, double dt,
                             bool advance_history, const Sink& sink = Sink{}) {
-  const auto x = p.x;
-  const auto v = p.v;
-  const auto omega = p.omega;
-  const auto force = p.force;
-  const auto torque = p.torque;
-  const auto radius = p.radius;
-  const auto mass = p.mass;
-  const auto frozen = p.frozen;
-  const auto offsets = list.offsets;
-  const auto partners = list.partners;
-  const auto shear = list.shear;
-
-  Kokkos::parallel_for(
-      "ContactForces::compute", Kokkos::RangePolicy<ExecSpace>(space, 0, p.n_owned),
-      KOKKOS_LAMBDA(const int i) {
-        using R = typename Fx::Real;
-        using Sum = typename Fx::Sum;
-        if (frozen(i)) {
-          store(force, i, Vec3{0.0, 0.0, 0.0});
-          store(torque, i, Vec3{0.0, 0.0, 0.0});
-          return;
-        }
-        const Vec3 xi = load(x, i);
-        const Vec3T<R> vi = convert<R>(load(v, i));
-        const Vec3T<R> wi = Fx::rotation ? convert<R>(load(omega, i)) : Vec3T<R>{0, 0, 0};
-        const R ri = R(radius(i));
-        const R mi = R(mass(i));
-        Vec3T<Sum> fi{0, 0, 0};
-        Vec3T<Sum> ti{0, 0, 0};
-        for (int s = offsets(i); s < offsets(i + 1); ++s) {
-          const int j = partners(s);
-          const Vec3T<R> del = branch<Fx>(xi, load(x, j));
-          const R rsq = norm2(del);
-          const R rj = R(radius(j));
-          const R radsum = ri + rj;
-          // Plain `if` on compile-time constants here: nvcc rejects a first capture inside
-          // `if constexpr` in an extended lambda; the dead branch is removed all the same.
-          if (rsq >= radsum * radsum) {
-            if (Fx::friction) store(shear, s, Vec3{0.0, 0.0, 0.0});  // contact open
-            continue;
-          }
-          const R mj = R(mass(j));
-          const R meff = frozen(j) ? mi : mi * mj / (mi + mj);
-          Vec3T<R> u = Fx::friction ? convert<R>(load(shear, s)) : Vec3T<R>{0, 0, 0};
-          Vec3T<R> fij, tij;
-          contact_force<Fx>(law, del, rsq, ri, rj, R(4) * ri * rj / (ri + rj), vi - convert<R>(load(v, j)), wi,
-                            Fx::rotation ? convert<R>(load(omega, j)) : Vec3T<R>{0, 0, 0}, meff, R(dt),
-                            advance_history, u, fij, tij);
-          if (Fx::friction) store(shear, s, u);
-          if (Sink::active) sink.contact(xi, convert<double>(del), convert<double>(fij), frozen(j) ? 1.0 : 0.5);
-          fi += convert<Sum>(fij);
-          ti += convert<Sum>(tij);
-        }
-        // rounded to the mode's type as it is stored (the half-kick reads it in that type)
-        store(force, i, convert<R>(fi + convert<Sum>(Vec3T<R>{mi * R(gravity.x), mi * R(gravity.y), mi * R(gravity.z)})));
-        store(torque, i, convert<R>(ti));
-      });
+  using Loop = detail::ContactLoop<Fx, Law, MemorySpace, Sink>;
+  Loop loop{law, p.x, p.v, p.omega, p.force, p.torque, p.radius, p.mass, p.frozen, list.offsets, list.partners,
+            list.slab_start, list.shear, list.touching, gravity, dt, advance_history, sink, list.half, p.n_owned,
+            list.n_slabs, 0};
+  constexpr bool host = Kokkos::SpaceAccessibility<Kokkos::HostSpace, MemorySpace>::accessible;
+  if constexpr (host) {
+    if (list.half) {
+      Kokkos::parallel_for("ContactForces::start_sums",
+                           Kokkos::RangePolicy<ExecSpace, typename Loop::StartSums>(space, 0, p.n_owned), loop);
+      const int slabs = list.n_slabs > 0 ? list.n_slabs : 1;
+      for (int colour = 0; colour < 3 && colour < slabs; ++colour) {
+        loop.colour = colour;
+        Kokkos::parallel_for("ContactForces::compute_half",
+                             Kokkos::RangePolicy<ExecSpace, typename Loop::Slab>(space, 0, (slabs - colour + 2) / 3), loop);
+      }
+      return;
+    }
+  }
+  loop.half = false;  // (a half list never reaches a device backend: Simulation refuses it)
+  Kokkos::parallel_for("ContactForces::compute", Kokkos::RangePolicy<ExecSpace>(space, 0, p.n_owned), loop);
 }
 
 // A flat frictional wall at z = wall_z under every owned grain: the same contact law and effects
@@ -178,10 +269,10 @@ void add_wall_forces(const ExecSpace& space, const Law& law, const Particles<Mem
           return;
         }
         Vec3T<R> u = WallFx::friction ? convert<R>(load(shear, i)) : Vec3T<R>{0, 0, 0};
-        Vec3T<R> f, t;
+        Vec3T<R> f, t, t_wall;
         contact_force<WallFx>(law, Vec3T<R>{0, 0, dz}, dz * dz, ri, R(0), R(4) * ri, convert<R>(load(v, i)),
                               WallFx::rotation ? convert<R>(load(omega, i)) : Vec3T<R>{0, 0, 0}, Vec3T<R>{0, 0, 0},
-                              R(mass(i)), R(dt), advance_history, u, f, t);
+                              R(mass(i)), R(dt), advance_history, u, f, t, t_wall);
         if (WallFx::friction) store(shear, i, u);
         if (Sink::active) sink.contact(load(x, i), Vec3{0.0, 0.0, double(dz)}, convert<double>(f), 1.0);
         store(force, i, convert<R>(convert<R>(load(force, i)) + f));

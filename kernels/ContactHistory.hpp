@@ -1,8 +1,11 @@
 #pragma once
 // Contact history across neighbor rebuilds, keyed by global ids (never by local index or slot).
-// Before a rebuild the old list is kept as (owner row, partner gid, u_t) with rows sorted by
-// partner gid; after it, each new row finds its old row through the owner's gid and merges.
-// Periodic wraps and ghost renumbering therefore leave u_t untouched.
+// Before a rebuild the open contacts of the old list are kept as rows (partner gid, u_t), one row
+// per owned grain, sorted by partner gid and in full orientation: a half list's pair is also
+// entered, with -u_t, in its second grain's row, so that each grain carries its whole history
+// when it changes rank and a list of either kind can be rebuilt from it. After the rebuild, each
+// new row finds its old row through the owner's gid and merges. Periodic wraps, reordering and
+// ghost renumbering therefore leave u_t untouched.
 #include "NeighborList.hpp"
 #include "Particles.hpp"
 
@@ -14,40 +17,123 @@ struct HistorySnapshot {
   Kokkos::View<GlobalId*, MemorySpace> partner_gid;
   Kokkos::View<double* [3], MemorySpace> shear;
   Kokkos::View<int*, MemorySpace> row_of_gid;  // gid -> old row, -1 where none
+  Kokkos::View<int*, MemorySpace> own, mirrored;  // scratch: entries per row from its own list row and from partners'
   int n_rows = 0;  // old rows, and rows of grains that arrived from other ranks since (src/HaloExchange.hpp)
 };
 
+namespace detail {
+template <class ShearView>
+KOKKOS_INLINE_FUNCTION bool holds_history(const ShearView& shear, int s) {
+  return shear(s, 0) != 0.0 || shear(s, 1) != 0.0 || shear(s, 2) != 0.0;
+}
+}  // namespace detail
+
 // Take the history out of `list` (which is about to be rebuilt) while ghost gids are still valid.
+// Only nonzero u_t are kept: a slot that is not a contact holds zeros (ContactForces.hpp).
 template <class ExecSpace, class MemorySpace>
-void save_history(const ExecSpace& space, const Particles<MemorySpace>& p,
-                  NeighborList<MemorySpace>& list, GlobalId max_gid, HistorySnapshot<MemorySpace>& snap) {
-  std::swap(snap.offsets, list.offsets);
-  std::swap(snap.shear, list.shear);
-  if (static_cast<int>(snap.partner_gid.extent(0)) < list.n_slots)
-    snap.partner_gid = Kokkos::View<GlobalId*, MemorySpace>("HistorySnapshot::partner_gid", list.n_slots + list.n_slots / 5);
+void save_history(const ExecSpace& space, const Particles<MemorySpace>& p, const NeighborList<MemorySpace>& list,
+                  GlobalId max_gid, HistorySnapshot<MemorySpace>& snap) {
+  using View = Kokkos::View<int*, MemorySpace>;
+  const int n_rows = list.n_rows;
+  for (View* v : {&snap.offsets, &snap.own, &snap.mirrored})
+    if (static_cast<int>(v->extent(0)) < n_rows + 1) *v = View("HistorySnapshot::rows", n_rows + n_rows / 8 + 1);
   if (static_cast<GlobalId>(snap.row_of_gid.extent(0)) < max_gid + 1)
-    snap.row_of_gid = Kokkos::View<int*, MemorySpace>("HistorySnapshot::row_of_gid", max_gid + 1);
+    snap.row_of_gid = View("HistorySnapshot::row_of_gid", max_gid + 1);
   Kokkos::deep_copy(space, snap.row_of_gid, -1);
-  snap.n_rows = list.n_rows;
+  snap.n_rows = n_rows;
+  const bool mirror = list.half;
+  const int n_owned = p.n_owned;
   const auto gid = p.gid;
+  const auto frozen = p.frozen;
+  const auto list_offsets = list.offsets;
   const auto partners = list.partners;
-  const auto partner_gid = snap.partner_gid;
+  const auto list_shear = list.shear;
+  const auto offsets = snap.offsets;
+  const auto own = snap.own;
+  const auto mirrored = snap.mirrored;
   const auto row_of_gid = snap.row_of_gid;
   Kokkos::parallel_for(
-      "ContactHistory::partner_gids", Kokkos::RangePolicy<ExecSpace>(space, 0, list.n_slots),
-      KOKKOS_LAMBDA(const int s) { partner_gid(s) = gid(partners(s)); });
+      "ContactHistory::count_own", Kokkos::RangePolicy<ExecSpace>(space, 0, n_rows), KOKKOS_LAMBDA(const int i) {
+        int n = 0;
+        for (int s = list_offsets(i); s < list_offsets(i + 1); ++s) n += detail::holds_history(list_shear, s) ? 1 : 0;
+        own(i) = n;
+        mirrored(i) = 0;
+        row_of_gid(gid(i)) = i;
+      });
+  if (mirror)
+    Kokkos::parallel_for(
+        "ContactHistory::count_mirrored", Kokkos::RangePolicy<ExecSpace>(space, 0, n_rows), KOKKOS_LAMBDA(const int i) {
+          for (int s = list_offsets(i); s < list_offsets(i + 1); ++s)
+            if (detail::holds_history(list_shear, s) && partners(s) < n_owned && !frozen(partners(s)))
+              Kokkos::atomic_increment(&mirrored(partners(s)));
+        });
+  int entries = 0;
+  Kokkos::parallel_scan(
+      "ContactHistory::row_offsets", Kokkos::RangePolicy<ExecSpace>(space, 0, n_rows + 1),
+      KOKKOS_LAMBDA(const int i, int& offset, const bool final) {
+        const int n = i < n_rows ? own(i) + mirrored(i) : 0;
+        if (final) offsets(i) = offset;
+        offset += n;
+      },
+      entries);
+  if (static_cast<int>(snap.partner_gid.extent(0)) < entries) {
+    snap.partner_gid = Kokkos::View<GlobalId*, MemorySpace>("HistorySnapshot::partner_gid", entries + entries / 5 + 16);
+    snap.shear = Kokkos::View<double* [3], MemorySpace>("HistorySnapshot::shear", entries + entries / 5 + 16);
+  }
+  const auto partner_gid = snap.partner_gid;
+  const auto shear = snap.shear;
   Kokkos::parallel_for(
-      "ContactHistory::row_of_gid", Kokkos::RangePolicy<ExecSpace>(space, 0, list.n_rows),
-      KOKKOS_LAMBDA(const int i) { row_of_gid(gid(i)) = i; });
+      "ContactHistory::fill_own", Kokkos::RangePolicy<ExecSpace>(space, 0, n_rows), KOKKOS_LAMBDA(const int i) {
+        int k = offsets(i);
+        for (int s = list_offsets(i); s < list_offsets(i + 1); ++s) {
+          if (!detail::holds_history(list_shear, s)) continue;
+          partner_gid(k) = gid(partners(s));
+          for (int d = 0; d < 3; ++d) shear(k, d) = list_shear(s, d);
+          ++k;
+        }
+        mirrored(i) = 0;  // reused as the fill cursor of the mirrored entries
+      });
+  if (!mirror) return;
+  Kokkos::parallel_for(
+      "ContactHistory::fill_mirrored", Kokkos::RangePolicy<ExecSpace>(space, 0, n_rows), KOKKOS_LAMBDA(const int i) {
+        for (int s = list_offsets(i); s < list_offsets(i + 1); ++s) {
+          const int j = partners(s);
+          if (!detail::holds_history(list_shear, s) || j >= n_owned || frozen(j)) continue;
+          const int k = offsets(j) + own(j) + Kokkos::atomic_fetch_add(&mirrored(j), 1);
+          partner_gid(k) = gid(i);
+          for (int d = 0; d < 3; ++d) shear(k, d) = -list_shear(s, d);  // u_ji = -u_ij
+        }
+      });
+  // the atomics filled in any order; sorting by partner gid (unique within a row) fixes it
+  Kokkos::parallel_for(
+      "ContactHistory::sort_rows", Kokkos::RangePolicy<ExecSpace>(space, 0, n_rows), KOKKOS_LAMBDA(const int i) {
+        for (int a = offsets(i) + 1; a < offsets(i + 1); ++a) {
+          const GlobalId g = partner_gid(a);
+          const double u0 = shear(a, 0), u1 = shear(a, 1), u2 = shear(a, 2);
+          int b = a;
+          while (b > offsets(i) && partner_gid(b - 1) > g) {
+            partner_gid(b) = partner_gid(b - 1);
+            for (int d = 0; d < 3; ++d) shear(b, d) = shear(b - 1, d);
+            --b;
+          }
+          partner_gid(b) = g;
+          shear(b, 0) = u0, shear(b, 1) = u1, shear(b, 2) = u2;
+        }
+      });
 }
 
 // Fill list.shear for the freshly built list from the snapshot; new pairs start at zero.
 template <class ExecSpace, class MemorySpace>
 void restore_history(const ExecSpace& space, const Particles<MemorySpace>& p,
                      NeighborList<MemorySpace>& list, const HistorySnapshot<MemorySpace>& snap) {
-  if (static_cast<int>(list.shear.extent(0)) < list.n_slots)
-    list.shear = Kokkos::View<double* [3], MemorySpace>("NeighborList::shear", list.n_slots + list.n_slots / 5 + 64);
+  if (static_cast<int>(list.shear.extent(0)) < list.n_slots) {
+    const int capacity = list.n_slots + list.n_slots / 5 + 64;
+    list.shear = Kokkos::View<double* [3], MemorySpace>();  // free the old one first: peak memory
+    list.shear = Kokkos::View<double* [3], MemorySpace>("NeighborList::shear", capacity);
+    list.touching = Kokkos::View<std::uint8_t*, MemorySpace>("NeighborList::touching", capacity);
+  }
   const auto shear = list.shear;
+  const auto touching = list.touching;
   const auto offsets = list.offsets;
   const auto partners = list.partners;
   const auto gid = p.gid;
@@ -66,6 +152,7 @@ void restore_history(const ExecSpace& space, const Particles<MemorySpace>& p,
           while (k < k_end && old_gid(k) < g) ++k;
           const bool found = k < k_end && old_gid(k) == g;
           for (int d = 0; d < 3; ++d) shear(s, d) = found ? old_shear(k, d) : 0.0;
+          touching(s) = found ? 1 : 0;
         }
       });
 }

@@ -18,11 +18,11 @@ struct SpringDashpotParameters {
 struct LinearSpringDashpot {
   SpringDashpotParameters p;
   template <class R>
-  KOKKOS_INLINE_FUNCTION R scale(R /*overlap*/, R /*d_eff*/) const { return R(1); }
+  KOKKOS_FORCEINLINE_FUNCTION R scale(R /*overlap*/, R /*d_eff*/) const { return R(1); }
   // Normal force along n (positive pushes i away from j): f (k_n delta - gamma_n m_eff v_n),
   // in the arithmetic R of the run's precision.
   template <class R>
-  KOKKOS_INLINE_FUNCTION R normal(R f, R overlap, R vn, R meff) const {
+  KOKKOS_FORCEINLINE_FUNCTION R normal(R f, R overlap, R vn, R meff) const {
     return f * (R(p.kn) * overlap - R(p.gamma_n) * meff * vn);
   }
 };
@@ -32,9 +32,9 @@ struct LinearSpringDashpot {
 struct HertzSpringDashpot {
   SpringDashpotParameters p;
   template <class R>
-  KOKKOS_INLINE_FUNCTION R scale(R overlap, R d_eff) const { return square_root(overlap / d_eff); }
+  KOKKOS_FORCEINLINE_FUNCTION R scale(R overlap, R d_eff) const { return square_root(overlap / d_eff); }
   template <class R>
-  KOKKOS_INLINE_FUNCTION R normal(R f, R overlap, R vn, R meff) const {
+  KOKKOS_FORCEINLINE_FUNCTION R normal(R f, R overlap, R vn, R meff) const {
     return f * (R(p.kn) * overlap - R(p.gamma_n) * meff * vn);
   }
 };

@@ -51,7 +51,8 @@ struct ContactCount {
   long twice = 0;          // 2 x pairs: what sums over ranks (a pair's two rows may sit on two ranks)
 };
 
-// A moving pair appears in two rows, a pair with a frozen particle in one.
+// A pair that two rows hold (kernels/NeighborList.hpp) counts once in each, one that a single row
+// holds twice; a half list's pair of owned moving grains is a contact of both.
 template <class ExecSpace, class MemorySpace>
 ContactCount count_contacts(const ExecSpace& space, const Particles<MemorySpace>& p, const NeighborList<MemorySpace>& list) {
   const auto x = p.x;
@@ -59,6 +60,8 @@ ContactCount count_contacts(const ExecSpace& space, const Particles<MemorySpace>
   const auto frozen = p.frozen;
   const auto offsets = list.offsets;
   const auto partners = list.partners;
+  const bool half = list.half;
+  const int n_owned = p.n_owned;
   long twice = 0, rows = 0;
   Kokkos::parallel_reduce(
       "Diagnostics::count_contacts", Kokkos::RangePolicy<ExecSpace>(space, 0, list.n_rows),
@@ -68,8 +71,8 @@ ContactCount count_contacts(const ExecSpace& space, const Particles<MemorySpace>
           const int j = partners(s);
           const double radsum = radius(i) + radius(j);
           if (norm2(load(x, i) - load(x, j)) < radsum * radsum) {
-            n += frozen(j) ? 2 : 1;
-            ++per_grain;
+            n += pair_listed_once(half, j, n_owned, frozen) ? 2 : 1;
+            per_grain += half && j < n_owned && !frozen(j) ? 2 : 1;
           }
         }
       },

@@ -154,7 +154,8 @@ KOKKOS_INLINE_FUNCTION void for_each_candidate(const CellBins<MemorySpace>& bins
   }
 }
 
-// Build the list of rows for owned moving particles; frozen particles get empty rows.
+// Build the list of rows for owned moving particles (full or half, kernels/NeighborList.hpp);
+// frozen particles get empty rows.
 // One candidate search per build: rows are first written into a padded scratch table of
 // `row_capacity` slots each; a row that does not fit raises the overflow count, and the build is
 // retried with room for the longest row (never truncated). The rows are then compacted into
@@ -172,6 +173,7 @@ void build_neighbor_list(const ExecSpace& space, const Particles<MemorySpace>& p
   const auto frozen = p.frozen;
   const auto gid = p.gid;
   const CellBins<MemorySpace> cells = bins;
+  const bool half = list.half;
   int longest = 0;
   for (;;) {
     const int stride = list.row_capacity;
@@ -185,7 +187,9 @@ void build_neighbor_list(const ExecSpace& space, const Particles<MemorySpace>& p
           int n = 0;
           if (!frozen(i)) {
             const long row = static_cast<long>(i) * stride;
+            const GlobalId gi = gid(i);
             for_each_candidate<Dim>(cells, x, radius, frozen, i, skin, [&](int j) {
+              if (half && j < n_owned && !frozen(j) && gid(j) < gi) return;  // the pair is in j's row
               if (n < stride) padded(row + n) = j;
               ++n;
             });

@@ -123,7 +123,24 @@ void sample_grain_fields(const ExecSpace& space, const Particles<MemorySpace>& p
   const auto offsets = list.offsets;
   const auto partners = list.partners;
   const int n_rows = list.n_rows;
+  const int n_owned = p.n_owned;
+  const bool half = list.half;
   const ProfileGrid g = grid;
+  // contacts of each owned grain: its own row, and in a half list the rows that hold it as partner
+  Kokkos::View<int*, MemorySpace> contacts_of("Profiles::contacts_of", n_owned);
+  Kokkos::parallel_for(
+      "Profiles::count_contacts", Kokkos::RangePolicy<ExecSpace>(space, 0, n_rows), KOKKOS_LAMBDA(const int i) {
+        if (frozen(i)) return;
+        int n = 0;
+        for (int s = offsets(i); s < offsets(i + 1); ++s) {
+          const int j = partners(s);
+          const double radsum = radius(i) + radius(j);
+          if (norm2(load(x, i) - load(x, j)) >= radsum * radsum) continue;
+          ++n;
+          if (half && j < n_owned && !frozen(j)) Kokkos::atomic_increment(&contacts_of(j));
+        }
+        Kokkos::atomic_add(&contacts_of(i), n);
+      });
   Kokkos::parallel_for(
       "Profiles::sample_grains", Kokkos::RangePolicy<ExecSpace>(space, 0, p.n_owned), KOKKOS_LAMBDA(const int i) {
         const double zc = x(i, 2);
@@ -139,13 +156,7 @@ void sample_grain_fields(const ExecSpace& space, const Particles<MemorySpace>& p
           Kokkos::atomic_add(&sums(b, field::MassShare), share * vol);
         }
         if (frozen(i)) return;
-        int contacts = 0;
-        if (i < n_rows)
-          for (int s = offsets(i); s < offsets(i + 1); ++s) {
-            const int j = partners(s);
-            const double radsum = r + radius(j);
-            if (norm2(load(x, i) - load(x, j)) < radsum * radsum) ++contacts;
-          }
+        int contacts = contacts_of(i);
         if (flat_wall && zc - wall_z < r) ++contacts;
         const double vel[3] = {v(i, 0), v(i, 1), v(i, 2)};
         g.span(zc, zc, first, last);

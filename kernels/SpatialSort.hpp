@@ -2,7 +2,9 @@
 // Reorder owned particles by cell at neighbor rebuilds, so that grains close in space are close
 // in memory and the contact loop's partner reads hit cache. Contact history is keyed by global
 // ids (ContactHistory.hpp), so a reordering needs nothing from it. The order within a cell is by
-// index, so the result does not depend on the thread count.
+// global id, so the result depends neither on the thread count nor on the order before. Cells
+// are numbered with x slowest, so each x column of cells is one range of indices: a slab of the
+// half list's force loop.
 #include "Box.hpp"
 #include "GroupByKey.hpp"
 #include "NeighborBuild.hpp"
@@ -20,6 +22,9 @@ struct SortScratch {
   Kokkos::View<int* [3], MemorySpace> integer3;
   Kokkos::View<GlobalId*, MemorySpace> id;
   Kokkos::View<std::uint8_t*, MemorySpace> flag;
+  // First particle of each x column of cells (n_slabs + 1 entries): the slabs of a half list.
+  Kokkos::View<int*, MemorySpace> slab_start;
+  int n_slabs = 0;
 };
 
 namespace detail {
@@ -52,7 +57,10 @@ template <class ExecSpace, class MemorySpace>
 void sort_owned_by_cell(const ExecSpace& space, Particles<MemorySpace>& p, const Box& box, double width,
                         SortScratch<MemorySpace>& s) {
   const int n = p.n_owned;
-  if (n == 0) return;
+  if (n == 0) {
+    s.n_slabs = 0;
+    return;
+  }
   const auto x = p.x;
   const detail::Bounds extent = detail::bounds(space, x, n);
   const double zlo = extent.lo[2], zhi = extent.hi[2];
@@ -77,17 +85,28 @@ void sort_owned_by_cell(const ExecSpace& space, Particles<MemorySpace>& p, const
                     static_cast<int>((x(i, 2) - l2) * i2)};
         const int m[3] = {n0, n1, n2};
         for (int d = 0; d < 3; ++d) c[d] = c[d] < 0 ? 0 : (c[d] >= m[d] ? m[d] - 1 : c[d]);
-        key(i) = (c[2] * n1 + c[1]) * n0 + c[0];
+        key(i) = (c[0] * n1 + c[1]) * n2 + c[2];  // x slowest: an x column of cells is one index range
       });
   group_by_key(space, s.key, n, n_cells, s.count, s.start, s.order);
   const auto start = s.start;
+  if (static_cast<int>(s.slab_start.extent(0)) < n0 + 1) s.slab_start = Kokkos::View<int*, MemorySpace>("SpatialSort::slab_start", n0 + 1);
+  s.n_slabs = n0;
+  const auto slab_start = s.slab_start;
+  const int column = n1 * n2;
+  Kokkos::parallel_for(
+      "SpatialSort::slab_starts", Kokkos::RangePolicy<ExecSpace>(space, 0, n0 + 1),
+      KOKKOS_LAMBDA(const int k) { slab_start(k) = start(k * column); });
   const auto order = s.order;
+  const auto gid = p.gid;
   Kokkos::parallel_for(
       "SpatialSort::order_cells", Kokkos::RangePolicy<ExecSpace>(space, 0, n_cells), KOKKOS_LAMBDA(const int c) {
-        for (int a = start(c) + 1; a < start(c + 1); ++a) {  // by index: thread-count independent
+        // by global id: the order is a function of the positions alone, so a restart from a
+        // checkpoint (or any thread count) sums a half list's forces in the same order
+        for (int a = start(c) + 1; a < start(c + 1); ++a) {
           const int v = order(a);
+          const GlobalId g = gid(v);
           int b = a;
-          while (b > start(c) && order(b - 1) > v) {
+          while (b > start(c) && gid(order(b - 1)) > g) {
             order(b) = order(b - 1);
             --b;
           }

@@ -5,3 +5,12 @@ target_link_libraries(accuracy_probe PRIVATE bagnold_core)
 # mpi_pingpong: this machine's MPI latency, bandwidth and allreduce time, for perf/mpi_scaling's model
 add_executable(mpi_pingpong mpi_pingpong.cpp)
 target_link_libraries(mpi_pingpong PRIVATE MPI::MPI_C)
+# kernels: Google Benchmark of the neighbor build, force (half and full list) and integrate
+# kernels on the LAMMPS benchmark, plus this machine's memory bandwidth and FMA rate (the floor
+# that perf/cpu_vs_lammps sets bagnold against)
+find_package(benchmark REQUIRED)
+if(Kokkos_ENABLE_OPENMP)
+  add_executable(kernels kernels.cpp)
+  target_link_libraries(kernels PRIVATE bagnold_core benchmark::benchmark)
+  target_compile_definitions(kernels PRIVATE BAGNOLD_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+endif()

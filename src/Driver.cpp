@@ -22,6 +22,7 @@
 #include "RunFile.hpp"
 #include "BuildInitialState.hpp"
 #include "FlowRegime.hpp"
+#include "MemoryTracker.hpp"
 #include "Simulation.hpp"
 #include "TiltSchedule.hpp"
 
@@ -358,10 +359,11 @@ int run_on(const Scene& scene, const RunOptions& options, const char* backend) {
   const char* integrators[] = {"velocity-Verlet", "Gear predictor-corrector"};
   const char* precisions[] = {"double", "mixed", "float"};
   if (root)
-    std::printf("bagnold: %s, %dD, %ld grains, up to %ld steps of dt = %g = t_col/%.4g (%s, %s precision) on %s (%d threads)"
+    std::printf("bagnold: %s, %dD, %ld grains, up to %ld steps of dt = %g = t_col/%.4g (%s, %s precision, %s list) on %s (%d threads)"
                 " x %d ranks (%s blocks of %.4g x %.4g d)\n",
                 scene.name.c_str(), scene.dimension, n, steps, sim.dt(), sim.collision_time() / sim.dt(),
-                integrators[static_cast<int>(scene.run.integrator)], precisions[static_cast<int>(scene.run.precision)], backend,
+                integrators[static_cast<int>(scene.run.integrator)], precisions[static_cast<int>(scene.run.precision)],
+                sim.state().list.half ? "half" : "full", backend,
                 ExecSpace::concurrency(), comm.size(), decomposition.c_str(), box.length(0) / grid.ranks[0],
                 box.length(1) / grid.ranks[1]);
   if (initial.built && root)
@@ -462,6 +464,7 @@ int run_on(const Scene& scene, const RunOptions& options, const char* backend) {
   }
   StopSignals signals;
   const auto start = std::chrono::steady_clock::now();
+  memory::reset_peak();  // the peak of the time-stepping loop, with everything it starts from
   auto last_display = start;
   try {
     for (long k = first_step; k <= steps; ++k) {
@@ -582,6 +585,18 @@ int run_on(const Scene& scene, const RunOptions& options, const char* backend) {
   std::snprintf(buf, sizeof buf, "steps_per_second: %.1f\natom_steps_per_second: %.4g\nneighbor_builds: %d\n",
                 steps_here / wall, double(steps_here) * n / wall, sim.neighbor_builds());
   summary += buf;
+  {
+    // Kokkos allocations (src/MemoryTracker.hpp) and list slots, summed over ranks
+    long totals[2] = {static_cast<long>(memory::peak_bytes()), static_cast<long>(sim.state().list.n_slots)};
+    comm.sum_in_place(totals, 2);
+    std::snprintf(buf, sizeof buf, "neighbor_list: %s\nneighbor_slots_per_grain: %.3f\n", sim.state().list.half ? "half" : "full",
+                  double(totals[1]) / n);
+    summary += buf;
+    if (memory::tracking()) {
+      std::snprintf(buf, sizeof buf, "memory_peak_bytes: %ld\nmemory_bytes_per_grain: %.1f\n", totals[0], double(totals[0]) / n);
+      summary += buf;
+    }
+  }
   for (int p = 0; p < static_cast<int>(Phase::Count); ++p) {
     std::snprintf(buf, sizeof buf, "seconds_%s: %.3f\n", phase_name(static_cast<Phase>(p)), sim.timers().seconds[p]);
     summary += buf;

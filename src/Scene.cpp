@@ -427,6 +427,9 @@ Scene load_scene(const std::string& path, const std::vector<std::string>& overri
   s.run.precision = run.choice<Precision>("precision", Precision::Double,
                                           {{"double", Precision::Double}, {"mixed", Precision::Mixed}, {"float", Precision::Float}});
   s.run.rebuild_every = run.integer_in("rebuild_every", 0, 0, INT64_MAX / 2);
+  s.run.neighbor_list = run.choice<NeighborListKind>(
+      "neighbor_list", NeighborListKind::Auto,
+      {{"auto", NeighborListKind::Auto}, {"half", NeighborListKind::Half}, {"full", NeighborListKind::Full}});
   s.run.decomposition = run.integers("decomposition", {});
   if (!s.run.decomposition.empty()) {
     if (s.run.decomposition.size() != 2 || s.run.decomposition[0] < 1 || s.run.decomposition[1] < 1)
@@ -540,10 +543,12 @@ std::string Scene::resolved_toml() const {
     << "\ngaussian_width = " << profiles.gaussian_width << "\nz_max = " << profiles.z_max << "\n\n[run]\n";
   const char* integrators[] = {"verlet", "gear"};
   const char* precisions[] = {"double", "mixed", "float"};
+  const char* lists[] = {"auto", "half", "full"};
   if (run.steps_per_collision > 0) o << "steps_per_collision = " << run.steps_per_collision << "  # dt = " << precise_text(run.dt);
   else o << "dt = " << run.dt;
   o << "\nintegrator = " << q(integrators[static_cast<int>(run.integrator)])
-    << "\nprecision = " << q(precisions[static_cast<int>(run.precision)]) << "\nrebuild_every = " << run.rebuild_every;
+    << "\nprecision = " << q(precisions[static_cast<int>(run.precision)]) << "\nrebuild_every = " << run.rebuild_every
+    << "\nneighbor_list = " << q(lists[static_cast<int>(run.neighbor_list)]);
   if (!run.decomposition.empty()) o << "\ndecomposition = [" << run.decomposition[0] << ", " << run.decomposition[1] << "]";
   o << "\noverlap_warning = " << run.overlap_warning << "\nsteps = " << run.steps << "\nskin = " << run.skin << "\nthermo_every = " << run.thermo_every
     << "\ninertia = " << q(run.inertia_factor == 0.5 ? "disc" : "sphere") << "\n\n[output]\n";

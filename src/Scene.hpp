@@ -83,6 +83,9 @@ struct PileSettings {
 };
 
 enum class Integrator { Verlet, Gear };  // velocity-Verlet (LAMMPS) or third-order Gear predictor-corrector (the paper)
+// Which rows hold a pair of moving grains (kernels/NeighborList.hpp). Auto: half on host
+// backends (each pair's arithmetic done once), full on CUDA (no write conflicts between threads).
+enum class NeighborListKind { Auto, Half, Full };
 
 struct RunSettings {
   double dt = 1e-4;
@@ -93,6 +96,7 @@ struct RunSettings {
   Precision precision = Precision::Double;
   // MPI ranks in x and y ([] = chosen from the box shape); their product must be the rank count
   std::vector<int> decomposition;
+  NeighborListKind neighbor_list = NeighborListKind::Auto;
   long rebuild_every = 0;          // 0: rebuild when a grain has moved half the skin; N: every N steps, unchecked
   double overlap_warning = 0.05;   // warn when a contact overlaps by more than this fraction of the smaller diameter
   long steps = 1000;

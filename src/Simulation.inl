@@ -58,6 +58,11 @@ Simulation<ExecSpace>::Simulation(const Scene& given, const HostParticles& initi
   scene.resolve_for_grains(m_min);
 
   s.space = space;
+  constexpr bool host_backend = Kokkos::SpaceAccessibility<Kokkos::HostSpace, memory_space>::accessible;
+  if (scene.run.neighbor_list == NeighborListKind::Half && !host_backend)
+    scene.fail("run.neighbor_list", "a half list needs a host backend (Serial or OpenMP); use \"full\" or \"auto\" on this one");
+  s.list.half = scene.run.neighbor_list == NeighborListKind::Half ||
+                (scene.run.neighbor_list == NeighborListKind::Auto && host_backend);
   s.box = initial.box;
   s.dt = scene.run.dt;
   s.skin = scene.run.skin;
@@ -261,6 +266,8 @@ template <class ExecSpace>
 void Simulation<ExecSpace>::rebuild_neighbors() {
   SimulationState<ExecSpace>& s = state_;
   kernels_.bin_and_build_list();
+  s.list.slab_start = s.sort_scratch.slab_start;  // the slabs of the order the list was built in
+  s.list.n_slabs = s.sort_scratch.n_slabs;
   restore_history(s.space, s.particles, s.list, s.history);
   const auto owned = std::make_pair(0, s.particles.n_owned);  // the owned count changes as grains change rank
   Kokkos::deep_copy(s.space, Kokkos::subview(s.particles.x_at_build, owned, Kokkos::ALL),
@@ -336,9 +343,13 @@ void Simulation<ExecSpace>::write_checkpoint(CheckpointWriter& w) const {
   p.for_each_owned_field([&](const char*, auto& view) { columns.push_back(detail::rows_as_doubles(view, n)); });
   columns.push_back(detail::rows_as_doubles(p.x_at_build, n));
   auto gid = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), p.gid);
-  auto offsets = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), s.list.offsets);
-  auto partners = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), s.list.partners);
-  auto shear = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), s.list.shear);
+  // the history in full orientation (both grains' rows), as a rebuild keeps it: any list kind and
+  // any rank count can restart from it
+  HistorySnapshot<memory_space> snap;
+  save_history(s.space, s.particles, s.list, s.max_gid, snap);
+  auto offsets = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), snap.offsets);
+  auto partner_gid = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), snap.partner_gid);
+  auto shear = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), snap.shear);
   std::vector<char> bytes;
   const long count = n;
   append_bytes(bytes, &count, 1);
@@ -349,7 +360,7 @@ void Simulation<ExecSpace>::write_checkpoint(CheckpointWriter& w) const {
   for (int i = 0; i < n; ++i) {
     lengths[i] = offsets(i + 1) - offsets(i);
     for (int k = offsets(i); k < offsets(i + 1); ++k) {
-      history.push_back(static_cast<double>(gid(partners(k))));
+      history.push_back(static_cast<double>(partner_gid(k)));
       for (int d = 0; d < 3; ++d) history.push_back(shear(k, d));
     }
   }

@@ -8,6 +8,7 @@
 #include "Comm.hpp"
 #include "CompareCommand.hpp"
 #include "Driver.hpp"
+#include "MemoryTracker.hpp"
 #include "SweepCommand.hpp"
 
 #ifndef BAGNOLD_SOURCE_DIR
@@ -106,5 +107,6 @@ int main(int argc, char** argv) {
   Kokkos::InitArguments kokkos_args;
   kokkos_args.num_threads = threads;
   Kokkos::ScopeGuard kokkos(kokkos_args);
+  bagnold::memory::start_tracking();  // summary.txt's memory per grain
   return bagnold::run_scene(options);
 }

@@ -72,22 +72,29 @@ TYPED_TEST(LammpsBenchmark, MatchesLammpsWithinTargetOrChaosFloor) {
   std::cout << "  max position difference: " << vs_lammps.max_position << " d\n";
 }
 
-// Every force sum runs over a row sorted by partner id and every particle update is independent
-// of the others, so the trajectory is the same bits on every backend and thread count
-// (reference: the Serial backend's run).
+// Full list: every force sum runs over a row sorted by partner id. Half list: rows run slab by
+// slab in a fixed order of colours, slabs being cell columns, so each grain's sum has the same
+// order whatever the thread count. Every particle update is independent of the others, so the
+// trajectory is the same bits on every backend and thread count (reference: the Serial
+// backend's run with the same kind of list).
 TYPED_TEST(LammpsBenchmark, TrajectoryIsBitwiseIndependentOfBackendAndThreads) {
   Scene scene = load_scene(std::string(BAGNOLD_SOURCE_DIR) + "/inputs/lammps-bench-chute.toml");
   const HostParticles initial = read_lammps_data(scene.particles.lammps_data);
-  Simulation<TypeParam> sim(scene, initial);
-  Simulation<Kokkos::Serial> reference(scene, initial);
-  sim.run(200);
-  reference.run(200);
-  EXPECT_GT(sim.neighbor_builds(), 3) << "the run must cross rebuilds (and re-sorts)";
-  const DumpFrame a = to_frame(sim.to_host(), 200), b = to_frame(reference.to_host(), 200);
-  long differing = 0;
-  for (const auto& [id, state] : a.atoms)
-    if (state != b.atoms.at(id)) ++differing;
-  EXPECT_EQ(differing, 0) << "grains whose state differs in any bit from the Serial run";
+  for (NeighborListKind kind : {NeighborListKind::Half, NeighborListKind::Full}) {
+    scene.run.neighbor_list = kind;
+    Simulation<TypeParam> sim(scene, initial);
+    Simulation<Kokkos::Serial> reference(scene, initial);
+    sim.run(200);
+    reference.run(200);
+    EXPECT_GT(sim.neighbor_builds(), 3) << "the run must cross rebuilds (and re-sorts)";
+    EXPECT_EQ(sim.state().list.half, kind == NeighborListKind::Half);
+    const DumpFrame a = to_frame(sim.to_host(), 200), b = to_frame(reference.to_host(), 200);
+    long differing = 0;
+    for (const auto& [id, state] : a.atoms)
+      if (state != b.atoms.at(id)) ++differing;
+    EXPECT_EQ(differing, 0) << "grains whose state differs in any bit from the Serial run (half list: "
+                            << (kind == NeighborListKind::Half) << ")";
+  }
 }
 
 }  // namespace bagnold::test

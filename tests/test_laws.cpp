@@ -16,9 +16,9 @@ using Frictionless = Effects<3, false, false, false, LeverArm::Radius, HistoryUp
 
 template <class Law>
 Vec3 force_on_i(const Law& law, Vec3 del, double ri, double rj) {
-  Vec3 u{0, 0, 0}, f{0, 0, 0}, t{0, 0, 0};
+  Vec3 u{0, 0, 0}, f{0, 0, 0}, t{0, 0, 0}, t_j{0, 0, 0};
   contact_force<Frictionless>(law, del, norm2(del), ri, rj, 4.0 * ri * rj / (ri + rj), Vec3{0, 0, 0}, Vec3{0, 0, 0}, Vec3{0, 0, 0}, 1.0, 1e-4,
-                              true, u, f, t);
+                              true, u, f, t, t_j);
   return f;
 }
 

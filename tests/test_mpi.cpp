@@ -1,9 +1,11 @@
 // One scene on many ranks, run under `mpirun -np 1|2|4` (tests/CMakeLists.txt). The reference is
 // the same scene on one rank without MPI, run by the root: a brute-force reference for the
-// decomposition. Every grain's force is summed over its partners in global-id order, and every
-// rank takes the rebuild decision from the same global maximum, so positions, velocities and
-// spins must agree bit for bit on any rank count; sums over grains (energies) add the ranks'
-// partial sums in another order and agree to rounding (1e-12 relative).
+// decomposition. With the full list every grain's force is summed over its partners in global-id
+// order, and every rank takes the rebuild decision from the same global maximum, so positions,
+// velocities and spins must agree bit for bit on any rank count; sums over grains (energies) add
+// the ranks' partial sums in another order and agree to rounding (1e-12 relative). The half list
+// computes a pair that two ranks share on both, so it agrees with one rank to rounding instead.
+#include <iostream>
 #include <map>
 #include <tuple>
 
@@ -22,8 +24,11 @@ namespace {
 
 Comm world() { return MpiSession::launched_by_mpirun() ? Comm::world() : Comm::self(); }
 
-Scene bench_scene() {
-  return load_scene(std::string(BAGNOLD_SOURCE_DIR) + "/inputs/lammps-bench-chute.toml");
+// The full list: its force sums do not depend on which rank holds a pair (kernels/NeighborList.hpp).
+Scene bench_scene(NeighborListKind kind = NeighborListKind::Full) {
+  Scene scene = load_scene(std::string(BAGNOLD_SOURCE_DIR) + "/inputs/lammps-bench-chute.toml");
+  scene.run.neighbor_list = kind;
+  return scene;
 }
 
 struct State {
@@ -149,6 +154,40 @@ TYPED_TEST(MpiRanks, CheckpointContinuesOnAnotherRankCount) {
   one.run(150);
   expect_same(many, state_of(one));
   std::remove(path.c_str());
+}
+
+// The half list (the default on host backends) on many ranks against one rank: the order of the
+// sums differs, so the trajectories agree to rounding amplified by 300 steps of chaotic flow
+// (x, v and omega within 3e-11 measured on 2 and 4 ranks); lost or misrouted history at
+// migration would be orders larger.
+TYPED_TEST(MpiRanks, HalfListAgreesWithOneRankToRounding) {
+  const Comm comm = world();
+  const Scene scene = bench_scene(NeighborListKind::Half);
+  const HostParticles initial = read_lammps_data(scene.particles.lammps_data);
+  Simulation<TypeParam> sim(scene, initial, TypeParam(), comm);
+  EXPECT_TRUE(sim.state().list.half);
+  long migrated = 0;
+  for (int k = 0; k < 3; ++k) {
+    sim.run(100);
+    migrated += comm.sum(sim.state().halo.counts().migrated);
+  }
+  const ThermoRow row = sim.thermo();
+  const State many = state_of(sim);
+  if (comm.size() > 1) EXPECT_GT(migrated, 0) << "grains that changed rank";
+  if (!comm.is_root()) return;
+  Simulation<TypeParam> one(scene, initial);
+  one.run(300);
+  const ThermoRow ref = one.thermo();
+  const State single = state_of(one);
+  ASSERT_EQ(many.grains.size(), single.grains.size());
+  double dx = 0;
+  for (const auto& [id, values] : single.grains)
+    for (int d = 0; d < 9; ++d) dx = std::max(dx, std::abs(many.grains.at(id)[d] - values[d]));
+  std::cout << "  half list, " << comm.size() << " ranks vs 1: max difference in x, v, omega = " << dx << "\n";
+  EXPECT_LT(dx, 1e-9);
+  EXPECT_LT(rel(row.ke_trans, ref.ke_trans), 1e-9);
+  EXPECT_LT(rel(row.ke_rot, ref.ke_rot), 1e-9);
+  EXPECT_EQ(row.contacts, ref.contacts);
 }
 
 // A decomposition that does not fit is refused before anything runs, naming the key.

@@ -10,7 +10,8 @@ work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 mpi=(mpirun --oversubscribe -x OMP_NUM_THREADS=1 -x OMP_PROC_BIND=false)
 scene="$source_dir/inputs/lammps-bench-chute.toml"
-common=(--thermo-every 50 --no-progress --set output.checkpoint_every=300)
+# the full list: the bitwise comparisons below need force sums that do not depend on the ranks
+common=(--thermo-every 50 --no-progress --set output.checkpoint_every=300 --set run.neighbor_list=full)
 fail() { echo "FAIL: $*" >&2; exit 1; }
 
 OMP_NUM_THREADS=1 "$bagnold" run "$scene" --steps 600 --out "$work/one" "${common[@]}" > "$work/one.log"

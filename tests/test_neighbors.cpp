@@ -1,6 +1,9 @@
 // Neighbor list against a brute-force N^2 search with minimum-image distances (reference:
 // brute force), including pairs across the periodic faces, frozen-frozen exclusion, rows sorted
-// by global id, regrowth of the slot storage, and the 2D instantiation of the same kernels.
+// by global id, regrowth of the slot storage, and the 2D instantiation of the same kernels; the
+// half list holds each pair of owned moving grains once and gives the full list's forces.
+#include <iostream>
+#include <map>
 #include <random>
 #include <set>
 
@@ -62,41 +65,66 @@ std::set<std::pair<GlobalId, GlobalId>> list_pairs(Simulation<ExecSpace>& sim, b
 
 }  // namespace
 
+// The pairs a half list holds (kernels/NeighborList.hpp): a pair of owned moving grains once, in
+// the smaller gid's row; a pair with a frozen grain, or one that meets only across a periodic face
+// (through a ghost image, on one rank), as in the full list.
+std::set<std::pair<GlobalId, GlobalId>> half_of(const std::set<std::pair<GlobalId, GlobalId>>& full, const HostParticles& p) {
+  std::map<GlobalId, size_t> at;
+  for (size_t i = 0; i < p.size(); ++i) at[p.gid[i]] = i;
+  std::set<std::pair<GlobalId, GlobalId>> half;
+  for (const auto& [a, b] : full) {
+    const size_t i = at.at(a), j = at.at(b);
+    bool across = false;
+    for (int d = 0; d < 3; ++d)
+      across = across || (p.box.periodic[d] && std::abs(p.x[i][d] - p.x[j][d]) > 0.5 * p.box.length(d));
+    if (a < b || across || p.type[j] == 2) half.insert({a, b});
+  }
+  return half;
+}
+
 TYPED_TEST(Neighbors, MatchesBruteForceAcrossPeriodicFaces) {
   for (bool poly : {false, true}) {
-    HostParticles p = random_gas(600, 9.0, 7.0, 6.0, 42 + poly, poly);
-    Scene scene = plain_scene();
-    scene.particles.frozen_types = {2};
-    scene.particles.max_initial_overlap = 10.0;  // a random gas overlaps; only the list is tested
-    scene.run.skin = 0.3;
-    Simulation<TypeParam> sim(scene, p);
-    bool sorted = false;
-    const auto got = list_pairs(sim, &sorted);
-    const auto want = brute_force_pairs(p, scene.run.skin);
-    EXPECT_TRUE(sorted) << "rows must be sorted by partner gid";
-    EXPECT_EQ(got.size(), want.size());
-    EXPECT_TRUE(got == want) << "neighbor pairs differ from the brute-force search (polydisperse=" << poly << ")";
-    int across = 0;
-    for (const auto& [a, b] : want) {
-      const size_t i = (a - 100) / 7, j = (b - 100) / 7;
-      if (std::abs(p.x[i][0] - p.x[j][0]) > 4.5 || std::abs(p.x[i][1] - p.x[j][1]) > 3.5) ++across;
-    }
-    EXPECT_GT(across, 20) << "the test must include pairs across the periodic faces";
-    // the thermo contact count: touching pairs, each once (brute force again)
-    long touching = 0;
-    for (size_t i = 0; i < p.size(); ++i)
-      for (size_t j = i + 1; j < p.size(); ++j) {
-        if (p.type[i] == 2 && p.type[j] == 2) continue;
-        double r2 = 0;
-        for (int d = 0; d < 3; ++d) {
-          double dx = p.x[i][d] - p.x[j][d];
-          if (p.box.periodic[d]) dx -= p.box.length(d) * std::round(dx / p.box.length(d));
-          r2 += dx * dx;
-        }
-        if (r2 < (p.radius[i] + p.radius[j]) * (p.radius[i] + p.radius[j])) ++touching;
+    for (NeighborListKind kind : {NeighborListKind::Full, NeighborListKind::Half}) {
+      const bool half = kind == NeighborListKind::Half;
+      HostParticles p = random_gas(600, 9.0, 7.0, 6.0, 42 + poly, poly);
+      Scene scene = plain_scene();
+      scene.particles.frozen_types = {2};
+      scene.particles.max_initial_overlap = 10.0;  // a random gas overlaps; only the list is tested
+      scene.run.skin = 0.3;
+      scene.run.neighbor_list = kind;
+      Simulation<TypeParam> sim(scene, p);
+      EXPECT_EQ(sim.state().list.half, half);
+      bool sorted = false;
+      const auto got = list_pairs(sim, &sorted);
+      const auto full = brute_force_pairs(p, scene.run.skin);
+      const auto want = half ? half_of(full, p) : full;
+      EXPECT_TRUE(sorted) << "rows must be sorted by partner gid";
+      EXPECT_EQ(got.size(), want.size());
+      EXPECT_TRUE(got == want) << "neighbor pairs differ from the brute-force search (polydisperse=" << poly
+                               << ", half=" << half << ")";
+      if (half) EXPECT_LT(got.size() + 1000, full.size()) << "a half list holds a pair of moving grains once";
+      int across = 0;
+      for (const auto& [a, b] : want) {
+        const size_t i = (a - 100) / 7, j = (b - 100) / 7;
+        if (std::abs(p.x[i][0] - p.x[j][0]) > 4.5 || std::abs(p.x[i][1] - p.x[j][1]) > 3.5) ++across;
       }
-    EXPECT_GT(touching, 50);
-    EXPECT_EQ(sim.thermo().contacts, touching);
+      EXPECT_GT(across, 20) << "the test must include pairs across the periodic faces";
+      // the thermo contact count: touching pairs, each once (brute force again)
+      long touching = 0;
+      for (size_t i = 0; i < p.size(); ++i)
+        for (size_t j = i + 1; j < p.size(); ++j) {
+          if (p.type[i] == 2 && p.type[j] == 2) continue;
+          double r2 = 0;
+          for (int d = 0; d < 3; ++d) {
+            double dx = p.x[i][d] - p.x[j][d];
+            if (p.box.periodic[d]) dx -= p.box.length(d) * std::round(dx / p.box.length(d));
+            r2 += dx * dx;
+          }
+          if (r2 < (p.radius[i] + p.radius[j]) * (p.radius[i] + p.radius[j])) ++touching;
+        }
+      EXPECT_GT(touching, 50);
+      EXPECT_EQ(sim.thermo().contacts, touching);
+    }
   }
 }
 
@@ -106,6 +134,7 @@ TYPED_TEST(Neighbors, SlotStorageGrowsInsteadOfTruncating) {
   scene.particles.frozen_types = {2};
   scene.particles.max_initial_overlap = 10.0;
   scene.run.skin = 0.1;
+  scene.run.neighbor_list = NeighborListKind::Full;  // compared with the brute-force pairs as they are
   Simulation<TypeParam> sim(scene, p);
   auto& s = sim.state();
   // A much larger skin needs several times the slots the first build allocated.
@@ -165,6 +194,56 @@ TYPED_TEST(Neighbors, TwoDimensionalBinningMatchesBruteForce) {
     brute += static_cast<long>(want.size());
   }
   EXPECT_GT(brute, 100);
+}
+
+// The half list's force loop against the full list's (reference: the full list, whose rows are
+// checked against brute force above), on the LAMMPS benchmark after 100 steps, so that contacts
+// carry history across rebuilds and stick: every grain's force, torque and position. The two
+// orders of summation differ in rounding only, amplified by 100 steps of chaotic dynamics (the
+// measured difference is about 1e-11 of the largest force); a missing reaction, a wrong torque
+// arm or lost history would be a difference of order one.
+TYPED_TEST(Neighbors, HalfAndFullListsGiveTheSameForces) {
+  Scene scene = load_scene(std::string(BAGNOLD_SOURCE_DIR) + "/inputs/lammps-bench-chute.toml");
+  const HostParticles initial = read_lammps_data(scene.particles.lammps_data);
+  struct Grain { std::array<double, 3> x, f, t; };
+  auto run = [&](NeighborListKind kind, ThermoRow& row) {
+    scene.run.neighbor_list = kind;
+    Simulation<TypeParam> sim(scene, initial);
+    sim.run(100);
+    row = sim.thermo();
+    auto& p = sim.state().particles;
+    auto gid = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), p.gid);
+    auto x = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), p.x);
+    auto f = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), p.force);
+    auto t = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), p.torque);
+    std::map<GlobalId, Grain> grains;
+    for (int i = 0; i < p.n_owned; ++i)
+      grains[gid(i)] = {{x(i, 0), x(i, 1), x(i, 2)}, {f(i, 0), f(i, 1), f(i, 2)}, {t(i, 0), t(i, 1), t(i, 2)}};
+    EXPECT_GT(sim.neighbor_builds(), 2);
+    return grains;
+  };
+  ThermoRow half_row, full_row;
+  const auto half = run(NeighborListKind::Half, half_row);
+  const auto full = run(NeighborListKind::Full, full_row);
+  ASSERT_EQ(half.size(), full.size());
+  double f_max = 0, t_max = 0, df = 0, dt = 0, dx = 0;
+  for (const auto& [id, g] : full)
+    for (int d = 0; d < 3; ++d) {
+      const Grain& h = half.at(id);
+      f_max = std::max(f_max, std::abs(g.f[d]));
+      t_max = std::max(t_max, std::abs(g.t[d]));
+      df = std::max(df, std::abs(h.f[d] - g.f[d]));
+      dt = std::max(dt, std::abs(h.t[d] - g.t[d]));
+      dx = std::max(dx, std::abs(h.x[d] - g.x[d]));
+    }
+  std::cout << "  half vs full after 100 steps: max |dF| / max |F| = " << df / f_max << ", max |dT| / max |T| = " << dt / t_max
+            << ", max |dx| = " << dx << " d\n";
+  EXPECT_GT(t_max, 0.0) << "the benchmark has friction and spin";
+  EXPECT_LT(df, 1e-9 * f_max);
+  EXPECT_LT(dt, 1e-9 * t_max);
+  EXPECT_LT(dx, 1e-12);
+  EXPECT_EQ(half_row.contacts, full_row.contacts);
+  EXPECT_EQ(half_row.grain_contacts, full_row.grain_contacts);
 }
 
 }  // namespace bagnold::test
