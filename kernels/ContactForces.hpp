@@ -144,6 +144,8 @@ struct ContactLoop {
     const R mi = R(mass(i));
     Vec3T<Sum> fi{0, 0, 0};
     Vec3T<Sum> ti{0, 0, 0};
+    // One pass, a branch per slot on the contact test: a two-pass variant (branch-free distance
+    // tests, then the contacts) measured 20-30 % slower here (perf/README.md).
     for (int s = offsets(i); s < offsets(i + 1); ++s) {
       const int j = partners(s);
       const Vec3T<R> del = branch<Fx>(xi, load(x, j));

@@ -16,10 +16,12 @@ struct CellBins {
   Kokkos::View<int*, MemorySpace> count;       // particles per cell
   Kokkos::View<int*, MemorySpace> start;       // first slot of each cell in `particles`
   Kokkos::View<int*, MemorySpace> particles;   // local indices grouped by cell
-  // Copies in cell order (x, y, z, radius; frozen), so that a candidate scan reads memory in
-  // sequence instead of jumping through unsorted particle arrays.
+  // Copies in cell order (x, y, z, radius; the half list's key), so that a candidate scan reads
+  // memory in sequence instead of jumping through unsorted particle arrays.
   Kokkos::View<double* [4], MemorySpace> binned_xr;
-  Kokkos::View<std::uint8_t*, MemorySpace> binned_frozen;
+  // gid of an owned moving particle (a half list keeps the pair only in the smaller gid's row);
+  // the largest GlobalId for ghosts and frozen ones, whose pairs every moving row keeps
+  Kokkos::View<GlobalId*, MemorySpace> binned_key;
   double lo[3] = {0, 0, 0};
   double inv_width[3] = {1, 1, 1};
   int n[3] = {1, 1, 1};
@@ -85,8 +87,8 @@ void bin_particles(const ExecSpace& space, const Particles<MemorySpace>& p, doub
   if (static_cast<int>(bins.cell_of.extent(0)) < n_local) {
     const int cap = n_local + n_local / 8;
     bins.cell_of = Kokkos::View<int*, MemorySpace>("CellBins::cell_of", cap);
-    bins.binned_xr = Kokkos::View<double* [4], MemorySpace>("CellBins::binned_xr", cap);
-    bins.binned_frozen = Kokkos::View<std::uint8_t*, MemorySpace>("CellBins::binned_frozen", cap);
+    bins.binned_xr = Kokkos::View<double* [4], MemorySpace>(Kokkos::view_alloc(Kokkos::WithoutInitializing, "CellBins::binned_xr"), cap);
+    bins.binned_key = Kokkos::View<GlobalId*, MemorySpace>(Kokkos::view_alloc(Kokkos::WithoutInitializing, "CellBins::binned_key"), cap);
   }
   const auto x = p.x;
   const auto cell_of = bins.cell_of;
@@ -106,7 +108,9 @@ void bin_particles(const ExecSpace& space, const Particles<MemorySpace>& p, doub
   const auto radius = p.radius;
   const auto frozen = p.frozen;
   const auto xr = bins.binned_xr;
-  const auto binned_frozen = bins.binned_frozen;
+  const auto binned_key = bins.binned_key;
+  const auto gid = p.gid;
+  const int n_owned = p.n_owned;
   Kokkos::parallel_for(
       "NeighborBuild::copy_in_cell_order", Kokkos::RangePolicy<ExecSpace>(space, 0, n_local),
       KOKKOS_LAMBDA(const int k) {
@@ -115,43 +119,8 @@ void bin_particles(const ExecSpace& space, const Particles<MemorySpace>& p, doub
         xr(k, 1) = x(i, 1);
         xr(k, 2) = x(i, 2);
         xr(k, 3) = radius(i);
-        binned_frozen(k) = frozen(i);
+        binned_key(k) = i < n_owned && !frozen(i) ? gid(i) : GlobalId(INT64_MAX);
       });
-}
-
-// Visit every candidate j of particle i within R_i + R_j + skin, over the neighboring cells.
-template <int Dim, class MemorySpace, class Visit>
-KOKKOS_INLINE_FUNCTION void for_each_candidate(const CellBins<MemorySpace>& bins,
-                                               const typename Particles<MemorySpace>::Vec3View& x,
-                                               const Kokkos::View<double*, MemorySpace>& radius,
-                                               const Kokkos::View<std::uint8_t*, MemorySpace>& frozen,
-                                               int i, double skin, Visit&& visit) {
-  const auto& xr = bins.binned_xr;
-  const int c = bins.cell_of(i);
-  const int n0 = bins.n[0], n1 = bins.n[1], n2 = bins.n[2];
-  const int cx = c % n0, cy = (c / n0) % n1, cz = c / (n0 * n1);
-  const Vec3 xi = load(x, i);
-  const double ri = radius(i);
-  const bool fi = frozen(i);
-  for (int dz = -1; dz <= 1; ++dz) {
-    const int z = cz + dz;
-    if (z < 0 || z >= n2) continue;
-    for (int dy = (Dim == 3 ? -1 : 0); dy <= (Dim == 3 ? 1 : 0); ++dy) {
-      const int y = cy + dy;
-      if (y < 0 || y >= n1) continue;
-      // the three cells along x are adjacent in memory: one contiguous run of candidates
-      const int row = (z * n1 + y) * n0;
-      const int first = bins.start(row + (cx > 0 ? cx - 1 : 0));
-      const int last = bins.start(row + (cx + 1 < n0 ? cx + 1 : n0 - 1) + 1);
-      for (int k = first; k < last; ++k) {
-        const double cut = ri + xr(k, 3) + skin;
-        const Vec3 d{xi.x - xr(k, 0), xi.y - xr(k, 1), xi.z - xr(k, 2)};
-        if (norm2(d) >= cut * cut || (fi && bins.binned_frozen(k))) continue;
-        const int j = bins.particles(k);
-        if (j != i) visit(j);
-      }
-    }
-  }
 }
 
 // Build the list of rows for owned moving particles (full or half, kernels/NeighborList.hpp);
@@ -159,7 +128,7 @@ KOKKOS_INLINE_FUNCTION void for_each_candidate(const CellBins<MemorySpace>& bins
 // One candidate search per build: rows are first written into a padded scratch table of
 // `row_capacity` slots each; a row that does not fit raises the overflow count, and the build is
 // retried with room for the longest row (never truncated). The rows are then compacted into
-// compressed storage, sorted by partner gid.
+// compressed storage, sorted by partner gid. The candidate scan has no branch on its outcome.
 template <int Dim, class ExecSpace, class MemorySpace>
 void build_neighbor_list(const ExecSpace& space, const Particles<MemorySpace>& p,
                          const CellBins<MemorySpace>& bins, double skin,
@@ -172,27 +141,54 @@ void build_neighbor_list(const ExecSpace& space, const Particles<MemorySpace>& p
   const auto radius = p.radius;
   const auto frozen = p.frozen;
   const auto gid = p.gid;
-  const CellBins<MemorySpace> cells = bins;
   const bool half = list.half;
+  const auto cell_of = bins.cell_of;
+  const auto start = bins.start;
+  const auto cell_particles = bins.particles;
+  const auto xr = bins.binned_xr;
+  const auto binned_key = bins.binned_key;
+  const int n0 = bins.n[0], n1 = bins.n[1], n2 = bins.n[2];
   int longest = 0;
   for (;;) {
     const int stride = list.row_capacity;
-    if (static_cast<long>(list.padded.extent(0)) < static_cast<long>(n_owned) * stride)
+    const int pitch = stride + 1;  // one spare slot per row takes the writes of rejected candidates once the row is full
+    if (static_cast<long>(list.padded.extent(0)) < static_cast<long>(n_owned) * pitch)
       list.padded = Kokkos::View<int*, MemorySpace>(Kokkos::view_alloc(Kokkos::WithoutInitializing, "NeighborList::padded"),
-                                                    static_cast<size_t>(n_owned) * stride + stride);
+                                                    static_cast<size_t>(n_owned) * pitch);
     const auto padded = list.padded;
     Kokkos::parallel_reduce(
         "NeighborBuild::search", Kokkos::RangePolicy<ExecSpace>(space, 0, n_owned),
         KOKKOS_LAMBDA(const int i, int& max_row) {
           int n = 0;
-          if (!frozen(i)) {
-            const long row = static_cast<long>(i) * stride;
-            const GlobalId gi = gid(i);
-            for_each_candidate<Dim>(cells, x, radius, frozen, i, skin, [&](int j) {
-              if (half && j < n_owned && !frozen(j) && gid(j) < gi) return;  // the pair is in j's row
-              if (n < stride) padded(row + n) = j;
-              ++n;
-            });
+          if (!frozen(i)) {  // (so a frozen-frozen pair never arises)
+            const long row = static_cast<long>(i) * pitch;
+            const GlobalId gi = half ? gid(i) : -1;  // -1: a full list skips no partner
+            const Vec3 xi = load(x, i);
+            const double ri = radius(i);
+            const int c = cell_of(i);
+            const int cx = c % n0, cy = (c / n0) % n1, cz = c / (n0 * n1);
+            for (int dz = -1; dz <= 1; ++dz) {
+              const int z = cz + dz;
+              if (z < 0 || z >= n2) continue;
+              for (int dy = (Dim == 3 ? -1 : 0); dy <= (Dim == 3 ? 1 : 0); ++dy) {
+                const int y = cy + dy;
+                if (y < 0 || y >= n1) continue;
+                // the three cells along x are adjacent in memory: one contiguous run of candidates
+                const int cells_row = (z * n1 + y) * n0;
+                const int first = start(cells_row + (cx > 0 ? cx - 1 : 0));
+                const int last = start(cells_row + (cx + 1 < n0 ? cx + 1 : n0 - 1) + 1);
+                for (int k = first; k < last; ++k) {
+                  // no branch on the outcome (about one candidate in six is kept): the slot is
+                  // written either way and the count moves only for a kept one
+                  const double cut = ri + xr(k, 3) + skin;
+                  const double dx = xi.x - xr(k, 0), dy_ = xi.y - xr(k, 1), dz_ = xi.z - xr(k, 2);
+                  const int j = cell_particles(k);
+                  const bool keep = (dx * dx + dy_ * dy_ + dz_ * dz_ < cut * cut) & (j != i) & (binned_key(k) > gi);
+                  padded(row + (n < stride ? n : stride)) = j;
+                  n += keep ? 1 : 0;
+                }
+              }
+            }
           }
           offsets(i) = n;
           max_row = n > max_row ? n : max_row;
@@ -217,13 +213,13 @@ void build_neighbor_list(const ExecSpace& space, const Particles<MemorySpace>& p
   list.n_slots = n_slots;
   const auto partners = list.partners;
   const auto padded = list.padded;
-  const int stride = list.row_capacity;
+  const int pitch = list.row_capacity + 1;  // the search's row pitch
   Kokkos::parallel_for(
       "NeighborBuild::compact", Kokkos::RangePolicy<ExecSpace>(space, 0, n_owned),
       KOKKOS_LAMBDA(const int i) {
         const int begin = offsets(i);
         const int end = offsets(i + 1);
-        const long row = static_cast<long>(i) * stride;
+        const long row = static_cast<long>(i) * pitch;
         for (int s = begin; s < end; ++s) {
           // insertion by global id keeps the row sorted
           const int j = padded(row + (s - begin));
@@ -236,6 +232,10 @@ void build_neighbor_list(const ExecSpace& space, const Particles<MemorySpace>& p
           partners(k) = j;
         }
       });
+  // Scratch is not kept between builds (peak memory): the table goes, and the next one is sized
+  // for this build's longest row with a margin (a longer row still retries).
+  list.padded = Kokkos::View<int*, MemorySpace>();
+  list.row_capacity = longest + 4;
   ++list.builds;
 }
 

@@ -35,7 +35,7 @@ struct Particles {
   // Grow to hold at least n particles (owned + ghost), keeping the contents.
   void reserve(int n) {
     if (n <= capacity()) return;
-    const int cap = n + n / 8 + 16;
+    const int cap = n + n / 32 + 16;  // room for the ghost count to vary between rebuilds
     Kokkos::resize(x, cap);
     Kokkos::resize(v, cap);
     Kokkos::resize(omega, cap);

@@ -13,16 +13,11 @@
 
 namespace bagnold {
 
+// What a sort leaves for the force loop: the first particle of each x column of cells
+// (n_slabs + 1 entries), the slabs of a half list. The sort's own scratch lives only while it runs
+// (peak memory).
 template <class MemorySpace>
 struct SortScratch {
-  Kokkos::View<int*, MemorySpace> key, count, start, order;
-  Kokkos::View<double* [3], MemorySpace> vec3;
-  Kokkos::View<double*, MemorySpace> real;
-  Kokkos::View<int*, MemorySpace> integer;
-  Kokkos::View<int* [3], MemorySpace> integer3;
-  Kokkos::View<GlobalId*, MemorySpace> id;
-  Kokkos::View<std::uint8_t*, MemorySpace> flag;
-  // First particle of each x column of cells (n_slabs + 1 entries): the slabs of a half list.
   Kokkos::View<int*, MemorySpace> slab_start;
   int n_slabs = 0;
 };
@@ -38,11 +33,10 @@ KOKKOS_INLINE_FUNCTION void copy_entry(const View& dst, int k, const View& src, 
   }
 }
 
-// a(k) <- a(order(k)) for k < n, through `scratch` (grown as needed).
+// a(k) <- a(order(k)) for k < n, through a scratch copy that lives only for this field.
 template <class ExecSpace, class View, class Order>
-void gather_in_order(const ExecSpace& space, const View& a, const Order& order, int n, View& scratch) {
-  if (static_cast<int>(scratch.extent(0)) < n) scratch = View(Kokkos::view_alloc(Kokkos::WithoutInitializing, "SpatialSort::scratch"), n);
-  const View tmp = scratch;
+void gather_in_order(const ExecSpace& space, const View& a, const Order& order, int n) {
+  const View tmp(Kokkos::view_alloc(Kokkos::WithoutInitializing, "SpatialSort::scratch"), n);
   Kokkos::parallel_for(
       "SpatialSort::gather", Kokkos::RangePolicy<ExecSpace>(space, 0, n),
       KOKKOS_LAMBDA(const int k) { copy_entry(tmp, k, a, order(k)); });
@@ -74,8 +68,7 @@ void sort_owned_by_cell(const ExecSpace& space, Particles<MemorySpace>& p, const
     total *= nc[d];
   }
   const int n_cells = static_cast<int>(total);
-  if (static_cast<int>(s.key.extent(0)) < n) s.key = Kokkos::View<int*, MemorySpace>("SpatialSort::key", n + n / 8);
-  const auto key = s.key;
+  Kokkos::View<int*, MemorySpace> key(Kokkos::view_alloc(Kokkos::WithoutInitializing, "SpatialSort::key"), n), count, start, order;
   const double l0 = lo[0], l1 = lo[1], l2 = lo[2];
   const double i0 = nc[0] / range[0], i1 = nc[1] / range[1], i2 = range[2] > 0 ? nc[2] / range[2] : 0.0;
   const int n0 = nc[0], n1 = nc[1], n2 = nc[2];
@@ -87,8 +80,7 @@ void sort_owned_by_cell(const ExecSpace& space, Particles<MemorySpace>& p, const
         for (int d = 0; d < 3; ++d) c[d] = c[d] < 0 ? 0 : (c[d] >= m[d] ? m[d] - 1 : c[d]);
         key(i) = (c[0] * n1 + c[1]) * n2 + c[2];  // x slowest: an x column of cells is one index range
       });
-  group_by_key(space, s.key, n, n_cells, s.count, s.start, s.order);
-  const auto start = s.start;
+  group_by_key(space, key, n, n_cells, count, start, order);
   if (static_cast<int>(s.slab_start.extent(0)) < n0 + 1) s.slab_start = Kokkos::View<int*, MemorySpace>("SpatialSort::slab_start", n0 + 1);
   s.n_slabs = n0;
   const auto slab_start = s.slab_start;
@@ -96,7 +88,6 @@ void sort_owned_by_cell(const ExecSpace& space, Particles<MemorySpace>& p, const
   Kokkos::parallel_for(
       "SpatialSort::slab_starts", Kokkos::RangePolicy<ExecSpace>(space, 0, n0 + 1),
       KOKKOS_LAMBDA(const int k) { slab_start(k) = start(k * column); });
-  const auto order = s.order;
   const auto gid = p.gid;
   Kokkos::parallel_for(
       "SpatialSort::order_cells", Kokkos::RangePolicy<ExecSpace>(space, 0, n_cells), KOKKOS_LAMBDA(const int c) {
@@ -113,23 +104,23 @@ void sort_owned_by_cell(const ExecSpace& space, Particles<MemorySpace>& p, const
           order(b) = v;
         }
       });
-  detail::gather_in_order(space, p.x, order, n, s.vec3);
-  detail::gather_in_order(space, p.v, order, n, s.vec3);
-  detail::gather_in_order(space, p.omega, order, n, s.vec3);
-  detail::gather_in_order(space, p.force, order, n, s.vec3);
-  detail::gather_in_order(space, p.torque, order, n, s.vec3);
-  detail::gather_in_order(space, p.radius, order, n, s.real);
-  detail::gather_in_order(space, p.mass, order, n, s.real);
-  detail::gather_in_order(space, p.type, order, n, s.integer);
-  detail::gather_in_order(space, p.gid, order, n, s.id);
-  detail::gather_in_order(space, p.frozen, order, n, s.flag);
-  detail::gather_in_order(space, p.image, order, n, s.integer3);
-  detail::gather_in_order(space, p.wall_shear, order, n, s.vec3);
+  detail::gather_in_order(space, p.x, order, n);
+  detail::gather_in_order(space, p.v, order, n);
+  detail::gather_in_order(space, p.omega, order, n);
+  detail::gather_in_order(space, p.force, order, n);
+  detail::gather_in_order(space, p.torque, order, n);
+  detail::gather_in_order(space, p.radius, order, n);
+  detail::gather_in_order(space, p.mass, order, n);
+  detail::gather_in_order(space, p.type, order, n);
+  detail::gather_in_order(space, p.gid, order, n);
+  detail::gather_in_order(space, p.frozen, order, n);
+  detail::gather_in_order(space, p.image, order, n);
+  detail::gather_in_order(space, p.wall_shear, order, n);
   if (p.has_gear_derivatives()) {
-    detail::gather_in_order(space, p.acceleration, order, n, s.vec3);
-    detail::gather_in_order(space, p.jerk, order, n, s.vec3);
-    detail::gather_in_order(space, p.spin_acceleration, order, n, s.vec3);
-    detail::gather_in_order(space, p.spin_jerk, order, n, s.vec3);
+    detail::gather_in_order(space, p.acceleration, order, n);
+    detail::gather_in_order(space, p.jerk, order, n);
+    detail::gather_in_order(space, p.spin_acceleration, order, n);
+    detail::gather_in_order(space, p.spin_jerk, order, n);
   }
 }
 

@@ -15,7 +15,7 @@ struct VelocityVerlet {
   struct HalfKick {};
   struct Drift {};
 
-  typename Particles<MemorySpace>::Vec3View x, v, omega, force, torque;
+  typename Particles<MemorySpace>::Vec3View x, v, omega, force, torque, x_at_build;
   Kokkos::View<double*, MemorySpace> radius, mass;
   Kokkos::View<std::uint8_t*, MemorySpace> frozen;
   double dt = 0;
@@ -23,7 +23,7 @@ struct VelocityVerlet {
   double half_dt_over_inertia_factor = 0;  // I = inertia_factor m R^2 (2/5 for spheres)
 
   VelocityVerlet(const Particles<MemorySpace>& p, double dt_, double inertia_factor)
-      : x(p.x), v(p.v), omega(p.omega), force(p.force), torque(p.torque), radius(p.radius),
+      : x(p.x), v(p.v), omega(p.omega), force(p.force), torque(p.torque), x_at_build(p.x_at_build), radius(p.radius),
         mass(p.mass), frozen(p.frozen), dt(dt_), half_dt(0.5 * dt_),
         half_dt_over_inertia_factor(0.5 * dt_ / inertia_factor) {}
 
@@ -41,20 +41,31 @@ struct VelocityVerlet {
     }
   }
 
-  KOKKOS_INLINE_FUNCTION void operator()(Drift, const int i) const {
+  // The drift also measures how far each grain has come since the last neighbor build (the skin
+  // check), while x is in hand: one pass instead of two. A NaN position must not hide from the
+  // maximum, so it counts as 1e300 (Simulation::step then stops on it).
+  KOKKOS_INLINE_FUNCTION void operator()(Drift, const int i, double& moved2) const {
     if (frozen(i)) return;
     x(i, 0) = X(x(i, 0)) + X(dt) * X(v(i, 0));
     if constexpr (Dim == 3) x(i, 1) = X(x(i, 1)) + X(dt) * X(v(i, 1));
     x(i, 2) = X(x(i, 2)) + X(dt) * X(v(i, 2));
+    const double d0 = x(i, 0) - x_at_build(i, 0), d1 = x(i, 1) - x_at_build(i, 1), d2 = x(i, 2) - x_at_build(i, 2);
+    double r2 = d0 * d0 + d1 * d1 + d2 * d2;
+    if (!(r2 == r2)) r2 = 1e300;
+    moved2 = r2 > moved2 ? r2 : moved2;
   }
 
   template <class ExecSpace>
   void half_kick(const ExecSpace& space, int n_owned) const {
     Kokkos::parallel_for("VelocityVerlet::half_kick", Kokkos::RangePolicy<ExecSpace, HalfKick>(space, 0, n_owned), *this);
   }
+  // x += dt v; returns the largest squared displacement of a moving grain since the last build
   template <class ExecSpace>
-  void drift(const ExecSpace& space, int n_owned) const {
-    Kokkos::parallel_for("VelocityVerlet::drift", Kokkos::RangePolicy<ExecSpace, Drift>(space, 0, n_owned), *this);
+  double drift(const ExecSpace& space, int n_owned) const {
+    double moved2 = 0;
+    Kokkos::parallel_reduce("VelocityVerlet::drift", Kokkos::RangePolicy<ExecSpace, Drift>(space, 0, n_owned), *this,
+                            Kokkos::Max<double>(moved2));
+    return moved2;
   }
 };
 

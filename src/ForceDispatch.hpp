@@ -142,13 +142,14 @@ StepKernels<ExecSpace> select_kernels(const Scene& scene, SimulationState<ExecSp
         } else {
           using Verlet = VelocityVerlet<Dim, Rot, M, P>;
           k.half_kick = [s] { Verlet(s->particles, s->dt, s->inertia_factor).half_kick(s->space, s->particles.n_owned); };
-          k.drift = [s] { Verlet(s->particles, s->dt, s->inertia_factor).drift(s->space, s->particles.n_owned); };
+          k.drift = [s] { return Verlet(s->particles, s->dt, s->inertia_factor).drift(s->space, s->particles.n_owned); };
         }
       });
     });
     k.bin_and_build_list = [s] {
       bin_particles<Dim>(s->space, s->particles, s->ghost_cut, s->bins);
       build_neighbor_list<Dim>(s->space, s->particles, s->bins, s->skin, s->list);
+      s->bins = CellBins<M>();  // rebuilt at every build: not held between (peak memory)
     };
   };
   if (scene.dimension == 2) with_dimension(std::integral_constant<int, 2>{});

@@ -140,10 +140,7 @@ class HaloExchange {
     const int n_stay = static_cast<int>(stay.size());
     // owned range: the ones that stay, in their order, then the arrivals
     auto stay_d = to_device(stay, stay_);
-    p.for_each_owned_field([&](const char*, auto& view) {
-      std::remove_reference_t<decltype(view)> scratch;
-      detail::gather_in_order(space, view, stay_d, n_stay, scratch);
-    });
+    p.for_each_owned_field([&](const char*, auto& view) { detail::gather_in_order(space, view, stay_d, n_stay); });
     const int n_new = n_stay + n_arrive;
     p.reserve(n_new);
     p.reserve_owned_only(n_new);

@@ -115,7 +115,7 @@ class Simulation {
     } stop{timers_, p, t0, state_.space};
     return f();
   }
-  bool needs_rebuild() const;
+  bool needs_rebuild(double moved2) const;  // moved2 < 0: measured here (after Gear's prediction)
   std::string not_finite_message(int index) const;
   void stop_if_not_finite() const;  // collective: every rank throws the same NumericalError
   void rebuild_ghosts();

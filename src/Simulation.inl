@@ -176,13 +176,14 @@ Simulation<ExecSpace>::Simulation(const Scene& given, const HostParticles& initi
 
 template <class ExecSpace>
 void Simulation<ExecSpace>::step(const StressSink<memory_space>* stress) {
+  double moved2 = -1;  // the drift's skin check; Gear's prediction leaves it to needs_rebuild
   if (gear_) {
     phase(Phase::Predict, kernels_.predict);   // x, v, a, a' (w, w', w'') by their Taylor series
   } else {
-    phase(Phase::HalfKick, kernels_.half_kick);  // v += dt/2 F/m, w += dt/2 T/I
-    phase(Phase::Drift, kernels_.drift);         // x += dt v
+    phase(Phase::HalfKick, kernels_.half_kick);            // v += dt/2 F/m, w += dt/2 T/I
+    moved2 = phase(Phase::Drift, kernels_.drift);          // x += dt v, and how far since the last build
   }
-  const bool rebuild = phase(Phase::Neighbors, [&] { return needs_rebuild(); });
+  const bool rebuild = phase(Phase::Neighbors, [&] { return needs_rebuild(moved2); });
   phase(Phase::Ghosts, [&] { rebuild ? rebuild_ghosts() : update_ghosts(); });
   phase(Phase::Neighbors, [&] { if (rebuild) rebuild_neighbors(); });
   phase(Phase::Forces, [&] { kernels_.forces(true, stress); });  // F, T and u_t at the new positions
@@ -193,18 +194,14 @@ void Simulation<ExecSpace>::step(const StressSink<memory_space>* stress) {
 }
 
 // LAMMPS's check: some grain moved more than half the skin since the last build. The same
-// reduction catches a position that is no longer finite, so the guard costs nothing extra.
-// With rebuild_every = N the list is rebuilt every N steps and never checked (LAMMPS's
-// "neigh_modify every N check no"): cheaper, and it misses contacts if N is too long.
-// LAMMPS's check: some grain moved more than half the skin since the last build. The same
 // reduction catches a position that is no longer finite, so the guard costs nothing extra. The
 // maximum is over all ranks, so every rank rebuilds at the same step as one rank would.
 // With rebuild_every = N the list is rebuilt every N steps and never checked (LAMMPS's
 // "neigh_modify every N check no"): cheaper, and it misses contacts if N is too long.
 template <class ExecSpace>
-bool Simulation<ExecSpace>::needs_rebuild() const {
+bool Simulation<ExecSpace>::needs_rebuild(double local_moved2) const {
   const double half = 0.5 * state_.skin;
-  const double moved2 = comm_.max(max_displacement_squared(state_.space, state_.particles));
+  const double moved2 = comm_.max(local_moved2 >= 0 ? local_moved2 : max_displacement_squared(state_.space, state_.particles));
   const double runaway = 1e3 * std::max({state_.box.length(0), state_.box.length(1), state_.box.length(2)});
   if (!(moved2 < runaway * runaway)) {
     stop_if_not_finite();
@@ -251,6 +248,10 @@ template <class ExecSpace>
 void Simulation<ExecSpace>::rebuild_ghosts() {
   SimulationState<ExecSpace>& s = state_;
   save_history(s.space, s.particles, s.list, s.max_gid, s.history);
+  // the old slots are done with: freed before the rebuild's scratch is allocated (peak memory)
+  s.list.partners = Kokkos::View<int*, memory_space>();
+  s.list.shear = Kokkos::View<double* [3], memory_space>();
+  s.list.touching = Kokkos::View<std::uint8_t*, memory_space>();
   wrap_into_box(s.space, s.particles, s.box);
   s.halo.migrate(s.space, s.particles, s.history);
   sort_owned_by_cell(s.space, s.particles, s.halo.grid().block_box(), s.ghost_cut, s.sort_scratch);
@@ -269,6 +270,7 @@ void Simulation<ExecSpace>::rebuild_neighbors() {
   s.list.slab_start = s.sort_scratch.slab_start;  // the slabs of the order the list was built in
   s.list.n_slabs = s.sort_scratch.n_slabs;
   restore_history(s.space, s.particles, s.list, s.history);
+  s.history = HistorySnapshot<memory_space>();  // taken again at the next rebuild
   const auto owned = std::make_pair(0, s.particles.n_owned);  // the owned count changes as grains change rank
   Kokkos::deep_copy(s.space, Kokkos::subview(s.particles.x_at_build, owned, Kokkos::ALL),
                     Kokkos::subview(s.particles.x, owned, Kokkos::ALL));
@@ -517,6 +519,7 @@ void Simulation<ExecSpace>::read_checkpoint(const CheckpointReader& r) {
     Kokkos::deep_copy(snap.row_of_gid, row);
   }
   restore_history(s.space, p, s.list, snap);
+  s.history = HistorySnapshot<memory_space>();
   update_ghosts();
   s.space.fence();
 }

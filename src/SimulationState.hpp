@@ -42,7 +42,7 @@ using ForceKernel = std::function<void(bool advance_history, const StressSink<ty
 template <class ExecSpace>
 struct StepKernels {
   std::function<void()> half_kick;  // velocity-Verlet
-  std::function<void()> drift;
+  std::function<double()> drift;    // returns the skin check's largest squared displacement
   std::function<void()> start;      // Gear predictor-corrector
   std::function<void()> predict;
   std::function<void()> correct;

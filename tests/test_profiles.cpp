@@ -255,9 +255,27 @@ TYPED_TEST(Profiles, PileAtRestCarriesItsWeight) {
     EXPECT_NEAR(sigma(w.stress, b, 2, 2), weight, 1e-4 * bottom) << "bin " << b << " at z = " << w.z[b];
   }
   EXPECT_GT(bottom, 2.0);  // about rho g H with H = 4: the test is not empty
-  // No net horizontal force crosses a horizontal cut at theta = 0: the traction sigma_zx (r_z F_x)
-  // vanishes. (sigma_xz, r_x F_z, need not: friction can lock in shear between grains.)
-  for (int b = 0; b < g.n_bins; ++b) EXPECT_NEAR(sigma(w.stress, b, 2, 0), 0.0, 1e-4 * bottom) << "bin " << b;
+  // The horizontal traction sigma_zx (r_z F_x) across a cut at height z is the net horizontal
+  // force on the grains above it (g_x = 0 at theta = 0; pairs above the cut cancel by Newton's
+  // third law): exactly, at any instant, not only at rest. At this rest (ke < 1e-12 per grain)
+  // the residual is about 1e-4 of the weight, so it is compared with the grains' own forces
+  // (reference: their sum, bin-averaged like the weight above), to rounding.
+  // (sigma_xz, r_x F_z, need not vanish: friction can lock in shear between grains.)
+  const auto& p = sim.state().particles;
+  auto force = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), p.force);
+  auto x = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), p.x);
+  auto frozen = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), p.frozen);
+  double largest = 0;
+  for (int b = 0; b < g.n_bins; ++b) {
+    const double lo = g.z_lo + b * g.bin_width, hi = lo + g.bin_width;
+    double net_x = 0;
+    for (int i = 0; i < p.n_owned; ++i)
+      if (!frozen(i)) net_x += force(i, 0) * std::max(0.0, std::min(x(i, 2), hi) - lo) / g.bin_width;
+    net_x /= area;
+    largest = std::max(largest, std::abs(net_x));
+    EXPECT_NEAR(sigma(w.stress, b, 2, 0), net_x, 1e-9 * bottom) << "bin " << b;
+  }
+  EXPECT_LT(largest, 1e-3 * bottom) << "the pile is at rest: the horizontal traction is a residual";
 }
 
 TYPED_TEST(Profiles, RestartIsBitIdentical) {
