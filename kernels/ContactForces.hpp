@@ -182,6 +182,7 @@ struct ContactLoop {
       }
     }
     if (half) {
+      // (the sums stay in the Sum type: a mixed run's half-kick rounds them to float as it reads)
       accumulate(force, i, fi);
       if (Fx::rotation) accumulate(torque, i, ti);
     } else {
