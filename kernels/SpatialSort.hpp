@@ -104,24 +104,8 @@ void sort_owned_by_cell(const ExecSpace& space, Particles<MemorySpace>& p, const
           order(b) = v;
         }
       });
-  detail::gather_in_order(space, p.x, order, n);
-  detail::gather_in_order(space, p.v, order, n);
-  detail::gather_in_order(space, p.omega, order, n);
-  detail::gather_in_order(space, p.force, order, n);
-  detail::gather_in_order(space, p.torque, order, n);
-  detail::gather_in_order(space, p.radius, order, n);
-  detail::gather_in_order(space, p.mass, order, n);
-  detail::gather_in_order(space, p.type, order, n);
-  detail::gather_in_order(space, p.gid, order, n);
-  detail::gather_in_order(space, p.frozen, order, n);
-  detail::gather_in_order(space, p.image, order, n);
-  detail::gather_in_order(space, p.wall_shear, order, n);
-  if (p.has_gear_derivatives()) {
-    detail::gather_in_order(space, p.acceleration, order, n);
-    detail::gather_in_order(space, p.jerk, order, n);
-    detail::gather_in_order(space, p.spin_acceleration, order, n);
-    detail::gather_in_order(space, p.spin_jerk, order, n);
-  }
+  // every array an owned grain carries, as migration moves them (Particles::for_each_owned_field)
+  p.for_each_owned_field([&](const char*, auto& view) { detail::gather_in_order(space, view, order, n); });
 }
 
 }  // namespace bagnold

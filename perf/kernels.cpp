@@ -71,25 +71,25 @@ void BM_NeighborBuild(benchmark::State& st) {
 }
 BENCHMARK(BM_NeighborBuild)->ArgName("half")->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond);
 
-void BM_HalfKick(benchmark::State& st) {
+// One of the velocity-Verlet kernels on the scratch simulation (they move its grains).
+template <class Kernel>
+void integrate(benchmark::State& st, Kernel kernel) {
   SimulationState<Space>& s = bench().scratch->state();
   const VelocityVerlet<3, true, M> verlet(s.particles, s.dt, s.inertia_factor);
   for (auto _ : st) {
-    verlet.half_kick(s.space, s.particles.n_owned);
+    kernel(verlet, s);
     s.space.fence();
   }
   per_grain(st, s.particles.n_owned);
 }
+
+void BM_HalfKick(benchmark::State& st) {
+  integrate(st, [](const auto& verlet, auto& s) { verlet.half_kick(s.space, s.particles.n_owned); });
+}
 BENCHMARK(BM_HalfKick)->Unit(benchmark::kMicrosecond);
 
 void BM_Drift(benchmark::State& st) {
-  SimulationState<Space>& s = bench().scratch->state();
-  const VelocityVerlet<3, true, M> verlet(s.particles, s.dt, s.inertia_factor);
-  for (auto _ : st) {
-    verlet.drift(s.space, s.particles.n_owned);
-    s.space.fence();
-  }
-  per_grain(st, s.particles.n_owned);
+  integrate(st, [](const auto& verlet, auto& s) { verlet.drift(s.space, s.particles.n_owned); });
 }
 BENCHMARK(BM_Drift)->Unit(benchmark::kMicrosecond);
 
