@@ -473,7 +473,9 @@ int run_on(const Scene& scene, const RunOptions& options, const char* backend) {
         if (theta != sim.theta_degrees()) sim.set_theta(theta);
       }
       const bool sample = sampler && sampler->due(k);
+      memory::begin_step();
       sim.step(sample ? sampler->stress_sink() : nullptr);
+      memory::end_step();
       done = k;
       if (sample) {
         sim.sampling([&] { sampler->sample(sim.state()); });
@@ -594,6 +596,10 @@ int run_on(const Scene& scene, const RunOptions& options, const char* backend) {
     summary += buf;
     if (memory::tracking()) {
       std::snprintf(buf, sizeof buf, "memory_peak_bytes: %ld\nmemory_bytes_per_grain: %.1f\n", totals[0], double(totals[0]) / n);
+      summary += buf;
+      long copies[2] = {static_cast<long>(memory::step_copies()), static_cast<long>(memory::step_copy_bytes())};
+      comm.sum_in_place(copies, 2);
+      std::snprintf(buf, sizeof buf, "host_device_copies: %ld\nhost_device_bytes: %ld\n", copies[0], copies[1]);
       summary += buf;
     }
   }

@@ -12,4 +12,13 @@ std::int64_t current_bytes();
 std::int64_t peak_bytes();
 void reset_peak();           // the peak from now on starts at the current holding
 
+// Deep copies that cross between host and device memory, counted only inside a step (between
+// begin_step and end_step): summary.txt's host_device_copies, which on a GPU must stay 0, output
+// being all that is copied. Filling a device View with a value moves no array and is not counted;
+// a reduction into a host scalar (the skin check's one a step) is no deep copy and is not seen.
+void begin_step();
+void end_step();
+std::int64_t step_copies();
+std::int64_t step_copy_bytes();
+
 }  // namespace bagnold::memory

@@ -39,6 +39,9 @@ BenchRun run_benchmark(double jitter) {
 
 double rel(double a, double b) { return std::abs(a - b) / std::abs(b); }
 
+template <class ExecSpace>
+constexpr bool host_backend = Kokkos::SpaceAccessibility<Kokkos::HostSpace, typename ExecSpace::memory_space>::accessible;
+
 }  // namespace
 
 TYPED_TEST(LammpsBenchmark, MatchesLammpsWithinTargetOrChaosFloor) {
@@ -77,7 +80,10 @@ TYPED_TEST(LammpsBenchmark, MatchesLammpsWithinTargetOrChaosFloor) {
 // order whatever the thread count. Every particle update is independent of the others, so the
 // trajectory is the same bits on every backend and thread count (reference: the Serial
 // backend's run with the same kind of list).
+// A GPU's compiler contracts a*b+c into one rounding (FMA) where the host's does not, so a device
+// backend is held to the chaos floor instead (next test).
 TYPED_TEST(LammpsBenchmark, TrajectoryIsBitwiseIndependentOfBackendAndThreads) {
+  if constexpr (!host_backend<TypeParam>) GTEST_SKIP() << "device backend: see AgreesWithTheSerialRunToTheChaosFloor";
   Scene scene = load_scene(std::string(BAGNOLD_SOURCE_DIR) + "/inputs/lammps-bench-chute.toml");
   const HostParticles initial = read_lammps_data(scene.particles.lammps_data);
   for (NeighborListKind kind : {NeighborListKind::Half, NeighborListKind::Full}) {
@@ -94,6 +100,39 @@ TYPED_TEST(LammpsBenchmark, TrajectoryIsBitwiseIndependentOfBackendAndThreads) {
       if (state != b.atoms.at(id)) ++differing;
     EXPECT_EQ(differing, 0) << "grains whose state differs in any bit from the Serial run (half list: "
                             << (kind == NeighborListKind::Half) << ")";
+  }
+}
+
+// A device backend against the Serial run after 1000 steps (reference: the chaos floor, the same
+// difference between two Serial runs whose starting positions differ by up to 1e-13 d). The GPU
+// rounds differently (FMA contraction, reduction order of the thermo sums), so its trajectory is
+// one more member of the family of rounding-perturbed ones: its difference must be of the size
+// of the floor's, not larger. Also: a half list, which needs a host backend, is refused here.
+TYPED_TEST(LammpsBenchmark, AgreesWithTheSerialRunToTheChaosFloor) {
+  if constexpr (host_backend<TypeParam>) {
+    GTEST_SKIP() << "host backend: TrajectoryIsBitwiseIndependentOfBackendAndThreads holds it to every bit";
+  } else {
+    Scene scene = load_scene(std::string(BAGNOLD_SOURCE_DIR) + "/inputs/lammps-bench-chute.toml");
+    const HostParticles initial = read_lammps_data(scene.particles.lammps_data);
+    scene.run.neighbor_list = NeighborListKind::Half;
+    EXPECT_THROW((Simulation<TypeParam>(scene, initial)), SceneError);
+    scene.run.neighbor_list = NeighborListKind::Auto;
+    const BenchRun device = run_benchmark<TypeParam>(0.0);
+    const BenchRun serial = run_benchmark<Kokkos::Serial>(0.0);
+    const BenchRun perturbed = run_benchmark<Kokkos::Serial>(1e-13);
+    const StateDifference diff = compare_states(device.final_state, serial.final_state);
+    const StateDifference floor = compare_states(perturbed.final_state, serial.final_state);
+    EXPECT_EQ(diff.compared, 32000);
+    std::cout << "  rms position at step 1000: |device - Serial| = " << diff.rms_position
+              << ", chaos floor = " << floor.rms_position << "\n";
+    EXPECT_GT(floor.rms_position, 0.0) << "the jitter must perturb the trajectory";
+    EXPECT_LE(diff.rms_position, 5.0 * floor.rms_position);
+    for (int k : {0, 1}) {
+      const double d = rel(device.ke.at(1000)[k], serial.ke.at(1000)[k]);
+      const double f = rel(perturbed.ke.at(1000)[k], serial.ke.at(1000)[k]);
+      std::cout << "  " << (k == 0 ? "ke_trans" : "ke_rot") << "@1000: |device - Serial| = " << d << ", chaos floor = " << f << "\n";
+      EXPECT_LE(d, 5.0 * f);
+    }
   }
 }
 

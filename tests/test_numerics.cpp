@@ -3,6 +3,8 @@
 // (tests/test_hard_cases.cpp); the driver turns either into exit code 3.
 #include <limits>
 
+#include "InitialState.hpp"
+#include "MemoryTracker.hpp"
 #include "TestHarness.hpp"
 
 namespace bagnold::test {
@@ -24,6 +26,30 @@ TYPED_TEST(Numerics, NonFiniteStateIsReported) {
   Kokkos::deep_copy(sim.state().particles.force, f);
   EXPECT_THROW(sim.thermo(), NumericalError);  // a force, before any position is touched
   EXPECT_THROW(sim.run(3), NumericalError);    // the half-kick and drift carry it into a position
+}
+
+// Data stays on the device (reference: the contract in ARCHITECTURE.md, "Memory"): 200 steps of
+// the LAMMPS benchmark, neighbor rebuilds and re-sorts included, make no deep copy between host
+// and device memory. On a device backend a deliberate copy in a step is counted, so the counter
+// is live; on a host backend every View is host memory and no copy can cross.
+TYPED_TEST(Numerics, StepsCopyNothingBetweenHostAndDevice) {
+  memory::start_tracking();
+  Scene scene = load_scene(std::string(BAGNOLD_SOURCE_DIR) + "/inputs/lammps-bench-chute.toml");
+  Simulation<TypeParam> sim(scene, read_lammps_data(scene.particles.lammps_data));
+  const auto before = memory::step_copies();
+  memory::begin_step();
+  for (int k = 0; k < 200; ++k) sim.step(nullptr);
+  memory::end_step();
+  EXPECT_GT(sim.neighbor_builds(), 3) << "the steps must cross rebuilds";
+  EXPECT_EQ(memory::step_copies(), before);
+  using memory_space = typename TypeParam::memory_space;
+  if constexpr (!Kokkos::SpaceAccessibility<Kokkos::HostSpace, memory_space>::accessible) {
+    memory::begin_step();
+    auto gid = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), sim.state().particles.gid);
+    memory::end_step();
+    EXPECT_EQ(memory::step_copies(), before + 1);
+    EXPECT_EQ(gid.extent(0), sim.state().particles.gid.extent(0));
+  }
 }
 
 }  // namespace bagnold::test
