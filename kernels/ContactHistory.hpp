@@ -28,6 +28,51 @@ KOKKOS_INLINE_FUNCTION bool holds_history(const ShearView& shear, int s) {
 }
 }  // namespace detail
 
+// A half list's pair (i, j) sits in i's row only: enter -u_t in j's row too, so that the snapshot
+// has both orientations (then rows sorted by partner gid, since the atomics fill in any order).
+template <class ExecSpace, class MemorySpace>
+void mirror_half_list_history(const ExecSpace& space, const Particles<MemorySpace>& p,
+                              const NeighborList<MemorySpace>& list, const HistorySnapshot<MemorySpace>& snap) {
+  const int n_rows = snap.n_rows;
+  const int n_owned = p.n_owned;
+  const auto gid = p.gid;
+  const auto frozen = p.frozen;
+  const auto list_offsets = list.offsets;
+  const auto partners = list.partners;
+  const auto list_shear = list.shear;
+  const auto offsets = snap.offsets;
+  const auto own = snap.own;
+  const auto mirrored = snap.mirrored;
+  const auto partner_gid = snap.partner_gid;
+  const auto shear = snap.shear;
+  Kokkos::parallel_for(
+      "ContactHistory::fill_mirrored", Kokkos::RangePolicy<ExecSpace>(space, 0, n_rows), KOKKOS_LAMBDA(const int i) {
+        for (int s = list_offsets(i); s < list_offsets(i + 1); ++s) {
+          const int j = partners(s);
+          if (!detail::holds_history(list_shear, s) || j >= n_owned || frozen(j)) continue;
+          const int k = offsets(j) + own(j) + Kokkos::atomic_fetch_add(&mirrored(j), 1);
+          partner_gid(k) = gid(i);
+          for (int d = 0; d < 3; ++d) shear(k, d) = -list_shear(s, d);  // u_ji = -u_ij
+        }
+      });
+  // sorting by partner gid (unique within a row) undoes the atomics' order
+  Kokkos::parallel_for(
+      "ContactHistory::sort_rows", Kokkos::RangePolicy<ExecSpace>(space, 0, n_rows), KOKKOS_LAMBDA(const int i) {
+        for (int a = offsets(i) + 1; a < offsets(i + 1); ++a) {
+          const GlobalId g = partner_gid(a);
+          const double u0 = shear(a, 0), u1 = shear(a, 1), u2 = shear(a, 2);
+          int b = a;
+          while (b > offsets(i) && partner_gid(b - 1) > g) {
+            partner_gid(b) = partner_gid(b - 1);
+            for (int d = 0; d < 3; ++d) shear(b, d) = shear(b - 1, d);
+            --b;
+          }
+          partner_gid(b) = g;
+          shear(b, 0) = u0, shear(b, 1) = u1, shear(b, 2) = u2;
+        }
+      });
+}
+
 // Take the history out of `list` (which is about to be rebuilt) while ghost gids are still valid.
 // Only nonzero u_t are kept: a slot that is not a contact holds zeros (ContactForces.hpp).
 template <class ExecSpace, class MemorySpace>
@@ -77,8 +122,9 @@ void save_history(const ExecSpace& space, const Particles<MemorySpace>& p, const
       },
       entries);
   if (static_cast<int>(snap.partner_gid.extent(0)) < entries) {
-    snap.partner_gid = Kokkos::View<GlobalId*, MemorySpace>("HistorySnapshot::partner_gid", entries + entries / 5 + 16);
-    snap.shear = Kokkos::View<double* [3], MemorySpace>("HistorySnapshot::shear", entries + entries / 5 + 16);
+    // no slack: the snapshot is dropped after every carry-over, so each one is allocated afresh
+    snap.partner_gid = Kokkos::View<GlobalId*, MemorySpace>("HistorySnapshot::partner_gid", entries + 16);
+    snap.shear = Kokkos::View<double* [3], MemorySpace>("HistorySnapshot::shear", entries + 16);
   }
   const auto partner_gid = snap.partner_gid;
   const auto shear = snap.shear;
@@ -93,33 +139,10 @@ void save_history(const ExecSpace& space, const Particles<MemorySpace>& p, const
         }
         mirrored(i) = 0;  // reused as the fill cursor of the mirrored entries
       });
-  if (!mirror) return;
-  Kokkos::parallel_for(
-      "ContactHistory::fill_mirrored", Kokkos::RangePolicy<ExecSpace>(space, 0, n_rows), KOKKOS_LAMBDA(const int i) {
-        for (int s = list_offsets(i); s < list_offsets(i + 1); ++s) {
-          const int j = partners(s);
-          if (!detail::holds_history(list_shear, s) || j >= n_owned || frozen(j)) continue;
-          const int k = offsets(j) + own(j) + Kokkos::atomic_fetch_add(&mirrored(j), 1);
-          partner_gid(k) = gid(i);
-          for (int d = 0; d < 3; ++d) shear(k, d) = -list_shear(s, d);  // u_ji = -u_ij
-        }
-      });
-  // the atomics filled in any order; sorting by partner gid (unique within a row) fixes it
-  Kokkos::parallel_for(
-      "ContactHistory::sort_rows", Kokkos::RangePolicy<ExecSpace>(space, 0, n_rows), KOKKOS_LAMBDA(const int i) {
-        for (int a = offsets(i) + 1; a < offsets(i + 1); ++a) {
-          const GlobalId g = partner_gid(a);
-          const double u0 = shear(a, 0), u1 = shear(a, 1), u2 = shear(a, 2);
-          int b = a;
-          while (b > offsets(i) && partner_gid(b - 1) > g) {
-            partner_gid(b) = partner_gid(b - 1);
-            for (int d = 0; d < 3; ++d) shear(b, d) = shear(b - 1, d);
-            --b;
-          }
-          partner_gid(b) = g;
-          shear(b, 0) = u0, shear(b, 1) = u1, shear(b, 2) = u2;
-        }
-      });
+  if (mirror) mirror_half_list_history(space, p, list, snap);
+  // the per-row counts are done with (peak memory: the snapshot is held through the rebuild)
+  snap.own = Kokkos::View<int*, MemorySpace>();
+  snap.mirrored = Kokkos::View<int*, MemorySpace>();
 }
 
 // Fill list.shear for the freshly built list from the snapshot; new pairs start at zero.
@@ -127,7 +150,7 @@ template <class ExecSpace, class MemorySpace>
 void restore_history(const ExecSpace& space, const Particles<MemorySpace>& p,
                      NeighborList<MemorySpace>& list, const HistorySnapshot<MemorySpace>& snap) {
   if (static_cast<int>(list.shear.extent(0)) < list.n_slots) {
-    const int capacity = list.n_slots + list.n_slots / 5 + 64;
+    const int capacity = list.n_slots + 64;  // a rebuild frees the old slots first, so no slack is kept
     list.shear = Kokkos::View<double* [3], MemorySpace>();  // free the old one first: peak memory
     list.shear = Kokkos::View<double* [3], MemorySpace>("NeighborList::shear", capacity);
     list.touching = Kokkos::View<std::uint8_t*, MemorySpace>("NeighborList::touching", capacity);

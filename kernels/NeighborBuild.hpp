@@ -125,12 +125,13 @@ void bin_particles(const ExecSpace& space, const Particles<MemorySpace>& p, doub
 
 // Build the list of rows for owned moving particles (full or half, kernels/NeighborList.hpp);
 // frozen particles get empty rows.
-// One candidate search per build: rows are first written into a padded scratch table of
-// `row_capacity` slots each; a row that does not fit raises the overflow count, and the build is
-// retried with room for the longest row (never truncated). The rows are then compacted into
-// compressed storage, sorted by partner gid. The candidate scan has no branch on its outcome.
+// A build is a search and a compaction. The search writes each row into a padded scratch table
+// of `row_capacity` slots; a row that does not fit raises the overflow count, and the search is
+// retried with room for the longest row (never truncated). The candidate scan has no branch on
+// its outcome. Afterwards the bins are no longer needed (the caller may free them before the
+// compaction allocates the rows: peak memory). Returns the longest row.
 template <int Dim, class ExecSpace, class MemorySpace>
-void build_neighbor_list(const ExecSpace& space, const Particles<MemorySpace>& p,
+int search_neighbor_rows(const ExecSpace& space, const Particles<MemorySpace>& p,
                          const CellBins<MemorySpace>& bins, double skin,
                          NeighborList<MemorySpace>& list) {
   const int n_owned = p.n_owned;
@@ -198,6 +199,16 @@ void build_neighbor_list(const ExecSpace& space, const Particles<MemorySpace>& p
     list.row_capacity = longest + 4;  // overflow: room for the longest row, then search again
     ++list.regrowths;
   }
+  return longest;
+}
+
+// The searched rows into compressed storage, each sorted by partner gid; the scratch table goes.
+template <class ExecSpace, class MemorySpace>
+void compact_neighbor_rows(const ExecSpace& space, const Particles<MemorySpace>& p, int longest,
+                           NeighborList<MemorySpace>& list) {
+  const int n_owned = p.n_owned;
+  const auto offsets = list.offsets;
+  const auto gid = p.gid;
   int n_slots = 0;
   Kokkos::parallel_scan(
       "NeighborBuild::row_offsets", Kokkos::RangePolicy<ExecSpace>(space, 0, n_owned + 1),
@@ -207,8 +218,10 @@ void build_neighbor_list(const ExecSpace& space, const Particles<MemorySpace>& p
         offset += n;
       },
       n_slots);
-  if (static_cast<int>(list.partners.extent(0)) < n_slots)
-    list.partners = Kokkos::View<int*, MemorySpace>("NeighborList::partners", n_slots + n_slots / 5 + 64);
+  if (static_cast<int>(list.partners.extent(0)) < n_slots) {  // (a rebuild has freed the old slots: no slack)
+    list.partners = Kokkos::View<int*, MemorySpace>();
+    list.partners = Kokkos::View<int*, MemorySpace>("NeighborList::partners", n_slots + 64);
+  }
   list.n_rows = n_owned;
   list.n_slots = n_slots;
   const auto partners = list.partners;
@@ -237,6 +250,15 @@ void build_neighbor_list(const ExecSpace& space, const Particles<MemorySpace>& p
   list.padded = Kokkos::View<int*, MemorySpace>();
   list.row_capacity = longest + 4;
   ++list.builds;
+}
+
+// Search and compaction in one call (tests and benchmarks; the time step frees the bins between).
+template <int Dim, class ExecSpace, class MemorySpace>
+void build_neighbor_list(const ExecSpace& space, const Particles<MemorySpace>& p,
+                         const CellBins<MemorySpace>& bins, double skin,
+                         NeighborList<MemorySpace>& list) {
+  const int longest = search_neighbor_rows<Dim>(space, p, bins, skin, list);
+  compact_neighbor_rows(space, p, longest, list);
 }
 
 }  // namespace bagnold

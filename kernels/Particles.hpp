@@ -14,17 +14,21 @@ struct Particles {
   using Vec3View = Kokkos::View<double* [3], MemorySpace>;
   using ScalarView = Kokkos::View<double*, MemorySpace>;
 
-  Vec3View x, v, omega, force, torque;
-  Vec3View x_at_build;                       // owned positions at the last neighbor build (skin check)
-  ScalarView radius, mass;
-  Kokkos::View<int*, MemorySpace> type;
-  Kokkos::View<GlobalId*, MemorySpace> gid;  // global id: the key of contact history
-  Kokkos::View<std::uint8_t*, MemorySpace> frozen;
-  Kokkos::View<int* [3], MemorySpace> image;  // periodic image counters of owned particles
-  Vec3View wall_shear;                        // u_t of an owned grain's contact with a flat wall
+  // Labelled though empty at first: Kokkos::resize keeps the label (summary.txt's memory_at_peak).
+  Vec3View x{"Particles::x", 0}, v{"Particles::v", 0}, omega{"Particles::omega", 0};
+  Vec3View force{"Particles::force", 0}, torque{"Particles::torque", 0};
+  Vec3View x_at_build{"Particles::x_at_build", 0};  // owned positions at the last neighbor build (skin check)
+  ScalarView radius{"Particles::radius", 0}, mass{"Particles::mass", 0};
+  Kokkos::View<int*, MemorySpace> type{"Particles::type", 0};
+  Kokkos::View<GlobalId*, MemorySpace> gid{"Particles::gid", 0};  // global id: the key of contact history
+  Kokkos::View<std::uint8_t*, MemorySpace> frozen{"Particles::frozen", 0};
+  Kokkos::View<int* [3], MemorySpace> image{"Particles::image", 0};  // periodic image counters of owned particles
+  Vec3View wall_shear{"Particles::wall_shear", 0};  // u_t of an owned grain's contact with a flat wall
+  bool flat_wall = false;                           // wall_shear is kept (scenes with a flat wall only)
   // Gear predictor-corrector only (empty under velocity-Verlet): the higher time derivatives of
   // owned grains: acceleration and its rate for translation, angular acceleration and its rate.
-  Vec3View acceleration, jerk, spin_acceleration, spin_jerk;
+  Vec3View acceleration{"Particles::acceleration", 0}, jerk{"Particles::jerk", 0};
+  Vec3View spin_acceleration{"Particles::spin_acceleration", 0}, spin_jerk{"Particles::spin_jerk", 0};
 
   int n_owned = 0;
   int n_ghost = 0;
@@ -51,14 +55,15 @@ struct Particles {
   void reserve_owned_only(int n) {
     if (static_cast<int>(x_at_build.extent(0)) < n) Kokkos::resize(x_at_build, n);
     if (static_cast<int>(image.extent(0)) < n) Kokkos::resize(image, n);
-    if (static_cast<int>(wall_shear.extent(0)) < n) Kokkos::resize(wall_shear, n);
+    if (flat_wall && static_cast<int>(wall_shear.extent(0)) < n) Kokkos::resize(wall_shear, n);
   }
   // Every array an owned grain carries when it changes rank or is written to a checkpoint (ghosts
   // need fewer: kernels/Halo.hpp). x_at_build is left out: a rebuild follows every move.
   template <class F>
   void for_each_owned_field(F&& f) {
     f("x", x); f("v", v); f("omega", omega); f("force", force); f("torque", torque); f("radius", radius);
-    f("mass", mass); f("type", type); f("gid", gid); f("frozen", frozen); f("image", image); f("wall_shear", wall_shear);
+    f("mass", mass); f("type", type); f("gid", gid); f("frozen", frozen); f("image", image);
+    if (flat_wall) f("wall_shear", wall_shear);
     if (has_gear_derivatives()) {
       f("acceleration", acceleration); f("jerk", jerk); f("spin_acceleration", spin_acceleration); f("spin_jerk", spin_jerk);
     }

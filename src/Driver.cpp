@@ -597,6 +597,10 @@ int run_on(const Scene& scene, const RunOptions& options, const char* backend) {
     if (memory::tracking()) {
       std::snprintf(buf, sizeof buf, "memory_peak_bytes: %ld\nmemory_bytes_per_grain: %.1f\n", totals[0], double(totals[0]) / n);
       summary += buf;
+      std::string labels;  // this rank's
+      for (const auto& [label, bytes] : memory::peak_by_label())
+        labels += (labels.empty() ? "" : ", ") + label + " " + std::to_string(bytes);
+      summary += "memory_at_peak: " + labels + "\n";
       long copies[2] = {static_cast<long>(memory::step_copies()), static_cast<long>(memory::step_copy_bytes())};
       comm.sum_in_place(copies, 2);
       std::snprintf(buf, sizeof buf, "host_device_copies: %ld\nhost_device_bytes: %ld\n", copies[0], copies[1]);

@@ -148,8 +148,9 @@ StepKernels<ExecSpace> select_kernels(const Scene& scene, SimulationState<ExecSp
     });
     k.bin_and_build_list = [s] {
       bin_particles<Dim>(s->space, s->particles, s->ghost_cut, s->bins);
-      build_neighbor_list<Dim>(s->space, s->particles, s->bins, s->skin, s->list);
-      s->bins = CellBins<M>();  // rebuilt at every build: not held between (peak memory)
+      const int longest = search_neighbor_rows<Dim>(s->space, s->particles, s->bins, s->skin, s->list);
+      s->bins = CellBins<M>();  // remade at every build: freed before the rows are allocated (peak memory)
+      compact_neighbor_rows(s->space, s->particles, longest, s->list);
     };
   };
   if (scene.dimension == 2) with_dimension(std::integral_constant<int, 2>{});

@@ -1,8 +1,12 @@
 #include "MemoryTracker.hpp"
 
 #include <Kokkos_Core.hpp>
+#include <algorithm>
 #include <atomic>
 #include <cstring>
+#include <map>
+#include <mutex>
+#include <unordered_map>
 
 namespace bagnold::memory {
 namespace {
@@ -14,14 +18,29 @@ bool in_step = false;
 std::int64_t copies = 0;
 std::int64_t copy_bytes = 0;
 
-void on_allocate(const Kokkos_Profiling_SpaceHandle, const char*, const void*, const std::uint64_t size) {
+// What is held, by allocation, and its sum by label when the peak was last reached.
+std::mutex labels_mutex;
+std::unordered_map<const void*, std::pair<std::string, std::int64_t>> live;
+std::map<std::string, std::int64_t> at_peak;
+
+void record_peak_labels() {  // labels_mutex held
+  at_peak.clear();
+  for (const auto& entry : live) at_peak[entry.second.first] += entry.second.second;
+}
+
+void on_allocate(const Kokkos_Profiling_SpaceHandle, const char* label, const void* ptr, const std::uint64_t size) {
+  std::lock_guard<std::mutex> lock(labels_mutex);
+  live[ptr] = {label ? label : "", static_cast<std::int64_t>(size)};
   const std::int64_t now = held += static_cast<std::int64_t>(size);
-  std::int64_t seen = peak.load();
-  while (now > seen && !peak.compare_exchange_weak(seen, now)) {
+  if (now > peak.load()) {
+    peak = now;
+    record_peak_labels();
   }
 }
 
-void on_deallocate(const Kokkos_Profiling_SpaceHandle, const char*, const void*, const std::uint64_t size) {
+void on_deallocate(const Kokkos_Profiling_SpaceHandle, const char*, const void* ptr, const std::uint64_t size) {
+  std::lock_guard<std::mutex> lock(labels_mutex);
+  live.erase(ptr);
   held -= static_cast<std::int64_t>(size);
 }
 
@@ -32,7 +51,8 @@ bool host_memory(const Kokkos_Profiling_SpaceHandle& space) {
 void on_deep_copy(Kokkos_Profiling_SpaceHandle dst, const char*, const void*, Kokkos_Profiling_SpaceHandle src,
                   const char* src_name, const void*, std::uint64_t size) {
   if (!in_step || host_memory(dst) == host_memory(src)) return;
-  if (src_name && std::strcmp(src_name, "Scalar") == 0) return;  // a fill: one value, no array
+  // a fill of a View with one value moves no array ("Scalar"; "(none)" when given an execution space)
+  if (src_name && (std::strcmp(src_name, "Scalar") == 0 || std::strcmp(src_name, "(none)") == 0)) return;
   ++copies;
   copy_bytes += static_cast<std::int64_t>(size);
 }
@@ -50,7 +70,18 @@ void start_tracking() {
 bool tracking() { return installed; }
 std::int64_t current_bytes() { return held.load(); }
 std::int64_t peak_bytes() { return peak.load(); }
-void reset_peak() { peak = held.load(); }
+void reset_peak() {
+  std::lock_guard<std::mutex> lock(labels_mutex);
+  peak = held.load();
+  record_peak_labels();
+}
+
+std::vector<std::pair<std::string, std::int64_t>> peak_by_label() {
+  std::lock_guard<std::mutex> lock(labels_mutex);
+  std::vector<std::pair<std::string, std::int64_t>> out(at_peak.begin(), at_peak.end());
+  std::stable_sort(out.begin(), out.end(), [](const auto& a, const auto& b) { return a.second > b.second; });
+  return out;
+}
 void begin_step() { in_step = true; }
 void end_step() { in_step = false; }
 std::int64_t step_copies() { return copies; }

@@ -3,6 +3,9 @@
 // and peak, through Kokkos's tool hooks: what `summary.txt` reports per grain. Host containers
 // (the scene, the starting state before it is copied to Views, output buffers) are not counted.
 #include <cstdint>
+#include <string>
+#include <utility>
+#include <vector>
 
 namespace bagnold::memory {
 
@@ -11,6 +14,8 @@ bool tracking();
 std::int64_t current_bytes();
 std::int64_t peak_bytes();
 void reset_peak();           // the peak from now on starts at the current holding
+// What was held at the peak, summed by View label, largest first.
+std::vector<std::pair<std::string, std::int64_t>> peak_by_label();
 
 // Deep copies that cross between host and device memory, counted only inside a step (between
 // begin_step and end_step): summary.txt's host_device_copies, which on a GPU must stay 0, output

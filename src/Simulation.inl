@@ -123,6 +123,7 @@ Simulation<ExecSpace>::Simulation(const Scene& given, const HostParticles& initi
   }
   const int n_mine = static_cast<int>(mine.size());
   Particles<memory_space>& p = s.particles;
+  p.flat_wall = s.flat_wall;
   p.reserve(n_mine);
   p.reserve_owned_only(n_mine);
   p.n_owned = n_mine;
@@ -217,13 +218,16 @@ bool Simulation<ExecSpace>::needs_rebuild(double local_moved2) const {
 template <class ExecSpace>
 std::string Simulation<ExecSpace>::not_finite_message(int index) const {
   const Particles<memory_space>& p = state_.particles;
+  // Whole views: this is the failure path, and on a GPU a one-row slice of a LayoutLeft view is
+  // not contiguous, which deep_copy cannot move between host and device.
   auto one = [&](const auto& view) {
-    auto h = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), Kokkos::subview(view, std::make_pair(index, index + 1), Kokkos::ALL));
+    auto h = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), view);
     std::ostringstream o;
-    o << "(" << h(0, 0) << ", " << h(0, 1) << ", " << h(0, 2) << ")";
+    o << "(" << h(index, 0) << ", " << h(index, 1) << ", " << h(index, 2) << ")";
     return o.str();
   };
-  auto gid = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), Kokkos::subview(p.gid, std::make_pair(index, index + 1)));
+  auto all_gid = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), p.gid);
+  auto gid = Kokkos::subview(all_gid, std::make_pair(index, index + 1));
   std::ostringstream why;
   why << "step " << step_ + 1 << " (t = " << time_ + state_.dt << "): grain " << gid(0)
       << " is no longer finite: x = " << one(p.x) << ", v = " << one(p.v) << ", w = " << one(p.omega)

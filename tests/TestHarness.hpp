@@ -27,6 +27,10 @@ using Backends = ::testing::Types<
 #endif
     >;
 
+// Serial and OpenMP; a device backend (Cuda) has memory the host cannot read.
+template <class ExecSpace>
+constexpr bool host_backend = Kokkos::SpaceAccessibility<Kokkos::HostSpace, typename ExecSpace::memory_space>::accessible;
+
 struct BackendName {
   template <class T>
   static std::string GetName(int) {

@@ -39,9 +39,6 @@ BenchRun run_benchmark(double jitter) {
 
 double rel(double a, double b) { return std::abs(a - b) / std::abs(b); }
 
-template <class ExecSpace>
-constexpr bool host_backend = Kokkos::SpaceAccessibility<Kokkos::HostSpace, typename ExecSpace::memory_space>::accessible;
-
 }  // namespace
 
 TYPED_TEST(LammpsBenchmark, MatchesLammpsWithinTargetOrChaosFloor) {

@@ -92,6 +92,10 @@ TYPED_TEST(Neighbors, MatchesBruteForceAcrossPeriodicFaces) {
       scene.particles.max_initial_overlap = 10.0;  // a random gas overlaps; only the list is tested
       scene.run.skin = 0.3;
       scene.run.neighbor_list = kind;
+      if (half && !host_backend<TypeParam>) {  // a half list needs a host backend, and says so
+        EXPECT_THROW((Simulation<TypeParam>(scene, p)), SceneError);
+        continue;
+      }
       Simulation<TypeParam> sim(scene, p);
       EXPECT_EQ(sim.state().list.half, half);
       bool sorted = false;
@@ -203,6 +207,7 @@ TYPED_TEST(Neighbors, TwoDimensionalBinningMatchesBruteForce) {
 // measured difference is about 1e-11 of the largest force); a missing reaction, a wrong torque
 // arm or lost history would be a difference of order one.
 TYPED_TEST(Neighbors, HalfAndFullListsGiveTheSameForces) {
+  if constexpr (!host_backend<TypeParam>) GTEST_SKIP() << "a half list needs a host backend (refused: MatchesBruteForceAcrossPeriodicFaces)";
   Scene scene = load_scene(std::string(BAGNOLD_SOURCE_DIR) + "/inputs/lammps-bench-chute.toml");
   const HostParticles initial = read_lammps_data(scene.particles.lammps_data);
   struct Grain { std::array<double, 3> x, f, t; };

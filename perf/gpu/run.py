@@ -138,7 +138,9 @@ def main():
     os.makedirs(work, exist_ok=True)
     start = time.time()
 
-    env = dict(os.environ, OMP_PROC_BIND="false")
+    # The binaries carry sm_80 code and compute_80 PTX: on an sm_90 card the driver compiles the
+    # PTX at the first launch of each kernel, once per machine if its cache is large enough.
+    env = dict(os.environ, OMP_PROC_BIND="false", CUDA_CACHE_MAXSIZE=str(4 << 30))
     lib = os.path.join(args.bundle, "lib")
     if os.path.isdir(lib):
         env["LD_LIBRARY_PATH"] = lib + (":" + env["LD_LIBRARY_PATH"] if env.get("LD_LIBRARY_PATH") else "")
