@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
-# Everything perf/gpu/run.py needs on the GPU machine, made here on a CPU machine beforehand, in
-# gpu-bundle/ (git-ignored): the CUDA build's binaries, the shared libraries they load (the GPU
-# machine is a different, bare image: no HDF5, Open MPI, toml++ or curl there), and the CPU runs
-# its correctness check compares with. Then prints the one call to make with the device tool.
+# Everything perf/gpu/run.py needs on the GPU machine, made here on a CPU machine beforehand: the
+# CUDA build's binaries, the shared libraries they load (the GPU machine is a different, bare
+# image: no HDF5, Open MPI, toml++ or curl there), and the CPU runs its correctness check compares
+# with. They are staged in build-cuda/bundle/ and travel as gpu-bundle/bundle.tar.xz (git-ignored;
+# about a quarter of their size, under the device tool's 64 MiB). Then prints the call to make.
 #
 #   perf/gpu/pack.sh          builds (scripts/setup.sh --cuda) if needed, then packs
 #
@@ -10,7 +11,7 @@
 # inside it, except the C library's own (libc, libm, ...), which the GPU machine's newer glibc serves.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)"
-BUNDLE="$ROOT/gpu-bundle"
+BUNDLE="$ROOT/build-cuda/bundle"
 log() { echo "[pack] $*"; }
 
 "$ROOT/scripts/setup.sh" --cuda
@@ -56,7 +57,12 @@ done
   echo "nvcc: $(/usr/local/cuda/bin/nvcc --version | tail -n 2 | head -n 1)"
   echo "kokkos_arch: $(grep -o '^#define KOKKOS_ARCH_[A-Z0-9_]*' "$ROOT/.deps/cuda/include/KokkosCore_config.h" | cut -d' ' -f2 | tr '\n' ' ')"
 } > "$BUNDLE/MANIFEST"
-size_kib="$(du -sk "$BUNDLE" | cut -f1)"
+log "compressing $(du -sm "$BUNDLE" | cut -f1) MiB"
+rm -rf "$ROOT/gpu-bundle"
+mkdir -p "$ROOT/gpu-bundle"
+tar -C "$BUNDLE" -cf - . | xz -T0 -6 > "$ROOT/gpu-bundle/bundle.tar.xz"
+cp "$BUNDLE/MANIFEST" "$ROOT/gpu-bundle/"
+size_kib="$(du -sk "$ROOT/gpu-bundle" | cut -f1)"
 tree_kib="$(git -C "$ROOT" ls-files -z | xargs -0 du -ck 2>/dev/null | tail -n 1 | cut -f1)"
 log "gpu-bundle/: $((size_kib / 1024)) MiB (the repository's tracked files: $((tree_kib / 1024)) MiB; 64 MiB travel in all)"
 if ((size_kib + tree_kib > 60 * 1024)); then echo "pack.sh: bundle and tree exceed 60 MiB" >&2; exit 1; fi

@@ -1,8 +1,8 @@
 #!/usr/bin/env python3
 """bagnold on the GPU machine: one prepared script, about 8 minutes, from binaries built beforehand.
 
-Made here by perf/gpu/pack.sh (gpu-bundle/: the CUDA build, its shared libraries, the CPU runs to
-compare with); run there by perf/gpu/run.sh. In order, each step with its own time limit, so that a
+Made here by perf/gpu/pack.sh (gpu-bundle/bundle.tar.xz: the CUDA build, its shared libraries, the
+CPU runs to compare with); run there by perf/gpu/run.sh, which unpacks it and calls this script. In order, each step with its own time limit, so that a
 failing or slow step leaves the others their time:
 
  1. device: nvidia-smi's card, memory, driver and clocks; Kokkos's view of the device.
@@ -120,7 +120,8 @@ def parse_compare(out):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--bundle", default=os.path.join(ROOT, "gpu-bundle"), help="what perf/gpu/pack.sh made")
+    ap.add_argument("--bundle", default=os.path.join(ROOT, "build-cuda", "bundle"),
+                    help="what perf/gpu/pack.sh staged (run.sh passes its unpacked copy)")
     ap.add_argument("--bin", help="folder of bagnold, bagnold_tests, device_bandwidth (default: BUNDLE/bin)")
     ap.add_argument("--ref", help="the CPU runs cpu/ and cpu-jitter/ (default: BUNDLE/ref)")
     ap.add_argument("--out", default=os.environ.get("OUT") or os.path.join(ROOT, "perf", "results", "gpu"))
