@@ -57,6 +57,31 @@ void BM_Forces(benchmark::State& st) {
 }
 BENCHMARK(BM_Forces)->ArgName("half")->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond);
 
+// Whole steps (rebuilds as they fall due) on the scratch simulation, with the force phase's share
+// from the step's own timer: the force loop as it runs between the other phases, against
+// BM_Forces' repeated calls on one unchanging state.
+void BM_Step(benchmark::State& st) {
+  Simulation<Space>& sim = *bench().scratch;
+  const auto before = sim.timers();
+  const int builds = sim.neighbor_builds();
+  long steps = 0;
+  for (auto _ : st) {
+    sim.step(nullptr);
+    ++steps;
+  }
+  const auto& after = sim.timers();
+  auto ms_per_step = [&](Phase p) {
+    const int k = static_cast<int>(p);
+    return 1e3 * (after.seconds[k] - before.seconds[k]) / double(steps);
+  };
+  st.counters["forces_ms"] = ms_per_step(Phase::Forces);
+  st.counters["neighbors_ms"] = ms_per_step(Phase::Neighbors);
+  st.counters["ghosts_ms"] = ms_per_step(Phase::Ghosts);
+  st.counters["rebuilds"] = sim.neighbor_builds() - builds;
+  per_grain(st, sim.state().particles.n_owned);
+}
+BENCHMARK(BM_Step)->Unit(benchmark::kMillisecond)->Iterations(500);
+
 // Binning and list build at unchanged positions (the list comes out the same, so the history
 // still fits it); the rebuild's sort, ghost exchange and history merge are in `bagnold run`.
 void BM_NeighborBuild(benchmark::State& st) {
