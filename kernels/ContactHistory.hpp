@@ -28,51 +28,6 @@ KOKKOS_INLINE_FUNCTION bool holds_history(const ShearView& shear, int s) {
 }
 }  // namespace detail
 
-// A half list's pair (i, j) sits in i's row only: enter -u_t in j's row too, so that the snapshot
-// has both orientations (then rows sorted by partner gid, since the atomics fill in any order).
-template <class ExecSpace, class MemorySpace>
-void mirror_half_list_history(const ExecSpace& space, const Particles<MemorySpace>& p,
-                              const NeighborList<MemorySpace>& list, const HistorySnapshot<MemorySpace>& snap) {
-  const int n_rows = snap.n_rows;
-  const int n_owned = p.n_owned;
-  const auto gid = p.gid;
-  const auto frozen = p.frozen;
-  const auto list_offsets = list.offsets;
-  const auto partners = list.partners;
-  const auto list_shear = list.shear;
-  const auto offsets = snap.offsets;
-  const auto own = snap.own;
-  const auto mirrored = snap.mirrored;
-  const auto partner_gid = snap.partner_gid;
-  const auto shear = snap.shear;
-  Kokkos::parallel_for(
-      "ContactHistory::fill_mirrored", Kokkos::RangePolicy<ExecSpace>(space, 0, n_rows), KOKKOS_LAMBDA(const int i) {
-        for (int s = list_offsets(i); s < list_offsets(i + 1); ++s) {
-          const int j = partners(s);
-          if (!detail::holds_history(list_shear, s) || j >= n_owned || frozen(j)) continue;
-          const int k = offsets(j) + own(j) + Kokkos::atomic_fetch_add(&mirrored(j), 1);
-          partner_gid(k) = gid(i);
-          for (int d = 0; d < 3; ++d) shear(k, d) = -list_shear(s, d);  // u_ji = -u_ij
-        }
-      });
-  // sorting by partner gid (unique within a row) undoes the atomics' order
-  Kokkos::parallel_for(
-      "ContactHistory::sort_rows", Kokkos::RangePolicy<ExecSpace>(space, 0, n_rows), KOKKOS_LAMBDA(const int i) {
-        for (int a = offsets(i) + 1; a < offsets(i + 1); ++a) {
-          const GlobalId g = partner_gid(a);
-          const double u0 = shear(a, 0), u1 = shear(a, 1), u2 = shear(a, 2);
-          int b = a;
-          while (b > offsets(i) && partner_gid(b - 1) > g) {
-            partner_gid(b) = partner_gid(b - 1);
-            for (int d = 0; d < 3; ++d) shear(b, d) = shear(b - 1, d);
-            --b;
-          }
-          partner_gid(b) = g;
-          shear(b, 0) = u0, shear(b, 1) = u1, shear(b, 2) = u2;
-        }
-      });
-}
-
 // Take the history out of `list` (which is about to be rebuilt) while ghost gids are still valid.
 // Only nonzero u_t are kept: a slot that is not a contact holds zeros (ContactForces.hpp).
 template <class ExecSpace, class MemorySpace>
@@ -139,7 +94,36 @@ void save_history(const ExecSpace& space, const Particles<MemorySpace>& p, const
         }
         mirrored(i) = 0;  // reused as the fill cursor of the mirrored entries
       });
-  if (mirror) mirror_half_list_history(space, p, list, snap);
+  // A half list's pair (i, j) sits in i's row only: enter -u_t in j's row too, so that the
+  // snapshot has both orientations; then rows are sorted by partner gid (unique within a row),
+  // which undoes the atomics' order.
+  if (mirror) {
+    Kokkos::parallel_for(
+        "ContactHistory::fill_mirrored", Kokkos::RangePolicy<ExecSpace>(space, 0, n_rows), KOKKOS_LAMBDA(const int i) {
+          for (int s = list_offsets(i); s < list_offsets(i + 1); ++s) {
+            const int j = partners(s);
+            if (!detail::holds_history(list_shear, s) || j >= n_owned || frozen(j)) continue;
+            const int k = offsets(j) + own(j) + Kokkos::atomic_fetch_add(&mirrored(j), 1);
+            partner_gid(k) = gid(i);
+            for (int d = 0; d < 3; ++d) shear(k, d) = -list_shear(s, d);  // u_ji = -u_ij
+          }
+        });
+    Kokkos::parallel_for(
+        "ContactHistory::sort_rows", Kokkos::RangePolicy<ExecSpace>(space, 0, n_rows), KOKKOS_LAMBDA(const int i) {
+          for (int a = offsets(i) + 1; a < offsets(i + 1); ++a) {
+            const GlobalId g = partner_gid(a);
+            const double u0 = shear(a, 0), u1 = shear(a, 1), u2 = shear(a, 2);
+            int b = a;
+            while (b > offsets(i) && partner_gid(b - 1) > g) {
+              partner_gid(b) = partner_gid(b - 1);
+              for (int d = 0; d < 3; ++d) shear(b, d) = shear(b - 1, d);
+              --b;
+            }
+            partner_gid(b) = g;
+            shear(b, 0) = u0, shear(b, 1) = u1, shear(b, 2) = u2;
+          }
+        });
+  }
   // the per-row counts are done with (peak memory: the snapshot is held through the rebuild)
   snap.own = Kokkos::View<int*, MemorySpace>();
   snap.mirrored = Kokkos::View<int*, MemorySpace>();
