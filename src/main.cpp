@@ -2,7 +2,11 @@
 // `bagnold sweep SCENE --vary KEY=v1,v2 --out DIR`.
 #include <CLI/CLI.hpp>
 #include <Kokkos_Core.hpp>
+#include <climits>
 #include <cstdlib>
+#ifdef __GLIBC__
+#include <malloc.h>
+#endif
 
 #include "AnalyzeCommand.hpp"
 #include "Comm.hpp"
@@ -17,6 +21,14 @@
 #define BAGNOLD_DEFAULT_SCENE BAGNOLD_SOURCE_DIR "/inputs/default.toml"
 
 int main(int argc, char** argv) {
+#ifdef __GLIBC__
+  // Freed host memory stays in the heap: every neighbor rebuild frees its scratch and allocates it
+  // afresh (peak memory, ARCHITECTURE.md), and glibc would otherwise give blocks this large back
+  // to the kernel and take a page fault per page to get them again (a quarter of the neighbor
+  // phase on the benchmark, perf/README.md). Blocks over 32 MiB are still mapped on their own.
+  mallopt(M_MMAP_THRESHOLD, 32 << 20);
+  mallopt(M_TRIM_THRESHOLD, INT_MAX);
+#endif
   CLI::App app{"bagnold: discrete-element simulation of dense granular chute flow (Silbert et al. 2001)"};
   app.require_subcommand(1);
   bagnold::RunOptions options;
