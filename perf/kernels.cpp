@@ -66,9 +66,10 @@ void BM_Step(benchmark::State& st) {
   const int builds = sim.neighbor_builds();
   long steps = 0;
   for (auto _ : st) {
-    sim.step(nullptr);
+    sim.step(nullptr, /*leave_kick=*/true);  // as `bagnold run` steps between outputs
     ++steps;
   }
+  sim.finish_kick();
   const auto& after = sim.timers();
   auto ms_per_step = [&](Phase p) {
     const int k = static_cast<int>(p);

@@ -474,9 +474,18 @@ int run_on(const Scene& scene, const RunOptions& options, const char* backend) {
       }
       const bool sample = sampler && sampler->due(k);
       memory::begin_step();
-      sim.step(sample ? sampler->stress_sink() : nullptr);
+      sim.step(sample ? sampler->stress_sink() : nullptr, /*leave_kick=*/true);
       memory::end_step();
       done = k;
+      // The closing half-kick goes into the next step's drift pass unless something reads
+      // velocities after this step.
+      const bool thermo_step = k % scene.run.thermo_every == 0 || k == steps;
+      const bool stop_due = sim.time() >= stop_at - 0.5 * sim.dt();  // (a thermo row may bring stop_at forward)
+      const bool dump_step = scene.output.dump_every > 0 && k % scene.output.dump_every == 0;
+      const bool snapshot_step = scene.output.snapshot_every > 0 && k % scene.output.snapshot_every == 0;
+      const bool checkpoint_step = scene.output.checkpoint_every > 0 && k % scene.output.checkpoint_every == 0;
+      if (sample || thermo_step || stop_due || dump_step || snapshot_step || checkpoint_step || g_stop_signal != 0)
+        sim.finish_kick();
       if (sample) {
         sim.sampling([&] { sampler->sample(sim.state()); });
         if (sampler->window_full(sim.time(), sim.dt())) {
@@ -484,7 +493,6 @@ int run_on(const Scene& scene, const RunOptions& options, const char* backend) {
           sim.sampling([&] { write_run_file(nullptr); });
         }
       }
-      const bool thermo_step = k % scene.run.thermo_every == 0 || k == steps;
       if (thermo_step) {
         row = sim.thermo();
         record(row);
@@ -498,15 +506,15 @@ int run_on(const Scene& scene, const RunOptions& options, const char* backend) {
         if (sampler && ps.start == ProfileSettings::Start::Time && sim.time() >= ps.start_time - 0.5 * sim.dt())
           start_sampling();
       }
-      if (scene.output.dump_every > 0 && k % scene.output.dump_every == 0) {
+      if (dump_step) {
         const HostParticles all = sim.to_host();
         if (root) write_lammps_dump((out / ("dump." + std::to_string(k) + ".txt")).string(), k, all);
       }
-      if (scene.output.snapshot_every > 0 && k % scene.output.snapshot_every == 0) {
+      if (snapshot_step) {
         const Snapshot snap = snapshot_of();
         sim.sampling([&] { write_run_file(&snap); });
       }
-      if (scene.output.checkpoint_every > 0 && k % scene.output.checkpoint_every == 0) {
+      if (checkpoint_step) {
         write_run_file(nullptr);
         write_checkpoint();
       }
@@ -702,6 +710,7 @@ const char* phase_name(Phase p) {
     case Phase::Neighbors: return "neighbors";
     case Phase::Forces: return "forces";
     case Phase::Sampling: return "sampling";
+    case Phase::KickKickDrift: return "kick_kick_drift";
     default: return "?";
   }
 }

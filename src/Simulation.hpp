@@ -19,7 +19,7 @@ struct NumericalError : std::runtime_error {
 };
 
 // Velocity-Verlet times half-kick and drift, Gear predict and correct; the rest is shared.
-enum class Phase { HalfKick, Drift, Predict, Ghosts, Neighbors, Forces, Correct, Sampling, Count };
+enum class Phase { HalfKick, Drift, Predict, Ghosts, Neighbors, Forces, Correct, Sampling, KickKickDrift, Count };
 const char* phase_name(Phase p);
 
 // Wall time per phase, with a fence so that asynchronous backends are timed honestly.
@@ -65,8 +65,16 @@ class Simulation {
   // One time step (velocity-Verlet or Gear); with a sink, the force phase also accumulates the
   // contact stress. Throws NumericalError, naming the grain and the step, as soon as a position
   // is no longer finite (the skin check sees it every step, at no extra cost).
-  void step(const StressSink<memory_space>* stress = nullptr);
-  void run(long steps) { for (long n = 0; n < steps; ++n) step(); }
+  // One time step. With leave_kick, velocity-Verlet's closing half-kick is left for the next
+  // step to do in the same pass as its own half-kick and drift (one pass over the grains instead
+  // of three; the same bits), or for finish_kick: until then velocities and spins are half a step
+  // behind, and thermo, to_host and write_checkpoint refuse to run (a logic_error).
+  void step(const StressSink<memory_space>* stress = nullptr, bool leave_kick = false);
+  void finish_kick();  // the closing half-kick a step left, if any
+  void run(long steps) {
+    for (long n = 0; n < steps; ++n) step(nullptr, true);
+    finish_kick();
+  }
   // Host-side work timed as the sampling phase (profiles, output).
   template <class F>
   void sampling(F&& f) { phase(Phase::Sampling, f); }
@@ -100,7 +108,8 @@ class Simulation {
   int neighbor_builds() const { return state_.list.builds; }
   int n_owned() const { return state_.particles.n_owned; }
 
-  SimulationState<ExecSpace>& state() { return state_; }  // for tests and benchmarks
+  // for tests and benchmarks (its velocities lag half a step while a kick is left: finish_kick)
+  SimulationState<ExecSpace>& state() { return state_; }
 
  private:
   template <class F>
@@ -115,6 +124,7 @@ class Simulation {
     } stop{timers_, p, t0, state_.space};
     return f();
   }
+  void require_finished_kick(const char* reader) const;
   bool needs_rebuild(double moved2) const;  // moved2 < 0: measured here (after Gear's prediction)
   std::string not_finite_message(int index) const;
   void stop_if_not_finite() const;  // collective: every rank throws the same NumericalError
@@ -133,6 +143,7 @@ class Simulation {
   double theta_degrees_ = 0;
   double g_ = 1;
   bool gear_ = false;
+  bool kick_left_ = false;  // the last step left its closing half-kick (step's leave_kick)
   long rebuild_every_ = 0;
   double overlap_warning_ = 0.05;
   double t_col_ = 0;

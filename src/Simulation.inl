@@ -176,10 +176,13 @@ Simulation<ExecSpace>::Simulation(const Scene& given, const HostParticles& initi
 }
 
 template <class ExecSpace>
-void Simulation<ExecSpace>::step(const StressSink<memory_space>* stress) {
+void Simulation<ExecSpace>::step(const StressSink<memory_space>* stress, bool leave_kick) {
   double moved2 = -1;  // the drift's skin check; Gear's prediction leaves it to needs_rebuild
   if (gear_) {
     phase(Phase::Predict, kernels_.predict);   // x, v, a, a' (w, w', w'') by their Taylor series
+  } else if (kick_left_) {
+    moved2 = phase(Phase::KickKickDrift, kernels_.kick_kick_drift);  // the last step's half-kick, then the two below
+    kick_left_ = false;
   } else {
     phase(Phase::HalfKick, kernels_.half_kick);            // v += dt/2 F/m, w += dt/2 T/I
     moved2 = phase(Phase::Drift, kernels_.drift);          // x += dt v, and how far since the last build
@@ -189,9 +192,24 @@ void Simulation<ExecSpace>::step(const StressSink<memory_space>* stress) {
   phase(Phase::Neighbors, [&] { if (rebuild) rebuild_neighbors(); });
   phase(Phase::Forces, [&] { kernels_.forces(true, stress); });  // F, T and u_t at the new positions
   if (gear_) phase(Phase::Correct, kernels_.correct);            // every value by a'' - a''_predicted
+  else if (leave_kick) kick_left_ = true;                        // done with the next step's drift
   else phase(Phase::HalfKick, kernels_.half_kick);               // v += dt/2 F/m, w += dt/2 T/I
   ++step_;
   time_ += state_.dt;
+}
+
+template <class ExecSpace>
+void Simulation<ExecSpace>::finish_kick() {
+  if (!kick_left_) return;
+  phase(Phase::HalfKick, kernels_.half_kick);
+  kick_left_ = false;
+}
+
+template <class ExecSpace>
+void Simulation<ExecSpace>::require_finished_kick(const char* reader) const {
+  if (kick_left_)
+    throw std::logic_error(std::string("Simulation::") + reader +
+                           ": the last step left its closing half-kick (velocities lag half a step); call finish_kick first");
 }
 
 // LAMMPS's check: some grain moved more than half the skin since the last build. The same
@@ -291,6 +309,7 @@ void Simulation<ExecSpace>::set_theta(double degrees) {
 
 template <class ExecSpace>
 ThermoRow Simulation<ExecSpace>::thermo() const {
+  require_finished_kick("thermo");
   const SimulationState<ExecSpace>& s = state_;
   stop_if_not_finite();
   const KineticEnergies ke = kinetic_energies(s.space, s.particles, s.inertia_factor);
@@ -340,6 +359,7 @@ std::vector<std::pair<std::string, int>> checkpoint_fields(Particles<M>& p) {
 // which orders everything by gid and writes one record per field: "grain.x", "grain.v", ...
 template <class ExecSpace>
 void Simulation<ExecSpace>::write_checkpoint(CheckpointWriter& w) const {
+  require_finished_kick("write_checkpoint");
   const SimulationState<ExecSpace>& s = state_;
   Particles<memory_space> p = s.particles;  // shallow: the field visitor is not const
   s.space.fence();
@@ -530,6 +550,7 @@ void Simulation<ExecSpace>::read_checkpoint(const CheckpointReader& r) {
 
 template <class ExecSpace>
 HostParticles Simulation<ExecSpace>::local_to_host() const {
+  require_finished_kick("local_to_host");
   const Particles<memory_space>& p = state_.particles;
   HostParticles h;
   h.box = state_.box;
@@ -555,6 +576,7 @@ HostParticles Simulation<ExecSpace>::local_to_host() const {
 
 template <class ExecSpace>
 HostParticles Simulation<ExecSpace>::to_host() const {
+  require_finished_kick("to_host");
   return gather_particles(comm_, local_to_host());
 }
 

@@ -43,6 +43,7 @@ template <class ExecSpace>
 struct StepKernels {
   std::function<void()> half_kick;  // velocity-Verlet
   std::function<double()> drift;    // returns the skin check's largest squared displacement
+  std::function<double()> kick_kick_drift;  // the last step's closing half-kick, half_kick and drift in one pass
   std::function<void()> start;      // Gear predictor-corrector
   std::function<void()> predict;
   std::function<void()> correct;

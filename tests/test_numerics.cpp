@@ -52,4 +52,29 @@ TYPED_TEST(Numerics, StepsCopyNothingBetweenHostAndDevice) {
   }
 }
 
+// A step that leaves its closing half-kick to the next step's drift pass (Simulation::step's
+// leave_kick, which `bagnold run` and Simulation::run use between outputs) gives the same bits
+// as finished steps (reference: the unfused integrator, the same scene side by side): 150 steps
+// of the LAMMPS benchmark, friction, rotation and neighbor rebuilds included. While a kick is
+// left, the readers of velocities refuse to run.
+TYPED_TEST(Numerics, LeftKicksGiveTheSameBitsAsFinishedSteps) {
+  Scene scene = load_scene(std::string(BAGNOLD_SOURCE_DIR) + "/inputs/lammps-bench-chute.toml");
+  const HostParticles initial = read_lammps_data(scene.particles.lammps_data);
+  Simulation<TypeParam> finished(scene, initial);
+  Simulation<TypeParam> left(scene, initial);
+  for (int k = 0; k < 150; ++k) finished.step(nullptr);
+  for (int k = 0; k < 150; ++k) left.step(nullptr, /*leave_kick=*/true);
+  EXPECT_GT(left.neighbor_builds(), 2) << "the steps must cross rebuilds";
+  EXPECT_THROW(left.thermo(), std::logic_error);
+  EXPECT_THROW(left.to_host(), std::logic_error);
+  left.finish_kick();
+  const HostParticles a = finished.to_host(), b = left.to_host();
+  ASSERT_EQ(a.size(), b.size());
+  long differ = 0;
+  for (size_t i = 0; i < a.size(); ++i)
+    differ += a.gid[i] != b.gid[i] || a.x[i] != b.x[i] || a.v[i] != b.v[i] || a.omega[i] != b.omega[i];
+  EXPECT_EQ(differ, 0) << "grains whose position, velocity or spin differ in any bit";
+  EXPECT_EQ(finished.thermo().ke_rot, left.thermo().ke_rot);
+}
+
 }  // namespace bagnold::test
