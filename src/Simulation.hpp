@@ -65,7 +65,7 @@ class Simulation {
   // One time step (velocity-Verlet or Gear); with a sink, the force phase also accumulates the
   // contact stress. Throws NumericalError, naming the grain and the step, as soon as a position
   // is no longer finite (the skin check sees it every step, at no extra cost).
-  // One time step. With leave_kick, velocity-Verlet's closing half-kick is left for the next
+  // With leave_kick, velocity-Verlet's closing half-kick is left for the next
   // step to do in the same pass as its own half-kick and drift (one pass over the grains instead
   // of three; the same bits), or for finish_kick: until then velocities and spins are half a step
   // behind, and thermo, to_host and write_checkpoint refuse to run (a logic_error).
