@@ -56,21 +56,25 @@ KOKKOS_FORCEINLINE_FUNCTION void contact_force(const Law& law, Vec3T<R> del, R r
     if constexpr (Fx::tangential_damping) ft -= (f * gamma_t * meff) * vt;
 
     // Coulomb: |F_t| <= mu |F_n|, F_n including its damping part.
+    // Selects, not a branch: whether a contact slides is data the processor cannot predict, and
+    // in the host's contact pass (below) the branch cost more than the always-computed ratio.
     const R ft2 = norm2(ft);
     const R ft_max = R(law.p.mu) * Kokkos::Experimental::fabs(fn);
-    if (ft2 > ft_max * ft_max) {
-      const R ratio = ft_max / square_root(ft2);
-      if constexpr (Fx::friction && Fx::truncate) {
-        // proportional loading: shrink u_t so that the spring and damping parts give the capped force
-        if constexpr (Fx::tangential_damping) {
-          const Vec3T<R> damping_part = (gamma_t * meff / kt) * vt;
-          u = ratio * (u + damping_part) - damping_part;
-        } else {
-          u = ratio * u;
-        }
+    const bool slides = ft2 > ft_max * ft_max;
+    const R ratio = slides ? ft_max / square_root(ft2) : R(1);
+    if constexpr (Fx::friction && Fx::truncate) {
+      // proportional loading: shrink u_t so that the spring and damping parts give the capped force
+      if constexpr (Fx::tangential_damping) {
+        const Vec3T<R> damping_part = (gamma_t * meff / kt) * vt;
+        const Vec3T<R> capped = ratio * (u + damping_part) - damping_part;
+        u = slides ? capped : u;
+      } else {
+        const Vec3T<R> capped = ratio * u;
+        u = slides ? capped : u;
       }
-      ft = ratio * ft;
     }
+    const Vec3T<R> ft_capped = ratio * ft;
+    ft = slides ? ft_capped : ft;
     force += ft;
     if constexpr (Fx::rotation) {
       const Vec3T<R> n_x_ft = cross(n, ft);  // j sees -n and -F_t: the same product
@@ -116,7 +120,7 @@ struct ContactLoop {
   Kokkos::View<std::uint8_t*, MemorySpace> frozen;
   Kokkos::View<int*, MemorySpace> offsets, partners, slab_start;
   Kokkos::View<double* [3], MemorySpace> shear;
-  Kokkos::View<std::uint8_t*, MemorySpace> touching;
+  Kokkos::View<Touching*, MemorySpace> touching;
   Vec3 gravity;
   double dt;
   bool advance_history;
@@ -127,6 +131,33 @@ struct ContactLoop {
   KOKKOS_INLINE_FUNCTION Vec3T<R> weight(int i) const {
     const R mi = R(mass(i));
     return Vec3T<R>{mi * R(gravity.x), mi * R(gravity.y), mi * R(gravity.z)};
+  }
+
+  // The contact in slot s between i (its position, velocities, radius and mass given) and j, with
+  // branch vector del and rsq = |del|^2: its force on i and torques on i and j, u_t advanced and
+  // stored, the stress sink fed. Returns whether the force on j is this row's to add (a half
+  // list's pair of owned moving grains: j's row does not hold it).
+  // (law and dt come as arguments so that a caller can pass copies in registers: the functor's
+  // doubles would be reloaded after every store of a double.)
+  KOKKOS_FORCEINLINE_FUNCTION bool pair(const Law& law_, const double dt_, int s, int j, Vec3 xi, Vec3T<R> vi,
+                                        Vec3T<R> wi, R ri, R mi, Vec3T<R> del, R rsq, Vec3T<R>& fij, Vec3T<R>& tij,
+                                        Vec3T<R>& tji) const {
+    const bool frozen_j = frozen(j);
+    const R rj = R(radius(j));
+    const R mj = R(mass(j));
+    const R meff = frozen_j ? mi : mi * mj / (mi + mj);
+    Vec3T<R> u = Fx::friction ? convert<R>(load(shear, s)) : Vec3T<R>{0, 0, 0};
+    contact_force<Fx>(law_, del, rsq, ri, rj, R(4) * ri * rj / (ri + rj), vi - convert<R>(load(v, j)), wi,
+                      Fx::rotation ? convert<R>(load(omega, j)) : Vec3T<R>{0, 0, 0}, meff, R(dt_), advance_history,
+                      u, fij, tij, tji);
+    if (Fx::friction) {
+      store(shear, s, u);
+      touching(s) = Touching::yes;
+    }
+    const bool reaction = half && j < n_owned && !frozen_j;
+    // the stress of a pair held in two rows comes half from each
+    if (Sink::active) sink.contact(xi, convert<double>(del), convert<double>(fij), frozen_j || reaction ? 1.0 : 0.5);
+    return reaction;
   }
 
   KOKKOS_INLINE_FUNCTION void row(const int i) const {
@@ -144,8 +175,8 @@ struct ContactLoop {
     const R mi = R(mass(i));
     Vec3T<Sum> fi{0, 0, 0};
     Vec3T<Sum> ti{0, 0, 0};
-    // One pass, a branch per slot on the contact test: a two-pass variant (branch-free distance
-    // tests, then the contacts) measured 20-30 % slower here (perf/README.md).
+    // One pass, a branch per slot on the contact test: a device thread's row, a full list's on
+    // the host, and a half list's row too long for rows_in_two_passes' groups.
     for (int s = offsets(i); s < offsets(i + 1); ++s) {
       const int j = partners(s);
       const Vec3T<R> del = branch<Fx>(xi, load(x, j));
@@ -153,27 +184,14 @@ struct ContactLoop {
       const R rj = R(radius(j));
       const R radsum = ri + rj;
       if (rsq >= radsum * radsum) {
-        if (Fx::friction && touching(s)) {  // contact just opened
+        if (Fx::friction && touching(s) == Touching::yes) {  // contact just opened
           store(shear, s, Vec3{0.0, 0.0, 0.0});
-          touching(s) = 0;
+          touching(s) = Touching::no;
         }
         continue;
       }
-      const bool frozen_j = frozen(j);
-      const R mj = R(mass(j));
-      const R meff = frozen_j ? mi : mi * mj / (mi + mj);
-      Vec3T<R> u = Fx::friction ? convert<R>(load(shear, s)) : Vec3T<R>{0, 0, 0};
       Vec3T<R> fij, tij, tji;
-      contact_force<Fx>(law, del, rsq, ri, rj, R(4) * ri * rj / (ri + rj), vi - convert<R>(load(v, j)), wi,
-                        Fx::rotation ? convert<R>(load(omega, j)) : Vec3T<R>{0, 0, 0}, meff, R(dt),
-                        advance_history, u, fij, tij, tji);
-      if (Fx::friction) {
-        store(shear, s, u);
-        touching(s) = 1;
-      }
-      const bool reaction = half && j < n_owned && !frozen_j;  // j's row does not hold this pair
-      // the stress of a pair held in two rows comes half from each
-      if (Sink::active) sink.contact(xi, convert<double>(del), convert<double>(fij), frozen_j || reaction ? 1.0 : 0.5);
+      const bool reaction = pair(law, dt, s, j, xi, vi, wi, ri, mi, del, rsq, fij, tij, tji);
       fi += convert<Sum>(fij);
       ti += convert<Sum>(tij);
       if (reaction) {
@@ -194,12 +212,81 @@ struct ContactLoop {
 
   KOKKOS_INLINE_FUNCTION void operator()(const int i) const { row(i); }  // full list: one row
 
+  // Half list (host backends): rows [first, last) in groups of up to group_slots slots, each group
+  // in two passes. Pass 1 tests every slot of the group without a branch and lists the contacts
+  // (and the slots whose contact just opened); pass 2 computes the contacts alone and adds each
+  // to i and its reaction to j straight away, in slot order. With a branch per slot and per row
+  // end, mispredictions took about a quarter of the loop: most slots are not contacts, in no
+  // pattern, and rows are short (perf/README.md). Sums run in slot order, the same on any thread
+  // count. A row longer than a group runs alone through row().
+  static constexpr int group_slots = 256;
+  KOKKOS_INLINE_FUNCTION void rows_in_two_passes(const int first, const int last) const {
+    int row_of[group_slots + 1];  // the row of each slot of the group
+    int contact[group_slots];     // the group's contacts, as slots counted from the group's first
+    int opened[group_slots];      // slots whose contact opened this step
+    const Law law_ = law;
+    const double dt_ = dt;
+    for (int i0 = first; i0 < last;) {
+      const int s0 = offsets(i0);
+      if (offsets(i0 + 1) - s0 > group_slots) {
+        row(i0++);
+        continue;
+      }
+      int i1 = i0 + 1;
+      while (i1 < last && offsets(i1 + 1) - s0 <= group_slots) ++i1;
+      const int n = offsets(i1) - s0;
+      // each slot's row: a mark where every row after the first starts, then a running sum
+      for (int k = 0; k <= n; ++k) row_of[k] = 0;
+      for (int i = i0 + 1; i < i1; ++i) row_of[offsets(i) - s0] += 1;
+      for (int k = 0, i = i0; k < n; ++k) row_of[k] = (i += row_of[k]);
+
+      int n_contacts = 0, n_opened = 0;
+      for (int k = 0; k < n; ++k) {
+        const int s = s0 + k;
+        const int i = row_of[k];
+        const int j = partners(s);
+        const Vec3T<R> del = branch<Fx>(load(x, i), load(x, j));
+        const R radsum = R(radius(i)) + R(radius(j));
+        const bool in_contact = !(norm2(del) >= radsum * radsum);  // (a NaN counts as a contact, as in row())
+        contact[n_contacts] = k;
+        n_contacts += in_contact;
+        if constexpr (Fx::friction) {
+          opened[n_opened] = s;
+          n_opened += (touching(s) == Touching::yes) & !in_contact;
+          touching(s) = Touching(in_contact);
+        }
+      }
+      for (int m = 0; m < n_opened; ++m) store(shear, opened[m], Vec3{0.0, 0.0, 0.0});
+
+      for (int m = 0; m < n_contacts; ++m) {
+        const int s = s0 + contact[m];
+        const int i = row_of[contact[m]];
+        const int j = partners(s);
+        const Vec3 xi = load(x, i);
+        const Vec3T<R> del = branch<Fx>(xi, load(x, j));
+        Vec3T<R> fij, tij, tji;
+        const bool reaction =
+            pair(law_, dt_, s, j, xi, convert<R>(load(v, i)), Fx::rotation ? convert<R>(load(omega, i)) : Vec3T<R>{0, 0, 0},
+                 R(radius(i)), R(mass(i)), del, norm2(del), fij, tij, tji);
+        accumulate(force, i, convert<Sum>(fij));
+        if (Fx::rotation) accumulate(torque, i, convert<Sum>(tij));
+        // j always takes a sum, zero where the reaction is not this row's (j frozen, a ghost, or
+        // holding the pair in its own row): a select instead of a mispredicted branch. Adding an
+        // exact zero leaves a frozen grain's zero force, and a ghost's unused one, as they were.
+        const Vec3T<Sum> zero{0, 0, 0};
+        accumulate(force, j, reaction ? -convert<Sum>(fij) : zero);
+        if (Fx::rotation) accumulate(torque, j, reaction ? convert<Sum>(tji) : zero);
+      }
+      i0 = i1;
+    }
+  }
+
   struct Slab {};  // half list: every row of slab colour + 3 k, in order
   KOKKOS_INLINE_FUNCTION void operator()(Slab, const int k) const {
     const int slab = colour + 3 * k;
     const int first = n_slabs > 0 ? slab_start(slab) : 0;
     const int last = n_slabs > 0 ? slab_start(slab + 1) : n_owned;
-    for (int i = first; i < last; ++i) row(i);
+    rows_in_two_passes(first, last);
   }
 
   struct StartSums {};

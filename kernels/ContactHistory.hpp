@@ -137,7 +137,7 @@ void restore_history(const ExecSpace& space, const Particles<MemorySpace>& p,
     const int capacity = list.n_slots + 64;  // a rebuild frees the old slots first, so no slack is kept
     list.shear = Kokkos::View<double* [3], MemorySpace>();  // free the old one first: peak memory
     list.shear = Kokkos::View<double* [3], MemorySpace>("NeighborList::shear", capacity);
-    list.touching = Kokkos::View<std::uint8_t*, MemorySpace>("NeighborList::touching", capacity);
+    list.touching = Kokkos::View<Touching*, MemorySpace>("NeighborList::touching", capacity);
   }
   const auto shear = list.shear;
   const auto touching = list.touching;
@@ -159,7 +159,7 @@ void restore_history(const ExecSpace& space, const Particles<MemorySpace>& p,
           while (k < k_end && old_gid(k) < g) ++k;
           const bool found = k < k_end && old_gid(k) == g;
           for (int d = 0; d < 3; ++d) shear(s, d) = found ? old_shear(k, d) : 0.0;
-          touching(s) = found ? 1 : 0;
+          touching(s) = found ? Touching::yes : Touching::no;
         }
       });
 }

@@ -17,14 +17,19 @@
 
 namespace bagnold {
 
+// Whether a slot's u_t may be nonzero. An enum rather than a byte: a store through a byte type
+// may alias any object, so after each one the force loop reloaded every View's pointer from its
+// functor (perf/README.md).
+enum class Touching : std::uint8_t { no = 0, yes = 1 };
+
 template <class MemorySpace>
 struct NeighborList {
   Kokkos::View<int*, MemorySpace> offsets;    // n_owned + 1 row starts
   Kokkos::View<int*, MemorySpace> partners;   // local index (owned or ghost) of each slot
   Kokkos::View<double* [3], MemorySpace> shear;  // contact history u_t per slot, keyed by global ids at rebuilds
-  // 1 where the slot's u_t may be nonzero: an open contact then costs a 1-byte read instead of
+  // yes where the slot's u_t may be nonzero: an open contact then costs a 1-byte read instead of
   // a 24-byte store of zeros.
-  Kokkos::View<std::uint8_t*, MemorySpace> touching;
+  Kokkos::View<Touching*, MemorySpace> touching;
   Kokkos::View<int*, MemorySpace> padded;     // build scratch: n_rows x row_capacity
   Kokkos::View<int*, MemorySpace> slab_start; // half list: first row of each slab, n_slabs + 1 entries
   int n_slabs = 0;        // 0: all rows form one slab

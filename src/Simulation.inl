@@ -273,7 +273,7 @@ void Simulation<ExecSpace>::rebuild_ghosts() {
   // the old slots are done with: freed before the rebuild's scratch is allocated (peak memory)
   s.list.partners = Kokkos::View<int*, memory_space>();
   s.list.shear = Kokkos::View<double* [3], memory_space>();
-  s.list.touching = Kokkos::View<std::uint8_t*, memory_space>();
+  s.list.touching = Kokkos::View<Touching*, memory_space>();
   wrap_into_box(s.space, s.particles, s.box);
   s.halo.migrate(s.space, s.particles, s.history);
   sort_owned_by_cell(s.space, s.particles, s.halo.grid().block_box(), s.ghost_cut, s.sort_scratch);
