@@ -17,7 +17,9 @@ namespace bagnold {
 // del = x_i - x_j, vij = v_i - v_j; meff per the paper (moving particle's mass against a frozen one).
 // d_eff is the diameter in the Hertz factor sqrt(delta/d_eff): 4 R_i R_j/(R_i + R_j) for two
 // grains (d for equal ones), 4 R_i against a flat wall (rj = 0 there).
-template <class Fx, class Law, class R = typename Fx::Real>
+// SelectCap: the Coulomb cap by selects instead of a branch (the host's two-pass contact loop,
+// where it measured faster; in the one-pass row the branch did, perf/README.md).
+template <class Fx, bool SelectCap = false, class Law, class R = typename Fx::Real>
 KOKKOS_FORCEINLINE_FUNCTION void contact_force(const Law& law, Vec3T<R> del, R rsq, R ri, R rj, R d_eff,
                                           Vec3T<R> vij, Vec3T<R> wi, Vec3T<R> wj, R meff, R dt,
                                           bool advance_history, Vec3T<R>& u, Vec3T<R>& force, Vec3T<R>& torque,
@@ -56,25 +58,25 @@ KOKKOS_FORCEINLINE_FUNCTION void contact_force(const Law& law, Vec3T<R> del, R r
     if constexpr (Fx::tangential_damping) ft -= (f * gamma_t * meff) * vt;
 
     // Coulomb: |F_t| <= mu |F_n|, F_n including its damping part.
-    // Selects, not a branch: whether a contact slides is data the processor cannot predict, and
-    // in the host's contact pass (below) the branch cost more than the always-computed ratio.
     const R ft2 = norm2(ft);
     const R ft_max = R(law.p.mu) * Kokkos::Experimental::fabs(fn);
     const bool slides = ft2 > ft_max * ft_max;
-    const R ratio = slides ? ft_max / square_root(ft2) : R(1);
-    if constexpr (Fx::friction && Fx::truncate) {
-      // proportional loading: shrink u_t so that the spring and damping parts give the capped force
-      if constexpr (Fx::tangential_damping) {
-        const Vec3T<R> damping_part = (gamma_t * meff / kt) * vt;
-        const Vec3T<R> capped = ratio * (u + damping_part) - damping_part;
-        u = slides ? capped : u;
-      } else {
-        const Vec3T<R> capped = ratio * u;
-        u = slides ? capped : u;
+    if (SelectCap || slides) {  // (with SelectCap every contact computes the ratio; selects keep a sticking one's values)
+      const R ratio = slides ? ft_max / square_root(ft2) : R(1);
+      if constexpr (Fx::friction && Fx::truncate) {
+        // proportional loading: shrink u_t so that the spring and damping parts give the capped force
+        if constexpr (Fx::tangential_damping) {
+          const Vec3T<R> damping_part = (gamma_t * meff / kt) * vt;
+          const Vec3T<R> capped = ratio * (u + damping_part) - damping_part;
+          u = slides ? capped : u;
+        } else {
+          const Vec3T<R> capped = ratio * u;
+          u = slides ? capped : u;
+        }
       }
+      const Vec3T<R> ft_capped = ratio * ft;
+      ft = slides ? ft_capped : ft;
     }
-    const Vec3T<R> ft_capped = ratio * ft;
-    ft = slides ? ft_capped : ft;
     force += ft;
     if constexpr (Fx::rotation) {
       const Vec3T<R> n_x_ft = cross(n, ft);  // j sees -n and -F_t: the same product
@@ -139,6 +141,7 @@ struct ContactLoop {
   // list's pair of owned moving grains: j's row does not hold it).
   // (law and dt come as arguments so that a caller can pass copies in registers: the functor's
   // doubles would be reloaded after every store of a double.)
+  template <bool SelectCap>
   KOKKOS_FORCEINLINE_FUNCTION bool pair(const Law& law_, const double dt_, int s, int j, Vec3 xi, Vec3T<R> vi,
                                         Vec3T<R> wi, R ri, R mi, Vec3T<R> del, R rsq, Vec3T<R>& fij, Vec3T<R>& tij,
                                         Vec3T<R>& tji) const {
@@ -147,7 +150,7 @@ struct ContactLoop {
     const R mj = R(mass(j));
     const R meff = frozen_j ? mi : mi * mj / (mi + mj);
     Vec3T<R> u = Fx::friction ? convert<R>(load(shear, s)) : Vec3T<R>{0, 0, 0};
-    contact_force<Fx>(law_, del, rsq, ri, rj, R(4) * ri * rj / (ri + rj), vi - convert<R>(load(v, j)), wi,
+    contact_force<Fx, SelectCap>(law_, del, rsq, ri, rj, R(4) * ri * rj / (ri + rj), vi - convert<R>(load(v, j)), wi,
                       Fx::rotation ? convert<R>(load(omega, j)) : Vec3T<R>{0, 0, 0}, meff, R(dt_), advance_history,
                       u, fij, tij, tji);
     if (Fx::friction) {
@@ -191,7 +194,7 @@ struct ContactLoop {
         continue;
       }
       Vec3T<R> fij, tij, tji;
-      const bool reaction = pair(law, dt, s, j, xi, vi, wi, ri, mi, del, rsq, fij, tij, tji);
+      const bool reaction = pair<false>(law, dt, s, j, xi, vi, wi, ri, mi, del, rsq, fij, tij, tji);
       fi += convert<Sum>(fij);
       ti += convert<Sum>(tij);
       if (reaction) {
@@ -266,7 +269,7 @@ struct ContactLoop {
         const Vec3T<R> del = branch<Fx>(xi, load(x, j));
         Vec3T<R> fij, tij, tji;
         const bool reaction =
-            pair(law_, dt_, s, j, xi, convert<R>(load(v, i)), Fx::rotation ? convert<R>(load(omega, i)) : Vec3T<R>{0, 0, 0},
+            pair<true>(law_, dt_, s, j, xi, convert<R>(load(v, i)), Fx::rotation ? convert<R>(load(omega, i)) : Vec3T<R>{0, 0, 0},
                  R(radius(i)), R(mass(i)), del, norm2(del), fij, tij, tji);
         accumulate(force, i, convert<Sum>(fij));
         if (Fx::rotation) accumulate(torque, i, convert<Sum>(tij));
