@@ -151,8 +151,8 @@ struct ContactLoop {
     const R meff = frozen_j ? mi : mi * mj / (mi + mj);
     Vec3T<R> u = Fx::friction ? convert<R>(load(shear, s)) : Vec3T<R>{0, 0, 0};
     contact_force<Fx, SelectCap>(law_, del, rsq, ri, rj, R(4) * ri * rj / (ri + rj), vi - convert<R>(load(v, j)), wi,
-                      Fx::rotation ? convert<R>(load(omega, j)) : Vec3T<R>{0, 0, 0}, meff, R(dt_), advance_history,
-                      u, fij, tij, tji);
+                                 Fx::rotation ? convert<R>(load(omega, j)) : Vec3T<R>{0, 0, 0}, meff, R(dt_),
+                                 advance_history, u, fij, tij, tji);
     if (Fx::friction) {
       store(shear, s, u);
       touching(s) = Touching::yes;
@@ -268,14 +268,14 @@ struct ContactLoop {
         const Vec3 xi = load(x, i);
         const Vec3T<R> del = branch<Fx>(xi, load(x, j));
         Vec3T<R> fij, tij, tji;
-        const bool reaction =
-            pair<true>(law_, dt_, s, j, xi, convert<R>(load(v, i)), Fx::rotation ? convert<R>(load(omega, i)) : Vec3T<R>{0, 0, 0},
-                 R(radius(i)), R(mass(i)), del, norm2(del), fij, tij, tji);
+        const Vec3T<R> wi = Fx::rotation ? convert<R>(load(omega, i)) : Vec3T<R>{0, 0, 0};
+        const bool reaction = pair<true>(law_, dt_, s, j, xi, convert<R>(load(v, i)), wi, R(radius(i)), R(mass(i)),
+                                         del, norm2(del), fij, tij, tji);
         accumulate(force, i, convert<Sum>(fij));
         if (Fx::rotation) accumulate(torque, i, convert<Sum>(tij));
-        // j always takes a sum, zero where the reaction is not this row's (j frozen, a ghost, or
-        // holding the pair in its own row): a select instead of a mispredicted branch. Adding an
-        // exact zero leaves a frozen grain's zero force, and a ghost's unused one, as they were.
+        // j always takes a sum, zero where the reaction is not this row's (j frozen or a ghost):
+        // a select instead of a mispredicted branch. Adding an exact zero leaves a frozen grain's
+        // zero force, and a ghost's unused one, as they were.
         const Vec3T<Sum> zero{0, 0, 0};
         accumulate(force, j, reaction ? -convert<Sum>(fij) : zero);
         if (Fx::rotation) accumulate(torque, j, reaction ? convert<Sum>(tji) : zero);
