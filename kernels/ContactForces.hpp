@@ -137,7 +137,7 @@ struct ContactLoop {
 
   // The contact in slot s between i (its position, velocities, radius and mass given) and j, with
   // branch vector del and rsq = |del|^2: its force on i and torques on i and j, u_t advanced and
-  // stored, the stress sink fed. Returns whether the force on j is this row's to add (a half
+  // stored (the caller sets the slot's touching flag), the stress sink fed. Returns whether the force on j is this row's to add (a half
   // list's pair of owned moving grains: j's row does not hold it).
   // (law and dt come as arguments so that a caller can pass copies in registers: the functor's
   // doubles would be reloaded after every store of a double.)
@@ -153,10 +153,7 @@ struct ContactLoop {
     contact_force<Fx, SelectCap>(law_, del, rsq, ri, rj, R(4) * ri * rj / (ri + rj), vi - convert<R>(load(v, j)), wi,
                                  Fx::rotation ? convert<R>(load(omega, j)) : Vec3T<R>{0, 0, 0}, meff, R(dt_),
                                  advance_history, u, fij, tij, tji);
-    if (Fx::friction) {
-      store(shear, s, u);
-      touching(s) = Touching::yes;
-    }
+    if (Fx::friction) store(shear, s, u);  // (the caller marks the slot touching)
     const bool reaction = half && j < n_owned && !frozen_j;
     // the stress of a pair held in two rows comes half from each
     if (Sink::active) sink.contact(xi, convert<double>(del), convert<double>(fij), frozen_j || reaction ? 1.0 : 0.5);
@@ -195,6 +192,7 @@ struct ContactLoop {
       }
       Vec3T<R> fij, tij, tji;
       const bool reaction = pair<false>(law, dt, s, j, xi, vi, wi, ri, mi, del, rsq, fij, tij, tji);
+      if (Fx::friction) touching(s) = Touching::yes;  // (rows_in_two_passes marks every slot in its first pass)
       fi += convert<Sum>(fij);
       ti += convert<Sum>(tij);
       if (reaction) {

@@ -28,30 +28,51 @@ struct VelocityVerlet {
         mass(p.mass), frozen(p.frozen), dt(dt_), half_dt(0.5 * dt_),
         half_dt_over_inertia_factor(0.5 * dt_ / inertia_factor) {}
 
-  KOKKOS_INLINE_FUNCTION void kick(const int i) const {
-    const R dtfm = R(half_dt) / R(mass(i));
-    v(i, 0) = R(v(i, 0)) + dtfm * R(force(i, 0));
-    if constexpr (Dim == 3) v(i, 1) = R(v(i, 1)) + dtfm * R(force(i, 1));
-    v(i, 2) = R(v(i, 2)) + dtfm * R(force(i, 2));
-    if constexpr (Rotation) {
-      const R dtirotate = R(half_dt_over_inertia_factor) / (R(radius(i)) * R(radius(i)) * R(mass(i)));
-      if constexpr (Dim == 3) omega(i, 0) = R(omega(i, 0)) + dtirotate * R(torque(i, 0));
-      omega(i, 1) = R(omega(i, 1)) + dtirotate * R(torque(i, 1));
-      if constexpr (Dim == 3) omega(i, 2) = R(omega(i, 2)) + dtirotate * R(torque(i, 2));
-    }
+  // The arithmetic of one grain, shared by the per-grain operators and the host's block pass.
+  // The step's constants come as arguments and values in and out as numbers, so that a caller
+  // can keep them in registers: read back from the Views or the functor, they are reloaded
+  // after every store of a double (which may alias any double).
+  KOKKOS_FORCEINLINE_FUNCTION R kick_factor(const int i, const R kick_dt) const { return kick_dt / R(mass(i)); }
+  KOKKOS_FORCEINLINE_FUNCTION R spin_factor(const int i, const R kick_dt_rot) const {
+    return kick_dt_rot / (R(radius(i)) * R(radius(i)) * R(mass(i)));
   }
-
-  // The drift also measures how far each grain has come since the last neighbor build (the skin
-  // check), while x is in hand: one pass instead of two. A NaN position must not hide from the
-  // maximum, so it counts as 1e300 (Simulation::step then stops on it).
-  KOKKOS_INLINE_FUNCTION void move(const int i, double& moved2) const {
-    x(i, 0) = X(x(i, 0)) + X(dt) * X(v(i, 0));
-    if constexpr (Dim == 3) x(i, 1) = X(x(i, 1)) + X(dt) * X(v(i, 1));
-    x(i, 2) = X(x(i, 2)) + X(dt) * X(v(i, 2));
-    const double d0 = x(i, 0) - x_at_build(i, 0), d1 = x(i, 1) - x_at_build(i, 1), d2 = x(i, 2) - x_at_build(i, 2);
+  // a velocity or spin component after a half-kick, in R and stored as double: a second kick
+  // reads back exactly what the first stored, for either R
+  KOKKOS_FORCEINLINE_FUNCTION static double kicked(const double v, const R factor, const R f) {
+    return R(v) + factor * f;
+  }
+  KOKKOS_FORCEINLINE_FUNCTION static double drifted(const double x, const X drift_dt, const double v) {
+    return X(x) + drift_dt * X(v);
+  }
+  // The skin check while x is in hand (one pass instead of two): the largest squared distance
+  // from the last neighbor build. A NaN position must not hide from the maximum, so it counts
+  // as 1e300 (Simulation::step then stops on it).
+  KOKKOS_FORCEINLINE_FUNCTION void note_displacement(const int i, const double xi[3], double& moved2) const {
+    const double d0 = xi[0] - x_at_build(i, 0), d1 = xi[1] - x_at_build(i, 1), d2 = xi[2] - x_at_build(i, 2);
     double r2 = d0 * d0 + d1 * d1 + d2 * d2;
     if (!(r2 == r2)) r2 = 1e300;
     moved2 = r2 > moved2 ? r2 : moved2;
+  }
+
+  KOKKOS_INLINE_FUNCTION void kick(const int i) const {
+    const R dtfm = kick_factor(i, R(half_dt));
+    for (int d = 0; d < 3; ++d)
+      if (Dim == 3 || d != 1) v(i, d) = kicked(v(i, d), dtfm, R(force(i, d)));  // (2D: x, z and the spin about y move)
+    if constexpr (Rotation) {
+      const R dtirotate = spin_factor(i, R(half_dt_over_inertia_factor));
+      for (int d = 0; d < 3; ++d)
+        if (Dim == 3 || d == 1) omega(i, d) = kicked(omega(i, d), dtirotate, R(torque(i, d)));
+    }
+  }
+
+  KOKKOS_INLINE_FUNCTION void move(const int i, double& moved2) const {
+    const X drift_dt = X(dt);
+    double xi[3];
+    for (int d = 0; d < 3; ++d) {
+      xi[d] = (Dim == 3 || d != 1) ? drifted(x(i, d), drift_dt, v(i, d)) : x(i, d);
+      if (Dim == 3 || d != 1) x(i, d) = xi[d];
+    }
+    note_displacement(i, xi, moved2);
   }
 
   KOKKOS_INLINE_FUNCTION void operator()(HalfKick, const int i) const {
@@ -82,8 +103,8 @@ struct VelocityVerlet {
     return moved2;
   }
   // Host backends: the same pass over a block of grains with the step's constants, each grain's
-  // two factors and the running maximum in registers. Called per grain, the kernel reloaded
-  // dt from the functor after every store (a double store may alias a double member), divided
+  // two factors and the running maximum in locals. Called per grain, the kernel reloaded dt
+  // from the functor after every store (a double store may alias a double member), divided
   // four times instead of twice, and kept the maximum in memory.
   struct KickKickDriftBlock {};
   static constexpr int block = 256;
@@ -97,31 +118,28 @@ struct VelocityVerlet {
     double largest = moved2;
     for (int i = first; i < last; ++i) {
       if (frozen(i)) continue;
-      // each half-kick stores v as a double and the next reads it back: exact for either R
-      const R dtfm = kick_dt / R(mass(i));
-      double vi[3] = {0, 0, 0};
+      const R dtfm = kick_factor(i, kick_dt);
+      double xi[3];
       for (int d = 0; d < 3; ++d) {
-        if (Dim == 2 && d == 1) continue;  // (2D: x, z and the spin about y move)
+        if (Dim == 2 && d == 1) {
+          xi[d] = x(i, d);
+          continue;
+        }
         const R f = R(force(i, d));
-        const double once = R(v(i, d)) + dtfm * f;
-        vi[d] = R(once) + dtfm * f;
-        v(i, d) = vi[d];
+        const double vi = kicked(kicked(v(i, d), dtfm, f), dtfm, f);
+        v(i, d) = vi;
+        xi[d] = drifted(x(i, d), drift_dt, vi);
+        x(i, d) = xi[d];
       }
       if constexpr (Rotation) {
-        const R dtirotate = kick_dt_rot / (R(radius(i)) * R(radius(i)) * R(mass(i)));
+        const R dtirotate = spin_factor(i, kick_dt_rot);
         for (int d = 0; d < 3; ++d) {
           if (Dim == 2 && d != 1) continue;
           const R t = R(torque(i, d));
-          const double once = R(omega(i, d)) + dtirotate * t;
-          omega(i, d) = R(once) + dtirotate * t;
+          omega(i, d) = kicked(kicked(omega(i, d), dtirotate, t), dtirotate, t);
         }
       }
-      for (int d = 0; d < 3; ++d)
-        if (Dim == 3 || d != 1) x(i, d) = X(x(i, d)) + drift_dt * X(vi[d]);
-      const double d0 = x(i, 0) - x_at_build(i, 0), d1 = x(i, 1) - x_at_build(i, 1), d2 = x(i, 2) - x_at_build(i, 2);
-      double r2 = d0 * d0 + d1 * d1 + d2 * d2;
-      if (!(r2 == r2)) r2 = 1e300;
-      largest = r2 > largest ? r2 : largest;
+      note_displacement(i, xi, largest);
     }
     moved2 = largest;
   }
