@@ -137,8 +137,9 @@ struct ContactLoop {
 
   // The contact in slot s between i (its position, velocities, radius and mass given) and j, with
   // branch vector del and rsq = |del|^2: its force on i and torques on i and j, u_t advanced and
-  // stored (the caller sets the slot's touching flag), the stress sink fed. Returns whether the force on j is this row's to add (a half
-  // list's pair of owned moving grains: j's row does not hold it).
+  // stored (the caller sets the slot's touching flag), the stress sink fed. Returns whether the
+  // force on j is this row's to add (a half list's pair of owned moving grains: j's row does not
+  // hold it).
   // (law and dt come as arguments so that a caller can pass copies in registers: the functor's
   // doubles would be reloaded after every store of a double.)
   template <bool SelectCap>
