@@ -67,11 +67,9 @@ struct VelocityVerlet {
 
   KOKKOS_INLINE_FUNCTION void move(const int i, double& moved2) const {
     const X drift_dt = X(dt);
-    double xi[3];
-    for (int d = 0; d < 3; ++d) {
-      xi[d] = (Dim == 3 || d != 1) ? drifted(x(i, d), drift_dt, v(i, d)) : x(i, d);
-      if (Dim == 3 || d != 1) x(i, d) = xi[d];
-    }
+    double xi[3] = {x(i, 0), x(i, 1), x(i, 2)};
+    for (int d = 0; d < 3; ++d)
+      if (Dim == 3 || d != 1) x(i, d) = xi[d] = drifted(xi[d], drift_dt, v(i, d));
     note_displacement(i, xi, moved2);
   }
 
@@ -119,17 +117,13 @@ struct VelocityVerlet {
     for (int i = first; i < last; ++i) {
       if (frozen(i)) continue;
       const R dtfm = kick_factor(i, kick_dt);
-      double xi[3];
+      double xi[3] = {x(i, 0), x(i, 1), x(i, 2)};
       for (int d = 0; d < 3; ++d) {
-        if (Dim == 2 && d == 1) {
-          xi[d] = x(i, d);
-          continue;
-        }
+        if (Dim == 2 && d == 1) continue;  // (2D: x, z and the spin about y move)
         const R f = R(force(i, d));
         const double vi = kicked(kicked(v(i, d), dtfm, f), dtfm, f);
         v(i, d) = vi;
-        xi[d] = drifted(x(i, d), drift_dt, vi);
-        x(i, d) = xi[d];
+        x(i, d) = xi[d] = drifted(xi[d], drift_dt, vi);
       }
       if constexpr (Rotation) {
         const R dtirotate = spin_factor(i, kick_dt_rot);
