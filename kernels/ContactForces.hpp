@@ -5,6 +5,7 @@
 #include "ContactLaws.hpp"
 #include "Effects.hpp"
 #include "NeighborList.hpp"
+#include "Pack.hpp"
 #include "Particles.hpp"
 #include "Profiles.hpp"
 #include "Vec3.hpp"
@@ -19,6 +20,7 @@ namespace bagnold {
 // grains (d for equal ones), 4 R_i against a flat wall (rj = 0 there).
 // SelectCap: the Coulomb cap by selects instead of a branch (the host's two-pass contact loop,
 // where it measured faster; in the one-pass row the branch did, perf/README.md).
+// R may also be a pack of lanes (kernels/Pack.hpp: W contacts at once, SelectCap then required).
 template <class Fx, bool SelectCap = false, class Law, class R = typename Fx::Real>
 KOKKOS_FORCEINLINE_FUNCTION void contact_force(const Law& law, Vec3T<R> del, R rsq, R ri, R rj, R d_eff,
                                           Vec3T<R> vij, Vec3T<R> wi, Vec3T<R> wj, R meff, R dt,
@@ -59,23 +61,23 @@ KOKKOS_FORCEINLINE_FUNCTION void contact_force(const Law& law, Vec3T<R> del, R r
 
     // Coulomb: |F_t| <= mu |F_n|, F_n including its damping part.
     const R ft2 = norm2(ft);
-    const R ft_max = R(law.p.mu) * Kokkos::Experimental::fabs(fn);
-    const bool slides = ft2 > ft_max * ft_max;
-    if (SelectCap || slides) {  // (with SelectCap every contact computes the ratio; selects keep a sticking one's values)
-      const R ratio = slides ? ft_max / square_root(ft2) : R(1);
+    const R ft_max = R(law.p.mu) * absolute(fn);
+    const auto slides = ft2 > ft_max * ft_max;
+    if (SelectCap || any(slides)) {  // (with SelectCap every contact computes the ratio; selects keep a sticking one's values)
+      const R ratio = choose(slides, ft_max / square_root(ft2), R(1));
       if constexpr (Fx::friction && Fx::truncate) {
         // proportional loading: shrink u_t so that the spring and damping parts give the capped force
         if constexpr (Fx::tangential_damping) {
           const Vec3T<R> damping_part = (gamma_t * meff / kt) * vt;
           const Vec3T<R> capped = ratio * (u + damping_part) - damping_part;
-          u = slides ? capped : u;
+          u = choose(slides, capped, u);
         } else {
           const Vec3T<R> capped = ratio * u;
-          u = slides ? capped : u;
+          u = choose(slides, capped, u);
         }
       }
       const Vec3T<R> ft_capped = ratio * ft;
-      ft = slides ? ft_capped : ft;
+      ft = choose(slides, ft_capped, ft);
     }
     force += ft;
     if constexpr (Fx::rotation) {
@@ -142,7 +144,6 @@ struct ContactLoop {
   // hold it).
   // (law and dt come as arguments so that a caller can pass copies in registers: the functor's
   // doubles would be reloaded after every store of a double.)
-  template <bool SelectCap>
   KOKKOS_FORCEINLINE_FUNCTION bool pair(const Law& law_, const double dt_, int s, int j, Vec3 xi, Vec3T<R> vi,
                                         Vec3T<R> wi, R ri, R mi, Vec3T<R> del, R rsq, Vec3T<R>& fij, Vec3T<R>& tij,
                                         Vec3T<R>& tji) const {
@@ -151,7 +152,7 @@ struct ContactLoop {
     const R mj = R(mass(j));
     const R meff = frozen_j ? mi : mi * mj / (mi + mj);
     Vec3T<R> u = Fx::friction ? convert<R>(load(shear, s)) : Vec3T<R>{0, 0, 0};
-    contact_force<Fx, SelectCap>(law_, del, rsq, ri, rj, R(4) * ri * rj / (ri + rj), vi - convert<R>(load(v, j)), wi,
+    contact_force<Fx>(law_, del, rsq, ri, rj, R(4) * ri * rj / (ri + rj), vi - convert<R>(load(v, j)), wi,
                                  Fx::rotation ? convert<R>(load(omega, j)) : Vec3T<R>{0, 0, 0}, meff, R(dt_),
                                  advance_history, u, fij, tij, tji);
     if (Fx::friction) store(shear, s, u);  // (the caller marks the slot touching)
@@ -192,7 +193,7 @@ struct ContactLoop {
         continue;
       }
       Vec3T<R> fij, tij, tji;
-      const bool reaction = pair<false>(law, dt, s, j, xi, vi, wi, ri, mi, del, rsq, fij, tij, tji);
+      const bool reaction = pair(law, dt, s, j, xi, vi, wi, ri, mi, del, rsq, fij, tij, tji);
       if (Fx::friction) touching(s) = Touching::yes;  // (rows_in_two_passes marks every slot in its first pass)
       fi += convert<Sum>(fij);
       ti += convert<Sum>(tij);
@@ -213,6 +214,61 @@ struct ContactLoop {
   }
 
   KOKKOS_INLINE_FUNCTION void operator()(const int i) const { row(i); }  // full list: one row
+
+  // Pass 2 of rows_in_two_passes: up to W = lanes_of<R> of a group's contacts (slots s0 + k[b],
+  // n_left of them ahead) computed as one pack through the same contact law, then, lane by lane
+  // in slot order, u_t stored and each force added to i and its reaction to j. Spare lanes of the
+  // group's last pack repeat its last contact: computed, never stored. Every lane's arithmetic is
+  // the scalar one, rounded as it is; only the schedule changes (kernels/Pack.hpp says why).
+  KOKKOS_FORCEINLINE_FUNCTION void contacts_in_lanes(const Law& law_, const double dt_, const int s0, const int* row_of,
+                                                     const int* k, const int n_left) const {
+    using P = Lanes<R>;
+    constexpr int W = lanes_of<R>;
+    const int used = n_left < W ? n_left : W;
+    int slot[W], own[W], other[W];
+    Vec3T<P> del, vij, wi, wj, u;
+    P ri, rj, meff;
+    for (int b = 0; b < W; ++b) {
+      const int kb = k[b < used ? b : used - 1];
+      const int s = s0 + kb, i = row_of[kb], j = partners(s);
+      slot[b] = s;
+      own[b] = i;
+      other[b] = j;
+      set_lane(del, b, branch<Fx>(load(x, i), load(x, j)));
+      set_lane(vij, b, convert<R>(load(v, i)) - convert<R>(load(v, j)));
+      if constexpr (Fx::rotation) {
+        set_lane(wi, b, convert<R>(load(omega, i)));
+        set_lane(wj, b, convert<R>(load(omega, j)));
+      }
+      if constexpr (Fx::friction) set_lane(u, b, convert<R>(load(shear, s)));
+      const R mi = R(mass(i)), mj = R(mass(j));
+      set_lane(ri, b, R(radius(i)));
+      set_lane(rj, b, R(radius(j)));
+      set_lane(meff, b, frozen(j) ? mi : mi * mj / (mi + mj));
+    }
+    if constexpr (!Fx::rotation) wi = wj = Vec3T<P>{0, 0, 0};
+    if constexpr (!Fx::friction) u = Vec3T<P>{0, 0, 0};
+    Vec3T<P> fij, tij, tji;
+    contact_force<Fx, true>(law_, del, norm2(del), ri, rj, P(4) * ri * rj / (ri + rj), vij, wi, wj, meff, P(R(dt_)),
+                            advance_history, u, fij, tij, tji);
+    for (int b = 0; b < used; ++b) {
+      const int i = own[b], j = other[b];
+      if constexpr (Fx::friction) store(shear, slot[b], lane(u, b));  // (pass 1 marked the slot touching)
+      const Vec3T<R> f = lane(fij, b);
+      const bool reaction = j < n_owned && !frozen(j);
+      // the stress of a pair held in two rows comes half from each
+      if (Sink::active)
+        sink.contact(load(x, i), convert<double>(lane(del, b)), convert<double>(f), frozen(j) || reaction ? 1.0 : 0.5);
+      accumulate(force, i, convert<Sum>(f));
+      if (Fx::rotation) accumulate(torque, i, convert<Sum>(lane(tij, b)));
+      // j always takes a sum, zero where the reaction is not this row's (j frozen or a ghost):
+      // a select instead of a mispredicted branch. Adding an exact zero leaves a frozen grain's
+      // zero force, and a ghost's unused one, as they were.
+      const Vec3T<Sum> zero{0, 0, 0};
+      accumulate(force, j, reaction ? -convert<Sum>(f) : zero);
+      if (Fx::rotation) accumulate(torque, j, reaction ? convert<Sum>(lane(tji, b)) : zero);
+    }
+  }
 
   // Half list (host backends): rows [first, last) in groups of up to group_slots slots, each group
   // in two passes. Pass 1 tests every slot of the group without a branch and lists the contacts
@@ -260,25 +316,7 @@ struct ContactLoop {
       }
       for (int m = 0; m < n_opened; ++m) store(shear, opened[m], Vec3{0.0, 0.0, 0.0});
 
-      for (int m = 0; m < n_contacts; ++m) {
-        const int s = s0 + contact[m];
-        const int i = row_of[contact[m]];
-        const int j = partners(s);
-        const Vec3 xi = load(x, i);
-        const Vec3T<R> del = branch<Fx>(xi, load(x, j));
-        Vec3T<R> fij, tij, tji;
-        const Vec3T<R> wi = Fx::rotation ? convert<R>(load(omega, i)) : Vec3T<R>{0, 0, 0};
-        const bool reaction = pair<true>(law_, dt_, s, j, xi, convert<R>(load(v, i)), wi, R(radius(i)), R(mass(i)),
-                                         del, norm2(del), fij, tij, tji);
-        accumulate(force, i, convert<Sum>(fij));
-        if (Fx::rotation) accumulate(torque, i, convert<Sum>(tij));
-        // j always takes a sum, zero where the reaction is not this row's (j frozen or a ghost):
-        // a select instead of a mispredicted branch. Adding an exact zero leaves a frozen grain's
-        // zero force, and a ghost's unused one, as they were.
-        const Vec3T<Sum> zero{0, 0, 0};
-        accumulate(force, j, reaction ? -convert<Sum>(fij) : zero);
-        if (Fx::rotation) accumulate(torque, j, reaction ? convert<Sum>(tji) : zero);
-      }
+      for (int m = 0; m < n_contacts; m += lanes_of<R>) contacts_in_lanes(law_, dt_, s0, row_of, contact + m, n_contacts - m);
       i0 = i1;
     }
   }
@@ -291,11 +329,30 @@ struct ContactLoop {
     rows_in_two_passes(first, last);
   }
 
-  struct StartSums {};
-  KOKKOS_INLINE_FUNCTION void operator()(StartSums, const int i) const {
+  // Half list on one thread: every slab in one sweep, ordered so that slabs within reach of each
+  // other (a row in slab k holds partners in slabs k-1 to k+1) still run in their colours' order,
+  // so every grain's sum has the three-colour launch's order, bit for bit, while the slabs just
+  // read are still in cache: 0, 3, 1, 6, 4, 2, 9, 7, 5, ... (slab 3m at step m, 3m+1 at m+1, 3m+2 at m+2).
+  // Each slab's sums start (StartSums) in the same sweep, just before the first of the three slabs
+  // whose rows add to it: slab 3m, for slabs 3m-1, 3m and 3m+1.
+  struct OneSweep {};
+  KOKKOS_INLINE_FUNCTION void operator()(OneSweep, const int) const {
+    for (int m = 0; 3 * m - 4 < n_slabs; ++m) {
+      for (int slab = 3 * m - 1; slab <= 3 * m + 1; ++slab)
+        if (slab >= 0 && slab < n_slabs)
+          for (int i = slab_start(slab); i < slab_start(slab + 1); ++i) start_sums(i);
+      for (const int slab : {3 * m, 3 * m - 2, 3 * m - 4})
+        if (slab >= 0 && slab < n_slabs) rows_in_two_passes(slab_start(slab), slab_start(slab + 1));
+    }
+  }
+
+  // a half list's sums begin at F = m g and T = 0 (zero for a frozen grain)
+  KOKKOS_FORCEINLINE_FUNCTION void start_sums(const int i) const {
     store(force, i, frozen(i) ? Vec3{0.0, 0.0, 0.0} : convert<double>(convert<Sum>(weight(i))));
     store(torque, i, Vec3{0.0, 0.0, 0.0});
   }
+  struct StartSums {};
+  KOKKOS_INLINE_FUNCTION void operator()(StartSums, const int i) const { start_sums(i); }
 };
 
 }  // namespace detail
@@ -316,6 +373,11 @@ void compute_contact_forces(const ExecSpace& space, const Law& law, const Partic
   constexpr bool host = Kokkos::SpaceAccessibility<Kokkos::HostSpace, MemorySpace>::accessible;
   if constexpr (host) {
     if (list.half) {
+      if (ExecSpace::concurrency() == 1 && list.n_slabs > 0) {
+        Kokkos::parallel_for("ContactForces::compute_half",
+                             Kokkos::RangePolicy<ExecSpace, typename Loop::OneSweep>(space, 0, 1), loop);
+        return;
+      }
       Kokkos::parallel_for("ContactForces::start_sums",
                            Kokkos::RangePolicy<ExecSpace, typename Loop::StartSums>(space, 0, p.n_owned), loop);
       const int slabs = list.n_slabs > 0 ? list.n_slabs : 1;

@@ -22,9 +22,11 @@ struct HistorySnapshot {
 };
 
 namespace detail {
-template <class ShearView>
-KOKKOS_INLINE_FUNCTION bool holds_history(const ShearView& shear, int s) {
-  return shear(s, 0) != 0.0 || shear(s, 1) != 0.0 || shear(s, 2) != 0.0;
+// Only a touching slot can hold a nonzero u_t (the contact loop zeroes it when the contact opens),
+// so the 1-byte flag is read first and u_t (24 bytes) only for the one slot in seven that touches.
+template <class ShearView, class TouchingView>
+KOKKOS_INLINE_FUNCTION bool holds_history(const ShearView& shear, const TouchingView& touching, int s) {
+  return touching(s) == Touching::yes && (shear(s, 0) != 0.0 || shear(s, 1) != 0.0 || shear(s, 2) != 0.0);
 }
 }  // namespace detail
 
@@ -48,6 +50,7 @@ void save_history(const ExecSpace& space, const Particles<MemorySpace>& p, const
   const auto list_offsets = list.offsets;
   const auto partners = list.partners;
   const auto list_shear = list.shear;
+  const auto list_touching = list.touching;
   const auto offsets = snap.offsets;
   const auto own = snap.own;
   const auto mirrored = snap.mirrored;
@@ -55,7 +58,7 @@ void save_history(const ExecSpace& space, const Particles<MemorySpace>& p, const
   Kokkos::parallel_for(
       "ContactHistory::count_own", Kokkos::RangePolicy<ExecSpace>(space, 0, n_rows), KOKKOS_LAMBDA(const int i) {
         int n = 0;
-        for (int s = list_offsets(i); s < list_offsets(i + 1); ++s) n += detail::holds_history(list_shear, s) ? 1 : 0;
+        for (int s = list_offsets(i); s < list_offsets(i + 1); ++s) n += detail::holds_history(list_shear, list_touching, s) ? 1 : 0;
         own(i) = n;
         mirrored(i) = 0;
         row_of_gid(gid(i)) = i;
@@ -64,7 +67,7 @@ void save_history(const ExecSpace& space, const Particles<MemorySpace>& p, const
     Kokkos::parallel_for(
         "ContactHistory::count_mirrored", Kokkos::RangePolicy<ExecSpace>(space, 0, n_rows), KOKKOS_LAMBDA(const int i) {
           for (int s = list_offsets(i); s < list_offsets(i + 1); ++s)
-            if (detail::holds_history(list_shear, s) && partners(s) < n_owned && !frozen(partners(s)))
+            if (detail::holds_history(list_shear, list_touching, s) && partners(s) < n_owned && !frozen(partners(s)))
               Kokkos::atomic_increment(&mirrored(partners(s)));
         });
   int entries = 0;
@@ -87,7 +90,7 @@ void save_history(const ExecSpace& space, const Particles<MemorySpace>& p, const
       "ContactHistory::fill_own", Kokkos::RangePolicy<ExecSpace>(space, 0, n_rows), KOKKOS_LAMBDA(const int i) {
         int k = offsets(i);
         for (int s = list_offsets(i); s < list_offsets(i + 1); ++s) {
-          if (!detail::holds_history(list_shear, s)) continue;
+          if (!detail::holds_history(list_shear, list_touching, s)) continue;
           partner_gid(k) = gid(partners(s));
           for (int d = 0; d < 3; ++d) shear(k, d) = list_shear(s, d);
           ++k;
@@ -102,7 +105,7 @@ void save_history(const ExecSpace& space, const Particles<MemorySpace>& p, const
         "ContactHistory::fill_mirrored", Kokkos::RangePolicy<ExecSpace>(space, 0, n_rows), KOKKOS_LAMBDA(const int i) {
           for (int s = list_offsets(i); s < list_offsets(i + 1); ++s) {
             const int j = partners(s);
-            if (!detail::holds_history(list_shear, s) || j >= n_owned || frozen(j)) continue;
+            if (!detail::holds_history(list_shear, list_touching, s) || j >= n_owned || frozen(j)) continue;
             const int k = offsets(j) + own(j) + Kokkos::atomic_fetch_add(&mirrored(j), 1);
             partner_gid(k) = gid(i);
             for (int d = 0; d < 3; ++d) shear(k, d) = -list_shear(s, d);  // u_ji = -u_ij

@@ -392,7 +392,11 @@ TYPED_TEST(BuiltScenes, LowAngleStopsAndSteepAngleAccelerates) {
   auto low = run_at(12, "stopped", 400000);
   EXPECT_EQ(low["regime"], "no_flow") << low["regime_reason"];
   EXPECT_NE(low["ended"].find("stop_when"), std::string::npos) << "the run stops on its own once at rest";
-  auto steep = run_at(40, "never", 250000);  // the lattice collapses for 6 time units, then accelerates
+  // The lattice collapses for 6 time units, then accelerates. By 25 time units the verdict by
+  // acceleration (three growing windows) is within the pile's chaos: a rounding-level change of the
+  // contact arithmetic turned seed 1 from "unstable" to "transient" there, while seeds 2 to 4 stay
+  // "unstable"; by 40 time units every one of seeds 1 to 5 has lifted off (centre of mass up by 60 %).
+  auto steep = run_at(40, "never", 400000);
   EXPECT_EQ(steep["regime"], "unstable") << steep["regime_reason"];
   fs::remove_all(dir);
 }
