@@ -2,9 +2,12 @@
 // differences). For a frictionless, undamped pair the normal force must be -dU/dr with
 // U = k_n delta^2 / 2 (Model L) and U = (2/5) (k_n / sqrt(d_eff)) delta^(5/2) (Model H), for
 // equal and unequal spheres; and the force must act along the line of centres, opposite on the two.
+// The law on packs of contacts (the host's contact loop) against the same law one contact at a
+// time (reference: the scalar law, to rounding).
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <random>
 
 #include "../kernels/ContactForces.hpp"
 
@@ -46,9 +49,92 @@ void check_law(bool hertz) {
   }
 }
 
+// The host's contact loop runs the law on packs of lanes_of<R> contacts at once (kernels/Pack.hpp).
+// Reference: the same law one contact at a time. Each lane must agree to rounding (the compiler
+// may fuse a multiply and an add in one form and not in the other), with sticking and sliding
+// contacts, frozen-like (m_eff = m_i) and moving partners, all mixed in every pack.
+template <class Fx, class Law>
+void check_packs_against_single_contacts(const Law& law, double tolerance) {
+  using R = typename Fx::Real;
+  using P = Lanes<R>;
+  constexpr int W = lanes_of<R>;
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> unit(-1.0, 1.0);
+  const double force_scale = law.p.kn * 1e-2, torque_scale = force_scale, u_scale = 1e-2;
+  int sliding = 0, sticking = 0;
+  for (int trial = 0; trial < 40; ++trial) {
+    Vec3T<R> del[W], vij[W], wi[W], wj[W], u[W];
+    R ri[W], rj[W], meff[W];
+    Vec3T<P> del_p, vij_p, wi_p, wj_p, u_p;
+    P ri_p, rj_p, meff_p;
+    for (int b = 0; b < W; ++b) {
+      Vec3 dir{unit(rng), unit(rng), unit(rng)};
+      dir = (1.0 / std::sqrt(norm2(dir))) * dir;
+      ri[b] = R(0.5 + 0.1 * unit(rng));
+      rj[b] = R(0.5 + 0.1 * unit(rng));
+      const double overlap = 5e-3 * (1.0 + unit(rng)) + 1e-5;
+      del[b] = convert<R>((double(ri[b]) + double(rj[b]) - overlap) * dir);
+      vij[b] = convert<R>(Vec3{unit(rng), unit(rng), unit(rng)});
+      wi[b] = convert<R>(Vec3{unit(rng), unit(rng), unit(rng)});
+      wj[b] = convert<R>(Vec3{unit(rng), unit(rng), unit(rng)});
+      // a tangential u_t of up to 4e-3: k_t |u| from 0 to about 2.3 mu |F_n| at the mean overlap
+      const Vec3 raw{unit(rng), unit(rng), unit(rng)};
+      u[b] = convert<R>(4e-3 * (raw - dot(raw, dir) * dir));
+      meff[b] = R(b % 3 == 0 ? 0.52 : 0.26);
+      set_lane(del_p, b, del[b]);
+      set_lane(vij_p, b, vij[b]);
+      set_lane(wi_p, b, wi[b]);
+      set_lane(wj_p, b, wj[b]);
+      set_lane(u_p, b, u[b]);
+      set_lane(ri_p, b, ri[b]);
+      set_lane(rj_p, b, rj[b]);
+      set_lane(meff_p, b, meff[b]);
+    }
+    Vec3T<P> f_p, t_p, tj_p;
+    contact_force<Fx, true>(law, del_p, norm2(del_p), ri_p, rj_p, P(4) * ri_p * rj_p / (ri_p + rj_p), vij_p, wi_p, wj_p,
+                            meff_p, P(R(1e-4)), true, u_p, f_p, t_p, tj_p);
+    for (int b = 0; b < W; ++b) {
+      Vec3T<R> f, t, tj;
+      contact_force<Fx, true>(law, del[b], norm2(del[b]), ri[b], rj[b], R(4) * ri[b] * rj[b] / (ri[b] + rj[b]), vij[b],
+                              wi[b], wj[b], meff[b], R(1e-4), true, u[b], f, t, tj);
+      const Vec3 n = (1.0 / std::sqrt(double(norm2(del[b])))) * convert<double>(del[b]);
+      const Vec3 ft = convert<double>(f) - dot(convert<double>(f), n) * n;
+      const double fn = std::fabs(dot(convert<double>(f), n));
+      (std::sqrt(norm2(ft)) > (1.0 - 1e-4) * law.p.mu * fn ? sliding : sticking) += 1;
+      auto near = [&](Vec3T<R> a, Vec3T<R> e, double scale, const char* what) {
+        EXPECT_NEAR(double(a.x), double(e.x), tolerance * scale) << what << ", lane " << b << ", trial " << trial;
+        EXPECT_NEAR(double(a.y), double(e.y), tolerance * scale) << what << ", lane " << b << ", trial " << trial;
+        EXPECT_NEAR(double(a.z), double(e.z), tolerance * scale) << what << ", lane " << b << ", trial " << trial;
+      };
+      near(lane(f_p, b), f, force_scale, "force");
+      near(lane(t_p, b), t, torque_scale, "torque on i");
+      near(lane(tj_p, b), tj, torque_scale, "torque on j");
+      near(lane(u_p, b), u[b], u_scale, "u_t");
+    }
+  }
+  EXPECT_GT(sliding, 20) << "sliding contacts (capped at mu |F_n|) must be among the lanes";
+  EXPECT_GT(sticking, 20) << "sticking contacts must be among the lanes";
+}
+
+
 }  // namespace
 
 TEST(ContactLaws, ModelLIsMinusGradientOfHarmonicEnergy) { check_law<LinearSpringDashpot>(false); }
 TEST(ContactLaws, ModelHIsMinusGradientOfHertzEnergy) { check_law<HertzSpringDashpot>(true); }
+
+TEST(ContactLaws, PackedContactsMatchSingleContacts) {
+  const SpringDashpotParameters p{2e5, 50.0, 2e5 * 2.0 / 7.0, 0.0, 0.5};
+  const SpringDashpotParameters damped{2e5, 50.0, 2e5 * 2.0 / 7.0, 25.0, 0.5};
+  check_packs_against_single_contacts<Effects<3, true, true, false, LeverArm::Radius, HistoryUpdate::Lammps, true>>(
+      LinearSpringDashpot{p}, 1e-12);
+  check_packs_against_single_contacts<
+      Effects<3, true, true, true, LeverArm::HalfDistance, HistoryUpdate::Paper, false>>(HertzSpringDashpot{damped}, 1e-12);
+  // In float the overlap R_i + R_j - r is a difference of numbers of order 1: its rounding, about
+  // 6e-8 d, gives forces that differ by k_n 6e-8 ~ 0.01 (5e-6 of the force scale) between any two
+  // evaluation orders, and the same holds of float against double here.
+  check_packs_against_single_contacts<
+      Effects<3, true, true, true, LeverArm::HalfDistance, HistoryUpdate::Paper, true, Precision::Float>>(
+      LinearSpringDashpot{damped}, 1e-4);
+}
 
 }  // namespace bagnold::test
