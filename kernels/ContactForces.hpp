@@ -144,21 +144,32 @@ struct ContactLoop {
   // hold it).
   // (law and dt come as arguments so that a caller can pass copies in registers: the functor's
   // doubles would be reloaded after every store of a double.)
+  // (the per-pair bookkeeping both pair() and contacts_in_lanes() do, on values: frozen(j) read
+  // once, since a byte may alias any store in between)
+  template <class T>
+  static KOKKOS_FORCEINLINE_FUNCTION T effective_mass(T mi, T mj, bool frozen_j) {
+    return frozen_j ? mi : mi * mj / (mi + mj);
+  }
+  KOKKOS_FORCEINLINE_FUNCTION bool adds_reaction(int j, bool frozen_j) const { return half && j < n_owned && !frozen_j; }
+  // the stress of a pair held in two rows comes half from each
+  static KOKKOS_FORCEINLINE_FUNCTION double stress_share(bool frozen_j, bool reaction) {
+    return frozen_j || reaction ? 1.0 : 0.5;
+  }
+
   KOKKOS_FORCEINLINE_FUNCTION bool pair(const Law& law_, const double dt_, int s, int j, Vec3 xi, Vec3T<R> vi,
                                         Vec3T<R> wi, R ri, R mi, Vec3T<R> del, R rsq, Vec3T<R>& fij, Vec3T<R>& tij,
                                         Vec3T<R>& tji) const {
     const bool frozen_j = frozen(j);
     const R rj = R(radius(j));
     const R mj = R(mass(j));
-    const R meff = frozen_j ? mi : mi * mj / (mi + mj);
+    const R meff = effective_mass(mi, mj, frozen_j);
     Vec3T<R> u = Fx::friction ? convert<R>(load(shear, s)) : Vec3T<R>{0, 0, 0};
     contact_force<Fx>(law_, del, rsq, ri, rj, R(4) * ri * rj / (ri + rj), vi - convert<R>(load(v, j)), wi,
                                  Fx::rotation ? convert<R>(load(omega, j)) : Vec3T<R>{0, 0, 0}, meff, R(dt_),
                                  advance_history, u, fij, tij, tji);
     if (Fx::friction) store(shear, s, u);  // (the caller marks the slot touching)
-    const bool reaction = half && j < n_owned && !frozen_j;
-    // the stress of a pair held in two rows comes half from each
-    if (Sink::active) sink.contact(xi, convert<double>(del), convert<double>(fij), frozen_j || reaction ? 1.0 : 0.5);
+    const bool reaction = adds_reaction(j, frozen_j);
+    if (Sink::active) sink.contact(xi, convert<double>(del), convert<double>(fij), stress_share(frozen_j, reaction));
     return reaction;
   }
 
@@ -226,6 +237,7 @@ struct ContactLoop {
     constexpr int W = lanes_of<R>;
     const int used = n_left < W ? n_left : W;
     int slot[W], own[W], other[W];
+    bool frozen_other[W];
     Vec3T<P> del, vij, wi, wj, u;
     P ri, rj, meff;
     for (int b = 0; b < W; ++b) {
@@ -234,6 +246,7 @@ struct ContactLoop {
       slot[b] = s;
       own[b] = i;
       other[b] = j;
+      frozen_other[b] = frozen(j);
       set_lane(del, b, branch<Fx>(load(x, i), load(x, j)));
       set_lane(vij, b, convert<R>(load(v, i)) - convert<R>(load(v, j)));
       if constexpr (Fx::rotation) {
@@ -244,7 +257,7 @@ struct ContactLoop {
       const R mi = R(mass(i)), mj = R(mass(j));
       set_lane(ri, b, R(radius(i)));
       set_lane(rj, b, R(radius(j)));
-      set_lane(meff, b, frozen(j) ? mi : mi * mj / (mi + mj));
+      set_lane(meff, b, effective_mass(mi, mj, frozen_other[b]));
     }
     if constexpr (!Fx::rotation) wi = wj = Vec3T<P>{0, 0, 0};
     if constexpr (!Fx::friction) u = Vec3T<P>{0, 0, 0};
@@ -255,10 +268,9 @@ struct ContactLoop {
       const int i = own[b], j = other[b];
       if constexpr (Fx::friction) store(shear, slot[b], lane(u, b));  // (pass 1 marked the slot touching)
       const Vec3T<R> f = lane(fij, b);
-      const bool reaction = j < n_owned && !frozen(j);
-      // the stress of a pair held in two rows comes half from each
+      const bool reaction = adds_reaction(j, frozen_other[b]);
       if (Sink::active)
-        sink.contact(load(x, i), convert<double>(lane(del, b)), convert<double>(f), frozen(j) || reaction ? 1.0 : 0.5);
+        sink.contact(load(x, i), convert<double>(lane(del, b)), convert<double>(f), stress_share(frozen_other[b], reaction));
       accumulate(force, i, convert<Sum>(f));
       if (Fx::rotation) accumulate(torque, i, convert<Sum>(lane(tij, b)));
       // j always takes a sum, zero where the reaction is not this row's (j frozen or a ghost):
