@@ -99,6 +99,15 @@ KOKKOS_FORCEINLINE_FUNCTION Vec3T<typename Fx::Real> branch(Vec3 xi, Vec3 xj) {
 
 namespace detail {
 
+// a hint to load the line at p into cache (host compilers that have it; nothing elsewhere)
+KOKKOS_FORCEINLINE_FUNCTION void prefetch(const void* p) {
+#if defined(__GNUC__) && !defined(__CUDA_ARCH__)
+  __builtin_prefetch(p);
+#else
+  (void)p;
+#endif
+}
+
 // a(i) += b, each component rounded to the sum type as its storage would hold it.
 template <class Sum, class View>
 KOKKOS_FORCEINLINE_FUNCTION void accumulate(const View& a, int i, Vec3T<Sum> b) {
@@ -131,6 +140,7 @@ struct ContactLoop {
   Sink sink;
   bool half;
   int n_owned, n_slabs, colour;
+  int n_blocks = 0;  // BlockSweep: contiguous blocks of slabs, one per thread
 
   KOKKOS_INLINE_FUNCTION Vec3T<R> weight(int i) const {
     const R mi = R(mass(i));
@@ -327,6 +337,14 @@ struct ContactLoop {
         }
       }
       for (int m = 0; m < n_opened; ++m) store(shear, opened[m], Vec3{0.0, 0.0, 0.0});
+      // what pass 2 reads of each contact and pass 1 did not (u_t, v_j, w_j), asked for ahead:
+      // u_t's slots lie sparse (one slot in seven is a contact) and missed the cache
+      for (int m = 0; m < n_contacts; ++m) {
+        const int s = s0 + contact[m], j = partners(s);
+        if constexpr (Fx::friction) prefetch(&shear(s, 0));
+        prefetch(&v(j, 0));
+        if constexpr (Fx::rotation) prefetch(&omega(j, 0));
+      }
 
       for (int m = 0; m < n_contacts; m += lanes_of<R>) contacts_in_lanes(law_, dt_, s0, row_of, contact + m, n_contacts - m);
       i0 = i1;
@@ -356,6 +374,39 @@ struct ContactLoop {
       for (const int slab : {3 * m, 3 * m - 2, 3 * m - 4})
         if (slab >= 0 && slab < n_slabs) rows_in_two_passes(slab_start(slab), slab_start(slab + 1));
     }
+  }
+
+  // Half list on T threads: the same sweep in T contiguous blocks of slabs at once, still with
+  // every grain's sum in the colours' order, bit for bit. Blocks begin at slabs b ≡ 0 (mod 3) and
+  // hold at least 6. A row of slab k adds to slabs k−1 to k+1, which must take their sums in
+  // colour order (0, 1, 2); at the boundary b between two blocks that order needs slab b's rows
+  // (the upper block's first) before those of b−2 and b−1, and b−2's before b−4's. So each block
+  // first sweeps all its slabs but its last b−4, b−2, b−1 (BlockSweep); then every boundary's
+  // b−2 runs (BoundaryFirst), then its b−4 and b−1 (BoundaryLast, two independent slabs: b−4 adds
+  // to b−5..b−3, b−1 to b−2..b). Only 3 slabs per boundary wait; in the colour launches every slab
+  // did, and each launch read the particle data again (perf/README.md).
+  KOKKOS_INLINE_FUNCTION int block_start(const int t) const { return 3 * ((t * n_slabs) / (3 * n_blocks)); }
+  struct BlockSweep {};
+  KOKKOS_INLINE_FUNCTION void operator()(BlockSweep, const int t) const {
+    const int lo = block_start(t);
+    const int hi = t + 1 < n_blocks ? block_start(t + 1) : n_slabs;
+    const int held = t + 1 < n_blocks ? hi - 4 : hi;  // the slabs from here on wait for the boundary, but for hi − 3
+    for (int m = 0; lo + 3 * m - 4 < hi; ++m)
+      for (const int offset : {3 * m, 3 * m - 2, 3 * m - 4}) {
+        const int slab = lo + offset;
+        if (offset < 0 || slab >= hi || (slab >= held && slab != hi - 3)) continue;
+        rows_in_two_passes(slab_start(slab), slab_start(slab + 1));
+      }
+  }
+  struct BoundaryFirst {};
+  KOKKOS_INLINE_FUNCTION void operator()(BoundaryFirst, const int t) const {
+    const int b = block_start(t + 1);
+    rows_in_two_passes(slab_start(b - 2), slab_start(b - 1));
+  }
+  struct BoundaryLast {};
+  KOKKOS_INLINE_FUNCTION void operator()(BoundaryLast, const int k) const {
+    const int slab = block_start(k / 2 + 1) - (k % 2 == 0 ? 4 : 1);
+    rows_in_two_passes(slab_start(slab), slab_start(slab + 1));
   }
 
   // a half list's sums begin at F = m g and T = 0 (zero for a frozen grain)
@@ -392,6 +443,18 @@ void compute_contact_forces(const ExecSpace& space, const Law& law, const Partic
       }
       Kokkos::parallel_for("ContactForces::start_sums",
                            Kokkos::RangePolicy<ExecSpace, typename Loop::StartSums>(space, 0, p.n_owned), loop);
+      // one block of at least 6 slabs per thread where the box has that many (Loop::BlockSweep)
+      const int blocks = ExecSpace::concurrency() < list.n_slabs / 6 ? ExecSpace::concurrency() : list.n_slabs / 6;
+      if (blocks >= 2) {
+        loop.n_blocks = blocks;
+        Kokkos::parallel_for("ContactForces::compute_half",
+                             Kokkos::RangePolicy<ExecSpace, typename Loop::BlockSweep>(space, 0, blocks), loop);
+        Kokkos::parallel_for("ContactForces::compute_half",
+                             Kokkos::RangePolicy<ExecSpace, typename Loop::BoundaryFirst>(space, 0, blocks - 1), loop);
+        Kokkos::parallel_for("ContactForces::compute_half",
+                             Kokkos::RangePolicy<ExecSpace, typename Loop::BoundaryLast>(space, 0, 2 * (blocks - 1)), loop);
+        return;
+      }
       const int slabs = list.n_slabs > 0 ? list.n_slabs : 1;
       for (int colour = 0; colour < 3 && colour < slabs; ++colour) {
         loop.colour = colour;

@@ -55,21 +55,22 @@ void save_history(const ExecSpace& space, const Particles<MemorySpace>& p, const
   const auto own = snap.own;
   const auto mirrored = snap.mirrored;
   const auto row_of_gid = snap.row_of_gid;
+  // One pass counts each row's own entries and, for a half list, the mirrored ones its pairs
+  // give their partners (atomics); one pass fills both. (Four passes over every slot before, each
+  // with a mispredicted branch at every row end: most rows hold three or four slots.)
+  Kokkos::deep_copy(space, mirrored, 0);
   Kokkos::parallel_for(
-      "ContactHistory::count_own", Kokkos::RangePolicy<ExecSpace>(space, 0, n_rows), KOKKOS_LAMBDA(const int i) {
+      "ContactHistory::count", Kokkos::RangePolicy<ExecSpace>(space, 0, n_rows), KOKKOS_LAMBDA(const int i) {
         int n = 0;
-        for (int s = list_offsets(i); s < list_offsets(i + 1); ++s) n += detail::holds_history(list_shear, list_touching, s) ? 1 : 0;
+        for (int s = list_offsets(i); s < list_offsets(i + 1); ++s) {
+          if (!detail::holds_history(list_shear, list_touching, s)) continue;
+          ++n;
+          const int j = partners(s);
+          if (mirror && j < n_owned && !frozen(j)) Kokkos::atomic_increment(&mirrored(j));
+        }
         own(i) = n;
-        mirrored(i) = 0;
         row_of_gid(gid(i)) = i;
       });
-  if (mirror)
-    Kokkos::parallel_for(
-        "ContactHistory::count_mirrored", Kokkos::RangePolicy<ExecSpace>(space, 0, n_rows), KOKKOS_LAMBDA(const int i) {
-          for (int s = list_offsets(i); s < list_offsets(i + 1); ++s)
-            if (detail::holds_history(list_shear, list_touching, s) && partners(s) < n_owned && !frozen(partners(s)))
-              Kokkos::atomic_increment(&mirrored(partners(s)));
-        });
   int entries = 0;
   Kokkos::parallel_scan(
       "ContactHistory::row_offsets", Kokkos::RangePolicy<ExecSpace>(space, 0, n_rows + 1),
@@ -81,36 +82,33 @@ void save_history(const ExecSpace& space, const Particles<MemorySpace>& p, const
       entries);
   if (static_cast<int>(snap.partner_gid.extent(0)) < entries) {
     // no slack: the snapshot is dropped after every carry-over, so each one is allocated afresh
-    snap.partner_gid = Kokkos::View<GlobalId*, MemorySpace>("HistorySnapshot::partner_gid", entries + 16);
-    snap.shear = Kokkos::View<double* [3], MemorySpace>("HistorySnapshot::shear", entries + 16);
+    // (not zeroed: the fills below write every entry)
+    snap.partner_gid = Kokkos::View<GlobalId*, MemorySpace>(Kokkos::view_alloc(Kokkos::WithoutInitializing, "HistorySnapshot::partner_gid"), entries + 16);
+    snap.shear = Kokkos::View<double* [3], MemorySpace>(Kokkos::view_alloc(Kokkos::WithoutInitializing, "HistorySnapshot::shear"), entries + 16);
   }
   const auto partner_gid = snap.partner_gid;
   const auto shear = snap.shear;
-  Kokkos::parallel_for(
-      "ContactHistory::fill_own", Kokkos::RangePolicy<ExecSpace>(space, 0, n_rows), KOKKOS_LAMBDA(const int i) {
-        int k = offsets(i);
-        for (int s = list_offsets(i); s < list_offsets(i + 1); ++s) {
-          if (!detail::holds_history(list_shear, list_touching, s)) continue;
-          partner_gid(k) = gid(partners(s));
-          for (int d = 0; d < 3; ++d) shear(k, d) = list_shear(s, d);
-          ++k;
-        }
-        mirrored(i) = 0;  // reused as the fill cursor of the mirrored entries
-      });
   // A half list's pair (i, j) sits in i's row only: enter -u_t in j's row too, so that the
   // snapshot has both orientations; then rows are sorted by partner gid (unique within a row),
   // which undoes the atomics' order.
-  if (mirror) {
-    Kokkos::parallel_for(
-        "ContactHistory::fill_mirrored", Kokkos::RangePolicy<ExecSpace>(space, 0, n_rows), KOKKOS_LAMBDA(const int i) {
-          for (int s = list_offsets(i); s < list_offsets(i + 1); ++s) {
-            const int j = partners(s);
-            if (!detail::holds_history(list_shear, list_touching, s) || j >= n_owned || frozen(j)) continue;
-            const int k = offsets(j) + own(j) + Kokkos::atomic_fetch_add(&mirrored(j), 1);
-            partner_gid(k) = gid(i);
-            for (int d = 0; d < 3; ++d) shear(k, d) = -list_shear(s, d);  // u_ji = -u_ij
+  Kokkos::deep_copy(space, mirrored, 0);  // now the fill cursor of each row's mirrored entries
+  Kokkos::parallel_for(
+      "ContactHistory::fill", Kokkos::RangePolicy<ExecSpace>(space, 0, n_rows), KOKKOS_LAMBDA(const int i) {
+        int k = offsets(i);
+        for (int s = list_offsets(i); s < list_offsets(i + 1); ++s) {
+          if (!detail::holds_history(list_shear, list_touching, s)) continue;
+          const int j = partners(s);
+          partner_gid(k) = gid(j);
+          for (int d = 0; d < 3; ++d) shear(k, d) = list_shear(s, d);
+          ++k;
+          if (mirror && j < n_owned && !frozen(j)) {
+            const int m = offsets(j) + own(j) + Kokkos::atomic_fetch_add(&mirrored(j), 1);
+            partner_gid(m) = gid(i);
+            for (int d = 0; d < 3; ++d) shear(m, d) = -list_shear(s, d);  // u_ji = -u_ij
           }
-        });
+        }
+      });
+  if (mirror) {
     Kokkos::parallel_for(
         "ContactHistory::sort_rows", Kokkos::RangePolicy<ExecSpace>(space, 0, n_rows), KOKKOS_LAMBDA(const int i) {
           for (int a = offsets(i) + 1; a < offsets(i + 1); ++a) {
@@ -139,8 +137,9 @@ void restore_history(const ExecSpace& space, const Particles<MemorySpace>& p,
   if (static_cast<int>(list.shear.extent(0)) < list.n_slots) {
     const int capacity = list.n_slots + 64;  // a rebuild frees the old slots first, so no slack is kept
     list.shear = Kokkos::View<double* [3], MemorySpace>();  // free the old one first: peak memory
-    list.shear = Kokkos::View<double* [3], MemorySpace>("NeighborList::shear", capacity);
-    list.touching = Kokkos::View<Touching*, MemorySpace>("NeighborList::touching", capacity);
+    // (not zeroed: the carry-over below writes every slot of every row)
+    list.shear = Kokkos::View<double* [3], MemorySpace>(Kokkos::view_alloc(Kokkos::WithoutInitializing, "NeighborList::shear"), capacity);
+    list.touching = Kokkos::View<Touching*, MemorySpace>(Kokkos::view_alloc(Kokkos::WithoutInitializing, "NeighborList::touching"), capacity);
   }
   const auto shear = list.shear;
   const auto touching = list.touching;

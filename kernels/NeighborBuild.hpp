@@ -5,6 +5,7 @@
 // of the thread count. The dimension is a compile-time parameter (2D bins only in x and z).
 #include "GroupByKey.hpp"
 #include "NeighborList.hpp"
+#include "Pack.hpp"
 #include "Particles.hpp"
 #include "Vec3.hpp"
 
@@ -123,6 +124,46 @@ void bin_particles(const ExecSpace& space, const Particles<MemorySpace>& p, doub
       });
 }
 
+namespace detail {
+
+#if BAGNOLD_HOST_PACKS && defined(__AVX512F__)
+#define BAGNOLD_SEARCH_IN_LANES 1
+// Eight candidates k .. k+7 of the search (n_left of them ahead) tested as one pack against
+// grain i, with the scalar test's arithmetic: the kept ones, in candidate order, written from
+// row[n] on, never past row[stride]; returns n plus the number kept (counted past the stride too,
+// so that an overflow is seen). xr holds x, y, z, R of each binned candidate, four doubles a row.
+inline int candidates_in_lanes(const double* xr, const int* candidate, const GlobalId* key, const int k, const int n_left,
+                               const Vec3 xi, const double ri, const double skin, const int i, const GlobalId gi, int* row,
+                               const int n, const int stride) {
+  // lanes in use; the four loads of two candidates each take four lanes per candidate
+  auto first = [](int m) { return m >= 8 ? __mmask8(0xff) : __mmask8((1u << m) - 1); };
+  auto pair_of = [](int m) { return m >= 2 ? __mmask8(0xff) : m == 1 ? __mmask8(0x0f) : __mmask8(0); };
+  const __mmask8 live = first(n_left);
+  const double* p = xr + 4L * k;
+  const __m512d a0 = _mm512_maskz_loadu_pd(pair_of(n_left), p), a1 = _mm512_maskz_loadu_pd(pair_of(n_left - 2), p + 8);
+  const __m512d a2 = _mm512_maskz_loadu_pd(pair_of(n_left - 4), p + 16), a3 = _mm512_maskz_loadu_pd(pair_of(n_left - 6), p + 24);
+  // rows of (x, y, z, R) to one pack per column
+  const __m512i low = _mm512_setr_epi64(0, 4, 8, 12, 1, 5, 9, 13), high = _mm512_setr_epi64(2, 6, 10, 14, 3, 7, 11, 15);
+  const __m512d xy0 = _mm512_permutex2var_pd(a0, low, a1), zr0 = _mm512_permutex2var_pd(a0, high, a1);
+  const __m512d xy1 = _mm512_permutex2var_pd(a2, low, a3), zr1 = _mm512_permutex2var_pd(a2, high, a3);
+  // (the zero-masked shuffles: the plain ones start from an undefined register, which GCC 12 warns of)
+  const __m512d x = _mm512_maskz_shuffle_f64x2(0xff, xy0, xy1, 0x44), y = _mm512_maskz_shuffle_f64x2(0xff, xy0, xy1, 0xee);
+  const __m512d z = _mm512_maskz_shuffle_f64x2(0xff, zr0, zr1, 0x44), r = _mm512_maskz_shuffle_f64x2(0xff, zr0, zr1, 0xee);
+  const __m512d cut = _mm512_add_pd(_mm512_add_pd(_mm512_set1_pd(ri), r), _mm512_set1_pd(skin));
+  const __m512d dx = _mm512_sub_pd(_mm512_set1_pd(xi.x), x), dy = _mm512_sub_pd(_mm512_set1_pd(xi.y), y);
+  const __m512d dz = _mm512_sub_pd(_mm512_set1_pd(xi.z), z);
+  const __m512d d2 = _mm512_fmadd_pd(dz, dz, _mm512_fmadd_pd(dx, dx, _mm512_mul_pd(dy, dy)));  // mul_add, as the scalar test
+  __mmask8 keep = _mm512_mask_cmp_pd_mask(live, d2, _mm512_mul_pd(cut, cut), _CMP_LT_OQ);
+  const __m256i j = _mm256_maskz_loadu_epi32(live, candidate + k);
+  keep &= _mm256_cmpneq_epi32_mask(j, _mm256_set1_epi32(i));
+  keep &= _mm512_cmpgt_epi64_mask(_mm512_maskz_loadu_epi64(live, key + k), _mm512_set1_epi64(gi));
+  if (n < stride) _mm256_mask_storeu_epi32(row + n, first(stride - n), _mm256_maskz_compress_epi32(keep, j));
+  return n + __builtin_popcount(unsigned(keep));
+}
+#endif
+
+}  // namespace detail
+
 // Build the list of rows for owned moving particles (full or half, kernels/NeighborList.hpp);
 // frozen particles get empty rows.
 // A build is a search and a compaction. The search writes each row into a padded scratch table
@@ -149,6 +190,10 @@ int search_neighbor_rows(const ExecSpace& space, const Particles<MemorySpace>& p
   const auto xr = bins.binned_xr;
   const auto binned_key = bins.binned_key;
   const int n0 = bins.n[0], n1 = bins.n[1], n2 = bins.n[2];
+#if BAGNOLD_SEARCH_IN_LANES
+  // eight candidates at a time on hosts with AVX-512, where the bins' rows are packed as declared
+  const bool in_lanes = xr.stride_0() == 4;
+#endif
   int longest = 0;
   for (;;) {
     const int stride = list.row_capacity;
@@ -178,13 +223,21 @@ int search_neighbor_rows(const ExecSpace& space, const Particles<MemorySpace>& p
                 const int cells_row = (z * n1 + y) * n0;
                 const int first = start(cells_row + (cx > 0 ? cx - 1 : 0));
                 const int last = start(cells_row + (cx + 1 < n0 ? cx + 1 : n0 - 1) + 1);
+#if BAGNOLD_SEARCH_IN_LANES
+                if (in_lanes) {
+                  for (int k = first; k < last; k += 8)
+                    n = detail::candidates_in_lanes(xr.data(), cell_particles.data(), binned_key.data(), k, last - k, xi, ri,
+                                                    skin, i, gi, padded.data() + row, n, stride);
+                  continue;
+                }
+#endif
                 for (int k = first; k < last; ++k) {
                   // no branch on the outcome (about one candidate in six is kept): the slot is
                   // written either way and the count moves only for a kept one
                   const double cut = ri + xr(k, 3) + skin;
                   const double dx = xi.x - xr(k, 0), dy_ = xi.y - xr(k, 1), dz_ = xi.z - xr(k, 2);
                   const int j = cell_particles(k);
-                  const bool keep = (dx * dx + dy_ * dy_ + dz_ * dz_ < cut * cut) & (j != i) & (binned_key(k) > gi);
+                  const bool keep = (mul_add(dz_, dz_, mul_add(dx, dx, dy_ * dy_)) < cut * cut) & (j != i) & (binned_key(k) > gi);
                   padded(row + (n < stride ? n : stride)) = j;
                   n += keep ? 1 : 0;
                 }
@@ -220,7 +273,8 @@ void compact_neighbor_rows(const ExecSpace& space, const Particles<MemorySpace>&
       n_slots);
   if (static_cast<int>(list.partners.extent(0)) < n_slots) {  // (a rebuild has freed the old slots: no slack)
     list.partners = Kokkos::View<int*, MemorySpace>();
-    list.partners = Kokkos::View<int*, MemorySpace>("NeighborList::partners", n_slots + 64);
+    // (not zeroed: the compaction writes every slot of every row)
+    list.partners = Kokkos::View<int*, MemorySpace>(Kokkos::view_alloc(Kokkos::WithoutInitializing, "NeighborList::partners"), n_slots + 64);
   }
   list.n_rows = n_owned;
   list.n_slots = n_slots;
@@ -233,6 +287,25 @@ void compact_neighbor_rows(const ExecSpace& space, const Particles<MemorySpace>&
         const int begin = offsets(i);
         const int end = offsets(i + 1);
         const long row = static_cast<long>(i) * pitch;
+        constexpr int kShort = 32;
+        if (end - begin <= kShort) {
+          // the same insertion, on a local copy of the row with each partner's gid read once
+          GlobalId keys[kShort];
+          int rows[kShort];
+          for (int n = 0; n < end - begin; ++n) {
+            const int j = padded(row + n);
+            const GlobalId g = gid(j);
+            int k = n;
+            for (; k > 0 && keys[k - 1] > g; --k) {
+              keys[k] = keys[k - 1];
+              rows[k] = rows[k - 1];
+            }
+            keys[k] = g;
+            rows[k] = j;
+          }
+          for (int n = 0; n < end - begin; ++n) partners(begin + n) = rows[n];
+          return;
+        }
         for (int s = begin; s < end; ++s) {
           // insertion by global id keeps the row sorted
           const int j = padded(row + (s - begin));

@@ -7,6 +7,8 @@
 // products), and a core holds too few independent contacts in flight to hide it; W contacts in
 // one chain share it (perf/README.md measured the gain). Each operation is IEEE-rounded lane by
 // lane as the scalar one is; where the compiler fuses a multiply and an add may differ.
+#include <cmath>
+
 #include "Vec3.hpp"
 
 #if defined(__GNUC__) && !defined(__CUDACC__) && !defined(KOKKOS_ENABLE_CUDA) && (defined(__x86_64__) || defined(__aarch64__))
@@ -28,6 +30,27 @@ KOKKOS_FORCEINLINE_FUNCTION double lane(double a, int) { return a; }
 KOKKOS_FORCEINLINE_FUNCTION float lane(float a, int) { return a; }
 KOKKOS_FORCEINLINE_FUNCTION void set_lane(double& a, int, double value) { a = value; }
 KOKKOS_FORCEINLINE_FUNCTION void set_lane(float& a, int, float value) { a = value; }
+
+// a * b + c with one rounding where the target has fused multiply-add (every GPU, and hosts built
+// for FMA), else with two: written out, so that a pass over packs and the per-grain one round
+// alike whatever the compiler would have fused (kernels/VelocityVerlet.hpp)
+#if defined(__CUDA_ARCH__) || defined(__FMA__) || defined(__aarch64__)
+#define BAGNOLD_FUSED_MUL_ADD 1
+#endif
+KOKKOS_FORCEINLINE_FUNCTION double mul_add(double a, double b, double c) {
+#if BAGNOLD_FUSED_MUL_ADD
+  return ::fma(a, b, c);
+#else
+  return a * b + c;
+#endif
+}
+KOKKOS_FORCEINLINE_FUNCTION float mul_add(float a, float b, float c) {
+#if BAGNOLD_FUSED_MUL_ADD
+  return ::fmaf(a, b, c);
+#else
+  return a * b + c;
+#endif
+}
 
 #if BAGNOLD_HOST_PACKS
 // lanes per pack: one vector register of the widest instruction set the build targets
@@ -112,6 +135,44 @@ KOKKOS_FORCEINLINE_FUNCTION Pack<T, W> square_root(Pack<T, W> a) {
   for (int b = 0; b < W; ++b) r.v[b] = square_root(a.v[b]);
   return r;
 }
+
+template <class T, int W>
+KOKKOS_FORCEINLINE_FUNCTION Pack<T, W> mul_add(Pack<T, W> a, Pack<T, W> b, Pack<T, W> c) {
+#if defined(__x86_64__) && BAGNOLD_FUSED_MUL_ADD
+  using V = typename Pack<T, W>::V;
+#if defined(__AVX512F__)
+  if constexpr (sizeof(a) == 64) {
+    if constexpr (sizeof(T) == 8) return Pack<T, W>::of((V)_mm512_fmadd_pd((__m512d)a.v, (__m512d)b.v, (__m512d)c.v));
+    else return Pack<T, W>::of((V)_mm512_fmadd_ps((__m512)a.v, (__m512)b.v, (__m512)c.v));
+  }
+#endif
+  if constexpr (sizeof(a) == 32) {
+    if constexpr (sizeof(T) == 8) return Pack<T, W>::of((V)_mm256_fmadd_pd((__m256d)a.v, (__m256d)b.v, (__m256d)c.v));
+    else return Pack<T, W>::of((V)_mm256_fmadd_ps((__m256)a.v, (__m256)b.v, (__m256)c.v));
+  }
+  if constexpr (sizeof(a) == 16) {
+    if constexpr (sizeof(T) == 8) return Pack<T, W>::of((V)_mm_fmadd_pd((__m128d)a.v, (__m128d)b.v, (__m128d)c.v));
+    else return Pack<T, W>::of((V)_mm_fmadd_ps((__m128)a.v, (__m128)b.v, (__m128)c.v));
+  }
+#endif
+  Pack<T, W> r;  // lane by lane, as the scalar form rounds
+  for (int k = 0; k < W; ++k) r.v[k] = mul_add(a.v[k], b.v[k], c.v[k]);
+  return r;
+}
+// each lane converted to To (W lanes in, W lanes out)
+template <class To, class T, int W>
+KOKKOS_FORCEINLINE_FUNCTION Pack<To, W> convert_lanes(Pack<T, W> a) {
+  return Pack<To, W>::of(__builtin_convertvector(a.v, typename Pack<To, W>::V));
+}
+// W consecutive values from memory, and back
+template <int W, class T>
+KOKKOS_FORCEINLINE_FUNCTION Pack<T, W> load_lanes(const T* p) {
+  Pack<T, W> r;
+  __builtin_memcpy(&r.v, p, sizeof r.v);
+  return r;
+}
+template <class T, int W>
+KOKKOS_FORCEINLINE_FUNCTION void store_lanes(T* p, Pack<T, W> a) { __builtin_memcpy(p, &a.v, sizeof a.v); }
 
 template <class T, int W>
 KOKKOS_FORCEINLINE_FUNCTION T lane(const Pack<T, W>& a, int b) { return a.v[b]; }

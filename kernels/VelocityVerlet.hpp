@@ -3,6 +3,7 @@
 // with one tag per phase. Frozen particles never move. In 2D only x, z and the spin about y move.
 // Velocities and spins are advanced in the precision's Real, positions in its Position type
 // (kernels/Precision.hpp); in double precision this is exactly LAMMPS's arithmetic.
+#include "Pack.hpp"
 #include "Particles.hpp"
 #include "Precision.hpp"
 
@@ -38,18 +39,22 @@ struct VelocityVerlet {
   }
   // a velocity or spin component after a half-kick, in R and stored as double: a second kick
   // reads back exactly what the first stored, for either R
+  // (mul_add: the per-grain form and the host's pass over packs round alike)
   KOKKOS_FORCEINLINE_FUNCTION static double kicked(const double v, const R factor, const R f) {
-    return R(v) + factor * f;
+    return mul_add(factor, f, R(v));
   }
   KOKKOS_FORCEINLINE_FUNCTION static double drifted(const double x, const X drift_dt, const double v) {
-    return X(x) + drift_dt * X(v);
+    return mul_add(drift_dt, X(v), X(x));
+  }
+  template <class T>
+  KOKKOS_FORCEINLINE_FUNCTION static T squared_distance(const T d0, const T d1, const T d2) {
+    return mul_add(d2, d2, mul_add(d0, d0, d1 * d1));
   }
   // The skin check while x is in hand (one pass instead of two): the largest squared distance
   // from the last neighbor build. A NaN position must not hide from the maximum, so it counts
   // as 1e300 (Simulation::step then stops on it).
   KOKKOS_FORCEINLINE_FUNCTION void note_displacement(const int i, const double xi[3], double& moved2) const {
-    const double d0 = xi[0] - x_at_build(i, 0), d1 = xi[1] - x_at_build(i, 1), d2 = xi[2] - x_at_build(i, 2);
-    double r2 = d0 * d0 + d1 * d1 + d2 * d2;
+    double r2 = squared_distance(xi[0] - x_at_build(i, 0), xi[1] - x_at_build(i, 1), xi[2] - x_at_build(i, 2));
     if (!(r2 == r2)) r2 = 1e300;
     moved2 = r2 > moved2 ? r2 : moved2;
   }
@@ -114,7 +119,13 @@ struct VelocityVerlet {
     const R kick_dt = R(half_dt), kick_dt_rot = R(half_dt_over_inertia_factor);
     const X drift_dt = X(dt);
     double largest = moved2;
-    for (int i = first; i < last; ++i) {
+    int i = first;
+#if BAGNOLD_HOST_PACKS
+    if (x.stride_0() == 3 && v.stride_0() == 3 && omega.stride_0() == 3 && force.stride_0() == 3 &&
+        torque.stride_0() == 3 && x_at_build.stride_0() == 3)
+      i = kick_kick_drift_in_lanes(first, last, kick_dt, kick_dt_rot, drift_dt, largest);
+#endif
+    for (; i < last; ++i) {  // (the grains the packs leave)
       if (frozen(i)) continue;
       const R dtfm = kick_factor(i, kick_dt);
       double xi[3] = {x(i, 0), x(i, 1), x(i, 2)};
@@ -137,6 +148,80 @@ struct VelocityVerlet {
     }
     moved2 = largest;
   }
+
+#if BAGNOLD_HOST_PACKS
+  // The block pass on W = lanes_of<double> grains at a time, for as many whole packs as [first,
+  // last) holds (returns where it stopped). The 3W components of x, v, ω, F and τ that W grains
+  // hold lie side by side (rows of 3), so they are read and written as three packs each, in storage
+  // order; each grain's two factors are spread over its three lanes. Frozen grains and, in 2D, the
+  // components that do not move keep their values by a select. The arithmetic is the per-grain
+  // one lane by lane (mul_add fixes the roundings), so the bits are those of the grain-by-grain pass:
+  // the division per grain, not the loads, was what that pass waited on (perf/README.md).
+  int kick_kick_drift_in_lanes(const int first, const int last, const R kick_dt, const R kick_dt_rot, const X drift_dt,
+                               double& largest) const {
+    constexpr int W = lanes_of<double>;
+    using PD = Pack<double, W>;
+    using PR = Pack<R, W>;
+    using PX = Pack<X, W>;
+    using Mask = typename PD::Mask;
+    double* const xp = x.data();
+    double* const vp = v.data();
+    double* const wp = omega.data();
+    const double* const fp = force.data();
+    const double* const tp = torque.data();
+    const double* const bp = x_at_build.data();
+    const double* const mp = mass.data();
+    const double* const rp = radius.data();
+    const std::uint8_t* const zp = frozen.data();
+    PD most = PD(largest);
+    int i = first;
+    for (; i + W <= last; i += W) {
+      Mask moving;  // per grain
+      for (int g = 0; g < W; ++g) moving[g] = zp[i + g] ? 0 : -1;
+      const PR m = convert_lanes<R>(load_lanes<W>(mp + i)), r = convert_lanes<R>(load_lanes<W>(rp + i));
+      const PR dtfm = PR(kick_dt) / m;                 // kick_factor, lane by lane
+      const PR dtirotate = PR(kick_dt_rot) / (r * r * m);  // spin_factor
+      PD moved[3];  // x - x_at_build, in storage order
+      for (int p = 0; p < 3; ++p) {
+        const int at = 3 * i + W * p;  // component k of pack p is component (W p + k) % 3 of grain (W p + k) / 3
+        PR factor, spin_factor;
+        Mask moves, spins;
+        for (int k = 0; k < W; ++k) {
+          const int g = (W * p + k) / 3, d = (W * p + k) % 3;
+          factor.v[k] = dtfm.v[g];
+          spin_factor.v[k] = dtirotate.v[g];
+          moves[k] = (Dim == 3 || d != 1) ? moving[g] : 0;
+          spins[k] = (Dim == 3 || d == 1) ? moving[g] : 0;
+        }
+        const PD v_old = load_lanes<W>(vp + at), x_old = load_lanes<W>(xp + at);
+        const PR f = convert_lanes<R>(load_lanes<W>(fp + at));
+        // two kicks (a float stored as double reads back the same float)
+        const PD v_new = convert_lanes<double>(mul_add(factor, f, mul_add(factor, f, convert_lanes<R>(v_old))));
+        const PD x_new = convert_lanes<double>(mul_add(PX(drift_dt), convert_lanes<X>(v_new), convert_lanes<X>(x_old)));
+        const PD v_kept = PD::of(moves ? v_new.v : v_old.v), x_kept = PD::of(moves ? x_new.v : x_old.v);
+        store_lanes(vp + at, v_kept);
+        store_lanes(xp + at, x_kept);
+        moved[p] = x_kept - load_lanes<W>(bp + at);
+        if constexpr (Rotation) {
+          const PD w_old = load_lanes<W>(wp + at);
+          const PR t = convert_lanes<R>(load_lanes<W>(tp + at));
+          const PD w_new = convert_lanes<double>(mul_add(spin_factor, t, mul_add(spin_factor, t, convert_lanes<R>(w_old))));
+          store_lanes(wp + at, PD::of(spins ? w_new.v : w_old.v));
+        }
+      }
+      // note_displacement per grain: its three components gathered from the packs
+      PD d[3] = {PD(0.0), PD(0.0), PD(0.0)};  // (every lane is set below; the compiler cannot tell)
+      for (int g = 0; g < W; ++g)
+        for (int c = 0; c < 3; ++c) d[c].v[g] = moved[(3 * g + c) / W].v[(3 * g + c) % W];
+      PD r2 = squared_distance(d[0], d[1], d[2]);
+      r2.v = r2.v == r2.v ? r2.v : PD(1e300).v;  // a NaN must not hide from the maximum
+      r2.v = moving ? r2.v : PD(0.0).v;
+      most.v = r2.v > most.v ? r2.v : most.v;
+    }
+    for (int g = 0; g < W; ++g) largest = most.v[g] > largest ? most.v[g] : largest;
+    return i;
+  }
+#endif
 
   // the last step's closing half-kick, then half_kick and drift: returns what drift returns
   template <class ExecSpace>

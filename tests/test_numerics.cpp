@@ -2,10 +2,12 @@
 // finite is reported by the next thermo evaluation, and a position that does by the next step
 // (tests/test_hard_cases.cpp); the driver turns either into exit code 3.
 #include <limits>
+#include <random>
 
 #include "InitialState.hpp"
 #include "MemoryTracker.hpp"
 #include "TestHarness.hpp"
+#include "../kernels/VelocityVerlet.hpp"
 
 namespace bagnold::test {
 
@@ -75,6 +77,71 @@ TYPED_TEST(Numerics, LeftKicksGiveTheSameBitsAsFinishedSteps) {
     differ += a.gid[i] != b.gid[i] || a.x[i] != b.x[i] || a.v[i] != b.v[i] || a.omega[i] != b.omega[i];
   EXPECT_EQ(differ, 0) << "grains whose position, velocity or spin differ in any bit";
   EXPECT_EQ(finished.thermo().ke_rot, left.thermo().ke_rot);
+}
+
+// The fused pass (both half-kicks and the drift; on host backends it runs on packs of grains)
+// against the three per-grain passes it replaces, bit for bit, for every dimension, rotation and
+// precision: random grains, a few frozen, a count that leaves packs a tail. Reference: the
+// per-grain passes (VelocityVerlet's HalfKick and Drift operators), which finished steps use.
+template <int Dim, bool Rotation, Precision P, class Space>
+void expect_fused_pass_equals_three(const char* what) {
+  using M = typename Space::memory_space;
+  const int n = 1003;
+  Particles<M> p;
+  p.reserve(n);
+  p.reserve_owned_only(n);  // (x_at_build)
+  p.n_owned = n;
+  std::mt19937_64 random(Dim * 10 + Rotation + 100 * static_cast<int>(P));
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  auto h = [](auto view) { return Kokkos::create_mirror(Kokkos::HostSpace(), view); };  // (copies, never aliases)
+  auto x = h(p.x), v = h(p.v), w = h(p.omega), f = h(p.force), t = h(p.torque), b = h(p.x_at_build);
+  auto radius = h(p.radius), mass = h(p.mass);
+  auto frozen = h(p.frozen);
+  for (int i = 0; i < n; ++i) {
+    for (int d = 0; d < 3; ++d) {
+      x(i, d) = 20 * u(random), v(i, d) = u(random), w(i, d) = 3 * u(random);
+      f(i, d) = 50 * u(random), t(i, d) = 5 * u(random);
+      b(i, d) = x(i, d) + 1e-2 * u(random);
+    }
+    radius(i) = 0.5 + 0.1 * u(random);
+    mass(i) = 0.52 + 0.2 * u(random);
+    frozen(i) = i % 37 == 5;
+  }
+  for (auto [device, host] : {std::pair{p.x, x}, {p.v, v}, {p.omega, w}, {p.force, f}, {p.torque, t}, {p.x_at_build, b}})
+    Kokkos::deep_copy(device, host);
+  Kokkos::deep_copy(p.radius, radius);
+  Kokkos::deep_copy(p.mass, mass);
+  Kokkos::deep_copy(p.frozen, frozen);
+  Particles<M> q = p;  // the same state in copies of every moving field
+  const size_t rows = p.x.extent(0);  // (reserve's slack included)
+  q.x = decltype(p.x)("x", rows), q.v = decltype(p.v)("v", rows), q.omega = decltype(p.omega)("omega", rows);
+  Kokkos::deep_copy(q.x, p.x), Kokkos::deep_copy(q.v, p.v), Kokkos::deep_copy(q.omega, p.omega);
+
+  const Space space;
+  const VelocityVerlet<Dim, Rotation, M, P> three(p, 1e-3, 0.4), fused(q, 1e-3, 0.4);
+  three.half_kick(space, n);
+  three.half_kick(space, n);
+  const double moved_three = three.drift(space, n);
+  const double moved_fused = fused.kick_kick_drift(space, n);
+  EXPECT_EQ(moved_three, moved_fused) << what << ": the largest displacement since the build";
+  long differ = 0;
+  auto xa = h(p.x), va = h(p.v), wa = h(p.omega), xb = h(q.x), vb = h(q.v), wb = h(q.omega);
+  for (auto [from, to] : {std::pair{p.x, xa}, {p.v, va}, {p.omega, wa}, {q.x, xb}, {q.v, vb}, {q.omega, wb}}) Kokkos::deep_copy(to, from);
+  for (int i = 0; i < n; ++i)
+    for (int d = 0; d < 3; ++d) differ += (xa(i, d) != xb(i, d)) + (va(i, d) != vb(i, d)) + (wa(i, d) != wb(i, d));
+  EXPECT_EQ(differ, 0) << what << ": components of x, v or w that differ in any bit";
+  long moved = 0;
+  for (int i = 0; i < n; ++i) moved += xb(i, 0) != x(i, 0);
+  EXPECT_EQ(moved, n - (n - 5 + 36) / 37) << what << ": every moving grain moves and no frozen one";
+}
+
+TYPED_TEST(Numerics, FusedKickKickDriftGivesTheBitsOfThreePasses) {
+  expect_fused_pass_equals_three<3, true, Precision::Double, TypeParam>("3D, spins, double");
+  expect_fused_pass_equals_three<3, false, Precision::Double, TypeParam>("3D, no spins, double");
+  expect_fused_pass_equals_three<3, true, Precision::Mixed, TypeParam>("3D, spins, mixed");
+  expect_fused_pass_equals_three<3, true, Precision::Float, TypeParam>("3D, spins, float");
+  expect_fused_pass_equals_three<2, true, Precision::Double, TypeParam>("2D, spins, double");
+  expect_fused_pass_equals_three<2, false, Precision::Float, TypeParam>("2D, no spins, float");
 }
 
 }  // namespace bagnold::test
