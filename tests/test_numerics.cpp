@@ -107,8 +107,13 @@ void expect_fused_pass_equals_three(const char* what) {
     mass(i) = 0.52 + 0.2 * u(random);
     frozen(i) = i % 37 == 5;
   }
-  for (auto [device, host] : {std::pair{p.x, x}, {p.v, v}, {p.omega, w}, {p.force, f}, {p.torque, t}, {p.x_at_build, b}})
-    Kokkos::deep_copy(device, host);
+  // (one call per View: nvcc's front end rejects a braced list of pairs in a range-for)
+  Kokkos::deep_copy(p.x, x);
+  Kokkos::deep_copy(p.v, v);
+  Kokkos::deep_copy(p.omega, w);
+  Kokkos::deep_copy(p.force, f);
+  Kokkos::deep_copy(p.torque, t);
+  Kokkos::deep_copy(p.x_at_build, b);
   Kokkos::deep_copy(p.radius, radius);
   Kokkos::deep_copy(p.mass, mass);
   Kokkos::deep_copy(p.frozen, frozen);
@@ -126,7 +131,12 @@ void expect_fused_pass_equals_three(const char* what) {
   EXPECT_EQ(moved_three, moved_fused) << what << ": the largest displacement since the build";
   long differ = 0;
   auto xa = h(p.x), va = h(p.v), wa = h(p.omega), xb = h(q.x), vb = h(q.v), wb = h(q.omega);
-  for (auto [from, to] : {std::pair{p.x, xa}, {p.v, va}, {p.omega, wa}, {q.x, xb}, {q.v, vb}, {q.omega, wb}}) Kokkos::deep_copy(to, from);
+  Kokkos::deep_copy(xa, p.x);
+  Kokkos::deep_copy(va, p.v);
+  Kokkos::deep_copy(wa, p.omega);
+  Kokkos::deep_copy(xb, q.x);
+  Kokkos::deep_copy(vb, q.v);
+  Kokkos::deep_copy(wb, q.omega);
   for (int i = 0; i < n; ++i)
     for (int d = 0; d < 3; ++d) differ += (xa(i, d) != xb(i, d)) + (va(i, d) != vb(i, d)) + (wa(i, d) != wb(i, d));
   EXPECT_EQ(differ, 0) << what << ": components of x, v or w that differ in any bit";
