@@ -152,7 +152,7 @@ inline int candidates_in_lanes(const double* xr, const int* candidate, const Glo
   const __m512d cut = _mm512_add_pd(_mm512_add_pd(_mm512_set1_pd(ri), r), _mm512_set1_pd(skin));
   const __m512d dx = _mm512_sub_pd(_mm512_set1_pd(xi.x), x), dy = _mm512_sub_pd(_mm512_set1_pd(xi.y), y);
   const __m512d dz = _mm512_sub_pd(_mm512_set1_pd(xi.z), z);
-  const __m512d d2 = _mm512_fmadd_pd(dz, dz, _mm512_fmadd_pd(dx, dx, _mm512_mul_pd(dy, dy)));  // mul_add, as the scalar test
+  const __m512d d2 = _mm512_fmadd_pd(dz, dz, _mm512_fmadd_pd(dx, dx, _mm512_mul_pd(dy, dy)));  // squared_distance, as the scalar test
   __mmask8 keep = _mm512_mask_cmp_pd_mask(live, d2, _mm512_mul_pd(cut, cut), _CMP_LT_OQ);
   const __m256i j = _mm256_maskz_loadu_epi32(live, candidate + k);
   keep &= _mm256_cmpneq_epi32_mask(j, _mm256_set1_epi32(i));
@@ -237,7 +237,7 @@ int search_neighbor_rows(const ExecSpace& space, const Particles<MemorySpace>& p
                   const double cut = ri + xr(k, 3) + skin;
                   const double dx = xi.x - xr(k, 0), dy_ = xi.y - xr(k, 1), dz_ = xi.z - xr(k, 2);
                   const int j = cell_particles(k);
-                  const bool keep = (mul_add(dz_, dz_, mul_add(dx, dx, dy_ * dy_)) < cut * cut) & (j != i) & (binned_key(k) > gi);
+                  const bool keep = (squared_distance(dx, dy_, dz_) < cut * cut) & (j != i) & (binned_key(k) > gi);
                   padded(row + (n < stride ? n : stride)) = j;
                   n += keep ? 1 : 0;
                 }

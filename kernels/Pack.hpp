@@ -190,6 +190,13 @@ template <class T>
 constexpr int lanes_of = 1;
 #endif
 
+// d0² + d1² + d2² with its multiply-adds written out (mul_add): one rounding order for a scalar
+// and a pack alike (the skin check, the neighbor search's distance test)
+template <class T>
+KOKKOS_FORCEINLINE_FUNCTION T squared_distance(const T d0, const T d1, const T d2) {
+  return mul_add(d2, d2, mul_add(d0, d0, d1 * d1));
+}
+
 template <class C, class T>
 KOKKOS_FORCEINLINE_FUNCTION Vec3T<T> choose(C c, Vec3T<T> a, Vec3T<T> b) {
   return {choose(c, a.x, b.x), choose(c, a.y, b.y), choose(c, a.z, b.z)};

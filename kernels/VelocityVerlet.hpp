@@ -46,10 +46,6 @@ struct VelocityVerlet {
   KOKKOS_FORCEINLINE_FUNCTION static double drifted(const double x, const X drift_dt, const double v) {
     return mul_add(drift_dt, X(v), X(x));
   }
-  template <class T>
-  KOKKOS_FORCEINLINE_FUNCTION static T squared_distance(const T d0, const T d1, const T d2) {
-    return mul_add(d2, d2, mul_add(d0, d0, d1 * d1));
-  }
   // The skin check while x is in hand (one pass instead of two): the largest squared distance
   // from the last neighbor build. A NaN position must not hide from the maximum, so it counts
   // as 1e300 (Simulation::step then stops on it).
