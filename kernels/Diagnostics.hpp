@@ -2,6 +2,7 @@
 // Reductions for thermo output and the neighbor-skin check.
 #include "NeighborList.hpp"
 #include "Particles.hpp"
+#include "SkinFrame.hpp"
 #include "Vec3.hpp"
 
 namespace bagnold {
@@ -28,16 +29,22 @@ KineticEnergies kinetic_energies(const ExecSpace& space, const Particles<MemoryS
   return {0.5 * mv2, 0.5 * inertia_factor * iw2};
 }
 
-// Largest squared displacement of an owned particle since the last neighbor build.
+// Largest squared displacement of an owned moving particle since the last neighbor build, less
+// the mean flow's shift (kernels/SkinFrame.hpp; zero: LAMMPS's check), as the drift measures it.
 template <class ExecSpace, class MemorySpace>
-double max_displacement_squared(const ExecSpace& space, const Particles<MemorySpace>& p) {
+double max_displacement_squared(const ExecSpace& space, const Particles<MemorySpace>& p, const FlowShift shift = FlowShift{}) {
   const auto x = p.x;
   const auto x0 = p.x_at_build;
+  const auto frozen = p.frozen;
   double result = 0;
   Kokkos::parallel_reduce(
       "Diagnostics::max_displacement", Kokkos::RangePolicy<ExecSpace>(space, 0, p.n_owned),
       KOKKOS_LAMBDA(const int i, double& m) {
-        double d2 = norm2(load(x, i) - load(x0, i));
+        if (frozen(i)) return;  // (never moves; Simulation::needs_rebuild counts its shift)
+        const double zb = x0(i, 2);
+        double d2 = squared_distance(less_flow(x(i, 0) - x0(i, 0), zb, shift.base.x, shift.per_z.x),
+                                     less_flow(x(i, 1) - x0(i, 1), zb, shift.base.y, shift.per_z.y),
+                                     less_flow(x(i, 2) - zb, zb, shift.base.z, shift.per_z.z));
         if (!(d2 == d2)) d2 = 1e300;  // a NaN position must not hide from the skin check (Simulation::step stops on it)
         m = d2 > m ? d2 : m;
       },

@@ -6,6 +6,7 @@
 #include "Pack.hpp"
 #include "Particles.hpp"
 #include "Precision.hpp"
+#include "SkinFrame.hpp"
 
 namespace bagnold {
 
@@ -23,11 +24,12 @@ struct VelocityVerlet {
   double dt = 0;
   double half_dt = 0;
   double half_dt_over_inertia_factor = 0;  // I = inertia_factor m R^2 (2/5 for spheres)
+  FlowShift shift;  // the skin check's frame (kernels/SkinFrame.hpp); zero: LAMMPS's check
 
-  VelocityVerlet(const Particles<MemorySpace>& p, double dt_, double inertia_factor)
+  VelocityVerlet(const Particles<MemorySpace>& p, double dt_, double inertia_factor, FlowShift shift_ = FlowShift{})
       : x(p.x), v(p.v), omega(p.omega), force(p.force), torque(p.torque), x_at_build(p.x_at_build), radius(p.radius),
         mass(p.mass), frozen(p.frozen), dt(dt_), half_dt(0.5 * dt_),
-        half_dt_over_inertia_factor(0.5 * dt_ / inertia_factor) {}
+        half_dt_over_inertia_factor(0.5 * dt_ / inertia_factor), shift(shift_) {}
 
   // The arithmetic of one grain, shared by the per-grain operators and the host's block pass.
   // The step's constants come as arguments and values in and out as numbers, so that a caller
@@ -47,10 +49,14 @@ struct VelocityVerlet {
     return mul_add(drift_dt, X(v), X(x));
   }
   // The skin check while x is in hand (one pass instead of two): the largest squared distance
-  // from the last neighbor build. A NaN position must not hide from the maximum, so it counts
-  // as 1e300 (Simulation::step then stops on it).
+  // from the last neighbor build, less the mean flow's shift (kernels/SkinFrame.hpp; zero for
+  // LAMMPS's check). A NaN position must not hide from the maximum, so it counts as 1e300
+  // (Simulation::step then stops on it).
   KOKKOS_FORCEINLINE_FUNCTION void note_displacement(const int i, const double xi[3], double& moved2) const {
-    double r2 = squared_distance(xi[0] - x_at_build(i, 0), xi[1] - x_at_build(i, 1), xi[2] - x_at_build(i, 2));
+    const double zb = x_at_build(i, 2);
+    double r2 = squared_distance(less_flow(xi[0] - x_at_build(i, 0), zb, shift.base.x, shift.per_z.x),
+                                 less_flow(xi[1] - x_at_build(i, 1), zb, shift.base.y, shift.per_z.y),
+                                 less_flow(xi[2] - zb, zb, shift.base.z, shift.per_z.z));
     if (!(r2 == r2)) r2 = 1e300;
     moved2 = r2 > moved2 ? r2 : moved2;
   }
@@ -169,6 +175,8 @@ struct VelocityVerlet {
     const double* const mp = mass.data();
     const double* const rp = radius.data();
     const std::uint8_t* const zp = frozen.data();
+    const PD base[3] = {PD(shift.base.x), PD(shift.base.y), PD(shift.base.z)};
+    const PD per_z[3] = {PD(shift.per_z.x), PD(shift.per_z.y), PD(shift.per_z.z)};
     PD most = PD(largest);
     int i = first;
     for (; i + W <= last; i += W) {
@@ -178,6 +186,7 @@ struct VelocityVerlet {
       const PR dtfm = PR(kick_dt) / m;                 // kick_factor, lane by lane
       const PR dtirotate = PR(kick_dt_rot) / (r * r * m);  // spin_factor
       PD moved[3];  // x - x_at_build, in storage order
+      PD built[3];  // x_at_build, in storage order
       for (int p = 0; p < 3; ++p) {
         const int at = 3 * i + W * p;  // component k of pack p is component (W p + k) % 3 of grain (W p + k) / 3
         PR factor, spin_factor;
@@ -197,7 +206,8 @@ struct VelocityVerlet {
         const PD v_kept = PD::of(moves ? v_new.v : v_old.v), x_kept = PD::of(moves ? x_new.v : x_old.v);
         store_lanes(vp + at, v_kept);
         store_lanes(xp + at, x_kept);
-        moved[p] = x_kept - load_lanes<W>(bp + at);
+        built[p] = load_lanes<W>(bp + at);
+        moved[p] = x_kept - built[p];
         if constexpr (Rotation) {
           const PD w_old = load_lanes<W>(wp + at);
           const PR t = convert_lanes<R>(load_lanes<W>(tp + at));
@@ -207,8 +217,12 @@ struct VelocityVerlet {
       }
       // note_displacement per grain: its three components gathered from the packs
       PD d[3] = {PD(0.0), PD(0.0), PD(0.0)};  // (every lane is set below; the compiler cannot tell)
-      for (int g = 0; g < W; ++g)
+      PD zb = PD(0.0);
+      for (int g = 0; g < W; ++g) {
         for (int c = 0; c < 3; ++c) d[c].v[g] = moved[(3 * g + c) / W].v[(3 * g + c) % W];
+        zb.v[g] = built[(3 * g + 2) / W].v[(3 * g + 2) % W];
+      }
+      for (int c = 0; c < 3; ++c) d[c] = less_flow(d[c], zb, base[c], per_z[c]);
       PD r2 = squared_distance(d[0], d[1], d[2]);
       r2.v = r2.v == r2.v ? r2.v : PD(1e300).v;  // a NaN must not hide from the maximum
       r2.v = moving ? r2.v : PD(0.0).v;

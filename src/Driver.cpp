@@ -592,8 +592,10 @@ int run_on(const Scene& scene, const RunOptions& options, const char* backend) {
                std::to_string(counts[1] * kGhostMoving * 8) + "\nmigrated_grains: " + std::to_string(counts[3]) + "\n";
   }
   // the phase timers below are the root rank's
-  std::snprintf(buf, sizeof buf, "steps_per_second: %.1f\natom_steps_per_second: %.4g\nneighbor_builds: %d\n",
-                steps_here / wall, double(steps_here) * n / wall, sim.neighbor_builds());
+  std::snprintf(buf, sizeof buf, "steps_per_second: %.1f\natom_steps_per_second: %.4g\nneighbor_builds: %d\nskin_check: %s\n",
+                steps_here / wall, double(steps_here) * n / wall, sim.neighbor_builds(),
+                scene.run.rebuild_every > 0 ? "none (rebuild_every)"
+                : scene.run.skin_check == SkinCheck::MeanFlow ? "mean_flow" : "displacement");
   summary += buf;
   {
     // Kokkos allocations (src/MemoryTracker.hpp) and list slots, summed over ranks

@@ -142,9 +142,11 @@ StepKernels<ExecSpace> select_kernels(const Scene& scene, SimulationState<ExecSp
         } else {
           using Verlet = VelocityVerlet<Dim, Rot, M, P>;
           k.half_kick = [s] { Verlet(s->particles, s->dt, s->inertia_factor).half_kick(s->space, s->particles.n_owned); };
-          k.drift = [s] { return Verlet(s->particles, s->dt, s->inertia_factor).drift(s->space, s->particles.n_owned); };
+          k.drift = [s] {
+            return Verlet(s->particles, s->dt, s->inertia_factor, s->skin_shift).drift(s->space, s->particles.n_owned);
+          };
           k.kick_kick_drift = [s] {
-            return Verlet(s->particles, s->dt, s->inertia_factor).kick_kick_drift(s->space, s->particles.n_owned);
+            return Verlet(s->particles, s->dt, s->inertia_factor, s->skin_shift).kick_kick_drift(s->space, s->particles.n_owned);
           };
         }
       });

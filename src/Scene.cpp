@@ -427,6 +427,8 @@ Scene load_scene(const std::string& path, const std::vector<std::string>& overri
   s.run.precision = run.choice<Precision>("precision", Precision::Double,
                                           {{"double", Precision::Double}, {"mixed", Precision::Mixed}, {"float", Precision::Float}});
   s.run.rebuild_every = run.integer_in("rebuild_every", 0, 0, INT64_MAX / 2);
+  s.run.skin_check = run.choice<SkinCheck>("skin_check", SkinCheck::MeanFlow,
+                                            {{"mean_flow", SkinCheck::MeanFlow}, {"displacement", SkinCheck::Displacement}});
   s.run.neighbor_list = run.choice<NeighborListKind>(
       "neighbor_list", NeighborListKind::Auto,
       {{"auto", NeighborListKind::Auto}, {"half", NeighborListKind::Half}, {"full", NeighborListKind::Full}});
@@ -544,10 +546,12 @@ std::string Scene::resolved_toml() const {
   const char* integrators[] = {"verlet", "gear"};
   const char* precisions[] = {"double", "mixed", "float"};
   const char* lists[] = {"auto", "half", "full"};
+  const char* checks[] = {"mean_flow", "displacement"};
   if (run.steps_per_collision > 0) o << "steps_per_collision = " << run.steps_per_collision << "  # dt = " << precise_text(run.dt);
   else o << "dt = " << run.dt;
   o << "\nintegrator = " << q(integrators[static_cast<int>(run.integrator)])
     << "\nprecision = " << q(precisions[static_cast<int>(run.precision)]) << "\nrebuild_every = " << run.rebuild_every
+    << "\nskin_check = " << q(checks[static_cast<int>(run.skin_check)])
     << "\nneighbor_list = " << q(lists[static_cast<int>(run.neighbor_list)]);
   if (!run.decomposition.empty()) o << "\ndecomposition = [" << run.decomposition[0] << ", " << run.decomposition[1] << "]";
   o << "\noverlap_warning = " << run.overlap_warning << "\nsteps = " << run.steps << "\nskin = " << run.skin << "\nthermo_every = " << run.thermo_every

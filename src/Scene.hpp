@@ -86,6 +86,10 @@ enum class Integrator { Verlet, Gear };  // velocity-Verlet (LAMMPS) or third-or
 // Which rows hold a pair of moving grains (kernels/NeighborList.hpp). Auto: half on host
 // backends (each pair's arithmetic done once), full on CUDA (no write conflicts between threads).
 enum class NeighborListKind { Auto, Half, Full };
+// When a neighbor list is rebuilt (kernels/SkinFrame.hpp). Displacement: LAMMPS's check, once a
+// grain has moved half the skin. MeanFlow: the same bound on displacements measured from a mean
+// shear flow fitted at each build, where that predicts longer intervals; never misses a contact.
+enum class SkinCheck { MeanFlow, Displacement };
 
 struct RunSettings {
   double dt = 1e-4;
@@ -97,7 +101,8 @@ struct RunSettings {
   // MPI ranks in x and y ([] = chosen from the box shape); their product must be the rank count
   std::vector<int> decomposition;
   NeighborListKind neighbor_list = NeighborListKind::Auto;
-  long rebuild_every = 0;          // 0: rebuild when a grain has moved half the skin; N: every N steps, unchecked
+  long rebuild_every = 0;          // 0: rebuild when the skin check says so (skin_check); N: every N steps, unchecked
+  SkinCheck skin_check = SkinCheck::MeanFlow;
   double overlap_warning = 0.05;   // warn when a contact overlaps by more than this fraction of the smaller diameter
   long steps = 1000;
   double skin = 0.1;

@@ -106,6 +106,7 @@ class Simulation {
   long total_grains() const { return total_grains_; }
   const PhaseTimers& timers() const { return timers_; }
   int neighbor_builds() const { return state_.list.builds; }
+  const SkinFrame& skin_frame() const { return frame_; }  // the skin check's frame for the present list
   int n_owned() const { return state_.particles.n_owned; }
 
   // for tests and benchmarks (its velocities lag half a step while a kick is left: finish_kick)
@@ -130,7 +131,8 @@ class Simulation {
   void stop_if_not_finite() const;  // collective: every rank throws the same NumericalError
   void rebuild_ghosts();
   void update_ghosts();
-  void rebuild_neighbors();
+  void rebuild_neighbors(long positions_step);  // the step whose positions the list is built from
+  void choose_skin_frame();
   void check_initial_overlaps(const Scene& scene, const HostParticles& initial) const;
 
   Comm comm_ = Comm::self();
@@ -145,6 +147,9 @@ class Simulation {
   bool gear_ = false;
   bool kick_left_ = false;  // the last step left its closing half-kick (step's leave_kick)
   long rebuild_every_ = 0;
+  SkinCheck skin_check_ = SkinCheck::MeanFlow;
+  SkinFrame frame_;          // the skin check's frame for the present list (kernels/SkinFrame.hpp)
+  long built_at_step_ = 0;   // the step whose positions the present list was built from
   double overlap_warning_ = 0.05;
   double t_col_ = 0;
   double lightest_moving_mass_ = INFINITY;

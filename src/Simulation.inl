@@ -72,6 +72,7 @@ Simulation<ExecSpace>::Simulation(const Scene& given, const HostParticles& initi
   g_ = scene.gravity;
   gear_ = scene.run.integrator == Integrator::Gear;
   rebuild_every_ = scene.run.rebuild_every;
+  skin_check_ = scene.run.skin_check;
   overlap_warning_ = scene.run.overlap_warning;
   set_theta(scene.theta_degrees);
 
@@ -168,7 +169,7 @@ Simulation<ExecSpace>::Simulation(const Scene& given, const HostParticles& initi
   // ---- first neighbor list and forces; LAMMPS-like set-up: the history is not advanced
   // (the empty list saves no history, so every pair starts at u_t = 0)
   rebuild_ghosts();
-  rebuild_neighbors();
+  rebuild_neighbors(step_);
   check_initial_overlaps(scene, initial);
   kernels_.forces(false, nullptr);
   if (gear_) kernels_.start();  // x'' and w' from these forces
@@ -178,6 +179,7 @@ Simulation<ExecSpace>::Simulation(const Scene& given, const HostParticles& initi
 template <class ExecSpace>
 void Simulation<ExecSpace>::step(const StressSink<memory_space>* stress, bool leave_kick) {
   double moved2 = -1;  // the drift's skin check; Gear's prediction leaves it to needs_rebuild
+  state_.skin_shift = frame_.shift((step_ + 1 - built_at_step_) * state_.dt);  // the mean flow's part of a displacement
   if (gear_) {
     phase(Phase::Predict, kernels_.predict);   // x, v, a, a' (w, w', w'') by their Taylor series
   } else if (kick_left_) {
@@ -189,7 +191,7 @@ void Simulation<ExecSpace>::step(const StressSink<memory_space>* stress, bool le
   }
   const bool rebuild = phase(Phase::Neighbors, [&] { return needs_rebuild(moved2); });
   phase(Phase::Ghosts, [&] { rebuild ? rebuild_ghosts() : update_ghosts(); });
-  phase(Phase::Neighbors, [&] { if (rebuild) rebuild_neighbors(); });
+  phase(Phase::Neighbors, [&] { if (rebuild) rebuild_neighbors(step_ + 1); });
   phase(Phase::Forces, [&] { kernels_.forces(true, stress); });  // F, T and u_t at the new positions
   if (gear_) phase(Phase::Correct, kernels_.correct);            // every value by a'' - a''_predicted
   else if (leave_kick) kick_left_ = true;                        // done with the next step's drift
@@ -212,25 +214,71 @@ void Simulation<ExecSpace>::require_finished_kick(const char* reader) const {
                            ": the last step left its closing half-kick (velocities lag half a step); call finish_kick first");
 }
 
-// LAMMPS's check: some grain moved more than half the skin since the last build. The same
-// reduction catches a position that is no longer finite, so the guard costs nothing extra. The
-// maximum is over all ranks, so every rank rebuilds at the same step as one rank would.
+// LAMMPS's check: some grain moved more than half the skin since the last build. In the frame of
+// a mean flow (kernels/SkinFrame.hpp) the displacements are measured from where the flow carries
+// each grain, and the shear takes its part of the skin. The same reduction catches a position that
+// is no longer finite, so the guard costs nothing extra. The maximum is over all ranks, so every
+// rank rebuilds at the same step as one rank would.
 // With rebuild_every = N the list is rebuilt every N steps and never checked (LAMMPS's
 // "neigh_modify every N check no"): cheaper, and it misses contacts if N is too long.
 template <class ExecSpace>
 bool Simulation<ExecSpace>::needs_rebuild(double local_moved2) const {
   const double half = 0.5 * state_.skin;
-  const double moved2 = comm_.max(local_moved2 >= 0 ? local_moved2 : max_displacement_squared(state_.space, state_.particles));
+  const double moved2 = comm_.max(local_moved2 >= 0 ? local_moved2
+                                                    : max_displacement_squared(state_.space, state_.particles, state_.skin_shift));
   const double runaway = 1e3 * std::max({state_.box.length(0), state_.box.length(1), state_.box.length(2)});
   if (!(moved2 < runaway * runaway)) {
     stop_if_not_finite();
     std::ostringstream why;  // finite but absurd: wrapping it back into the box would take forever
-    why << "step " << step_ + 1 << ": a grain moved " << std::sqrt(moved2) << " d since the last neighbor build, more than 1000 box lengths"
+    why << "step " << step_ + 1 << ": a grain moved " << std::sqrt(moved2)
+        << " d since the last neighbor build (less the mean flow's part), more than 1000 box lengths"
         << " (dt = " << state_.dt << "); its velocity is not physical";
     throw NumericalError(why.str());
   }
   if (rebuild_every_ > 0) return (step_ + 1) % rebuild_every_ == 0;
-  return moved2 > half * half;
+  if (frame_.still()) return moved2 > half * half;
+  const double tau = (step_ + 1 - built_at_step_) * state_.dt;
+  const double peculiar = std::max(std::sqrt(moved2), tau * frame_.frozen_speed);  // (a frozen grain's: it stays put)
+  const double left = state_.skin - tau * frame_.shear_rate * state_.ghost_cut;  // the skin less the shear's part
+  return 2.0 * peculiar > left || peculiar + tau * frame_.top_speed > state_.ghost_cut;
+}
+
+// The skin check's frame for the list just built (kernels/SkinFrame.hpp): the least-squares line
+// of the grains' velocities against height, taken where it predicts a longer interval to the next
+// build than LAMMPS's check, were the grains to keep their present velocities.
+template <class ExecSpace>
+void Simulation<ExecSpace>::choose_skin_frame() {
+  frame_ = SkinFrame{};
+  if (skin_check_ != SkinCheck::MeanFlow || rebuild_every_ > 0) return;
+  const SimulationState<ExecSpace>& s = state_;
+  std::array<double, 9> sums = flow_fit_sums(s.space, s.particles);
+  comm_.sum_in_place(sums.data(), sums.size());
+  const double n = sums[0], z = sums[1], zz = sums[2];
+  const double det = n * zz - z * z;
+  if (!(n > 1 && det > 1e-12 * n * zz)) return;  // every grain at one height: no line
+  // kept to 20 bits: sums taken in another order (threads, ranks) give the same line, and so the
+  // same rebuilds
+  const auto coarse = [](double a) {
+    int e = 0;
+    const double m = std::frexp(a, &e);
+    return std::ldexp(std::round(std::ldexp(m, 20)), e - 20);
+  };
+  double at_zero[3], shear[3];
+  for (int c = 0; c < 3; ++c) {
+    shear[c] = coarse((n * sums[6 + c] - z * sums[3 + c]) / det);
+    at_zero[c] = coarse((sums[3 + c] - shear[c] * z) / n);
+  }
+  SkinFrame f;
+  f.at_zero = {at_zero[0], at_zero[1], at_zero[2]};
+  f.shear = {shear[0], shear[1], shear[2]};
+  f.shear_rate = std::sqrt(norm2(f.shear));
+  const FlowSpread spread = flow_spread(s.space, s.particles, f.at_zero, f.shear);
+  const double deviation = std::sqrt(comm_.max(spread.deviation2)), speed = std::sqrt(comm_.max(spread.speed2));
+  f.frozen_speed = std::sqrt(comm_.max(spread.frozen2));
+  f.top_speed = std::sqrt(comm_.max(spread.reference2));
+  // how fast each check's measure grows: 2 p + L (2 R_max + skin) against 2 |v|
+  const double rate_in_flow = 2.0 * std::max(deviation, f.frozen_speed) + f.shear_rate * s.ghost_cut;
+  if (std::isfinite(rate_in_flow) && std::isfinite(f.top_speed) && rate_in_flow < 2.0 * speed) frame_ = f;
 }
 
 template <class ExecSpace>
@@ -286,7 +334,7 @@ void Simulation<ExecSpace>::update_ghosts() {
 }
 
 template <class ExecSpace>
-void Simulation<ExecSpace>::rebuild_neighbors() {
+void Simulation<ExecSpace>::rebuild_neighbors(const long positions_step) {
   SimulationState<ExecSpace>& s = state_;
   kernels_.bin_and_build_list();
   s.list.slab_start = s.sort_scratch.slab_start;  // the slabs of the order the list was built in
@@ -296,6 +344,8 @@ void Simulation<ExecSpace>::rebuild_neighbors() {
   const auto owned = std::make_pair(0, s.particles.n_owned);  // the owned count changes as grains change rank
   Kokkos::deep_copy(s.space, Kokkos::subview(s.particles.x_at_build, owned, Kokkos::ALL),
                     Kokkos::subview(s.particles.x, owned, Kokkos::ALL));
+  built_at_step_ = positions_step;
+  choose_skin_frame();
 }
 
 template <class ExecSpace>
@@ -433,6 +483,9 @@ void Simulation<ExecSpace>::write_checkpoint(CheckpointWriter& w) const {
   w.put_value("sim.grains", static_cast<long>(ids.size()));
   w.put_value("sim.ranks", comm_.size());
   w.put_value("list.builds", s.list.builds);
+  const SkinFrame& f = frame_;
+  w.put("list.skin_frame", std::vector<double>{double(built_at_step_), f.at_zero.x, f.at_zero.y, f.at_zero.z, f.shear.x,
+                                               f.shear.y, f.shear.z, f.shear_rate, f.frozen_speed, f.top_speed});
   std::vector<GlobalId> sorted_ids;
   for (size_t k : order) sorted_ids.push_back(ids[k]);
   w.put("grain.gid_order", sorted_ids);
@@ -487,6 +540,19 @@ void Simulation<ExecSpace>::read_checkpoint(const CheckpointReader& r) {
   time_ = r.get_value<double>("sim.time");
   set_theta(r.get_value<double>("sim.theta"));
   s.list.builds = r.get_value<int>("list.builds");
+  // the frame the list had (the rebuild from the build positions fitted one to the present velocities)
+  frame_ = SkinFrame{};
+  built_at_step_ = step_;  // (a checkpoint without a frame had LAMMPS's check, which needs no step)
+  if (r.has("list.skin_frame")) {
+    const auto f = r.get<double>("list.skin_frame");
+    if (f.size() != 10) throw CheckpointError(r.path() + ": record 'list.skin_frame' has the wrong size");
+    built_at_step_ = static_cast<long>(f[0]);
+    frame_.at_zero = {f[1], f[2], f[3]};
+    frame_.shear = {f[4], f[5], f[6]};
+    frame_.shear_rate = f[7];
+    frame_.frozen_speed = f[8];
+    frame_.top_speed = f[9];
+  }
   const auto ids = r.get<GlobalId>("grain.gid_order");
   std::unordered_map<GlobalId, size_t> where;
   for (size_t k = 0; k < ids.size(); ++k) where[ids[k]] = k;

@@ -6,6 +6,7 @@
 #include "../kernels/ContactHistory.hpp"
 #include "../kernels/NeighborBuild.hpp"
 #include "../kernels/Profiles.hpp"
+#include "../kernels/SkinFrame.hpp"
 #include "../kernels/SpatialSort.hpp"
 #include "../kernels/Vec3.hpp"
 #include "HaloExchange.hpp"
@@ -28,6 +29,7 @@ struct SimulationState {
   double dt = 0;
   double skin = 0;
   double ghost_cut = 0;  // ghosts within this distance of a block's face: 2 R_max + skin
+  FlowShift skin_shift;  // this step's mean-flow shift for the skin check (Simulation::step sets it)
   double inertia_factor = 0.4;
   GlobalId max_gid = 0;
   bool flat_wall = false;  // a flat frictional wall under the pile (base.kind = "flat_wall")

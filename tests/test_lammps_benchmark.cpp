@@ -82,6 +82,9 @@ TYPED_TEST(LammpsBenchmark, MatchesLammpsWithinTargetOrChaosFloor) {
 TYPED_TEST(LammpsBenchmark, TrajectoryIsBitwiseIndependentOfBackendAndThreads) {
   if constexpr (!host_backend<TypeParam>) GTEST_SKIP() << "device backend: see AgreesWithTheSerialRunToTheChaosFloor";
   Scene scene = load_scene(std::string(BAGNOLD_SOURCE_DIR) + "/inputs/lammps-bench-chute.toml");
+  // a small skin, so that the steps cross several rebuilds in the mean flow's frame (about every
+  // 25 steps; with the default skin the first comes after some 170: kernels/SkinFrame.hpp)
+  scene.run.skin = 0.015;
   const HostParticles initial = read_lammps_data(scene.particles.lammps_data);
   for (NeighborListKind kind : {NeighborListKind::Half, NeighborListKind::Full}) {
     scene.run.neighbor_list = kind;

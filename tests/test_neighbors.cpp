@@ -132,6 +132,66 @@ TYPED_TEST(Neighbors, MatchesBruteForceAcrossPeriodicFaces) {
   }
 }
 
+// The skin check in the frame of the mean flow (kernels/SkinFrame.hpp) lets grains move far
+// further than half the skin between builds; the list must still hold every pair that touches.
+// Reference: brute force over all pairs (minimum image) at every step of a sheared flow down a
+// frozen base, against the list in use then. The same flow without rebuilds misses contacts (so
+// the check can fail), and LAMMPS's check on it rebuilds more often.
+TYPED_TEST(Neighbors, MeanFlowSkinCheckMissesNoContact) {
+  HostParticles p = empty_box(8.8, 6.6, 20.0);
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  GlobalId id = 1;
+  for (int i = 0; i < 8; ++i)
+    for (int j = 0; j < 6; ++j) {
+      add_sphere(p, id++, {1.1 * i + 0.55, 1.1 * j + 0.55, 0.5}, {0, 0, 0}, 1.0, 2);  // the frozen base
+      for (int k = 0; k < 8; ++k) {  // a jittered lattice in a shear flow with a spread of 2 d/tau
+        const double z = 1.6 + 1.1 * k + 0.15 * u(rng);
+        add_sphere(p, id++, {1.1 * i + 0.55 + 0.15 * u(rng), 1.1 * j + 0.55 + 0.15 * u(rng), z},
+                   {4.0 * z + 2.0 * u(rng), 2.0 * u(rng), 2.0 * u(rng)});
+      }
+    }
+  Scene scene = plain_scene(2e5, 50.0, 0.5);
+  scene.gravity = 1.0;
+  scene.theta_degrees = 26.0;
+  scene.particles.frozen_types = {2};
+  scene.particles.max_initial_overlap = 0.2;
+  scene.run.neighbor_list = NeighborListKind::Full;  // (every backend; a row holds all its pairs)
+  const int steps = 1500;  // adjacent layers slide 0.7 d past each other, grains 0.4 d apart: many skins
+  struct Tally { long missed = 0, formed = 0; int in_frame = 0, builds = 0; };
+  auto tally = [&](const Scene& sc) {
+    Simulation<TypeParam> sim(sc, p);
+    std::set<std::pair<GlobalId, GlobalId>> seen;  // every pair that touched at some step
+    const auto at_start = brute_force_pairs(sim.to_host(), sc.run.skin);  // the first list's pairs
+    Tally t;
+    for (int n = 0; n < steps; ++n) {
+      sim.step();
+      t.in_frame += !sim.skin_frame().still();
+      bool sorted = false;
+      const auto listed = list_pairs(sim, &sorted);
+      for (const auto& pair : brute_force_pairs(sim.to_host(), 0.0)) {
+        seen.insert(pair);
+        t.missed += listed.count(pair) == 0;
+      }
+    }
+    for (const auto& pair : seen) t.formed += at_start.count(pair) == 0;
+    t.builds = sim.neighbor_builds();
+    return t;
+  };
+  const Tally flow = tally(scene);
+  EXPECT_EQ(flow.missed, 0) << "touching pairs the list did not hold";
+  EXPECT_GT(flow.formed, 300) << "the flow must bring pairs into contact from beyond the first list's reach";
+  EXPECT_GT(flow.in_frame, steps / 2) << "the mean flow's frame must be in use";
+  EXPECT_GE(flow.builds, 3);
+  Scene never = scene;
+  never.run.rebuild_every = 100000;
+  EXPECT_GT(tally(never).missed, 100) << "without rebuilds the list must miss contacts, or this test tests nothing";
+  scene.run.skin_check = SkinCheck::Displacement;
+  Simulation<TypeParam> lammps_check(scene, p);
+  lammps_check.run(steps);
+  EXPECT_LT(flow.builds, lammps_check.neighbor_builds()) << "the frame must save rebuilds in a shear flow";
+}
+
 TYPED_TEST(Neighbors, SlotStorageGrowsInsteadOfTruncating) {
   HostParticles p = random_gas(400, 8.0, 8.0, 4.0, 7, false);
   Scene scene = plain_scene();
@@ -209,6 +269,9 @@ TYPED_TEST(Neighbors, TwoDimensionalBinningMatchesBruteForce) {
 TYPED_TEST(Neighbors, HalfAndFullListsGiveTheSameForces) {
   if constexpr (!host_backend<TypeParam>) GTEST_SKIP() << "a half list needs a host backend (refused: MatchesBruteForceAcrossPeriodicFaces)";
   Scene scene = load_scene(std::string(BAGNOLD_SOURCE_DIR) + "/inputs/lammps-bench-chute.toml");
+  // a small skin, so that the steps cross several rebuilds in the mean flow's frame (about every
+  // 25 steps; with the default skin the first comes after some 170: kernels/SkinFrame.hpp)
+  scene.run.skin = 0.015;
   const HostParticles initial = read_lammps_data(scene.particles.lammps_data);
   struct Grain { std::array<double, 3> x, f, t; };
   auto run = [&](NeighborListKind kind, ThermoRow& row) {

@@ -37,6 +37,9 @@ TYPED_TEST(Numerics, NonFiniteStateIsReported) {
 TYPED_TEST(Numerics, StepsCopyNothingBetweenHostAndDevice) {
   memory::start_tracking();
   Scene scene = load_scene(std::string(BAGNOLD_SOURCE_DIR) + "/inputs/lammps-bench-chute.toml");
+  // a small skin, so that the steps cross several rebuilds in the mean flow's frame (about every
+  // 25 steps; with the default skin the first comes after some 170: kernels/SkinFrame.hpp)
+  scene.run.skin = 0.015;
   Simulation<TypeParam> sim(scene, read_lammps_data(scene.particles.lammps_data));
   const auto before = memory::step_copies();
   memory::begin_step();
@@ -61,6 +64,9 @@ TYPED_TEST(Numerics, StepsCopyNothingBetweenHostAndDevice) {
 // left, the readers of velocities refuse to run.
 TYPED_TEST(Numerics, LeftKicksGiveTheSameBitsAsFinishedSteps) {
   Scene scene = load_scene(std::string(BAGNOLD_SOURCE_DIR) + "/inputs/lammps-bench-chute.toml");
+  // a small skin, so that the steps cross several rebuilds in the mean flow's frame (about every
+  // 25 steps; with the default skin the first comes after some 170: kernels/SkinFrame.hpp)
+  scene.run.skin = 0.015;
   const HostParticles initial = read_lammps_data(scene.particles.lammps_data);
   Simulation<TypeParam> finished(scene, initial);
   Simulation<TypeParam> left(scene, initial);
@@ -82,7 +88,8 @@ TYPED_TEST(Numerics, LeftKicksGiveTheSameBitsAsFinishedSteps) {
 // The fused pass (both half-kicks and the drift; on host backends it runs on packs of grains)
 // against the three per-grain passes it replaces, bit for bit, for every dimension, rotation and
 // precision: random grains, a few frozen, a count that leaves packs a tail. Reference: the
-// per-grain passes (VelocityVerlet's HalfKick and Drift operators), which finished steps use.
+// per-grain passes (VelocityVerlet's HalfKick and Drift operators), which finished steps use;
+// and the skin check's maximum, in a mean flow's frame, against the one from the positions.
 template <int Dim, bool Rotation, Precision P, class Space>
 void expect_fused_pass_equals_three(const char* what) {
   using M = typename Space::memory_space;
@@ -123,7 +130,11 @@ void expect_fused_pass_equals_three(const char* what) {
   Kokkos::deep_copy(q.x, p.x), Kokkos::deep_copy(q.v, p.v), Kokkos::deep_copy(q.omega, p.omega);
 
   const Space space;
-  const VelocityVerlet<Dim, Rotation, M, P> three(p, 1e-3, 0.4), fused(q, 1e-3, 0.4);
+  // the skin check in a mean flow's frame (kernels/SkinFrame.hpp): its shift since the build
+  FlowShift shift;
+  shift.base = {3e-3, Dim == 3 ? -2e-3 : 0.0, 1e-3};
+  shift.per_z = {4e-4, Dim == 3 ? 1e-4 : 0.0, -2e-4};
+  const VelocityVerlet<Dim, Rotation, M, P> three(p, 1e-3, 0.4, shift), fused(q, 1e-3, 0.4, shift);
   three.half_kick(space, n);
   three.half_kick(space, n);
   const double moved_three = three.drift(space, n);
@@ -137,6 +148,17 @@ void expect_fused_pass_equals_three(const char* what) {
   Kokkos::deep_copy(xb, q.x);
   Kokkos::deep_copy(vb, q.v);
   Kokkos::deep_copy(wb, q.omega);
+  // the maximum from the positions, grain by grain on the host: |x - x_at_build - (base + z_b per_z)|²
+  double largest = 0;
+  for (int i = 0; i < n; ++i) {
+    if (frozen(i)) continue;
+    const double zb = b(i, 2);
+    const double r2 = squared_distance(less_flow(xa(i, 0) - b(i, 0), zb, shift.base.x, shift.per_z.x),
+                                       less_flow(xa(i, 1) - b(i, 1), zb, shift.base.y, shift.per_z.y),
+                                       less_flow(xa(i, 2) - zb, zb, shift.base.z, shift.per_z.z));
+    largest = r2 > largest ? r2 : largest;
+  }
+  EXPECT_EQ(moved_three, largest) << what << ": the drift's maximum against the one from its positions";
   for (int i = 0; i < n; ++i)
     for (int d = 0; d < 3; ++d) differ += (xa(i, d) != xb(i, d)) + (va(i, d) != vb(i, d)) + (wa(i, d) != wb(i, d));
   EXPECT_EQ(differ, 0) << what << ": components of x, v or w that differ in any bit";
