@@ -32,7 +32,7 @@ KineticEnergies kinetic_energies(const ExecSpace& space, const Particles<MemoryS
 // Largest squared displacement of an owned moving particle since the last neighbor build, less
 // the mean flow's shift (kernels/SkinFrame.hpp; zero: LAMMPS's check), as the drift measures it.
 template <class ExecSpace, class MemorySpace>
-double max_displacement_squared(const ExecSpace& space, const Particles<MemorySpace>& p, const FlowShift shift = FlowShift{}) {
+double max_displacement_squared(const ExecSpace& space, const Particles<MemorySpace>& p, const FlowShift shift) {
   const auto x = p.x;
   const auto x0 = p.x_at_build;
   const auto frozen = p.frozen;
@@ -42,9 +42,7 @@ double max_displacement_squared(const ExecSpace& space, const Particles<MemorySp
       KOKKOS_LAMBDA(const int i, double& m) {
         if (frozen(i)) return;  // (never moves; Simulation::needs_rebuild counts its shift)
         const double zb = x0(i, 2);
-        double d2 = squared_distance(less_flow(x(i, 0) - x0(i, 0), zb, shift.base.x, shift.per_z.x),
-                                     less_flow(x(i, 1) - x0(i, 1), zb, shift.base.y, shift.per_z.y),
-                                     less_flow(x(i, 2) - zb, zb, shift.base.z, shift.per_z.z));
+        double d2 = squared_in_frame(x(i, 0) - x0(i, 0), x(i, 1) - x0(i, 1), x(i, 2) - zb, zb, shift);
         if (!(d2 == d2)) d2 = 1e300;  // a NaN position must not hide from the skin check (Simulation::step stops on it)
         m = d2 > m ? d2 : m;
       },

@@ -54,9 +54,7 @@ struct VelocityVerlet {
   // (Simulation::step then stops on it).
   KOKKOS_FORCEINLINE_FUNCTION void note_displacement(const int i, const double xi[3], double& moved2) const {
     const double zb = x_at_build(i, 2);
-    double r2 = squared_distance(less_flow(xi[0] - x_at_build(i, 0), zb, shift.base.x, shift.per_z.x),
-                                 less_flow(xi[1] - x_at_build(i, 1), zb, shift.base.y, shift.per_z.y),
-                                 less_flow(xi[2] - zb, zb, shift.base.z, shift.per_z.z));
+    double r2 = squared_in_frame(xi[0] - x_at_build(i, 0), xi[1] - x_at_build(i, 1), xi[2] - zb, zb, shift);
     if (!(r2 == r2)) r2 = 1e300;
     moved2 = r2 > moved2 ? r2 : moved2;
   }
@@ -175,8 +173,6 @@ struct VelocityVerlet {
     const double* const mp = mass.data();
     const double* const rp = radius.data();
     const std::uint8_t* const zp = frozen.data();
-    const PD base[3] = {PD(shift.base.x), PD(shift.base.y), PD(shift.base.z)};
-    const PD per_z[3] = {PD(shift.per_z.x), PD(shift.per_z.y), PD(shift.per_z.z)};
     PD most = PD(largest);
     int i = first;
     for (; i + W <= last; i += W) {
@@ -222,8 +218,7 @@ struct VelocityVerlet {
         for (int c = 0; c < 3; ++c) d[c].v[g] = moved[(3 * g + c) / W].v[(3 * g + c) % W];
         zb.v[g] = built[(3 * g + 2) / W].v[(3 * g + 2) % W];
       }
-      for (int c = 0; c < 3; ++c) d[c] = less_flow(d[c], zb, base[c], per_z[c]);
-      PD r2 = squared_distance(d[0], d[1], d[2]);
+      PD r2 = squared_in_frame(d[0], d[1], d[2], zb, shift);
       r2.v = r2.v == r2.v ? r2.v : PD(1e300).v;  // a NaN must not hide from the maximum
       r2.v = moving ? r2.v : PD(0.0).v;
       most.v = r2.v > most.v ? r2.v : most.v;

@@ -51,6 +51,10 @@ void Comm::sum_in_place(long* data, size_t n) const {
   if (!mpi_ || n == 0) return;
   check(MPI_Allreduce(MPI_IN_PLACE, data, static_cast<int>(n), MPI_LONG, MPI_SUM, MPI_COMM_WORLD), "Allreduce");
 }
+void Comm::max_in_place(double* data, size_t n) const {
+  if (!mpi_ || n == 0) return;
+  check(MPI_Allreduce(MPI_IN_PLACE, data, static_cast<int>(n), MPI_DOUBLE, MPI_MAX, MPI_COMM_WORLD), "Allreduce");
+}
 
 void Comm::exchange(int to, const std::vector<char>& send, int from, std::vector<char>& recv, int tag) const {
   if (!mpi_) {  // one rank: the only partner is this rank

@@ -29,6 +29,7 @@ class Comm {
   bool any(bool x) const { return max(static_cast<long>(x)) != 0; }
   void sum_in_place(double* data, size_t n) const;
   void sum_in_place(long* data, size_t n) const;
+  void max_in_place(double* data, size_t n) const;
 
   // Point to point: send `send` to rank `to` while receiving from rank `from` (-1: nobody).
   // Received bytes replace `recv`; its size is what the sender sent.

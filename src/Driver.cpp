@@ -92,9 +92,10 @@ std::vector<std::string> restart_fingerprint(const std::string& resolved) {
   while (std::getline(in, line)) {
     const size_t note = line.find("  # ");  // derived values (dt, gamma_n) follow the grains, not the scene
     if (note != std::string::npos) line.erase(note);
-    // the rank layout may change too: checkpoints hold grains by global id, not by rank
+    // the rank layout may change too: checkpoints hold grains by global id, not by rank; and the
+    // rebuild criterion, which gives the same pairs at every step (a checkpoint keeps its frame)
     if (line.rfind("# resolved", 0) != 0 && line.rfind("steps = ", 0) != 0 && line.rfind("dir = ", 0) != 0 &&
-        line.rfind("decomposition = ", 0) != 0)
+        line.rfind("decomposition = ", 0) != 0 && line.rfind("skin_check = ", 0) != 0)
       lines.push_back(line);
   }
   return lines;
@@ -108,7 +109,7 @@ void check_same_scene(const Scene& scene, const CheckpointReader& r) {
     const std::string b = k < theirs.size() ? theirs[k] : "(nothing)";
     if (a != b)
       throw SceneError(scene.path + ": differs from the scene of checkpoint " + r.path() + " (scene has '" + a +
-                       "', checkpoint '" + b + "'); only run.steps and output.dir may change on a restart");
+                       "', checkpoint '" + b + "'); only run.steps, run.decomposition, run.skin_check and output.dir may change on a restart");
   }
 }
 

@@ -236,49 +236,32 @@ bool Simulation<ExecSpace>::needs_rebuild(double local_moved2) const {
     throw NumericalError(why.str());
   }
   if (rebuild_every_ > 0) return (step_ + 1) % rebuild_every_ == 0;
-  if (frame_.still()) return moved2 > half * half;
-  const double tau = (step_ + 1 - built_at_step_) * state_.dt;
-  const double peculiar = std::max(std::sqrt(moved2), tau * frame_.frozen_speed);  // (a frozen grain's: it stays put)
-  const double left = state_.skin - tau * frame_.shear_rate * state_.ghost_cut;  // the skin less the shear's part
-  return 2.0 * peculiar > left || peculiar + tau * frame_.top_speed > state_.ghost_cut;
+  if (!frame_.in_use) return moved2 > half * half;
+  const double t = (step_ + 1 - built_at_step_) * state_.dt;  // since the build
+  const double peculiar = std::max(std::sqrt(moved2), t * frame_.frozen_speed);  // (a frozen grain's: it stays put)
+  const double skin_left = state_.skin - t * frame_.shear_rate * state_.ghost_cut;  // the skin less the shear's part
+  return 2.0 * peculiar > skin_left || peculiar + t * frame_.top_speed > state_.ghost_cut;
 }
 
 // The skin check's frame for the list just built (kernels/SkinFrame.hpp): the least-squares line
-// of the grains' velocities against height, taken where it predicts a longer interval to the next
-// build than LAMMPS's check, were the grains to keep their present velocities.
+// of the grains' velocities against height, from exact fixed-point sums over every rank, taken
+// where it predicts a longer interval to the next build than LAMMPS's check.
 template <class ExecSpace>
 void Simulation<ExecSpace>::choose_skin_frame() {
   frame_ = SkinFrame{};
   if (skin_check_ != SkinCheck::MeanFlow || rebuild_every_ > 0) return;
   const SimulationState<ExecSpace>& s = state_;
-  std::array<double, 9> sums = flow_fit_sums(s.space, s.particles);
-  comm_.sum_in_place(sums.data(), sums.size());
-  const double n = sums[0], z = sums[1], zz = sums[2];
-  const double det = n * zz - z * z;
-  if (!(n > 1 && det > 1e-12 * n * zz)) return;  // every grain at one height: no line
-  // kept to 20 bits: sums taken in another order (threads, ranks) give the same line, and so the
-  // same rebuilds
-  const auto coarse = [](double a) {
-    int e = 0;
-    const double m = std::frexp(a, &e);
-    return std::ldexp(std::round(std::ldexp(m, 20)), e - 20);
-  };
-  double at_zero[3], shear[3];
-  for (int c = 0; c < 3; ++c) {
-    shear[c] = coarse((n * sums[6 + c] - z * sums[3 + c]) / det);
-    at_zero[c] = coarse((sums[3 + c] - shear[c] * z) / n);
-  }
-  SkinFrame f;
-  f.at_zero = {at_zero[0], at_zero[1], at_zero[2]};
-  f.shear = {shear[0], shear[1], shear[2]};
-  f.shear_rate = std::sqrt(norm2(f.shear));
-  const FlowSpread spread = flow_spread(s.space, s.particles, f.at_zero, f.shear);
-  const double deviation = std::sqrt(comm_.max(spread.deviation2)), speed = std::sqrt(comm_.max(spread.speed2));
-  f.frozen_speed = std::sqrt(comm_.max(spread.frozen2));
-  f.top_speed = std::sqrt(comm_.max(spread.reference2));
-  // how fast each check's measure grows: 2 p + L (2 R_max + skin) against 2 |v|
-  const double rate_in_flow = 2.0 * std::max(deviation, f.frozen_speed) + f.shear_rate * s.ghost_cut;
-  if (std::isfinite(rate_in_flow) && std::isfinite(f.top_speed) && rate_in_flow < 2.0 * speed) frame_ = f;
+  std::array<double, 2> range = flow_fit_ranges(s.space, s.particles);
+  comm_.max_in_place(range.data(), range.size());
+  if (!(range[0] > 0 && range[0] < 1e300 && range[1] > 0 && range[1] < 1e300)) return;  // at rest, or not finite
+  const double z_unit = range[0] / kFitScale, v_unit = range[1] / kFitScale;
+  FlowFitSums sums = flow_fit_sums(s.space, s.particles, z_unit, v_unit);
+  comm_.sum_in_place(&sums.n, sizeof(FlowFitSums) / sizeof(long));
+  const SkinFrame line = fit_mean_flow(sums, z_unit, v_unit, s.box.periodic[2]);
+  if (!line.in_use) return;
+  FlowSpread spread = flow_spread(s.space, s.particles, line.at_zero, line.shear);
+  comm_.max_in_place(&spread.deviation2, sizeof(FlowSpread) / sizeof(double));
+  frame_ = choose_frame(line, spread, s.ghost_cut);
 }
 
 template <class ExecSpace>
@@ -484,8 +467,9 @@ void Simulation<ExecSpace>::write_checkpoint(CheckpointWriter& w) const {
   w.put_value("sim.ranks", comm_.size());
   w.put_value("list.builds", s.list.builds);
   const SkinFrame& f = frame_;
-  w.put("list.skin_frame", std::vector<double>{double(built_at_step_), f.at_zero.x, f.at_zero.y, f.at_zero.z, f.shear.x,
-                                               f.shear.y, f.shear.z, f.shear_rate, f.frozen_speed, f.top_speed});
+  w.put("list.skin_frame", std::vector<double>{double(built_at_step_), double(f.in_use), f.at_zero.x, f.at_zero.y,
+                                               f.at_zero.z, f.shear.x, f.shear.y, f.shear.z, f.shear_rate, f.frozen_speed,
+                                               f.top_speed});
   std::vector<GlobalId> sorted_ids;
   for (size_t k : order) sorted_ids.push_back(ids[k]);
   w.put("grain.gid_order", sorted_ids);
@@ -545,13 +529,16 @@ void Simulation<ExecSpace>::read_checkpoint(const CheckpointReader& r) {
   built_at_step_ = step_;  // (a checkpoint without a frame had LAMMPS's check, which needs no step)
   if (r.has("list.skin_frame")) {
     const auto f = r.get<double>("list.skin_frame");
-    if (f.size() != 10) throw CheckpointError(r.path() + ": record 'list.skin_frame' has the wrong size");
+    bool finite = f.size() == 11;
+    for (double value : f) finite = finite && std::isfinite(value);
+    if (!finite) throw CheckpointError(r.path() + ": record 'list.skin_frame' has the wrong size or a value that is not finite");
     built_at_step_ = static_cast<long>(f[0]);
-    frame_.at_zero = {f[1], f[2], f[3]};
-    frame_.shear = {f[4], f[5], f[6]};
-    frame_.shear_rate = f[7];
-    frame_.frozen_speed = f[8];
-    frame_.top_speed = f[9];
+    frame_.in_use = f[1] != 0;
+    frame_.at_zero = {f[2], f[3], f[4]};
+    frame_.shear = {f[5], f[6], f[7]};
+    frame_.shear_rate = f[8];
+    frame_.frozen_speed = f[9];
+    frame_.top_speed = f[10];
   }
   const auto ids = r.get<GlobalId>("grain.gid_order");
   std::unordered_map<GlobalId, size_t> where;

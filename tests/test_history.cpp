@@ -68,8 +68,8 @@ TYPED_TEST(History, SurvivesRebuildsAndPeriodicWraps) {
   Scene scene = plain_scene(1e-30, 0.0, 100.0);
   scene.particles.max_initial_overlap = 0.2;  // overlaps are wanted: they make the contacts
   scene.run.dt = 1e-3;
-  // LAMMPS's check: a rebuild every few steps (a uniform motion is the mean flow's frame at rest,
-  // which rebuilds only to wrap grains: Neighbors.MeanFlowSkinCheckMissesNoContact tests that)
+  // LAMMPS's check: a rebuild every few steps (in the mean flow's frame a uniform motion is
+  // rebuilt only when a grain has moved a ghost cut, kernels/SkinFrame.hpp)
   scene.run.skin_check = SkinCheck::Displacement;
   Simulation<TypeParam> sim(scene, p);
   seed_history(sim);

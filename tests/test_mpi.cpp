@@ -28,6 +28,10 @@ Comm world() { return MpiSession::launched_by_mpirun() ? Comm::world() : Comm::s
 Scene bench_scene(NeighborListKind kind = NeighborListKind::Full) {
   Scene scene = load_scene(std::string(BAGNOLD_SOURCE_DIR) + "/inputs/lammps-bench-chute.toml");
   scene.run.neighbor_list = kind;
+  // a small skin, so that 100 steps cross several rebuilds (migrations, fits of the skin check's
+  // frame over every rank) in the mean flow's frame; with the default skin the first comes after
+  // some 170 (kernels/SkinFrame.hpp)
+  scene.run.skin = 0.015;
   return scene;
 }
 

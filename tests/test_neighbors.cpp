@@ -134,23 +134,59 @@ TYPED_TEST(Neighbors, MatchesBruteForceAcrossPeriodicFaces) {
 
 // The skin check in the frame of the mean flow (kernels/SkinFrame.hpp) lets grains move far
 // further than half the skin between builds; the list must still hold every pair that touches.
-// Reference: brute force over all pairs (minimum image) at every step of a sheared flow down a
-// frozen base, against the list in use then. The same flow without rebuilds misses contacts (so
-// the check can fail), and LAMMPS's check on it rebuilds more often.
-TYPED_TEST(Neighbors, MeanFlowSkinCheckMissesNoContact) {
-  HostParticles p = empty_box(8.8, 6.6, 20.0);
+// Reference: brute force over all pairs (minimum image) at every step, against the list in use
+// then: (a) a sheared flow down a frozen base, where the same flow without rebuilds misses
+// contacts (so the check can fail) and LAMMPS's check rebuilds more often; (b) a shear flow in a
+// box periodic in z, where grains facing each other across the z face slide past each other at
+// the full velocity jump, which a sheared frame would not see (the frame gets no shear there).
+template <class Space>
+struct SkinCheckTally {
+  long missed = 0, formed = 0;
+  int in_frame = 0, builds = 0;
+};
+
+template <class Space>
+SkinCheckTally<Space> tally_skin_check(const Scene& scene, const HostParticles& p, int steps) {
+  Simulation<Space> sim(scene, p);
+  std::set<std::pair<GlobalId, GlobalId>> seen;  // every pair that touched at some step
+  const auto at_start = brute_force_pairs(sim.to_host(), scene.run.skin);  // the first list's pairs
+  SkinCheckTally<Space> t;
+  for (int n = 0; n < steps; ++n) {
+    sim.step();
+    t.in_frame += sim.skin_frame().in_use;
+    bool sorted = false;
+    const auto listed = list_pairs(sim, &sorted);
+    for (const auto& pair : brute_force_pairs(sim.to_host(), 0.0)) {
+      seen.insert(pair);
+      t.missed += listed.count(pair) == 0;
+    }
+  }
+  for (const auto& pair : seen) t.formed += at_start.count(pair) == 0;
+  t.builds = sim.neighbor_builds();
+  return t;
+}
+
+// 8 x 6 columns of 8 grains on a jittered lattice, spacing 1.1 d, in the shear flow v_x = 4 (z - z0)
+// with a spread of 2 d per time unit in every component
+HostParticles jittered_shear_flow(bool periodic_z, double z_first, double z0) {
+  HostParticles p = empty_box(8.8, 6.6, periodic_z ? 8.8 : 20.0, periodic_z);
   std::mt19937 rng(5);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   GlobalId id = 1;
   for (int i = 0; i < 8; ++i)
     for (int j = 0; j < 6; ++j) {
-      add_sphere(p, id++, {1.1 * i + 0.55, 1.1 * j + 0.55, 0.5}, {0, 0, 0}, 1.0, 2);  // the frozen base
-      for (int k = 0; k < 8; ++k) {  // a jittered lattice in a shear flow with a spread of 2 d/tau
-        const double z = 1.6 + 1.1 * k + 0.15 * u(rng);
+      if (!periodic_z) add_sphere(p, id++, {1.1 * i + 0.55, 1.1 * j + 0.55, 0.5}, {0, 0, 0}, 1.0, 2);  // a frozen base
+      for (int k = 0; k < 8; ++k) {
+        const double z = z_first + 1.1 * k + 0.15 * u(rng);
         add_sphere(p, id++, {1.1 * i + 0.55 + 0.15 * u(rng), 1.1 * j + 0.55 + 0.15 * u(rng), z},
-                   {4.0 * z + 2.0 * u(rng), 2.0 * u(rng), 2.0 * u(rng)});
+                   {4.0 * (z - z0) + 2.0 * u(rng), 2.0 * u(rng), 2.0 * u(rng)});
       }
     }
+  return p;
+}
+
+TYPED_TEST(Neighbors, MeanFlowSkinCheckMissesNoContact) {
+  const HostParticles p = jittered_shear_flow(false, 1.6, 0.0);
   Scene scene = plain_scene(2e5, 50.0, 0.5);
   scene.gravity = 1.0;
   scene.theta_degrees = 26.0;
@@ -158,38 +194,27 @@ TYPED_TEST(Neighbors, MeanFlowSkinCheckMissesNoContact) {
   scene.particles.max_initial_overlap = 0.2;
   scene.run.neighbor_list = NeighborListKind::Full;  // (every backend; a row holds all its pairs)
   const int steps = 1500;  // adjacent layers slide 0.7 d past each other, grains 0.4 d apart: many skins
-  struct Tally { long missed = 0, formed = 0; int in_frame = 0, builds = 0; };
-  auto tally = [&](const Scene& sc) {
-    Simulation<TypeParam> sim(sc, p);
-    std::set<std::pair<GlobalId, GlobalId>> seen;  // every pair that touched at some step
-    const auto at_start = brute_force_pairs(sim.to_host(), sc.run.skin);  // the first list's pairs
-    Tally t;
-    for (int n = 0; n < steps; ++n) {
-      sim.step();
-      t.in_frame += !sim.skin_frame().still();
-      bool sorted = false;
-      const auto listed = list_pairs(sim, &sorted);
-      for (const auto& pair : brute_force_pairs(sim.to_host(), 0.0)) {
-        seen.insert(pair);
-        t.missed += listed.count(pair) == 0;
-      }
-    }
-    for (const auto& pair : seen) t.formed += at_start.count(pair) == 0;
-    t.builds = sim.neighbor_builds();
-    return t;
-  };
-  const Tally flow = tally(scene);
+  const auto flow = tally_skin_check<TypeParam>(scene, p, steps);
   EXPECT_EQ(flow.missed, 0) << "touching pairs the list did not hold";
   EXPECT_GT(flow.formed, 300) << "the flow must bring pairs into contact from beyond the first list's reach";
   EXPECT_GT(flow.in_frame, steps / 2) << "the mean flow's frame must be in use";
   EXPECT_GE(flow.builds, 3);
   Scene never = scene;
   never.run.rebuild_every = 100000;
-  EXPECT_GT(tally(never).missed, 100) << "without rebuilds the list must miss contacts, or this test tests nothing";
+  EXPECT_GT(tally_skin_check<TypeParam>(never, p, steps).missed, 100)
+      << "without rebuilds the list must miss contacts, or this test tests nothing";
   scene.run.skin_check = SkinCheck::Displacement;
   Simulation<TypeParam> lammps_check(scene, p);
   lammps_check.run(steps);
   EXPECT_LT(flow.builds, lammps_check.neighbor_builds()) << "the frame must save rebuilds in a shear flow";
+
+  // (b) periodic in z, no base, no gravity: v_x jumps by 4 x 8.8 d per time unit across the z face
+  Scene periodic = plain_scene(2e5, 50.0, 0.5);
+  periodic.particles.max_initial_overlap = 0.2;
+  periodic.run.neighbor_list = NeighborListKind::Full;
+  const auto across = tally_skin_check<TypeParam>(periodic, jittered_shear_flow(true, 0.55, 4.4), 600);
+  EXPECT_EQ(across.missed, 0) << "touching pairs the list did not hold, periodic in z";
+  EXPECT_GT(across.formed, 100) << "the flow must bring pairs into contact from beyond the first list's reach";
 }
 
 TYPED_TEST(Neighbors, SlotStorageGrowsInsteadOfTruncating) {

@@ -7,6 +7,7 @@
 #include "InitialState.hpp"
 #include "MemoryTracker.hpp"
 #include "TestHarness.hpp"
+#include "../kernels/Diagnostics.hpp"
 #include "../kernels/VelocityVerlet.hpp"
 
 namespace bagnold::test {
@@ -148,17 +149,18 @@ void expect_fused_pass_equals_three(const char* what) {
   Kokkos::deep_copy(xb, q.x);
   Kokkos::deep_copy(vb, q.v);
   Kokkos::deep_copy(wb, q.omega);
-  // the maximum from the positions, grain by grain on the host: |x - x_at_build - (base + z_b per_z)|²
-  double largest = 0;
-  for (int i = 0; i < n; ++i) {
-    if (frozen(i)) continue;
-    const double zb = b(i, 2);
-    const double r2 = squared_distance(less_flow(xa(i, 0) - b(i, 0), zb, shift.base.x, shift.per_z.x),
-                                       less_flow(xa(i, 1) - b(i, 1), zb, shift.base.y, shift.per_z.y),
-                                       less_flow(xa(i, 2) - zb, zb, shift.base.z, shift.per_z.z));
-    largest = r2 > largest ? r2 : largest;
+  // the maximum from the positions the drift left: the Gear path's reduction on the same backend,
+  // and on a host backend (whose multiply-adds round as the kernels' do) grain by grain here
+  EXPECT_EQ(moved_three, max_displacement_squared(space, p, shift)) << what << ": the drift's maximum against the reduction's";
+  if constexpr (host_backend<Space>) {
+    double largest = 0;
+    for (int i = 0; i < n; ++i) {
+      if (frozen(i)) continue;
+      const double r2 = squared_in_frame(xa(i, 0) - b(i, 0), xa(i, 1) - b(i, 1), xa(i, 2) - b(i, 2), b(i, 2), shift);
+      largest = r2 > largest ? r2 : largest;
+    }
+    EXPECT_EQ(moved_three, largest) << what << ": the drift's maximum against the one from its positions";
   }
-  EXPECT_EQ(moved_three, largest) << what << ": the drift's maximum against the one from its positions";
   for (int i = 0; i < n; ++i)
     for (int d = 0; d < 3; ++d) differ += (xa(i, d) != xb(i, d)) + (va(i, d) != vb(i, d)) + (wa(i, d) != wb(i, d));
   EXPECT_EQ(differ, 0) << what << ": components of x, v or w that differ in any bit";
