@@ -2,6 +2,8 @@
 // The generic contact loop: neighbor access, contact history and accumulation for any contact
 // law and any compile-time set of effects, over a full or a half neighbor list; no atomics.
 
+#include <vector>
+
 #include "ContactLaws.hpp"
 #include "Effects.hpp"
 #include "NeighborList.hpp"
@@ -141,6 +143,9 @@ struct ContactLoop {
   bool half;
   int n_owned, n_slabs, colour;
   int n_blocks = 0;  // BlockSweep: contiguous blocks of slabs, one per thread
+  // BlockSweep: progress(t) counts the sweep steps block t has done; boundary_done(t) marks the
+  // boundary after block t swept by that block itself (host memory: a half list runs on the host)
+  Kokkos::View<int*, Kokkos::HostSpace, Kokkos::MemoryTraits<Kokkos::Unmanaged>> progress{}, boundary_done{};
 
   KOKKOS_INLINE_FUNCTION Vec3T<R> weight(int i) const {
     const R mi = R(mass(i));
@@ -380,33 +385,41 @@ struct ContactLoop {
   // every grain's sum in the colours' order, bit for bit. Blocks begin at slabs b ≡ 0 (mod 3) and
   // hold at least 6. A row of slab k adds to slabs k−1 to k+1, which must take their sums in
   // colour order (0, 1, 2); at the boundary b between two blocks that order needs slab b's rows
-  // (the upper block's first) before those of b−2 and b−1, and b−2's before b−4's. So each block
-  // first sweeps all its slabs but its last b−4, b−2, b−1 (BlockSweep); then every boundary's
-  // b−2 runs (BoundaryFirst), then its b−4 and b−1 (BoundaryLast, two independent slabs: b−4 adds
-  // to b−5..b−3, b−1 to b−2..b). Only 3 slabs per boundary wait; in the colour launches every slab
-  // did, and each launch read the particle data again (perf/README.md).
+  // (the upper block's first) before those of b−2, slab b+1's before those of b−1, and b−2's
+  // before b−4's. So each block first sweeps all its slabs but its last b−4, b−2, b−1; then, once
+  // the next block has swept b and b+1 (its first two sweep steps: it says so in progress), it
+  // runs b−2, b−4 and b−1 itself. Every block then sweeps as many slabs as its extent. A boundary
+  // whose next block was not that far yet (the blocks ran one after another on one thread, say)
+  // is left to a second launch (BoundaryAfter), which waits for nothing. In the colour launches
+  // every slab waited for the previous colour, and each launch read the particle data again
+  // (perf/README.md).
   KOKKOS_INLINE_FUNCTION int block_start(const int t) const { return 3 * ((t * n_slabs) / (3 * n_blocks)); }
+  KOKKOS_INLINE_FUNCTION void boundary_slabs(const int b) const {
+    for (const int slab : {b - 2, b - 4, b - 1}) rows_in_two_passes(slab_start(slab), slab_start(slab + 1));
+  }
   struct BlockSweep {};
   KOKKOS_INLINE_FUNCTION void operator()(BlockSweep, const int t) const {
     const int lo = block_start(t);
     const int hi = t + 1 < n_blocks ? block_start(t + 1) : n_slabs;
     const int held = t + 1 < n_blocks ? hi - 4 : hi;  // the slabs from here on wait for the boundary, but for hi − 3
-    for (int m = 0; lo + 3 * m - 4 < hi; ++m)
+    for (int m = 0; lo + 3 * m - 4 < hi; ++m) {
       for (const int offset : {3 * m, 3 * m - 2, 3 * m - 4}) {
         const int slab = lo + offset;
         if (offset < 0 || slab >= hi || (slab >= held && slab != hi - 3)) continue;
         rows_in_two_passes(slab_start(slab), slab_start(slab + 1));
       }
+      Kokkos::memory_fence();  // (this step's sums are in memory before the next block reads the count)
+      Kokkos::atomic_fetch_add(&progress(t), 1);
+    }
+    if (t + 1 < n_blocks && Kokkos::atomic_fetch_add(&progress(t + 1), 0) >= 2) {
+      Kokkos::memory_fence();
+      boundary_slabs(hi);
+      boundary_done(t) = 1;
+    }
   }
-  struct BoundaryFirst {};
-  KOKKOS_INLINE_FUNCTION void operator()(BoundaryFirst, const int t) const {
-    const int b = block_start(t + 1);
-    rows_in_two_passes(slab_start(b - 2), slab_start(b - 1));
-  }
-  struct BoundaryLast {};
-  KOKKOS_INLINE_FUNCTION void operator()(BoundaryLast, const int k) const {
-    const int slab = block_start(k / 2 + 1) - (k % 2 == 0 ? 4 : 1);
-    rows_in_two_passes(slab_start(slab), slab_start(slab + 1));
+  struct BoundaryAfter {};
+  KOKKOS_INLINE_FUNCTION void operator()(BoundaryAfter, const int t) const {
+    if (!boundary_done(t)) boundary_slabs(block_start(t + 1));
   }
 
   // a half list's sums begin at F = m g and T = 0 (zero for a frozen grain)
@@ -447,12 +460,17 @@ void compute_contact_forces(const ExecSpace& space, const Law& law, const Partic
       const int blocks = ExecSpace::concurrency() < list.n_slabs / 6 ? ExecSpace::concurrency() : list.n_slabs / 6;
       if (blocks >= 2) {
         loop.n_blocks = blocks;
+        std::vector<int> flags(2 * blocks, 0);  // (the host's own memory: a half list runs on the host)
+        loop.progress = decltype(loop.progress)(flags.data(), blocks);
+        loop.boundary_done = decltype(loop.boundary_done)(flags.data() + blocks, blocks);
         Kokkos::parallel_for("ContactForces::compute_half",
                              Kokkos::RangePolicy<ExecSpace, typename Loop::BlockSweep>(space, 0, blocks), loop);
-        Kokkos::parallel_for("ContactForces::compute_half",
-                             Kokkos::RangePolicy<ExecSpace, typename Loop::BoundaryFirst>(space, 0, blocks - 1), loop);
-        Kokkos::parallel_for("ContactForces::compute_half",
-                             Kokkos::RangePolicy<ExecSpace, typename Loop::BoundaryLast>(space, 0, 2 * (blocks - 1)), loop);
+        space.fence();
+        bool all_done = true;
+        for (int t = 0; t + 1 < blocks; ++t) all_done = all_done && loop.boundary_done(t);
+        if (!all_done)
+          Kokkos::parallel_for("ContactForces::compute_half",
+                               Kokkos::RangePolicy<ExecSpace, typename Loop::BoundaryAfter>(space, 0, blocks - 1), loop);
         return;
       }
       const int slabs = list.n_slabs > 0 ? list.n_slabs : 1;
