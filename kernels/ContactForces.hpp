@@ -402,7 +402,14 @@ struct ContactLoop {
     const int lo = block_start(t);
     const int hi = t + 1 < n_blocks ? block_start(t + 1) : n_slabs;
     const int held = t + 1 < n_blocks ? hi - 4 : hi;  // the slabs from here on wait for the boundary, but for hi − 3
+    // sums start as in OneSweep, but slab lo − 1 is this block's to start (its first writer is
+    // slab lo, here, at step 0) and hi − 1 the next block's (the boundary writes it only after
+    // that block's step 1)
+    const int starts_from = t > 0 ? lo - 1 : lo, starts_to = t + 1 < n_blocks ? hi - 1 : hi;
     for (int m = 0; lo + 3 * m - 4 < hi; ++m) {
+      for (int slab = lo + 3 * m - 1; slab <= lo + 3 * m + 1; ++slab)
+        if (slab >= starts_from && slab < starts_to)
+          for (int i = slab_start(slab); i < slab_start(slab + 1); ++i) start_sums(i);
       for (const int offset : {3 * m, 3 * m - 2, 3 * m - 4}) {
         const int slab = lo + offset;
         if (offset < 0 || slab >= hi || (slab >= held && slab != hi - 3)) continue;
@@ -454,10 +461,12 @@ void compute_contact_forces(const ExecSpace& space, const Law& law, const Partic
                              Kokkos::RangePolicy<ExecSpace, typename Loop::OneSweep>(space, 0, 1), loop);
         return;
       }
-      Kokkos::parallel_for("ContactForces::start_sums",
-                           Kokkos::RangePolicy<ExecSpace, typename Loop::StartSums>(space, 0, p.n_owned), loop);
-      // one block of at least 6 slabs per thread where the box has that many (Loop::BlockSweep)
+      // one block of at least 6 slabs per thread where the box has that many (Loop::BlockSweep,
+      // which starts the sums itself)
       const int blocks = ExecSpace::concurrency() < list.n_slabs / 6 ? ExecSpace::concurrency() : list.n_slabs / 6;
+      if (blocks < 2)
+        Kokkos::parallel_for("ContactForces::start_sums",
+                             Kokkos::RangePolicy<ExecSpace, typename Loop::StartSums>(space, 0, p.n_owned), loop);
       if (blocks >= 2) {
         loop.n_blocks = blocks;
         std::vector<int> flags(2 * blocks, 0);  // (the host's own memory: a half list runs on the host)
