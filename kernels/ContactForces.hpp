@@ -2,6 +2,8 @@
 // The generic contact loop: neighbor access, contact history and accumulation for any contact
 // law and any compile-time set of effects, over a full or a half neighbor list; no atomics.
 
+#include <cstdint>
+#include <type_traits>
 #include <vector>
 
 #include "ContactLaws.hpp"
@@ -109,6 +111,100 @@ KOKKOS_FORCEINLINE_FUNCTION void prefetch(const void* p) {
   (void)p;
 #endif
 }
+
+#if BAGNOLD_HOST_PACKS && defined(__x86_64__) && defined(__AVX2__) && defined(__FMA__)
+// AVX2 forms, in double, of the two passes' gathers: four slots' rows of x, v, ω and u_t loaded
+// as vectors and turned into lanes in registers
+#define BAGNOLD_AVX2_ROWS 1
+// for each 4-bit mask: its set lanes in order (then lane 0 as filler), and one byte per lane
+// holding the lane's bit (the touching flags of four slots)
+struct LaneTables {
+  int order[16][4];
+  std::uint32_t bytes[16];
+};
+constexpr LaneTables make_lane_tables() {
+  LaneTables t{};
+  for (int m = 0; m < 16; ++m) {
+    int n = 0;
+    for (int b = 0; b < 4; ++b)
+      if ((m >> b) & 1) {
+        t.order[m][n++] = b;
+        t.bytes[m] |= 1u << (8 * b);
+      }
+  }
+  return t;
+}
+inline constexpr LaneTables lane_tables = make_lane_tables();
+
+// Pass 1 of rows_in_two_passes four slots at a time (AVX2, positions and radii in double, x
+// packed three doubles a row): slots k .. k+3 of the group (partners and touching from the
+// group's first slot, row_of[k] each slot's row) tested with the scalar test's arithmetic, lane
+// by lane (x_i - x_j, then squared_distance, then !(rsq >= (R_i + R_j)^2)); the contacts and
+// the just opened slots appended in slot order, four lanes stored at once and the counts advanced
+// by the lanes kept. Returns the slots done, a multiple of four; the caller tests the rest.
+// Why: the scalar test took about 40 instructions and 18 cycles a slot on an AVX2 machine, a
+// quarter of a 1-thread run (perf/README.md).
+template <bool Friction>
+inline int contact_tests_in_lanes(const double* x, const double* radius, const int* partners, const int* row_of,
+                                  std::uint8_t* touching, const int s0, const int n, int* contact, int& n_contacts,
+                                  int* opened, int& n_opened) {
+  const __m256i xyz = _mm256_setr_epi64x(-1, -1, -1, 0);
+  auto branch_row = [&](int i, int j) {  // (x_i - x_j, y_i - y_j, z_i - z_j, 0)
+    return _mm256_sub_pd(_mm256_maskload_pd(x + 3L * i, xyz), _mm256_maskload_pd(x + 3L * j, xyz));
+  };
+  auto lanes_of = [](int m) { return _mm_loadu_si128(reinterpret_cast<const __m128i*>(lane_tables.order[m])); };
+  int nc = n_contacts, no = n_opened;
+  int k = 0;
+  for (; k + 4 <= n; k += 4) {
+    const int* j = partners + k;
+    const int* i = row_of + k;
+    const __m256d d0 = branch_row(i[0], j[0]), d1 = branch_row(i[1], j[1]);
+    const __m256d d2 = branch_row(i[2], j[2]), d3 = branch_row(i[3], j[3]);
+    // four rows to three columns
+    const __m256d xz01 = _mm256_unpacklo_pd(d0, d1), y01 = _mm256_unpackhi_pd(d0, d1);
+    const __m256d xz23 = _mm256_unpacklo_pd(d2, d3), y23 = _mm256_unpackhi_pd(d2, d3);
+    const __m256d dx = _mm256_permute2f128_pd(xz01, xz23, 0x20), dz = _mm256_permute2f128_pd(xz01, xz23, 0x31);
+    const __m256d dy = _mm256_permute2f128_pd(y01, y23, 0x20);
+    const __m256d rsq = _mm256_fmadd_pd(dz, dz, _mm256_fmadd_pd(dx, dx, _mm256_mul_pd(dy, dy)));
+    const __m256d radsum = _mm256_add_pd(_mm256_setr_pd(radius[i[0]], radius[i[1]], radius[i[2]], radius[i[3]]),
+                                         _mm256_setr_pd(radius[j[0]], radius[j[1]], radius[j[2]], radius[j[3]]));
+    // (not >=, unordered true: a NaN counts as a contact, as in the scalar test)
+    const int in_contact = _mm256_movemask_pd(_mm256_cmp_pd(rsq, _mm256_mul_pd(radsum, radsum), _CMP_NGE_UQ));
+    // (nc <= k: the four lanes stay within the group's slots)
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(contact + nc), _mm_add_epi32(_mm_set1_epi32(k), lanes_of(in_contact)));
+    nc += __builtin_popcount(unsigned(in_contact));
+    if constexpr (Friction) {
+      std::uint32_t flags;
+      __builtin_memcpy(&flags, touching + k, 4);
+      const int was = _mm_movemask_epi8(_mm_cmpeq_epi8(_mm_cvtsi32_si128(int(flags)), _mm_set1_epi8(1))) & 0xf;
+      const int opened_now = was & ~in_contact;
+      _mm_storeu_si128(reinterpret_cast<__m128i*>(opened + no), _mm_add_epi32(_mm_set1_epi32(s0 + k), lanes_of(opened_now)));
+      no += __builtin_popcount(unsigned(opened_now));
+      __builtin_memcpy(touching + k, &lane_tables.bytes[in_contact], 4);
+    }
+  }
+  n_contacts = nc;
+  n_opened = no;
+  return k;
+}
+
+// Rows (x, y, z) of Views packed three doubles a row, for the four lanes of a pack: packed_row(p, i)
+// is (p[3i], p[3i+1], p[3i+2], 0), and columns() turns four rows into the Vec3 whose lane b is
+// row b. In registers: lanes set one by one went through the stack, each pack a load that waits
+// for four stores it cannot forward from.
+KOKKOS_FORCEINLINE_FUNCTION __m256d packed_row(const double* p, const int i) {
+  return _mm256_maskload_pd(p + 3L * i, _mm256_setr_epi64x(-1, -1, -1, 0));
+}
+KOKKOS_FORCEINLINE_FUNCTION Vec3T<Pack<double, 4>> columns(const __m256d r0, const __m256d r1, const __m256d r2,
+                                                          const __m256d r3) {
+  using P = Pack<double, 4>;
+  using V = P::V;
+  const __m256d xz01 = _mm256_unpacklo_pd(r0, r1), y01 = _mm256_unpackhi_pd(r0, r1);
+  const __m256d xz23 = _mm256_unpacklo_pd(r2, r3), y23 = _mm256_unpackhi_pd(r2, r3);
+  return {P::of((V)_mm256_permute2f128_pd(xz01, xz23, 0x20)), P::of((V)_mm256_permute2f128_pd(y01, y23, 0x20)),
+          P::of((V)_mm256_permute2f128_pd(xz01, xz23, 0x31))};
+}
+#endif
 
 // a(i) += b, each component rounded to the sum type as its storage would hold it.
 template <class Sum, class View>
@@ -255,6 +351,14 @@ struct ContactLoop {
     bool frozen_other[W];
     Vec3T<P> del, vij, wi, wj, u;
     P ri, rj, meff;
+    // the vectors' lanes as rows in registers where the arithmetic is double and the Views are
+    // packed (the same values: x_i - x_j and v_i - v_j are formed row by row as lane by lane)
+    bool by_rows = false;
+#if BAGNOLD_AVX2_ROWS
+    if constexpr (W == 4 && std::is_same_v<R, double> && std::is_same_v<typename Fx::Position, double>)
+      by_rows = x.stride_0() == 3 && v.stride_0() == 3 && (!Fx::rotation || omega.stride_0() == 3) &&
+                (!Fx::friction || shear.stride_0() == 3);
+#endif
     for (int b = 0; b < W; ++b) {
       const int kb = k[b < used ? b : used - 1];
       const int s = s0 + kb, i = row_of[kb], j = partners(s);
@@ -262,18 +366,39 @@ struct ContactLoop {
       own[b] = i;
       other[b] = j;
       frozen_other[b] = frozen(j);
-      set_lane(del, b, branch<Fx>(load(x, i), load(x, j)));
-      set_lane(vij, b, convert<R>(load(v, i)) - convert<R>(load(v, j)));
-      if constexpr (Fx::rotation) {
-        set_lane(wi, b, convert<R>(load(omega, i)));
-        set_lane(wj, b, convert<R>(load(omega, j)));
+      if (!by_rows) {
+        set_lane(del, b, branch<Fx>(load(x, i), load(x, j)));
+        set_lane(vij, b, convert<R>(load(v, i)) - convert<R>(load(v, j)));
+        if constexpr (Fx::rotation) {
+          set_lane(wi, b, convert<R>(load(omega, i)));
+          set_lane(wj, b, convert<R>(load(omega, j)));
+        }
+        if constexpr (Fx::friction) set_lane(u, b, convert<R>(load(shear, s)));
       }
-      if constexpr (Fx::friction) set_lane(u, b, convert<R>(load(shear, s)));
       const R mi = R(mass(i)), mj = R(mass(j));
       set_lane(ri, b, R(radius(i)));
       set_lane(rj, b, R(radius(j)));
       set_lane(meff, b, effective_mass(mi, mj, frozen_other[b]));
     }
+#if BAGNOLD_AVX2_ROWS
+    if constexpr (W == 4 && std::is_same_v<R, double> && std::is_same_v<typename Fx::Position, double>)
+      if (by_rows) {
+        auto difference = [&](const double* p, const int b) {
+          return _mm256_sub_pd(packed_row(p, own[b]), packed_row(p, other[b]));
+        };
+        auto own_rows = [&](const double* p, const int* index) {
+          return columns(packed_row(p, index[0]), packed_row(p, index[1]), packed_row(p, index[2]),
+                         packed_row(p, index[3]));
+        };
+        del = columns(difference(x.data(), 0), difference(x.data(), 1), difference(x.data(), 2), difference(x.data(), 3));
+        vij = columns(difference(v.data(), 0), difference(v.data(), 1), difference(v.data(), 2), difference(v.data(), 3));
+        if constexpr (Fx::rotation) {
+          wi = own_rows(omega.data(), own);
+          wj = own_rows(omega.data(), other);
+        }
+        if constexpr (Fx::friction) u = own_rows(shear.data(), slot);
+      }
+#endif
     if constexpr (!Fx::rotation) wi = wj = Vec3T<P>{0, 0, 0};
     if constexpr (!Fx::friction) u = Vec3T<P>{0, 0, 0};
     Vec3T<P> fij, tij, tji;
@@ -326,13 +451,22 @@ struct ContactLoop {
       for (int k = 0, i = i0; k < n; ++k) row_of[k] = (i += row_of[k]);
 
       int n_contacts = 0, n_opened = 0;
-      for (int k = 0; k < n; ++k) {
+      int k = 0;
+#if BAGNOLD_AVX2_ROWS
+      if constexpr (std::is_same_v<R, double> && std::is_same_v<typename Fx::Position, double>)
+        if (x.stride_0() == 3)
+          k = contact_tests_in_lanes<Fx::friction>(x.data(), radius.data(), partners.data() + s0, row_of,
+                                                   Fx::friction ? reinterpret_cast<std::uint8_t*>(touching.data()) + s0 : nullptr, s0, n,
+                                                   contact, n_contacts, opened, n_opened);
+#endif
+      for (; k < n; ++k) {
         const int s = s0 + k;
         const int i = row_of[k];
         const int j = partners(s);
         const Vec3T<R> del = branch<Fx>(load(x, i), load(x, j));
         const R radsum = R(radius(i)) + R(radius(j));
-        const bool in_contact = !(norm2(del) >= radsum * radsum);  // (a NaN counts as a contact, as in row())
+        // (a NaN counts as a contact, as in row(); the multiply-adds written out, as the packed test has them)
+        const bool in_contact = !(squared_distance(del.x, del.y, del.z) >= radsum * radsum);
         contact[n_contacts] = k;
         n_contacts += in_contact;
         if constexpr (Fx::friction) {

@@ -3,11 +3,15 @@
 // U = k_n delta^2 / 2 (Model L) and U = (2/5) (k_n / sqrt(d_eff)) delta^(5/2) (Model H), for
 // equal and unequal spheres; and the force must act along the line of centres, opposite on the two.
 // The law on packs of contacts (the host's contact loop) against the same law one contact at a
-// time (reference: the scalar law, to rounding).
+// time (reference: the scalar law, to rounding). The contact test of the host's half-list loop on
+// four slots at once against the scalar test slot by slot (reference: the scalar test, exactly).
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
+#include <cstdint>
 #include <random>
+#include <vector>
 
 #include "../kernels/ContactForces.hpp"
 
@@ -135,6 +139,78 @@ TEST(ContactLaws, PackedContactsMatchSingleContacts) {
   check_packs_against_single_contacts<
       Effects<3, true, true, true, LeverArm::HalfDistance, HistoryUpdate::Paper, true, Precision::Float>>(
       LinearSpringDashpot{damped}, 1e-4);
+}
+
+// Pass 1 of the half-list loop on packs (ContactForces.hpp, AVX2 hosts): for every slot the same
+// decision as the scalar test !(|x_i - x_j|^2 >= (R_i + R_j)^2), the contacts and the just opened
+// slots listed in slot order, the touching flags rewritten; pairs exactly at touching distance and
+// positions holding a NaN included, and a slot count that leaves a tail for the scalar loop.
+TEST(ContactLaws, PackedContactTestsMatchScalarTests) {
+#if BAGNOLD_AVX2_ROWS
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> coordinate(0.0, 2.5), radius_of(0.3, 0.7);
+  const int n_grains = 60;
+  std::vector<double> x(3 * n_grains), radius(n_grains);
+  for (int g = 0; g < n_grains; ++g) {
+    for (int c = 0; c < 3; ++c) x[3 * g + c] = coordinate(rng);
+    radius[g] = radius_of(rng);
+  }
+  // grains 1 and 2 exactly touching (distances and radii exact in binary), 3 and 4 one ulp closer
+  // than that, 5 at NaN
+  x[3 * 1 + 0] = 1.0, x[3 * 1 + 1] = 1.0, x[3 * 1 + 2] = 1.0, radius[1] = 0.5;
+  x[3 * 2 + 0] = 1.0, x[3 * 2 + 1] = 1.0, x[3 * 2 + 2] = 2.0, radius[2] = 0.5;
+  x[3 * 3 + 0] = 0.5, x[3 * 3 + 1] = 0.5, x[3 * 3 + 2] = 0.5, radius[3] = 0.5;
+  x[3 * 4 + 0] = 0.5, x[3 * 4 + 1] = 0.5, x[3 * 4 + 2] = std::nextafter(1.5, 0.0), radius[4] = 0.5;
+  x[3 * 5 + 1] = std::nan("");
+  const int n = 203;  // slots: rows of 1 to 6 slots, as in a group of the loop
+  std::vector<int> partners(n), row_of(n);
+  std::vector<std::uint8_t> touching(n);
+  for (int k = 0, i = 0; k < n; ++i)
+    for (int m = 0, len = 1 + i % 6; m < len && k < n; ++m, ++k) row_of[k] = i % n_grains;
+  std::uniform_int_distribution<int> grain(0, n_grains - 1), flag(0, 1);
+  for (int k = 0; k < n; ++k) {
+    partners[k] = grain(rng);
+    touching[k] = std::uint8_t(flag(rng));
+  }
+  for (const auto& [k, i, j] : {std::array{4, 1, 2}, std::array{9, 2, 1}, std::array{13, 3, 4}, std::array{17, 5, 0},
+                                std::array{18, 0, 5}})
+    row_of[k] = i, partners[k] = j;
+  const int s0 = 1000;  // the group's first slot in the list: opened slots are counted from the list's start
+
+  std::vector<int> contact(n, -1), opened(n, -1);
+  std::vector<std::uint8_t> packed_touching = touching;
+  int n_contacts = 0, n_opened = 0;
+  const int done = detail::contact_tests_in_lanes<true>(x.data(), radius.data(), partners.data(), row_of.data(),
+                                                        packed_touching.data(), s0, n, contact.data(), n_contacts,
+                                                        opened.data(), n_opened);
+  EXPECT_EQ(done, n - n % 4);
+
+  std::vector<int> expect_contact, expect_opened;
+  for (int k = 0; k < done; ++k) {
+    const int i = row_of[k], j = partners[k];
+    const double d0 = x[3 * i] - x[3 * j], d1 = x[3 * i + 1] - x[3 * j + 1], d2 = x[3 * i + 2] - x[3 * j + 2];
+    const double radsum = radius[i] + radius[j];
+    const bool in_contact = !(squared_distance(d0, d1, d2) >= radsum * radsum);
+    if (in_contact) expect_contact.push_back(k);
+    if (touching[k] == 1 && !in_contact) expect_opened.push_back(s0 + k);
+    EXPECT_EQ(int(packed_touching[k]), int(in_contact)) << "slot " << k;
+  }
+  for (int k = done; k < n; ++k) EXPECT_EQ(packed_touching[k], touching[k]) << "slot " << k << " is the tail's";
+  ASSERT_EQ(n_contacts, int(expect_contact.size()));
+  ASSERT_EQ(n_opened, int(expect_opened.size()));
+  for (int m = 0; m < n_contacts; ++m) EXPECT_EQ(contact[m], expect_contact[m]);
+  for (int m = 0; m < n_opened; ++m) EXPECT_EQ(opened[m], expect_opened[m]);
+  // the special pairs: exact touching is no contact, one ulp closer is, a NaN counts as one
+  EXPECT_EQ(packed_touching[4], 0);
+  EXPECT_EQ(packed_touching[9], 0);
+  EXPECT_EQ(packed_touching[13], 1);
+  EXPECT_EQ(packed_touching[17], 1);
+  EXPECT_EQ(packed_touching[18], 1);
+  EXPECT_GT(n_contacts, 5);  // the random pairs hold contacts and open ones both
+  EXPECT_GT(done - n_contacts, 5);
+#else
+  GTEST_SKIP() << "this host build has no packed contact test (AVX2 and FMA)";
+#endif
 }
 
 }  // namespace bagnold::test
