@@ -152,7 +152,7 @@ inline int contact_tests_in_lanes(const double* x, const double* radius, const i
   auto branch_row = [&](int i, int j) {  // (x_i - x_j, y_i - y_j, z_i - z_j, 0)
     return _mm256_sub_pd(_mm256_maskload_pd(x + 3L * i, xyz), _mm256_maskload_pd(x + 3L * j, xyz));
   };
-  auto lanes_of = [](int m) { return _mm_loadu_si128(reinterpret_cast<const __m128i*>(lane_tables.order[m])); };
+  auto kept_lanes = [](int m) { return _mm_loadu_si128(reinterpret_cast<const __m128i*>(lane_tables.order[m])); };
   int nc = n_contacts, no = n_opened;
   int k = 0;
   for (; k + 4 <= n; k += 4) {
@@ -171,14 +171,14 @@ inline int contact_tests_in_lanes(const double* x, const double* radius, const i
     // (not >=, unordered true: a NaN counts as a contact, as in the scalar test)
     const int in_contact = _mm256_movemask_pd(_mm256_cmp_pd(rsq, _mm256_mul_pd(radsum, radsum), _CMP_NGE_UQ));
     // (nc <= k: the four lanes stay within the group's slots)
-    _mm_storeu_si128(reinterpret_cast<__m128i*>(contact + nc), _mm_add_epi32(_mm_set1_epi32(k), lanes_of(in_contact)));
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(contact + nc), _mm_add_epi32(_mm_set1_epi32(k), kept_lanes(in_contact)));
     nc += __builtin_popcount(unsigned(in_contact));
     if constexpr (Friction) {
       std::uint32_t flags;
       __builtin_memcpy(&flags, touching + k, 4);
       const int was = _mm_movemask_epi8(_mm_cmpeq_epi8(_mm_cvtsi32_si128(int(flags)), _mm_set1_epi8(1))) & 0xf;
       const int opened_now = was & ~in_contact;
-      _mm_storeu_si128(reinterpret_cast<__m128i*>(opened + no), _mm_add_epi32(_mm_set1_epi32(s0 + k), lanes_of(opened_now)));
+      _mm_storeu_si128(reinterpret_cast<__m128i*>(opened + no), _mm_add_epi32(_mm_set1_epi32(s0 + k), kept_lanes(opened_now)));
       no += __builtin_popcount(unsigned(opened_now));
       __builtin_memcpy(touching + k, &lane_tables.bytes[in_contact], 4);
     }
