@@ -143,8 +143,9 @@ TEST(ContactLaws, PackedContactsMatchSingleContacts) {
 
 // Pass 1 of the half-list loop on packs (ContactForces.hpp, AVX2 hosts): for every slot the same
 // decision as the scalar test !(|x_i - x_j|^2 >= (R_i + R_j)^2), the contacts and the just opened
-// slots listed in slot order, the touching flags rewritten; pairs exactly at touching distance and
-// positions holding a NaN included, and a slot count that leaves a tail for the scalar loop.
+// slots listed in slot order, the touching flags rewritten; pairs exactly at touching distance,
+// positions holding a NaN, pairs that another rounding order of |d|^2 would decide the other way,
+// and a slot count that leaves a tail for the scalar loop.
 TEST(ContactLaws, PackedContactTestsMatchScalarTests) {
 #if BAGNOLD_AVX2_ROWS
   std::mt19937 rng(7);
@@ -162,6 +163,36 @@ TEST(ContactLaws, PackedContactTestsMatchScalarTests) {
   x[3 * 3 + 0] = 0.5, x[3 * 3 + 1] = 0.5, x[3 * 3 + 2] = 0.5, radius[3] = 0.5;
   x[3 * 4 + 0] = 0.5, x[3 * 4 + 1] = 0.5, x[3 * 4 + 2] = std::nextafter(1.5, 0.0), radius[4] = 0.5;
   x[3 * 5 + 1] = std::nan("");
+  // grains 6 to 9: two pairs whose decision depends on the rounding order of |d|^2, each at a
+  // distance where squared_distance's order (the scalar test's) and another order fall on
+  // either side of (R_i + R_j)^2 (found by search below): the unfused x^2 + y^2 + z^2, and
+  // the multiply-adds in the other order
+  auto unfused = [](double a, double b, double c) {
+    volatile double a2 = a * a, b2 = b * b, c2 = c * c;  // (volatile: no multiply-add)
+    volatile double ab = a2 + b2;
+    return ab + c2;
+  };
+  auto swapped = [](double a, double b, double c) { return std::fma(a, a, std::fma(c, c, b * b)); };
+  std::uniform_real_distribution<double> direction(-1.0, 1.0);
+  auto place_straddling_pair = [&](int g, auto other_order) {
+    for (int attempt = 0; attempt < 100000; ++attempt) {
+      double u0 = direction(rng), u1 = direction(rng), u2 = direction(rng);
+      const double len = std::sqrt(u0 * u0 + u1 * u1 + u2 * u2);
+      if (len < 0.3) continue;
+      const double radsum = 0.9 + 0.2 * coordinate(rng) / 2.5;
+      u0 *= radsum / len, u1 *= radsum / len, u2 *= radsum / len;
+      const double cut = radsum * radsum;
+      const bool ours = !(squared_distance(u0, u1, u2) >= cut), theirs = !(other_order(u0, u1, u2) >= cut);
+      if (ours == theirs) continue;
+      // grain g + 1 at the origin, so that x_g - x_{g+1} is d exactly; R = radsum / 2 each, exactly
+      x[3 * g] = u0, x[3 * g + 1] = u1, x[3 * g + 2] = u2, radius[g] = radsum / 2;
+      x[3 * g + 3] = 0.0, x[3 * g + 4] = 0.0, x[3 * g + 5] = 0.0, radius[g + 1] = radsum / 2;
+      return ours;
+    }
+    ADD_FAILURE() << "no pair found whose decision depends on the rounding order";
+    return false;
+  };
+  const bool contact_6 = place_straddling_pair(6, unfused), contact_8 = place_straddling_pair(8, swapped);
   const int n = 203;  // slots: rows of 1 to 6 slots, as in a group of the loop
   std::vector<int> partners(n), row_of(n);
   std::vector<std::uint8_t> touching(n);
@@ -173,7 +204,7 @@ TEST(ContactLaws, PackedContactTestsMatchScalarTests) {
     touching[k] = std::uint8_t(flag(rng));
   }
   for (const auto& [k, i, j] : {std::array{4, 1, 2}, std::array{9, 2, 1}, std::array{13, 3, 4}, std::array{17, 5, 0},
-                                std::array{18, 0, 5}})
+                                std::array{18, 0, 5}, std::array{21, 6, 7}, std::array{26, 8, 9}})
     row_of[k] = i, partners[k] = j;
   const int s0 = 1000;  // the group's first slot in the list: opened slots are counted from the list's start
 
@@ -206,8 +237,12 @@ TEST(ContactLaws, PackedContactTestsMatchScalarTests) {
   EXPECT_EQ(packed_touching[13], 1);
   EXPECT_EQ(packed_touching[17], 1);
   EXPECT_EQ(packed_touching[18], 1);
-  EXPECT_GT(n_contacts, 5);  // the random pairs hold contacts and open ones both
+  // the pairs that another rounding order would decide the other way
+  EXPECT_EQ(packed_touching[21], int(contact_6));
+  EXPECT_EQ(packed_touching[26], int(contact_8));
+  EXPECT_GT(n_contacts, 5);  // the random pairs hold contacts, open ones and just opened ones
   EXPECT_GT(done - n_contacts, 5);
+  EXPECT_GT(n_opened, 0);
 #else
   GTEST_SKIP() << "this host build has no packed contact test (AVX2 and FMA)";
 #endif
