@@ -136,6 +136,23 @@ constexpr LaneTables make_lane_tables() {
 }
 inline constexpr LaneTables lane_tables = make_lane_tables();
 
+// Rows (x, y, z) of Views packed three doubles a row, for the four lanes of a pack: packed_row(p, i)
+// is (p[3i], p[3i+1], p[3i+2], 0), and columns() turns four rows into the Vec3 whose lane b is
+// row b. In registers: lanes set one by one went through the stack, each pack a load that waits
+// for four stores it cannot forward from.
+KOKKOS_FORCEINLINE_FUNCTION __m256d packed_row(const double* p, const int i) {
+  return _mm256_maskload_pd(p + 3L * i, _mm256_setr_epi64x(-1, -1, -1, 0));
+}
+KOKKOS_FORCEINLINE_FUNCTION Vec3T<Pack<double, 4>> columns(const __m256d r0, const __m256d r1, const __m256d r2,
+                                                          const __m256d r3) {
+  using P = Pack<double, 4>;
+  using V = P::V;
+  const __m256d xz01 = _mm256_unpacklo_pd(r0, r1), y01 = _mm256_unpackhi_pd(r0, r1);
+  const __m256d xz23 = _mm256_unpacklo_pd(r2, r3), y23 = _mm256_unpackhi_pd(r2, r3);
+  return {P::of((V)_mm256_permute2f128_pd(xz01, xz23, 0x20)), P::of((V)_mm256_permute2f128_pd(y01, y23, 0x20)),
+          P::of((V)_mm256_permute2f128_pd(xz01, xz23, 0x31))};
+}
+
 // Pass 1 of rows_in_two_passes four slots at a time (AVX2, positions and radii in double, x
 // packed three doubles a row): slots k .. k+3 of the group (partners and touching from the
 // group's first slot, row_of[k] each slot's row) tested with the scalar test's arithmetic, lane
@@ -148,24 +165,16 @@ template <bool Friction>
 inline int contact_tests_in_lanes(const double* x, const double* radius, const int* partners, const int* row_of,
                                   std::uint8_t* touching, const int s0, const int n, int* contact, int& n_contacts,
                                   int* opened, int& n_opened) {
-  const __m256i xyz = _mm256_setr_epi64x(-1, -1, -1, 0);
-  auto branch_row = [&](int i, int j) {  // (x_i - x_j, y_i - y_j, z_i - z_j, 0)
-    return _mm256_sub_pd(_mm256_maskload_pd(x + 3L * i, xyz), _mm256_maskload_pd(x + 3L * j, xyz));
-  };
+  using P = Pack<double, 4>;
   auto kept_lanes = [](int m) { return _mm_loadu_si128(reinterpret_cast<const __m128i*>(lane_tables.order[m])); };
   int nc = n_contacts, no = n_opened;
   int k = 0;
   for (; k + 4 <= n; k += 4) {
     const int* j = partners + k;
     const int* i = row_of + k;
-    const __m256d d0 = branch_row(i[0], j[0]), d1 = branch_row(i[1], j[1]);
-    const __m256d d2 = branch_row(i[2], j[2]), d3 = branch_row(i[3], j[3]);
-    // four rows to three columns
-    const __m256d xz01 = _mm256_unpacklo_pd(d0, d1), y01 = _mm256_unpackhi_pd(d0, d1);
-    const __m256d xz23 = _mm256_unpacklo_pd(d2, d3), y23 = _mm256_unpackhi_pd(d2, d3);
-    const __m256d dx = _mm256_permute2f128_pd(xz01, xz23, 0x20), dz = _mm256_permute2f128_pd(xz01, xz23, 0x31);
-    const __m256d dy = _mm256_permute2f128_pd(y01, y23, 0x20);
-    const __m256d rsq = _mm256_fmadd_pd(dz, dz, _mm256_fmadd_pd(dx, dx, _mm256_mul_pd(dy, dy)));
+    auto difference = [&](const int b) { return _mm256_sub_pd(packed_row(x, i[b]), packed_row(x, j[b])); };
+    const Vec3T<P> del = columns(difference(0), difference(1), difference(2), difference(3));
+    const __m256d rsq = (__m256d)squared_distance(del.x, del.y, del.z).v;
     const __m256d radsum = _mm256_add_pd(_mm256_setr_pd(radius[i[0]], radius[i[1]], radius[i[2]], radius[i[3]]),
                                          _mm256_setr_pd(radius[j[0]], radius[j[1]], radius[j[2]], radius[j[3]]));
     // (not >=, unordered true: a NaN counts as a contact, as in the scalar test)
@@ -188,22 +197,6 @@ inline int contact_tests_in_lanes(const double* x, const double* radius, const i
   return k;
 }
 
-// Rows (x, y, z) of Views packed three doubles a row, for the four lanes of a pack: packed_row(p, i)
-// is (p[3i], p[3i+1], p[3i+2], 0), and columns() turns four rows into the Vec3 whose lane b is
-// row b. In registers: lanes set one by one went through the stack, each pack a load that waits
-// for four stores it cannot forward from.
-KOKKOS_FORCEINLINE_FUNCTION __m256d packed_row(const double* p, const int i) {
-  return _mm256_maskload_pd(p + 3L * i, _mm256_setr_epi64x(-1, -1, -1, 0));
-}
-KOKKOS_FORCEINLINE_FUNCTION Vec3T<Pack<double, 4>> columns(const __m256d r0, const __m256d r1, const __m256d r2,
-                                                          const __m256d r3) {
-  using P = Pack<double, 4>;
-  using V = P::V;
-  const __m256d xz01 = _mm256_unpacklo_pd(r0, r1), y01 = _mm256_unpackhi_pd(r0, r1);
-  const __m256d xz23 = _mm256_unpacklo_pd(r2, r3), y23 = _mm256_unpackhi_pd(r2, r3);
-  return {P::of((V)_mm256_permute2f128_pd(xz01, xz23, 0x20)), P::of((V)_mm256_permute2f128_pd(y01, y23, 0x20)),
-          P::of((V)_mm256_permute2f128_pd(xz01, xz23, 0x31))};
-}
 #endif
 
 // a(i) += b, each component rounded to the sum type as its storage would hold it.
@@ -225,6 +218,8 @@ template <class Fx, class Law, class MemorySpace, class Sink>
 struct ContactLoop {
   using R = typename Fx::Real;
   using Sum = typename Fx::Sum;
+  // positions and arithmetic in double: the AVX2 forms of the two passes apply (BAGNOLD_AVX2_ROWS)
+  static constexpr bool double_rows = std::is_same_v<R, double> && std::is_same_v<typename Fx::Position, double>;
   Law law;
   typename Particles<MemorySpace>::Vec3View x, v, omega, force, torque;
   Kokkos::View<double*, MemorySpace> radius, mass;
@@ -304,7 +299,7 @@ struct ContactLoop {
     for (int s = offsets(i); s < offsets(i + 1); ++s) {
       const int j = partners(s);
       const Vec3T<R> del = branch<Fx>(xi, load(x, j));
-      const R rsq = norm2(del);
+      const R rsq = squared_distance(del.x, del.y, del.z);  // (as rows_in_two_passes' test rounds it)
       const R rj = R(radius(j));
       const R radsum = ri + rj;
       if (rsq >= radsum * radsum) {
@@ -355,7 +350,7 @@ struct ContactLoop {
     // packed (the same values: x_i - x_j and v_i - v_j are formed row by row as lane by lane)
     bool by_rows = false;
 #if BAGNOLD_AVX2_ROWS
-    if constexpr (W == 4 && std::is_same_v<R, double> && std::is_same_v<typename Fx::Position, double>)
+    if constexpr (W == 4 && double_rows)
       by_rows = x.stride_0() == 3 && v.stride_0() == 3 && (!Fx::rotation || omega.stride_0() == 3) &&
                 (!Fx::friction || shear.stride_0() == 3);
 #endif
@@ -381,7 +376,7 @@ struct ContactLoop {
       set_lane(meff, b, effective_mass(mi, mj, frozen_other[b]));
     }
 #if BAGNOLD_AVX2_ROWS
-    if constexpr (W == 4 && std::is_same_v<R, double> && std::is_same_v<typename Fx::Position, double>)
+    if constexpr (W == 4 && double_rows)
       if (by_rows) {
         auto difference = [&](const double* p, const int b) {
           return _mm256_sub_pd(packed_row(p, own[b]), packed_row(p, other[b]));
@@ -402,7 +397,9 @@ struct ContactLoop {
     if constexpr (!Fx::rotation) wi = wj = Vec3T<P>{0, 0, 0};
     if constexpr (!Fx::friction) u = Vec3T<P>{0, 0, 0};
     Vec3T<P> fij, tij, tji;
-    contact_force<Fx, true>(law_, del, norm2(del), ri, rj, P(4) * ri * rj / (ri + rj), vij, wi, wj, meff, P(R(dt_)),
+    // (|del|^2 rounded as pass 1's test rounded it: a pair it kept has an overlap of zero or more here)
+    const P rsq = squared_distance(del.x, del.y, del.z);
+    contact_force<Fx, true>(law_, del, rsq, ri, rj, P(4) * ri * rj / (ri + rj), vij, wi, wj, meff, P(R(dt_)),
                             advance_history, u, fij, tij, tji);
     for (int b = 0; b < used; ++b) {
       const int i = own[b], j = other[b];
@@ -453,7 +450,7 @@ struct ContactLoop {
       int n_contacts = 0, n_opened = 0;
       int k = 0;
 #if BAGNOLD_AVX2_ROWS
-      if constexpr (std::is_same_v<R, double> && std::is_same_v<typename Fx::Position, double>)
+      if constexpr (double_rows)
         if (x.stride_0() == 3)
           k = contact_tests_in_lanes<Fx::friction>(x.data(), radius.data(), partners.data() + s0, row_of,
                                                    Fx::friction ? reinterpret_cast<std::uint8_t*>(touching.data()) + s0 : nullptr, s0, n,
