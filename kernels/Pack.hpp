@@ -191,7 +191,8 @@ constexpr int lanes_of = 1;
 #endif
 
 // d0² + d1² + d2² with its multiply-adds written out (mul_add): one rounding order for a scalar
-// and a pack alike (the skin check, the neighbor search's distance test)
+// and a pack alike (the skin check, the neighbor search's distance test, and the force loop's
+// contact test and overlap, which must agree: kernels/ContactForces.hpp)
 template <class T>
 KOKKOS_FORCEINLINE_FUNCTION T squared_distance(const T d0, const T d1, const T d2) {
   return mul_add(d2, d2, mul_add(d0, d0, d1 * d1));
