@@ -152,6 +152,14 @@ KOKKOS_FORCEINLINE_FUNCTION Vec3T<Pack<double, 4>> columns(const __m256d r0, con
   return {P::of((V)_mm256_permute2f128_pd(xz01, xz23, 0x20)), P::of((V)_mm256_permute2f128_pd(y01, y23, 0x20)),
           P::of((V)_mm256_permute2f128_pd(xz01, xz23, 0x31))};
 }
+// lane b: row index[b] of p; and row own[b] minus row other[b] (x_i - x_j, v_i - v_j)
+KOKKOS_FORCEINLINE_FUNCTION Vec3T<Pack<double, 4>> row_columns(const double* p, const int* index) {
+  return columns(packed_row(p, index[0]), packed_row(p, index[1]), packed_row(p, index[2]), packed_row(p, index[3]));
+}
+KOKKOS_FORCEINLINE_FUNCTION Vec3T<Pack<double, 4>> row_difference_columns(const double* p, const int* own, const int* other) {
+  auto difference = [&](const int b) { return _mm256_sub_pd(packed_row(p, own[b]), packed_row(p, other[b])); };
+  return columns(difference(0), difference(1), difference(2), difference(3));
+}
 
 // Pass 1 of rows_in_two_passes four slots at a time (AVX2, positions and radii in double, x
 // packed three doubles a row): slots k .. k+3 of the group (partners and touching from the
@@ -172,8 +180,7 @@ inline int contact_tests_in_lanes(const double* x, const double* radius, const i
   for (; k + 4 <= n; k += 4) {
     const int* j = partners + k;
     const int* i = row_of + k;
-    auto difference = [&](const int b) { return _mm256_sub_pd(packed_row(x, i[b]), packed_row(x, j[b])); };
-    const Vec3T<P> del = columns(difference(0), difference(1), difference(2), difference(3));
+    const Vec3T<P> del = row_difference_columns(x, i, j);
     const __m256d rsq = (__m256d)squared_distance(del.x, del.y, del.z).v;
     const __m256d radsum = _mm256_add_pd(_mm256_setr_pd(radius[i[0]], radius[i[1]], radius[i[2]], radius[i[3]]),
                                          _mm256_setr_pd(radius[j[0]], radius[j[1]], radius[j[2]], radius[j[3]]));
@@ -378,20 +385,13 @@ struct ContactLoop {
 #if BAGNOLD_AVX2_ROWS
     if constexpr (W == 4 && double_rows)
       if (by_rows) {
-        auto difference = [&](const double* p, const int b) {
-          return _mm256_sub_pd(packed_row(p, own[b]), packed_row(p, other[b]));
-        };
-        auto own_rows = [&](const double* p, const int* index) {
-          return columns(packed_row(p, index[0]), packed_row(p, index[1]), packed_row(p, index[2]),
-                         packed_row(p, index[3]));
-        };
-        del = columns(difference(x.data(), 0), difference(x.data(), 1), difference(x.data(), 2), difference(x.data(), 3));
-        vij = columns(difference(v.data(), 0), difference(v.data(), 1), difference(v.data(), 2), difference(v.data(), 3));
+        del = row_difference_columns(x.data(), own, other);
+        vij = row_difference_columns(v.data(), own, other);
         if constexpr (Fx::rotation) {
-          wi = own_rows(omega.data(), own);
-          wj = own_rows(omega.data(), other);
+          wi = row_columns(omega.data(), own);
+          wj = row_columns(omega.data(), other);
         }
-        if constexpr (Fx::friction) u = own_rows(shear.data(), slot);
+        if constexpr (Fx::friction) u = row_columns(shear.data(), slot);
       }
 #endif
     if constexpr (!Fx::rotation) wi = wj = Vec3T<P>{0, 0, 0};
