@@ -1,7 +1,8 @@
 // Neighbor list against a brute-force N^2 search with minimum-image distances (reference:
 // brute force), including pairs across the periodic faces, frozen-frozen exclusion, rows sorted
 // by global id, regrowth of the slot storage, and the 2D instantiation of the same kernels; the
-// half list holds each pair of owned moving grains once and gives the full list's forces.
+// half list holds each pair of owned moving grains once and gives the full list's forces; ghosts
+// are their owners' periodic images.
 #include <iostream>
 #include <map>
 #include <random>
@@ -237,6 +238,58 @@ TYPED_TEST(Neighbors, SlotStorageGrowsInsteadOfTruncating) {
   EXPECT_GE(s.list.regrowths, 1);
   bool sorted = false;
   EXPECT_TRUE(list_pairs(sim, &sorted) == brute_force_pairs(p, 1.0));
+}
+
+// Every ghost is a periodic image of its owner (found by gid): the same velocity and spin to the
+// bit, and each coordinate the owner's, or the owner's plus or minus the box length as one
+// addition rounds it (reference: the definition of an image, grain by grain). The steps move the
+// owners without a rebuild, so the per-step update is what is checked, and the corners' images,
+// two shifts each, check the chain of swaps they came through (src/HaloExchange.hpp).
+TYPED_TEST(Neighbors, GhostsAreImagesOfTheirOwners) {
+  HostParticles p = empty_box(8.4, 6.0, 6.0);
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  GlobalId id = 5;
+  for (int i = 0; i < 7; ++i)
+    for (int j = 0; j < 5; ++j)
+      for (int k = 0; k < 4; ++k)  // 1.2 d apart, jittered 0.05 d: nobody touches
+        add_sphere(p, id += 3, {1.2 * i + 0.6 + 0.05 * u(rng), 1.2 * j + 0.6 + 0.05 * u(rng), 1.2 * k + 0.8},
+                   {u(rng), u(rng), u(rng)});
+  for (auto& w : p.omega) w = {u(rng), u(rng), u(rng)};
+  Scene scene = plain_scene();
+  scene.run.skin = 0.3;
+  Simulation<TypeParam> sim(scene, p);
+  long corners = 0, shifted = 0;
+  for (int step = 0; step < 30; ++step) {
+    sim.step();
+    const auto& q = sim.state().particles;
+    const auto x = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), q.x);
+    const auto v = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), q.v);
+    const auto omega = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), q.omega);
+    const auto gid = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), q.gid);
+    std::map<GlobalId, int> owner;
+    for (int i = 0; i < q.n_owned; ++i) owner[gid(i)] = i;
+    ASSERT_GT(q.n_ghost, 50);
+    for (int g = q.n_owned; g < q.n_local(); ++g) {
+      ASSERT_EQ(owner.count(gid(g)), 1u) << "ghost " << g << " has no owner";
+      const int i = owner[gid(g)];
+      int crossed = 0;
+      for (int d = 0; d < 3; ++d) {
+        EXPECT_EQ(v(g, d), v(i, d)) << "ghost of gid " << gid(g) << ", step " << step;
+        EXPECT_EQ(omega(g, d), omega(i, d)) << "ghost of gid " << gid(g) << ", step " << step;
+        const double length = p.box.length(d);
+        const bool image = x(g, d) == x(i, d) + 0.0 || x(g, d) == x(i, d) + length || x(g, d) == x(i, d) + -length;
+        EXPECT_TRUE(image) << "ghost of gid " << gid(g) << ", axis " << d << ": " << x(g, d) << " against " << x(i, d);
+        crossed += x(g, d) != x(i, d) + 0.0;
+      }
+      EXPECT_GE(crossed, 1) << "a ghost on one rank is a shifted copy";
+      corners += crossed == 2;
+      shifted += crossed >= 1;
+    }
+  }
+  EXPECT_EQ(sim.neighbor_builds(), 1) << "the steps must use the per-step update, not a rebuild";
+  EXPECT_GT(corners, 30 * 10) << "corner images (x and y shifts) must be in the test";
+  EXPECT_GT(shifted, corners);
 }
 
 TYPED_TEST(Neighbors, TwoDimensionalBinningMatchesBruteForce) {
