@@ -7,6 +7,9 @@
 #include <map>
 #include <mutex>
 #include <unordered_map>
+#if defined(__linux__)
+#include <sys/mman.h>
+#endif
 
 namespace bagnold::memory {
 namespace {
@@ -28,7 +31,27 @@ void record_peak_labels() {  // labels_mutex held
   for (const auto& entry : live) at_peak[entry.second.first] += entry.second.second;
 }
 
-void on_allocate(const Kokkos_Profiling_SpaceHandle, const char* label, const void* ptr, const std::uint64_t size) {
+// Large host arrays on transparent huge pages where the kernel leaves that to madvise (Debian's
+// default). At the 4x4 benchmark's size the state spans about 180 MB: with 4 KiB pages its streams
+// cross a page, and a TLB entry, every 4 KiB, and the hardware prefetchers stop at each crossing
+// (perf/README.md measures the gain). The hook runs before the View's first touch, so the pages
+// are faulted in huge; only the 2 MiB-aligned interior can be. A refusal costs only speed.
+// (Memory that glibc hands out again after a free is already faulted in and stays in small
+// pages. Fixing glibc's mmap threshold so that every large array is a fresh mapping left less
+// of the 4x4 state huge, 121 against 137 MB, as such mappings are not 2 MiB-aligned.)
+void advise_huge_pages(const void* ptr, const std::uint64_t size) {
+#if defined(__linux__) && defined(MADV_HUGEPAGE)
+  constexpr std::uintptr_t huge = std::uintptr_t(2) << 20;
+  const auto start = reinterpret_cast<std::uintptr_t>(ptr);
+  const std::uintptr_t first = (start + huge - 1) & ~(huge - 1), last = (start + size) & ~(huge - 1);
+  if (last > first) madvise(reinterpret_cast<void*>(first), last - first, MADV_HUGEPAGE);
+#else
+  (void)ptr, (void)size;
+#endif
+}
+
+void on_allocate(const Kokkos_Profiling_SpaceHandle space, const char* label, const void* ptr, const std::uint64_t size) {
+  if (std::strcmp(space.name, "Host") == 0) advise_huge_pages(ptr, size);
   std::lock_guard<std::mutex> lock(labels_mutex);
   live[ptr] = {label ? label : "", static_cast<std::int64_t>(size)};
   const std::int64_t now = held += static_cast<std::int64_t>(size);

@@ -9,7 +9,9 @@
 
 namespace bagnold::memory {
 
-void start_tracking();       // after Kokkos::initialize; harmless to call twice
+// After Kokkos::initialize; harmless to call twice. From then on each host allocation's 2 MiB-aligned
+// interior is also advised onto transparent huge pages (MemoryTracker.cpp says why).
+void start_tracking();
 bool tracking();
 std::int64_t current_bytes();
 std::int64_t peak_bytes();

@@ -1,8 +1,11 @@
 // No NaN propagates silently (reference: the contract in README.md): a state that stops being
 // finite is reported by the next thermo evaluation, and a position that does by the next step
 // (tests/test_hard_cases.cpp); the driver turns either into exit code 3.
+#include <cstdint>
+#include <fstream>
 #include <limits>
 #include <random>
+#include <sstream>
 
 #include "InitialState.hpp"
 #include "MemoryTracker.hpp"
@@ -56,6 +59,33 @@ TYPED_TEST(Numerics, StepsCopyNothingBetweenHostAndDevice) {
     EXPECT_EQ(memory::step_copies(), before + 1);
     EXPECT_EQ(gid.extent(0), sim.state().particles.gid.extent(0));
   }
+}
+
+// Large host Views are advised onto transparent huge pages before their first touch (reference:
+// the kernel's own record of the advice, the "hg" flag of the mapping in /proc/self/smaps): the
+// middle of a 16 MiB View carries the flag. Skipped where the kernel has no transparent huge pages.
+TEST(Memory, LargeHostViewsAreAdvisedOntoHugePages) {
+  if (!std::ifstream("/sys/kernel/mm/transparent_hugepage/enabled")) GTEST_SKIP() << "no transparent huge pages";
+  memory::start_tracking();
+  // the VmFlags of the mapping that holds address a
+  auto flags_at = [](const void* a) {
+    const auto at = reinterpret_cast<std::uintptr_t>(a);
+    std::ifstream smaps("/proc/self/smaps");
+    std::string line;
+    bool inside = false;
+    while (std::getline(smaps, line)) {
+      std::uintptr_t lo = 0, hi = 0;
+      char dash = 0;
+      std::istringstream range(line);
+      if (range >> std::hex >> lo >> dash >> hi && dash == '-') inside = lo <= at && at < hi;
+      if (inside && line.rfind("VmFlags:", 0) == 0) return line;
+    }
+    return std::string("(no mapping)");
+  };
+  Kokkos::View<double*, Kokkos::HostSpace> large("Test::large", std::size_t(2) << 20);  // 16 MiB
+  const char* middle = reinterpret_cast<const char*>(large.data()) + (std::size_t(8) << 20);
+  EXPECT_NE(flags_at(middle).find(" hg"), std::string::npos) << flags_at(middle);
+  EXPECT_EQ(large(std::size_t(1) << 20), 0.0);  // (still a zeroed View)
 }
 
 // A step that leaves its closing half-kick to the next step's drift pass (Simulation::step's
