@@ -35,10 +35,9 @@ void record_peak_labels() {  // labels_mutex held
 // default). At the 4x4 benchmark's size the state spans about 180 MB: with 4 KiB pages its streams
 // cross a page, and a TLB entry, every 4 KiB, and the hardware prefetchers stop at each crossing
 // (perf/README.md measures the gain). The hook runs before the View's first touch, so the pages
-// are faulted in huge; only the 2 MiB-aligned interior can be. A refusal costs only speed.
-// (Memory that glibc hands out again after a free is already faulted in and stays in small
-// pages. Fixing glibc's mmap threshold so that every large array is a fresh mapping left less
-// of the 4x4 state huge, 121 against 137 MB, as such mappings are not 2 MiB-aligned.)
+// are faulted in huge; only the 2 MiB-aligned interior can be (memory glibc hands out again after
+// a free is already faulted in and stays small). A refusal costs only speed. Pinned host memory
+// (CudaHostPinned) is the CUDA driver's and is left alone.
 void advise_huge_pages(const void* ptr, const std::uint64_t size) {
 #if defined(__linux__) && defined(MADV_HUGEPAGE)
   constexpr std::uintptr_t huge = std::uintptr_t(2) << 20;

@@ -84,7 +84,8 @@ TEST(Memory, LargeHostViewsAreAdvisedOntoHugePages) {
   };
   Kokkos::View<double*, Kokkos::HostSpace> large("Test::large", std::size_t(2) << 20);  // 16 MiB
   const char* middle = reinterpret_cast<const char*>(large.data()) + (std::size_t(8) << 20);
-  EXPECT_NE(flags_at(middle).find(" hg"), std::string::npos) << flags_at(middle);
+  const std::string flags = flags_at(middle);
+  EXPECT_NE(flags.find(" hg"), std::string::npos) << flags;
   EXPECT_EQ(large(std::size_t(1) << 20), 0.0);  // (still a zeroed View)
 }
 
