@@ -8,7 +8,8 @@
 // above its slowest share pays for its fork and join; two shares that differ show an imbalance;
 // shares whose sum exceeds the one-thread run's time show work that got dearer on two threads.
 // Kokkos's OpenMP backend enters every kernel through GOMP_parallel (libgomp), which is what this
-// wraps; it expects the regions to be entered from one thread, as Kokkos does. Used for perf/README.md's 2026-12-18 analysis of the 2-thread speed-up.
+// wraps; it expects the regions to be entered from one thread, as Kokkos does. Used for
+// perf/README.md's 2026-12-18 analysis of the 2-thread speed-up.
 #define _GNU_SOURCE
 #include <dlfcn.h>
 #include <omp.h>
