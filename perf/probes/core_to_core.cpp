@@ -6,7 +6,7 @@
 //    random order of independent accesses), against the same pass over lines cpu 1 wrote itself:
 //    the throughput cost per line of data that crosses from one core to the other.
 // On the machine of perf/README.md's 2026-12-18 runs (a 2-vCPU VM on AMD EPYC, Zen 5) the round
-// trip took 466-499 ns: the two vCPUs do not share a core complex, so every line that one thread
+// trip took 466-503 ns: the two vCPUs do not share a core complex, so every line that one thread
 // writes and the other reads crosses between caches.
 #include <pthread.h>
 #include <algorithm>
