@@ -14,11 +14,15 @@
 //  - in a box 1000 d long, mixed precision (relative coordinates) keeps the double-precision
 //    restitution; float, which rounds absolute positions, does not;
 //  - bad starting states (NaN in a data file, non-finite or runaway values, deep overlaps) get a
-//    clear error, and a state that becomes non-finite stops at that step naming the grain.
+//    clear error, and a state that becomes non-finite stops at that step naming the grain;
+//  - Model H pairs that touch to within a few ulps: the force loop's second pass must see an
+//    overlap of zero or more for every pair its contact test kept (a negative one is a NaN from
+//    the Hertz square root), in each precision; the forces stay finite and repulsive.
 // Fast grains crossing periodic faces keep their contact history: History.SurvivesRebuildsAndPeriodicWraps.
 #include <filesystem>
 #include <limits>
 #include <map>
+#include <random>
 #include <fstream>
 #include <unistd.h>
 
@@ -318,6 +322,71 @@ TYPED_TEST(HardCases, NonFiniteStateStopsAtItsStepNamingTheGrain) {
     const std::string what = e.what();
     EXPECT_NE(what.find("step 4"), std::string::npos) << what;
     EXPECT_NE(what.find("grain 9"), std::string::npos) << what;
+  }
+}
+
+// The half list's two passes (kernels/ContactForces.hpp) test |del|^2 < (R_i + R_j)^2 in the
+// first and take the overlap R_i + R_j - |del| in the second: if the second rounded |del|^2 in
+// any other way, a pair kept within an ulp of touching would get a negative overlap, and Model H
+// takes its square root. Reference: the analytic Hertz force, which vanishes at zero overlap and
+// is repulsive (F . del >= 0 without damping) for every overlap of zero or more. A thousand pairs
+// lie at a distance of 1 d give or take a few ulps, in random directions and at random places (so
+// that the positions' roundings vary), each pair 4 d from the next; over 20 steps their small
+// random velocities move the distances through that window.
+TYPED_TEST(HardCases, HertzPairsWithinUlpsOfTouchingStayFinite) {
+  for (const Precision precision : {Precision::Double, Precision::Mixed, Precision::Float}) {
+    SCOPED_TRACE(precision == Precision::Double ? "double" : precision == Precision::Mixed ? "mixed" : "float");
+    Scene scene = plain_scene(2e5, 0.0, 0.5);
+    scene.contact.model = ContactModel::H;
+    scene.run.precision = precision;
+    // the float form rounds the positions to float: its window of distances is that of a float
+    const double window = precision == Precision::Float ? 4e-6 : 4e-15;
+    HostParticles p = empty_box(40.0, 40.0, 40.0);
+    std::mt19937 rng(2027);
+    std::uniform_real_distribution<double> u(-1.0, 1.0);
+    GlobalId id = 1;
+    for (int a = 0; a < 10; ++a)
+      for (int b = 0; b < 10; ++b)
+        for (int c = 0; c < 10; ++c) {
+          const std::array<double, 3> xa{4.0 * a + 1.5 + 0.2 * u(rng), 4.0 * b + 1.5 + 0.2 * u(rng), 4.0 * c + 1.5 + 0.2 * u(rng)};
+          std::array<double, 3> e;
+          double norm = 0;
+          while (norm < 0.1 || norm > 1.0) {  // a direction uniform on the sphere
+            e = {u(rng), u(rng), u(rng)};
+            norm = std::sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2]);
+          }
+          const double distance = 1.0 + window * u(rng);
+          std::array<double, 3> xb;
+          for (int d = 0; d < 3; ++d) xb[d] = xa[d] + distance * e[d] / norm;
+          add_sphere(p, id++, xa, {1e-12 * u(rng), 1e-12 * u(rng), 1e-12 * u(rng)});
+          add_sphere(p, id++, xb, {1e-12 * u(rng), 1e-12 * u(rng), 1e-12 * u(rng)});
+        }
+    Simulation<TypeParam> sim(scene, p);
+    long touching = 0;
+    for (int step = 0; step < 20; ++step) {
+      ASSERT_NO_THROW(sim.step()) << "step " << step + 1;
+      touching += sim.thermo().contacts;
+    }
+    std::cout << "  " << touching / 20.0 << " of 1000 pairs in contact per step\n";
+    const HostList<TypeParam> h(sim);
+    auto f = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), sim.state().particles.force);
+    std::map<GlobalId, int> at;
+    for (int i = 0; i < h.n_owned; ++i) at[h.gid(i)] = i;
+    int repulsive = 0;
+    for (GlobalId g = 1; g < id; g += 2) {
+      const int i = at.at(g), j = at.at(g + 1);
+      double push = 0;  // F_i . (x_i - x_j): zero or more for a repulsive force
+      for (int d = 0; d < 3; ++d) {
+        ASSERT_TRUE(std::isfinite(f(i, d)) && std::isfinite(f(j, d))) << "pair " << g << ", " << g + 1;
+        push += f(i, d) * (h.x(i, d) - h.x(j, d));
+      }
+      EXPECT_GE(push, 0.0) << "pair " << g << ", " << g + 1 << " attracts";
+      repulsive += push > 0;
+    }
+    // the window holds pairs on both sides of touching: some in contact at every step, not all
+    EXPECT_GT(touching, 20 * 50) << "too few pairs in contact for the test to mean anything";
+    EXPECT_LT(touching, 20 * 950) << "too few pairs apart for the test to mean anything";
+    EXPECT_GT(repulsive, 0);
   }
 }
 
