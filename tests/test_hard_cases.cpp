@@ -332,9 +332,9 @@ TYPED_TEST(HardCases, NonFiniteStateStopsAtItsStepNamingTheGrain) {
 // is repulsive (F . del >= 0 without damping) for every overlap of zero or more. A thousand pairs
 // lie at a distance of 1 d give or take a few ulps, in random directions and at random places (so
 // that the positions' roundings vary), each pair 4 d from the next; over 20 steps their small
-// random velocities move the distances through that window. (Checked against a broken pass 2:
-// with its |del|^2 4 ulps larger, the first step ends in NaN. One ulp, as from another order of
-// the multiply-adds, cannot make |del| exceed R_i + R_j: the square root halves it.)
+// random velocities move the distances through that window. (Checked against a broken pass 2 on
+// Serial: with its |del|^2 4 ulps larger, the first step ends in NaN. One ulp, as from another
+// order of the multiply-adds, cannot make |del| exceed R_i + R_j: the square root halves it.)
 TYPED_TEST(HardCases, HertzPairsWithinUlpsOfTouchingStayFinite) {
   for (const Precision precision : {Precision::Double, Precision::Mixed, Precision::Float}) {
     SCOPED_TRACE(precision == Precision::Double ? "double" : precision == Precision::Mixed ? "mixed" : "float");
