@@ -218,6 +218,55 @@ TYPED_TEST(Neighbors, MeanFlowSkinCheckMissesNoContact) {
   EXPECT_GT(across.formed, 100) << "the flow must bring pairs into contact from beyond the first list's reach";
 }
 
+// Four layers of a square lattice (spacing 1.1 d, every other layer shifted by half a spacing
+// in x, 0.98 d apart in z, slightly jittered: nothing touches at the start) in a plain shear
+// v_x = 4 (z - z_mid) with a spread of only 0.05 d per time unit, no base and no gravity. Grains
+// of adjacent layers slide past each other at 3.9 d per time unit, so a pair that the list left
+// out at a build (farther than 1.1 d apart: |dx| > 0.5 d) touches after a slide of 0.3 d or so
+// (|dx| < 0.2 d), while each grain's own displacement in the frame stays far below half the
+// skin. So it is the shear's part of the skin check, L t (2 R_max + skin), that must call the
+// rebuilds here, about every 0.02 time units.
+HostParticles sliding_layers() {
+  HostParticles p = empty_box(8.8, 6.6, 20.0);
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  const double z_mid = 1.6 + 1.5 * 0.98;
+  GlobalId id = 1;
+  for (int k = 0; k < 4; ++k)
+    for (int i = 0; i < 8; ++i)
+      for (int j = 0; j < 6; ++j) {
+        const double z = 1.6 + 0.98 * k + 0.005 * u(rng);
+        add_sphere(p, id++, {1.1 * i + 0.55 * (k % 2) + 0.04 * u(rng), 1.1 * j + 0.55 + 0.02 * u(rng), z},
+                   {4.0 * (z - z_mid) + 0.05 * u(rng), 0.05 * u(rng), 0.05 * u(rng)});
+      }
+  return p;
+}
+
+// (c) The check must count the shear. Reference: brute force, as above, and the analytic time
+// at which the shear uses up the skin. Checked against Simulation::needs_rebuild without its
+// term L t (2 R_max + skin), built outside the tree: there the first rebuild waits for the top
+// speed's limit (1.1 d at 5.9 d per time unit: beyond this run), and the list misses contacts.
+TYPED_TEST(Neighbors, MeanFlowSkinCheckCountsTheShear) {
+  Scene scene = plain_scene(2e5, 50.0, 0.5);
+  scene.run.neighbor_list = NeighborListKind::Full;
+  const int steps = 1500;  // adjacent layers slide 0.59 d past each other; the first contacts form after about 700 steps
+  const auto sheared = tally_skin_check<TypeParam>(scene, sliding_layers(), steps);
+  EXPECT_EQ(sheared.missed, 0) << "touching pairs the list did not hold";
+  EXPECT_GT(sheared.formed, 100) << "the shear must bring pairs into contact from beyond the first list's reach";
+  EXPECT_EQ(sheared.in_frame, steps) << "the mean flow's frame must be in use";
+
+  // before any contact: 2 p + L t (2 R_max + skin) reaches the skin at
+  // t = 0.1 / (2 x 0.087 + 4 x 1.1) = 0.0219, step 219 (p grows at most at the spread, 0.05 sqrt 3)
+  Simulation<TypeParam> sim(scene, sliding_layers());
+  int first_rebuild = 0;
+  for (int n = 1; n <= 400 && first_rebuild == 0; ++n) {
+    sim.step();
+    if (sim.neighbor_builds() > 1) first_rebuild = n;
+  }
+  EXPECT_GE(first_rebuild, 215) << "rebuilt before the skin was used up";
+  EXPECT_LE(first_rebuild, 228) << "the shear's part of the skin (0.0227 time units on its own) was not counted";
+}
+
 TYPED_TEST(Neighbors, SlotStorageGrowsInsteadOfTruncating) {
   HostParticles p = random_gas(400, 8.0, 8.0, 4.0, 7, false);
   Scene scene = plain_scene();
