@@ -244,8 +244,8 @@ HostParticles sliding_layers() {
 
 // (c) The check must count the shear. Reference: brute force, as above, and the analytic time
 // at which the shear uses up the skin. Checked against Simulation::needs_rebuild without its
-// term L t (2 R_max + skin), built outside the tree: there the first rebuild waits for the top
-// speed's limit (1.1 d at 5.9 d per time unit: beyond this run), and the list misses contacts.
+// term L t (2 R_max + skin), built outside the tree (Serial): there no rebuild came in the first
+// 400 steps and the list missed 75 030 pair-steps of contact here, while (a) and (b) still passed.
 TYPED_TEST(Neighbors, MeanFlowSkinCheckCountsTheShear) {
   Scene scene = plain_scene(2e5, 50.0, 0.5);
   scene.run.neighbor_list = NeighborListKind::Full;
