@@ -144,6 +144,7 @@ template <class Space>
 struct SkinCheckTally {
   long missed = 0, formed = 0;
   int in_frame = 0, builds = 0;
+  int first_rebuild = 0;  // the step (counted from 1) of the first build after the initial one; 0: none
 };
 
 template <class Space>
@@ -154,6 +155,7 @@ SkinCheckTally<Space> tally_skin_check(const Scene& scene, const HostParticles& 
   SkinCheckTally<Space> t;
   for (int n = 0; n < steps; ++n) {
     sim.step();
+    if (t.first_rebuild == 0 && sim.neighbor_builds() > 1) t.first_rebuild = n + 1;
     t.in_frame += sim.skin_frame().in_use;
     bool sorted = false;
     const auto listed = list_pairs(sim, &sorted);
@@ -245,7 +247,8 @@ HostParticles sliding_layers() {
 // (c) The check must count the shear. Reference: brute force, as above, and the analytic time
 // at which the shear uses up the skin. Checked against Simulation::needs_rebuild without its
 // term L t (2 R_max + skin), built outside the tree (Serial): there no rebuild came in the first
-// 400 steps and the list missed 75 030 pair-steps of contact here, while (a) and (b) still passed.
+// 400 steps (it would fail the window below) and the list missed 75 030 pair-steps of contact
+// here, while (a) and (b) still passed.
 TYPED_TEST(Neighbors, MeanFlowSkinCheckCountsTheShear) {
   Scene scene = plain_scene(2e5, 50.0, 0.5);
   scene.run.neighbor_list = NeighborListKind::Full;
@@ -257,14 +260,8 @@ TYPED_TEST(Neighbors, MeanFlowSkinCheckCountsTheShear) {
 
   // before any contact: 2 p + L t (2 R_max + skin) reaches the skin at
   // t = 0.1 / (2 x 0.087 + 4 x 1.1) = 0.0219, step 219 (p grows at most at the spread, 0.05 sqrt 3)
-  Simulation<TypeParam> sim(scene, sliding_layers());
-  int first_rebuild = 0;
-  for (int n = 1; n <= 400 && first_rebuild == 0; ++n) {
-    sim.step();
-    if (sim.neighbor_builds() > 1) first_rebuild = n;
-  }
-  EXPECT_GE(first_rebuild, 215) << "rebuilt before the skin was used up";
-  EXPECT_LE(first_rebuild, 228) << "the shear's part of the skin (0.0227 time units on its own) was not counted";
+  EXPECT_GE(sheared.first_rebuild, 215) << "rebuilt before the skin was used up";
+  EXPECT_LE(sheared.first_rebuild, 228) << "the shear's part of the skin (0.0227 time units on its own) was not counted";
 }
 
 TYPED_TEST(Neighbors, SlotStorageGrowsInsteadOfTruncating) {
