@@ -24,7 +24,7 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(MPI REQUIRED COMPONENTS C)
 if(BAGNOLD_NATIVE_ARCH AND NOT Kokkos_ENABLE_CUDA)
   add_compile_options(-march=native)
-endif()  # src/Comm.cpp only: the rest of the code sees bagnold::Comm
+endif()  # src/base/Comm.cpp only: the rest of the code sees bagnold::Comm
 
 # One translation unit per (execution space, contact model) for the force kernels, and one per
 # space for the simulation: the many compile-time effect combinations build in parallel.
@@ -43,53 +43,61 @@ foreach(space IN LISTS BAGNOLD_SPACES)
   set(SPACE "Kokkos::${space}")
   set(FUNCTION linear_force_kernel)
   set(LAW LinearSpringDashpot)
-  configure_file(src/ForceDispatchInstance.cpp.in ${CMAKE_BINARY_DIR}/generated/ForceLinear${space}.cpp @ONLY)
+  configure_file(src/engine/ForceDispatchInstance.cpp.in ${CMAKE_BINARY_DIR}/generated/ForceLinear${space}.cpp @ONLY)
   set(FUNCTION hertz_force_kernel)
   set(LAW HertzSpringDashpot)
-  configure_file(src/ForceDispatchInstance.cpp.in ${CMAKE_BINARY_DIR}/generated/ForceHertz${space}.cpp @ONLY)
-  configure_file(src/SimulationInstance.cpp.in ${CMAKE_BINARY_DIR}/generated/Simulation${space}.cpp @ONLY)
+  configure_file(src/engine/ForceDispatchInstance.cpp.in ${CMAKE_BINARY_DIR}/generated/ForceHertz${space}.cpp @ONLY)
+  configure_file(src/engine/SimulationInstance.cpp.in ${CMAKE_BINARY_DIR}/generated/Simulation${space}.cpp @ONLY)
   list(APPEND BAGNOLD_GENERATED ${CMAKE_BINARY_DIR}/generated/ForceLinear${space}.cpp
        ${CMAKE_BINARY_DIR}/generated/ForceHertz${space}.cpp ${CMAKE_BINARY_DIR}/generated/Simulation${space}.cpp)
 endforeach()
 
-# Host-only code (scene parsing, file formats): no Kokkos, and in a CUDA build compiled by the
-# host compiler (nvcc cannot digest toml++).
-add_library(bagnold_host STATIC
-  src/Comm.cpp
-  src/Scene.cpp
-  src/LammpsData.cpp
-  src/LammpsCompare.cpp
-  src/CompareCommand.cpp
-  src/BuiltScene.cpp
-  src/FlowRegime.cpp
-  src/TiltSchedule.cpp
-  src/SweepCommand.cpp
-  src/Hdf5.cpp
-  src/Fits.cpp
-  src/Analysis.cpp
-  src/AnalyzeCommand.cpp
-  src/Gnuplot.cpp
-  src/Checkpoint.cpp
-  src/ProfileWindow.cpp
-  src/RunFile.cpp)
-target_include_directories(bagnold_host PUBLIC ${CMAKE_SOURCE_DIR}/src ${CMAKE_SOURCE_DIR}/kernels)
-target_include_directories(bagnold_host SYSTEM PUBLIC ${HDF5_INCLUDE_DIRS})
-target_link_libraries(bagnold_host PUBLIC tomlplusplus::tomlplusplus ZLIB::ZLIB ${HDF5_C_LIBRARIES} Eigen3::Eigen MPI::MPI_C)
-if(Kokkos_ENABLE_CUDA)
-  target_compile_options(bagnold_host PRIVATE --host-only)
-endif()
+# One library per folder of src/, each linking only the folders below it:
+#   base -> scene -> io -> analysis -> engine -> run -> commands
+# (tests/test_layers.sh checks that no file includes a folder above its own). The host-only
+# folders have no Kokkos, and in a CUDA build are compiled by the host compiler (nvcc cannot
+# digest toml++); engine and run are Kokkos code.
+add_library(bagnold_base STATIC src/base/Comm.cpp)
+target_include_directories(bagnold_base PUBLIC ${CMAKE_SOURCE_DIR}/src ${CMAKE_SOURCE_DIR})
+target_link_libraries(bagnold_base PUBLIC MPI::MPI_C)
 
-add_library(bagnold_core STATIC
-  src/Driver.cpp
-  src/MemoryTracker.cpp
-  ${BAGNOLD_GENERATED})
-target_include_directories(bagnold_core PUBLIC ${CMAKE_SOURCE_DIR}/src ${CMAKE_SOURCE_DIR}/kernels)
-target_link_libraries(bagnold_core PUBLIC bagnold_host Kokkos::kokkos)
-foreach(target bagnold_host bagnold_core)
+add_library(bagnold_scene STATIC src/scene/Scene.cpp src/scene/BuiltScene.cpp)
+target_link_libraries(bagnold_scene PUBLIC bagnold_base PRIVATE tomlplusplus::tomlplusplus)
+
+add_library(bagnold_io STATIC src/io/Checkpoint.cpp src/io/Hdf5.cpp src/io/RunFile.cpp src/io/ProfileWindow.cpp
+                               src/io/LammpsData.cpp)
+target_include_directories(bagnold_io SYSTEM PUBLIC ${HDF5_INCLUDE_DIRS})
+target_link_libraries(bagnold_io PUBLIC bagnold_scene ZLIB::ZLIB ${HDF5_C_LIBRARIES})
+
+add_library(bagnold_analysis STATIC src/analysis/Fits.cpp src/analysis/Analysis.cpp src/analysis/FlowRegime.cpp
+                                     src/analysis/Gnuplot.cpp)
+target_link_libraries(bagnold_analysis PUBLIC bagnold_io Eigen3::Eigen)
+
+add_library(bagnold_engine STATIC src/engine/MemoryTracker.cpp src/engine/Phases.cpp ${BAGNOLD_GENERATED})
+target_link_libraries(bagnold_engine PUBLIC bagnold_analysis Kokkos::kokkos)
+
+add_library(bagnold_run STATIC src/run/Driver.cpp src/run/Run.cpp src/run/Summary.cpp src/run/TiltSchedule.cpp)
+target_link_libraries(bagnold_run PUBLIC bagnold_engine)
+
+add_library(bagnold_commands STATIC src/commands/SweepCommand.cpp src/commands/AnalyzeCommand.cpp
+                                     src/commands/CompareCommand.cpp src/commands/LammpsCompare.cpp)
+target_link_libraries(bagnold_commands PUBLIC bagnold_run PRIVATE tomlplusplus::tomlplusplus)
+
+set(BAGNOLD_HOST_ONLY bagnold_base bagnold_scene bagnold_io bagnold_analysis bagnold_commands)
+set(BAGNOLD_LIBRARIES ${BAGNOLD_HOST_ONLY} bagnold_engine bagnold_run)
+if(Kokkos_ENABLE_CUDA)
+  foreach(target IN LISTS BAGNOLD_HOST_ONLY)
+    target_compile_options(${target} PRIVATE --host-only)
+  endforeach()
+endif()
+foreach(target IN LISTS BAGNOLD_LIBRARIES)
   target_compile_options(${target} PRIVATE $<$<AND:$<CXX_COMPILER_ID:GNU>,$<NOT:$<BOOL:${Kokkos_ENABLE_CUDA}>>>:-Wall -Wextra>)
 endforeach()
+# Everything a program built on bagnold links: tests, benchmarks, the executable.
+add_library(bagnold_core INTERFACE)
+target_link_libraries(bagnold_core INTERFACE bagnold_commands)
 
-add_executable(bagnold src/main.cpp)
+add_executable(bagnold src/commands/main.cpp)
 target_link_libraries(bagnold PRIVATE bagnold_core CLI11::CLI11)
 target_compile_definitions(bagnold PRIVATE BAGNOLD_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 

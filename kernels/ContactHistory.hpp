@@ -18,7 +18,7 @@ struct HistorySnapshot {
   Kokkos::View<double* [3], MemorySpace> shear;
   Kokkos::View<int*, MemorySpace> row_of_gid;  // gid -> old row, -1 where none
   Kokkos::View<int*, MemorySpace> own, mirrored;  // scratch: entries per row from its own list row and from partners'
-  int n_rows = 0;  // old rows, and rows of grains that arrived from other ranks since (src/HaloExchange.hpp)
+  int n_rows = 0;  // old rows, and rows of grains that arrived from other ranks since (src/engine/HaloExchange.hpp)
 };
 
 namespace detail {

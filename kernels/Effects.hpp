@@ -1,6 +1,6 @@
 #pragma once
 // Compile-time description of what a scene simulates. The scene picks one Effects type once
-// (src/ForceDispatch.hpp); kernels use `if constexpr` on it, so an effect that is switched off
+// (src/engine/ForceDispatch.hpp); kernels use `if constexpr` on it, so an effect that is switched off
 // costs nothing in the inner loop.
 #include "Precision.hpp"
 

@@ -8,29 +8,25 @@
 //   translation (1/6, 5/6, 1, 1/3): x += dt^2/12 da, v += 5 dt/12 da, a += da, j += da/dt
 //   spin        (5/12, 1, 1/2):     w += 5 dt/12 dw', w' += dw', w'' += dw'/dt
 // Frozen particles never move. In 2D only x, z and the spin about y move.
-#include "Particles.hpp"
-#include "Precision.hpp"
+#include "IntegratorViews.hpp"
 
 namespace bagnold {
 
 template <int Dim, bool Rotation, class MemorySpace, Precision P = Precision::Double>
-struct GearPredictorCorrector {
-  using R = typename PrecisionTraits<P>::Real;
-  using X = typename PrecisionTraits<P>::Position;
+struct GearPredictorCorrector : IntegratorViews<MemorySpace, P> {
+  using Views = IntegratorViews<MemorySpace, P>;
+  using typename Views::R, typename Views::X;
+  using Views::x, Views::v, Views::omega, Views::force, Views::torque, Views::radius, Views::mass, Views::frozen, Views::dt;
   struct Start {};
   struct Predict {};
   struct Correct {};
 
-  typename Particles<MemorySpace>::Vec3View x, v, omega, force, torque, acc, jerk, spin_acc, spin_jerk;
-  Kokkos::View<double*, MemorySpace> radius, mass;
-  Kokkos::View<std::uint8_t*, MemorySpace> frozen;
-  double dt = 0;
+  typename Particles<MemorySpace>::Vec3View acc, jerk, spin_acc, spin_jerk;  // the higher derivatives
   double inertia_factor = 0.4;
 
   GearPredictorCorrector(const Particles<MemorySpace>& p, double dt_, double inertia_factor_)
-      : x(p.x), v(p.v), omega(p.omega), force(p.force), torque(p.torque), acc(p.acceleration), jerk(p.jerk),
-        spin_acc(p.spin_acceleration), spin_jerk(p.spin_jerk), radius(p.radius), mass(p.mass), frozen(p.frozen),
-        dt(dt_), inertia_factor(inertia_factor_) {}
+      : Views(p, dt_), acc(p.acceleration), jerk(p.jerk), spin_acc(p.spin_acceleration), spin_jerk(p.spin_jerk),
+        inertia_factor(inertia_factor_) {}
 
   KOKKOS_INLINE_FUNCTION static constexpr int translated(int k) { return Dim == 3 ? k : 2 * k; }  // the moving components: x, z in 2D
   static constexpr int n_translated = Dim == 3 ? 3 : 2;

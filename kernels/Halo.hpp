@@ -5,7 +5,9 @@
 // near its high face to the rank above, shifted by a box length where the send crosses the
 // periodic boundary. Corners come from ghosts passed on. With one rank in a direction the
 // partner is this rank and the swap is a local copy; that is the whole single-rank periodic
-// scheme. These are the device kernels of a swap; src/HaloExchange.hpp moves the bytes.
+// scheme. These are the device kernels of a swap; src/engine/HaloExchange.hpp moves the bytes.
+#include <type_traits>
+
 #include "Box.hpp"
 #include "Particles.hpp"
 #include "Vec3.hpp"
@@ -99,60 +101,64 @@ void copy_swap(const ExecSpace& space, const Particles<MemorySpace>& p, const Ko
       });
 }
 
-// The same values into a message: kGhostMoving (+ kGhostStatic) doubles per particle.
+// A ghost's values in a message, one list for packing and unpacking: slot k of a particle's
+// kGhostMoving (+ kGhostStatic) doubles holds field(k) below. The Views are copied by value,
+// as a device kernel needs.
+template <class MemorySpace>
+struct GhostMessage {
+  typename Particles<MemorySpace>::Vec3View x, v, omega;
+  Kokkos::View<double*, MemorySpace> radius, mass;
+  Kokkos::View<int*, MemorySpace> type;
+  Kokkos::View<GlobalId*, MemorySpace> gid;  // exact as a double below 2^53
+  Kokkos::View<std::uint8_t*, MemorySpace> frozen;
+  bool with_static;
+  GhostMessage(const Particles<MemorySpace>& p, bool with_static_)
+      : x(p.x), v(p.v), omega(p.omega), radius(p.radius), mass(p.mass), type(p.type), gid(p.gid), frozen(p.frozen),
+        with_static(with_static_) {}
+  KOKKOS_INLINE_FUNCTION int stride() const { return kGhostMoving + (with_static ? kGhostStatic : 0); }
+
+  // op(slot, field of particle i): x, v, omega, then radius, mass, type, gid, frozen
+  template <class Op>
+  KOKKOS_INLINE_FUNCTION void fields(int i, Op&& op) const {
+    for (int d = 0; d < 3; ++d) {
+      op(d, x(i, d));
+      op(3 + d, v(i, d));
+      op(6 + d, omega(i, d));
+    }
+    if (!with_static) return;
+    op(9, radius(i));
+    op(10, mass(i));
+    op(11, type(i));
+    op(12, gid(i));
+    op(13, frozen(i));
+  }
+};
+
+// Particles index[from, from + n) into a message, shifted by `shift` box lengths.
 template <class ExecSpace, class MemorySpace>
 void pack_swap(const ExecSpace& space, const Particles<MemorySpace>& p, const Kokkos::View<int*, MemorySpace>& index,
                int from, int n, Vec3 shift, bool with_static, const Kokkos::View<double*, MemorySpace>& buffer) {
-  const auto x = p.x, v = p.v, omega = p.omega;
-  const auto radius = p.radius, mass = p.mass;
-  const auto type = p.type;
-  const auto gid = p.gid;
-  const auto frozen = p.frozen;
-  const int stride = kGhostMoving + (with_static ? kGhostStatic : 0);
+  const GhostMessage<MemorySpace> message(p, with_static);
   Kokkos::parallel_for(
       "Halo::pack", Kokkos::RangePolicy<ExecSpace>(space, 0, n), KOKKOS_LAMBDA(const int k) {
         const int i = index(from + k);
-        double* b = &buffer(static_cast<size_t>(k) * stride);
-        b[0] = x(i, 0) + shift.x;
-        b[1] = x(i, 1) + shift.y;
-        b[2] = x(i, 2) + shift.z;
-        for (int d = 0; d < 3; ++d) {
-          b[3 + d] = v(i, d);
-          b[6 + d] = omega(i, d);
-        }
-        if (!with_static) return;
-        b[9] = radius(i);
-        b[10] = mass(i);
-        b[11] = type(i);
-        b[12] = static_cast<double>(gid(i));  // exact below 2^53
-        b[13] = frozen(i);
+        double* b = &buffer(static_cast<size_t>(k) * message.stride());
+        message.fields(i, [&](int slot, auto value) { b[slot] = static_cast<double>(value); });
+        b[0] += shift.x;  // (one rounding, as x + shift)
+        b[1] += shift.y;
+        b[2] += shift.z;
       });
 }
 
+// Ghosts [to, to + n) from a message.
 template <class ExecSpace, class MemorySpace>
 void unpack_swap(const ExecSpace& space, const Particles<MemorySpace>& p, int to, int n, bool with_static,
                  const Kokkos::View<double*, MemorySpace>& buffer) {
-  const auto x = p.x, v = p.v, omega = p.omega;
-  const auto radius = p.radius, mass = p.mass;
-  const auto type = p.type;
-  const auto gid = p.gid;
-  const auto frozen = p.frozen;
-  const int stride = kGhostMoving + (with_static ? kGhostStatic : 0);
+  const GhostMessage<MemorySpace> message(p, with_static);
   Kokkos::parallel_for(
       "Halo::unpack", Kokkos::RangePolicy<ExecSpace>(space, 0, n), KOKKOS_LAMBDA(const int k) {
-        const int g = to + k;
-        const double* b = &buffer(static_cast<size_t>(k) * stride);
-        for (int d = 0; d < 3; ++d) {
-          x(g, d) = b[d];
-          v(g, d) = b[3 + d];
-          omega(g, d) = b[6 + d];
-        }
-        if (!with_static) return;
-        radius(g) = b[9];
-        mass(g) = b[10];
-        type(g) = static_cast<int>(b[11]);
-        gid(g) = static_cast<GlobalId>(b[12]);
-        frozen(g) = static_cast<std::uint8_t>(b[13]);
+        const double* b = &buffer(static_cast<size_t>(k) * message.stride());
+        message.fields(to + k, [&](int slot, auto& field) { field = static_cast<std::remove_reference_t<decltype(field)>>(b[slot]); });
       });
 }
 

@@ -254,7 +254,7 @@ MsdSums msd_sums(const ExecSpace& space, const Particles<MemorySpace>& p, double
   return {sy, sz, syy, szz};
 }
 
-// One rank's mean-square displacement (src/Driver.cpp adds the sums of all ranks first).
+// One rank's mean-square displacement (src/run/Run.cpp adds the sums of all ranks first).
 template <class ExecSpace, class MemorySpace>
 MeanSquareDisplacement mean_square_displacement(const ExecSpace& space, const Particles<MemorySpace>& p, double length_y,
                                                 const MsdReference<MemorySpace>& ref) {

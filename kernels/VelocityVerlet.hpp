@@ -4,31 +4,27 @@
 // Velocities and spins are advanced in the precision's Real, positions in its Position type
 // (kernels/Precision.hpp); in double precision this is exactly LAMMPS's arithmetic.
 #include "Pack.hpp"
-#include "Particles.hpp"
-#include "Precision.hpp"
+#include "IntegratorViews.hpp"
 #include "SkinFrame.hpp"
 
 namespace bagnold {
 
 template <int Dim, bool Rotation, class MemorySpace, Precision P = Precision::Double>
-struct VelocityVerlet {
-  using R = typename PrecisionTraits<P>::Real;
-  using X = typename PrecisionTraits<P>::Position;
+struct VelocityVerlet : IntegratorViews<MemorySpace, P> {
+  using Views = IntegratorViews<MemorySpace, P>;
+  using typename Views::R, typename Views::X;
+  using Views::x, Views::v, Views::omega, Views::force, Views::torque, Views::radius, Views::mass, Views::frozen, Views::dt;
   struct HalfKick {};
   struct Drift {};
   struct KickKickDrift {};
 
-  typename Particles<MemorySpace>::Vec3View x, v, omega, force, torque, x_at_build;
-  Kokkos::View<double*, MemorySpace> radius, mass;
-  Kokkos::View<std::uint8_t*, MemorySpace> frozen;
-  double dt = 0;
+  typename Particles<MemorySpace>::Vec3View x_at_build;  // the skin check's reference positions
   double half_dt = 0;
   double half_dt_over_inertia_factor = 0;  // I = inertia_factor m R^2 (2/5 for spheres)
   FlowShift shift;  // the skin check's frame (kernels/SkinFrame.hpp); zero: LAMMPS's check
 
   VelocityVerlet(const Particles<MemorySpace>& p, double dt_, double inertia_factor, FlowShift shift_ = FlowShift{})
-      : x(p.x), v(p.v), omega(p.omega), force(p.force), torque(p.torque), x_at_build(p.x_at_build), radius(p.radius),
-        mass(p.mass), frozen(p.frozen), dt(dt_), half_dt(0.5 * dt_),
+      : Views(p, dt_), x_at_build(p.x_at_build), half_dt(0.5 * dt_),
         half_dt_over_inertia_factor(0.5 * dt_ / inertia_factor), shift(shift_) {}
 
   // The arithmetic of one grain, shared by the per-grain operators and the host's block pass.

@@ -16,7 +16,7 @@
 #include <stdexcept>
 #include <string>
 
-#include "BinaryCollision.hpp"
+#include "engine/BinaryCollision.hpp"
 
 namespace {
 

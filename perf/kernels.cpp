@@ -7,9 +7,10 @@
 
 #include <memory>
 
-#include "ForceDispatch.hpp"
-#include "InitialState.hpp"
-#include "Simulation.hpp"
+#include "engine/ForceDispatch.hpp"
+#include "scene/InitialState.hpp"
+#include "engine/Simulation.hpp"
+#include "io/LammpsData.hpp"
 
 namespace {
 

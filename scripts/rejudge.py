@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Replay bagnold's regime judgement (src/FlowRegime.cpp, docs/regimes.md) on a finished run's
+"""Replay bagnold's regime judgement (src/analysis/FlowRegime.cpp, docs/regimes.md) on a finished run's
 thermo.csv with other [steady] settings, without rerunning it:
 
     scripts/rejudge.py RUN_DIR [--window W] [--tolerance T] [--stopped-ke E] [--unstable-windows N]

@@ -1,6 +1,6 @@
 #pragma once
-// Binary collisions in tests: src/BinaryCollision.hpp, with the expectation that the pair touched.
-#include "BinaryCollision.hpp"
+// Binary collisions in tests: src/engine/BinaryCollision.hpp, with the expectation that the pair touched.
+#include "engine/BinaryCollision.hpp"
 #include "TestHarness.hpp"
 
 namespace bagnold::test {

@@ -9,9 +9,9 @@
 #include <string>
 #include <utility>
 
-#include "InitialState.hpp"
-#include "Scene.hpp"
-#include "Simulation.hpp"
+#include "scene/InitialState.hpp"
+#include "scene/Scene.hpp"
+#include "engine/Simulation.hpp"
 
 namespace bagnold::test {
 

@@ -4,7 +4,7 @@
 
 #include <Kokkos_Core.hpp>
 
-#include "Comm.hpp"
+#include "base/Comm.hpp"
 
 int main(int argc, char** argv) {
   bagnold::MpiSession mpi(&argc, &argv);

@@ -13,10 +13,10 @@
 #include <string>
 #include <vector>
 
-#include "Analysis.hpp"
-#include "AnalyzeCommand.hpp"
-#include "Fits.hpp"
-#include "Hdf5.hpp"
+#include "analysis/Analysis.hpp"
+#include "commands/AnalyzeCommand.hpp"
+#include "analysis/Fits.hpp"
+#include "io/Hdf5.hpp"
 
 namespace bagnold::test {
 

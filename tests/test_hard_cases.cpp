@@ -26,7 +26,7 @@
 #include <fstream>
 #include <unistd.h>
 
-#include "BuildInitialState.hpp"
+#include "engine/BuildInitialState.hpp"
 #include "CollisionHarness.hpp"
 
 namespace bagnold::test {

@@ -6,8 +6,9 @@
 // difference must meet the target or stay within a few times that floor.
 #include <iostream>
 
-#include "LammpsCompare.hpp"
+#include "commands/LammpsCompare.hpp"
 #include "TestHarness.hpp"
+#include "io/LammpsData.hpp"
 
 namespace bagnold::test {
 

@@ -13,7 +13,7 @@
 #include <random>
 #include <vector>
 
-#include "../kernels/ContactForces.hpp"
+#include "kernels/ContactForces.hpp"
 
 namespace bagnold::test {
 

@@ -9,10 +9,11 @@
 #include <map>
 #include <tuple>
 
-#include "Checkpoint.hpp"
-#include "Decomposition.hpp"
-#include "ParticleMessages.hpp"
+#include "io/Checkpoint.hpp"
+#include "engine/Decomposition.hpp"
+#include "engine/ParticleMessages.hpp"
 #include "TestHarness.hpp"
+#include "io/LammpsData.hpp"
 
 namespace bagnold::test {
 

@@ -8,8 +8,9 @@
 #include <random>
 #include <set>
 
-#include "../kernels/NeighborBuild.hpp"
+#include "kernels/NeighborBuild.hpp"
 #include "TestHarness.hpp"
+#include "io/LammpsData.hpp"
 
 namespace bagnold::test {
 
@@ -290,7 +291,7 @@ TYPED_TEST(Neighbors, SlotStorageGrowsInsteadOfTruncating) {
 // bit, and each coordinate the owner's, or the owner's plus or minus the box length as one
 // addition rounds it (reference: the definition of an image, grain by grain). The steps move the
 // owners without a rebuild, so the per-step update is what is checked, and the corners' images,
-// two shifts each, check the chain of swaps they came through (src/HaloExchange.hpp).
+// two shifts each, check the chain of swaps they came through (src/engine/HaloExchange.hpp).
 TYPED_TEST(Neighbors, GhostsAreImagesOfTheirOwners) {
   HostParticles p = empty_box(8.4, 6.0, 6.0);
   std::mt19937 rng(11);

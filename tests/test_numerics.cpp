@@ -7,11 +7,12 @@
 #include <random>
 #include <sstream>
 
-#include "InitialState.hpp"
-#include "MemoryTracker.hpp"
+#include "scene/InitialState.hpp"
+#include "engine/MemoryTracker.hpp"
 #include "TestHarness.hpp"
-#include "../kernels/Diagnostics.hpp"
-#include "../kernels/VelocityVerlet.hpp"
+#include "kernels/Diagnostics.hpp"
+#include "kernels/VelocityVerlet.hpp"
+#include "io/LammpsData.hpp"
 
 namespace bagnold::test {
 

@@ -13,8 +13,8 @@
 #include <cstdio>
 #include <filesystem>
 
-#include "../src/BuildInitialState.hpp"
-#include "../src/ProfileSampler.hpp"
+#include "engine/BuildInitialState.hpp"
+#include "engine/ProfileSampler.hpp"
 #include "TestHarness.hpp"
 
 namespace bagnold::test {

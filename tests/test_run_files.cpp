@@ -13,10 +13,11 @@
 #include <sstream>
 #include <unistd.h>
 
-#include "Checkpoint.hpp"
-#include "Hdf5.hpp"
-#include "InitialState.hpp"
-#include "RunFile.hpp"
+#include "io/Checkpoint.hpp"
+#include "io/Hdf5.hpp"
+#include "scene/InitialState.hpp"
+#include "io/RunFile.hpp"
+#include "io/LammpsData.hpp"
 
 namespace bagnold::test {
 

@@ -9,10 +9,10 @@
 #include <unistd.h>
 #include <sstream>
 
-#include "BuildInitialState.hpp"
-#include "FlowRegime.hpp"
+#include "engine/BuildInitialState.hpp"
+#include "analysis/FlowRegime.hpp"
 #include "TestHarness.hpp"
-#include "TiltSchedule.hpp"
+#include "run/TiltSchedule.hpp"
 
 namespace bagnold::test {
 

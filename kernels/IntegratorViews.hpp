@@ -1,0 +1,23 @@
+#pragma once
+// What every integrator's functor holds of the grains: the Views it moves (copied by value into
+// the functor, as a device kernel needs) and the time step, with the precision's arithmetic.
+#include "Particles.hpp"
+#include "Precision.hpp"
+
+namespace bagnold {
+
+template <class MemorySpace, Precision P>
+struct IntegratorViews {
+  using R = typename PrecisionTraits<P>::Real;      // velocities and spins advance in R
+  using X = typename PrecisionTraits<P>::Position;  // positions in X
+  typename Particles<MemorySpace>::Vec3View x, v, omega, force, torque;
+  Kokkos::View<double*, MemorySpace> radius, mass;
+  Kokkos::View<std::uint8_t*, MemorySpace> frozen;
+  double dt = 0;
+
+  IntegratorViews(const Particles<MemorySpace>& p, double dt_)
+      : x(p.x), v(p.v), omega(p.omega), force(p.force), torque(p.torque), radius(p.radius), mass(p.mass),
+        frozen(p.frozen), dt(dt_) {}
+};
+
+}  // namespace bagnold

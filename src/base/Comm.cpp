@@ -1,0 +1,163 @@
+#include "base/Comm.hpp"
+
+// the C API only: the deprecated C++ bindings would need libmpi_cxx
+#define OMPI_SKIP_MPICXX 1
+#define MPICH_SKIP_MPICXX 1
+#include <mpi.h>
+
+#include <cstdlib>
+#include <cstring>
+#include <stdexcept>
+
+namespace bagnold {
+
+namespace {
+void check(int code, const char* what) {
+  if (code != MPI_SUCCESS) throw std::runtime_error(std::string("MPI error in ") + what);
+}
+int peer(int rank) { return rank < 0 ? MPI_PROC_NULL : rank; }
+}  // namespace
+
+Comm::Comm(bool world) : mpi_(world) {
+  if (!mpi_) return;
+  int initialized = 0;
+  MPI_Initialized(&initialized);
+  if (!initialized) throw std::logic_error("Comm::world() before MPI_Init");
+  MPI_Comm_rank(MPI_COMM_WORLD, &rank_);
+  MPI_Comm_size(MPI_COMM_WORLD, &size_);
+}
+
+namespace {
+// One value reduced over every rank (one rank: the value itself).
+template <class T>
+T all_reduce(bool mpi, T x, MPI_Datatype type, MPI_Op op) {
+  if (!mpi) return x;
+  T r{};
+  check(MPI_Allreduce(&x, &r, 1, type, op, MPI_COMM_WORLD), "Allreduce");
+  return r;
+}
+}  // namespace
+
+double Comm::sum(double x) const { return all_reduce(mpi_, x, MPI_DOUBLE, MPI_SUM); }
+long Comm::sum(long x) const { return all_reduce(mpi_, x, MPI_LONG, MPI_SUM); }
+double Comm::max(double x) const { return all_reduce(mpi_, x, MPI_DOUBLE, MPI_MAX); }
+long Comm::max(long x) const { return all_reduce(mpi_, x, MPI_LONG, MPI_MAX); }
+int Comm::min(int x) const { return all_reduce(mpi_, x, MPI_INT, MPI_MIN); }
+void Comm::sum_in_place(double* data, size_t n) const {
+  if (!mpi_ || n == 0) return;
+  check(MPI_Allreduce(MPI_IN_PLACE, data, static_cast<int>(n), MPI_DOUBLE, MPI_SUM, MPI_COMM_WORLD), "Allreduce");
+}
+void Comm::sum_in_place(long* data, size_t n) const {
+  if (!mpi_ || n == 0) return;
+  check(MPI_Allreduce(MPI_IN_PLACE, data, static_cast<int>(n), MPI_LONG, MPI_SUM, MPI_COMM_WORLD), "Allreduce");
+}
+void Comm::max_in_place(double* data, size_t n) const {
+  if (!mpi_ || n == 0) return;
+  check(MPI_Allreduce(MPI_IN_PLACE, data, static_cast<int>(n), MPI_DOUBLE, MPI_MAX, MPI_COMM_WORLD), "Allreduce");
+}
+
+void Comm::exchange(int to, const std::vector<char>& send, int from, std::vector<char>& recv, int tag) const {
+  if (!mpi_) {  // one rank: the only partner is this rank
+    if (from >= 0) recv = to >= 0 ? send : std::vector<char>();
+    return;
+  }
+  long n_send = static_cast<long>(send.size()), n_recv = 0;
+  check(MPI_Sendrecv(&n_send, 1, MPI_LONG, peer(to), tag, &n_recv, 1, MPI_LONG, peer(from), tag, MPI_COMM_WORLD,
+                     MPI_STATUS_IGNORE), "Sendrecv");
+  recv.assign(from >= 0 ? static_cast<size_t>(n_recv) : 0, 0);
+  check(MPI_Sendrecv(send.data(), static_cast<int>(to >= 0 ? n_send : 0), MPI_BYTE, peer(to), tag, recv.data(),
+                     static_cast<int>(recv.size()), MPI_BYTE, peer(from), tag, MPI_COMM_WORLD, MPI_STATUS_IGNORE),
+        "Sendrecv");
+}
+
+void Comm::exchange(int to, const double* send, size_t n, int from, double* recv, size_t m, int tag) const {
+  if (!mpi_) {
+    if (from >= 0 && to >= 0 && m > 0) std::memcpy(recv, send, m * sizeof(double));
+    return;
+  }
+  check(MPI_Sendrecv(send, static_cast<int>(to >= 0 ? n : 0), MPI_DOUBLE, peer(to), tag, recv,
+                     static_cast<int>(from >= 0 ? m : 0), MPI_DOUBLE, peer(from), tag, MPI_COMM_WORLD, MPI_STATUS_IGNORE),
+        "Sendrecv");
+}
+
+std::vector<std::vector<char>> Comm::all_to_all(const std::vector<std::vector<char>>& out) const {
+  if (!mpi_) return {out.at(0)};
+  std::vector<int> send_counts(size_), recv_counts(size_), send_at(size_), recv_at(size_);
+  std::vector<char> send;
+  for (int r = 0; r < size_; ++r) {
+    send_at[r] = static_cast<int>(send.size());
+    send_counts[r] = static_cast<int>(out[r].size());
+    send.insert(send.end(), out[r].begin(), out[r].end());
+  }
+  check(MPI_Alltoall(send_counts.data(), 1, MPI_INT, recv_counts.data(), 1, MPI_INT, MPI_COMM_WORLD), "Alltoall");
+  int total = 0;
+  for (int r = 0; r < size_; ++r) recv_at[r] = total, total += recv_counts[r];
+  std::vector<char> recv(total);
+  check(MPI_Alltoallv(send.data(), send_counts.data(), send_at.data(), MPI_BYTE, recv.data(), recv_counts.data(),
+                      recv_at.data(), MPI_BYTE, MPI_COMM_WORLD), "Alltoallv");
+  std::vector<std::vector<char>> in(size_);
+  for (int r = 0; r < size_; ++r) in[r].assign(recv.begin() + recv_at[r], recv.begin() + recv_at[r] + recv_counts[r]);
+  return in;
+}
+
+std::vector<char> Comm::gather(const std::vector<char>& bytes) const {
+  if (!mpi_) return bytes;
+  int n = static_cast<int>(bytes.size());
+  std::vector<int> counts(size_), at(size_);
+  check(MPI_Gather(&n, 1, MPI_INT, counts.data(), 1, MPI_INT, 0, MPI_COMM_WORLD), "Gather");
+  int total = 0;
+  for (int r = 0; r < size_; ++r) at[r] = total, total += counts[r];
+  std::vector<char> all(is_root() ? total : 0);
+  check(MPI_Gatherv(bytes.data(), n, MPI_BYTE, all.data(), counts.data(), at.data(), MPI_BYTE, 0, MPI_COMM_WORLD), "Gatherv");
+  return all;
+}
+
+void Comm::broadcast(std::vector<char>& bytes, int root) const {
+  if (!mpi_) return;
+  long n = static_cast<long>(bytes.size());
+  check(MPI_Bcast(&n, 1, MPI_LONG, root, MPI_COMM_WORLD), "Bcast");
+  bytes.resize(n);
+  if (n > 0) check(MPI_Bcast(bytes.data(), static_cast<int>(n), MPI_BYTE, root, MPI_COMM_WORLD), "Bcast");
+}
+
+void Comm::broadcast(std::string& text, int root) const {
+  if (!mpi_) return;
+  std::vector<char> bytes(text.begin(), text.end());
+  broadcast(bytes, root);
+  text.assign(bytes.begin(), bytes.end());
+}
+
+std::string Comm::first_message(const std::string& mine) const {
+  if (!mpi_) return mine;
+  const int first = min(mine.empty() ? size_ : rank_);
+  if (first == size_) return std::string();
+  std::string text = mine;
+  broadcast(text, first);
+  return text;
+}
+
+void Comm::barrier() const {
+  if (mpi_) check(MPI_Barrier(MPI_COMM_WORLD), "Barrier");
+}
+
+bool MpiSession::launched_by_mpirun() {
+  for (const char* name : {"OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "PMIX_RANK", "MPI_LOCALNRANKS"})
+    if (std::getenv(name) != nullptr) return true;
+  return false;
+}
+
+MpiSession::MpiSession(int* argc, char*** argv) {
+  if (!launched_by_mpirun()) return;
+  int initialized = 0;
+  MPI_Initialized(&initialized);
+  if (!initialized) check(MPI_Init(argc, argv), "Init");
+  active_ = true;
+}
+
+MpiSession::~MpiSession() {
+  int finalized = 0;
+  MPI_Finalized(&finalized);
+  if (active_ && !finalized) MPI_Finalize();
+}
+
+}  // namespace bagnold

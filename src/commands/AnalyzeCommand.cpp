@@ -1,0 +1,691 @@
+#include "commands/AnalyzeCommand.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <map>
+#include <sstream>
+#include <utility>
+
+#include "base/AtomicFile.hpp"
+#include "analysis/Gnuplot.hpp"
+#include "io/Hdf5.hpp"
+
+namespace bagnold {
+
+namespace {
+
+namespace fs = std::filesystem;
+using analysis::AnalysisError;
+using analysis::RunAnalysis;
+using analysis::RunData;
+using analysis::Value;
+constexpr double nan = analysis::not_a_number;
+
+// ------------------------------------------------------------------ reading run.h5
+
+// Where we are in the file, for messages: "runs/a/run.h5: /profiles/window_0002".
+struct Location {
+  std::string file, path;
+  [[noreturn]] void fail(const std::string& what) const {
+    throw AnalysisError(file + ": " + (path.empty() ? "" : path + ": ") + what);
+  }
+};
+
+double attr(hid_t object, const Location& at, const std::string& name) {
+  if (!h5::has_attr(object, name)) at.fail("missing attribute '" + name + "'");
+  try {
+    return h5::read_attr_double(object, name);
+  } catch (const h5::Error& e) {
+    at.fail("attribute '" + name + "' is not a number");
+  }
+}
+
+double attr_or(hid_t object, const std::string& name, double fallback) {
+  if (!h5::has_attr(object, name)) return fallback;
+  try {
+    return h5::read_attr_double(object, name);
+  } catch (const h5::Error&) {
+    return fallback;
+  }
+}
+
+h5::Handle group(hid_t parent, const Location& at, const std::string& name) {
+  if (!h5::exists(parent, name)) at.fail("missing group '" + name + "'");
+  try {
+    return h5::open_group(parent, name);
+  } catch (const h5::Error&) {
+    at.fail("'" + name + "' is not a group");
+  }
+}
+
+// A dataset of `values` numbers (values < 0: any length).
+std::vector<double> dataset(hid_t parent, const Location& at, const std::string& name, long values = -1) {
+  if (!h5::exists(parent, name)) at.fail("missing dataset '" + name + "'");
+  h5::Doubles d;
+  try {
+    d = h5::read_doubles(parent, name);
+  } catch (const h5::Error&) {
+    at.fail("dataset '" + name + "' cannot be read as numbers");
+  }
+  if (values >= 0 && static_cast<long>(d.data.size()) != values)
+    at.fail("dataset '" + name + "' has " + std::to_string(d.data.size()) + " values, expected " +
+            std::to_string(values));
+  return d.data;
+}
+
+std::vector<analysis::Tensor> tensors(hid_t parent, const Location& at, const std::string& name, long bins) {
+  const std::vector<double> flat = dataset(parent, at, name, bins * 9);
+  std::vector<analysis::Tensor> out(static_cast<std::size_t>(bins));
+  for (std::size_t i = 0; i < out.size(); ++i)
+    for (std::size_t c = 0; c < 9; ++c) out[i][c] = flat[i * 9 + c];
+  return out;
+}
+
+void read_scene(hid_t file, const Location& root, RunData& run) {
+  const h5::Handle scene = group(file, root, "scene");
+  const Location at{root.file, "/scene"};
+  run.dimension = static_cast<int>(attr(scene, at, "dimension"));
+  if (run.dimension != 2 && run.dimension != 3) at.fail("attribute 'dimension' is neither 2 nor 3");
+  run.g = attr(scene, at, "g");
+  run.grain_diameter = attr(scene, at, "grain_diameter");
+  run.base_top = attr(scene, at, "base_top");
+  run.pile_H = attr(scene, at, "pile_H");
+}
+
+void read_series(hid_t file, const Location& root, RunData& run) {
+  const h5::Handle ts = group(file, root, "timeseries");
+  const Location at{root.file, "/timeseries"};
+  analysis::TimeSeries& s = run.series;
+  s.time = dataset(ts, at, "time");
+  const long n = static_cast<long>(s.time.size());
+  s.ke_trans = dataset(ts, at, "ke_trans", n);
+  s.ke_rot = dataset(ts, at, "ke_rot", n);
+  s.theta_deg = dataset(ts, at, "theta", n);
+  s.msd_z = dataset(ts, at, "msd_z", n);
+  s.msd_y = run.dimension == 3 ? dataset(ts, at, "msd_y", n) : std::vector<double>(s.time.size(), nan);
+  s.msd_t0 = attr_or(ts, "msd_t0", nan);
+}
+
+void read_profiles(hid_t file, const Location& root, RunData& run) {
+  const h5::Handle profiles = group(file, root, "profiles");
+  const Location at{root.file, "/profiles"};
+  run.bin_width = attr(profiles, at, "bin_width");
+  const long bins = static_cast<long>(attr(profiles, at, "n_bins"));
+  run.has_stress = attr(profiles, at, "stress") == 1;
+  run.z = dataset(profiles, at, "z", bins);
+  for (const std::string& name : h5::children(profiles)) {
+    if (name.rfind("window_", 0) != 0) continue;
+    const h5::Handle g = group(profiles, at, name);
+    const Location w_at{root.file, "/profiles/" + name};
+    analysis::ProfileWindow w;
+    w.t_start = attr(g, w_at, "t_start");
+    w.t_end = attr(g, w_at, "t_end");
+    w.theta_deg = attr(g, w_at, "theta");
+    w.phi = dataset(g, w_at, "phi", bins);
+    w.rho = dataset(g, w_at, "rho", bins);
+    w.vx = dataset(g, w_at, "vx", bins);
+    w.shear_rate = dataset(g, w_at, "shear_rate", bins);
+    if (run.has_stress) {
+      w.stress = tensors(g, w_at, "stress", bins);
+      w.stress_kinetic = tensors(g, w_at, "stress_kinetic", bins);
+    }
+    run.windows.push_back(std::move(w));
+  }
+  if (run.windows.empty()) at.fail("no profile window (window_NNNN) yet");
+}
+
+double steady_time_from_summary(const fs::path& summary) {
+  std::ifstream in(summary);
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.rfind("steady_time:", 0) != 0) continue;
+    try {
+      return std::stod(line.substr(12));
+    } catch (const std::exception&) {
+      return nan;  // "nan" or "never": no steady state recorded
+    }
+  }
+  return nan;
+}
+
+}  // namespace
+
+RunData load_run(const std::string& run_dir) {
+  const fs::path path = fs::path(run_dir) / "run.h5";
+  const Location root{path.string(), ""};
+  std::error_code ec;
+  if (!fs::is_regular_file(path, ec)) root.fail("no such file");
+  RunData run;
+  run.name = fs::path(run_dir).lexically_normal().filename().string();
+  if (run.name.empty() || run.name == ".") run.name = fs::absolute(run_dir).lexically_normal().parent_path().filename().string();
+  h5::Handle file;
+  try {
+    file = h5::open_file(path.string(), false);
+  } catch (const h5::Error&) {
+    root.fail("not an HDF5 file, or unreadable");
+  }
+  std::string format;
+  try {
+    format = h5::has_attr(file, "format") ? h5::read_attr_string(file, "format") : "";
+  } catch (const h5::Error&) {
+  }
+  if (format != "bagnold-run") root.fail("root attribute 'format' is not \"bagnold-run\"");
+  const double version = attr(file, root, "format_version");
+  if (version != 1) root.fail("format_version " + std::to_string(version) + " (this bagnold reads version 1)");
+  read_scene(file, root, run);
+  read_series(file, root, run);
+  read_profiles(file, root, run);
+  run.steady_time = steady_time_from_summary(fs::path(run_dir) / "summary.txt");
+  return run;
+}
+
+namespace {
+
+// ------------------------------------------------------------------ JSON, by hand
+
+std::string number(double v) {
+  if (!std::isfinite(v)) return "null";
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.10g", v);
+  return buf;
+}
+
+std::string quoted(const std::string& s) {
+  std::string out = "\"";
+  for (char c : s) {
+    if (c == '"' || c == '\\') out += '\\', out += c;
+    else if (c == '\n') out += "\\n";
+    else if (static_cast<unsigned char>(c) < 0x20) {
+      char buf[8];
+      std::snprintf(buf, sizeof buf, "\\u%04x", c);
+      out += buf;
+    } else out += c;
+  }
+  return out + "\"";
+}
+
+// An object whose members are JSON texts, printed with two-space indentation.
+class JsonObject {
+ public:
+  JsonObject& raw(const std::string& key, std::string json) {
+    members_.emplace_back(key, std::move(json));
+    return *this;
+  }
+  JsonObject& num(const std::string& key, double v) { return raw(key, number(v)); }
+  JsonObject& str(const std::string& key, const std::string& v) { return raw(key, quoted(v)); }
+  JsonObject& flag(const std::string& key, bool v) { return raw(key, v ? "true" : "false"); }
+  JsonObject& value(const std::string& key, const Value& v) {
+    return raw(key, "{\"value\": " + number(v.value) + ", \"error\": " + number(v.error) + "}");
+  }
+  JsonObject& object(const std::string& key, const JsonObject& o) { return raw(key, o.text(1)); }
+  JsonObject& strings(const std::string& key, const std::vector<std::string>& items) {
+    std::string t = "[";
+    for (std::size_t i = 0; i < items.size(); ++i) t += (i ? ", " : "") + quoted(items[i]);
+    return raw(key, t + "]");
+  }
+  // Nested texts are indented once more per level.
+  std::string text(int level = 0) const {
+    const std::string pad(2 * (level + 1), ' ');
+    std::string t = "{\n";
+    for (std::size_t i = 0; i < members_.size(); ++i) {
+      std::string v = members_[i].second;
+      for (std::size_t p = 0; (p = v.find('\n', p)) != std::string::npos; p += 1 + 2 * level) v.insert(p + 1, 2 * level, ' ');
+      t += pad + quoted(members_[i].first) + ": " + v + (i + 1 < members_.size() ? ",\n" : "\n");
+    }
+    return t + std::string(2 * level, ' ') + "}";
+  }
+
+ private:
+  std::vector<std::pair<std::string, std::string>> members_;
+};
+
+std::string json_array(const std::vector<std::string>& json_items) {
+  std::string t = "[";
+  for (std::size_t i = 0; i < json_items.size(); ++i) t += (i ? ",\n  " : "\n  ") + json_items[i];
+  return t + (json_items.empty() ? "]" : "\n]");
+}
+
+JsonObject run_json(const RunAnalysis& a, const std::string& run_dir) {
+  JsonObject j;
+  j.str("run", a.name).str("run_dir", run_dir).num("dimension", a.dimension).num("theta_deg", a.theta_deg);
+  j.num("tan_theta", a.tan_theta).num("pile_H", a.pile_H);
+  std::vector<std::string> windows;
+  for (int k : a.windows_used) windows.push_back(std::to_string(k));
+  std::string w = "[";
+  for (std::size_t i = 0; i < windows.size(); ++i) w += (i ? ", " : "") + windows[i];
+  j.raw("windows_used", w + "]");
+  j.num("surface_height", a.surface_height);
+  j.object("bulk", JsonObject()
+                       .num("lo", a.bulk_lo)
+                       .num("hi", a.bulk_hi)
+                       .flag("from_options", a.bulk_from_options)
+                       .num("bins", a.bulk_bins));
+  j.value("phi_bulk", a.phi_bulk).value("rho_bulk", a.rho_bulk).value("v_rms", a.v_rms);
+  const bool stress = !a.sigma_zz.mean.empty();
+  j.flag("stress_available", stress);
+  if (stress) {
+    j.value("h", a.h);
+    j.object("sigma_zz_fit", JsonObject()
+                                 .value("intercept", {a.sigma_zz_fit.a, a.sigma_zz_fit.sigma_a})
+                                 .value("slope", {a.sigma_zz_fit.b, a.sigma_zz_fit.sigma_b})
+                                 .num("expected_slope", a.expected_slope)
+                                 .value("slope_ratio", a.slope_ratio)
+                                 .num("reduced_chi2", a.sigma_zz_fit.reduced_chi2()));
+    j.object("cauchy", JsonObject().num("max_rel_dev", a.cauchy_max_rel_dev).num("rms_rel_dev", a.cauchy_rms_rel_dev));
+    j.value("shear_ratio", a.shear_ratio);
+    j.value("A_bag_rheology", a.A_bagnold).value("A_bag_velocity", a.A_velocity);
+    j.object("velocity_fit", JsonObject()
+                                 .value("v0", {a.velocity_fit.a, a.velocity_fit.sigma_a})
+                                 .value("c", {a.velocity_fit.b, a.velocity_fit.sigma_b}));
+    j.value("chi", a.chi).value("syy_over_szz", a.syy_over_szz).value("syy_over_sxx", a.syy_over_sxx);
+    j.object("stress_angle", JsonObject()
+                                 .value("surface_deg", a.stress_angle_surface_deg)
+                                 .value("bulk_deg", a.stress_angle_bulk_deg)
+                                 .value("delta", a.stress_angle_delta)
+                                 .num("fluid_limit_deg", a.stress_angle_fluid_deg)
+                                 .flag("delta_at_scan_edge", a.stress_angle_fit.delta_at_scan_edge));
+    j.object("kinetic_share", JsonObject()
+                                  .value("xz", a.kinetic_share_xz)
+                                  .value("zz", a.kinetic_share_zz)
+                                  .value("xx", a.kinetic_share_xx));
+  }
+  j.value("D_z", a.D_z).value("D_y", a.D_y).num("msd_fit_from", a.msd_fit_from);
+  j.strings("notes", a.notes).strings("unavailable", a.unavailable);
+  return j;
+}
+
+// ------------------------------------------------------------------ Markdown
+
+std::string with_error(const Value& v) {
+  if (!std::isfinite(v.value)) return "n/a";
+  char buf[96];
+  if (std::isfinite(v.error)) std::snprintf(buf, sizeof buf, "%.4g ± %.2g", v.value, v.error);
+  else std::snprintf(buf, sizeof buf, "%.4g", v.value);
+  return buf;
+}
+
+std::string plain(double v) { return with_error({v, nan}); }
+
+std::string run_markdown(const RunAnalysis& a) {
+  std::string md = "# Analysis of " + a.name + "\n\n";
+  char buf[256];
+  std::snprintf(buf, sizeof buf, "%dD, theta = %.4g deg, H = %.4g, %zu profile windows, bulk %.3g <= z - base_top <= %.3g (%s)\n\n",
+                a.dimension, a.theta_deg, a.pile_H, a.windows_used.size(), a.bulk_lo, a.bulk_hi,
+                a.bulk_from_options ? "from the options" : "chosen from the profiles");
+  md += buf;
+  md += "Errors: standard errors of the mean over the profile windows (block averages) or fit errors.\n"
+        "Paper: Silbert et al. 2001 (values quoted in its text; figures cited where it gives no number).\n\n"
+        "| quantity | this run | paper |\n|---|---|---|\n";
+  auto row = [&](const std::string& q, const std::string& v, const std::string& paper) {
+    md += "| " + q + " | " + v + " | " + paper + " |\n";
+  };
+  const double paper_phi_max = analysis::paper_phi_max(a.dimension);
+  row("bulk phi", with_error(a.phi_bulk),
+      "decreases linearly with theta to " + plain(paper_phi_max) + " at theta_r " + (a.dimension == 3 ? "19.4" : "17.8") +
+          " deg (Fig. 12)");
+  const bool stress = !a.sigma_zz.mean.empty();
+  if (stress) {
+    // the weight per area fixes h: rho_bulk h = N m / A, so h = H (grain volume / d^D) / phi_bulk
+    const double grain_share = a.dimension == 3 ? M_PI / 6.0 : M_PI / 4.0;
+    row("h (sigma_zz = rho g cos(theta) (h - z))", with_error(a.h),
+        "H x " + plain(grain_share) + " / phi_bulk = " + plain(a.pile_H * grain_share / a.phi_bulk.value) +
+            " (mass balance); H = " + plain(a.pile_H));
+    row("sigma_zz slope / (-rho g cos theta)", with_error(a.slope_ratio), "1 (Cauchy, constant density)");
+    row("Cauchy: max / rms relative deviation of sigma_zz", plain(a.cauchy_max_rel_dev) + " / " + plain(a.cauchy_rms_rel_dev), "0");
+    row("sigma_xz / sigma_zz", with_error(a.shear_ratio), "tan theta = " + plain(a.tan_theta));
+    row("A_Bag = gamma_dot / sqrt(sigma_xz) (rheology fit)", with_error(a.A_bagnold), "Fig. 18; -> 0 at theta_r in 3D");
+    row("A_Bag from the v_x(z) profile", with_error(a.A_velocity), "same as above for Bagnold flow");
+    row("chi = (sigma_zz - sigma_xx) / sigma_zz", with_error(a.chi), "small, either sign (Fig. 16)");
+    if (a.dimension == 3) {
+      row("sigma_yy / sigma_zz", with_error(a.syy_over_szz), "0.80 - 0.85 (15-20% below)");
+      row("sigma_yy / sigma_xx", with_error(a.syy_over_sxx), "0.80 - 0.85");
+    }
+    row("2 phi surface (deg)", with_error(a.stress_angle_surface_deg), a.dimension == 3 ? "-> 0 near theta_r (Fig. 14b)" : "Fig. 14a");
+    row("2 phi bulk (deg)", with_error(a.stress_angle_bulk_deg),
+        "close to asin(tan theta) = " + plain(a.stress_angle_fluid_deg));
+    row("2 phi decay length delta (d)", with_error(a.stress_angle_delta), "1.3 - 2.2");
+    row("kinetic share xz / zz / xx",
+        with_error(a.kinetic_share_xz) + " / " + with_error(a.kinetic_share_zz) + " / " + with_error(a.kinetic_share_xx),
+        "about 0.01");
+  }
+  row("D_z (msd_z = 2 D_z t)", with_error(a.D_z), "diffusive (Fig. 5), no value quoted");
+  if (a.dimension == 3) row("D_y", with_error(a.D_y), "no value quoted");
+  row("<v^2>^(1/2) (rho-weighted vx^2 over the pile)", with_error(a.v_rms), "~ H^1.52");
+  if (!a.unavailable.empty()) {
+    md += "\nUnavailable:\n\n";
+    for (const std::string& u : a.unavailable) md += "- " + u + "\n";
+  }
+  if (!a.notes.empty()) {
+    md += "\nNotes:\n\n";
+    for (const std::string& n : a.notes) md += "- " + n + "\n";
+  }
+  return md;
+}
+
+// ------------------------------------------------------------------ files and plots
+
+void write_atomically(const fs::path& path, const std::string& text) {
+  AtomicFile f(path.string());
+  if (std::fwrite(text.data(), 1, text.size(), f.handle()) != text.size())
+    throw std::runtime_error(path.string() + ": write failed");
+  f.commit();
+}
+
+std::string cell(double v) {
+  if (std::isnan(v)) return "NaN";
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.10g", v);
+  return buf;
+}
+// gnuplot drops a point whose error bar is NaN: no error is drawn as a zero bar.
+std::string error_cell(double e) { return std::isfinite(e) ? cell(e) : "0"; }
+
+std::string profiles_table(const RunAnalysis& a) {
+  const bool stress = !a.sigma_zz.mean.empty();
+  std::string t = "# height phi phi_err rho rho_err vx vx_err shear_rate shear_rate_err in_bulk";
+  if (stress)
+    t += " sxx sxx_err syy syy_err szz szz_err sxz sxz_err cauchy_szz angle_deg angle_err";
+  t += "\n# errors: block standard errors over the profile windows (0: not available)\n";
+  for (std::size_t i = 0; i < a.height.size(); ++i) {
+    const bool bulk = a.height[i] >= a.bulk_lo && a.height[i] <= a.bulk_hi;
+    t += cell(a.height[i]);
+    for (const analysis::Profile* p : {&a.phi, &a.rho, &a.vx, &a.shear_rate})
+      t += " " + cell(p->mean[i]) + " " + error_cell(p->error[i]);
+    t += bulk ? " 1" : " 0";
+    if (stress) {
+      for (const analysis::Profile* p : {&a.sigma_xx, &a.sigma_yy, &a.sigma_zz, &a.sigma_xz})
+        t += " " + cell(p->mean[i]) + " " + error_cell(p->error[i]);
+      t += " " + cell(a.cauchy_sigma_zz[i]) + " " + cell(a.stress_angle_deg.mean.empty() ? NAN : a.stress_angle_deg.mean[i]) +
+           " " + error_cell(a.stress_angle_deg.error.empty() ? NAN : a.stress_angle_deg.error[i]);
+    }
+    t += "\n";
+  }
+  return t;
+}
+
+std::string series_table(const analysis::TimeSeries& s) {
+  std::string t = "# time ke_trans ke_rot msd_y msd_z\n";
+  for (std::size_t i = 0; i < s.time.size(); ++i)
+    t += cell(s.time[i]) + " " + cell(s.ke_trans[i]) + " " + cell(s.ke_rot[i]) + " " + cell(s.msd_y[i]) + " " +
+         cell(s.msd_z[i]) + "\n";
+  return t;
+}
+
+struct Plot {
+  std::string name;  // NAME.gp draws NAME.png
+  std::string body;  // everything after the terminal lines
+};
+
+std::string bulk_marks(const RunAnalysis& a) {
+  return "set arrow from first " + cell(a.bulk_lo) + ", graph 0 to first " + cell(a.bulk_lo) +
+         ", graph 1 nohead dt 2 lc rgb \"gray50\"\n" + "set arrow from first " + cell(a.bulk_hi) +
+         ", graph 0 to first " + cell(a.bulk_hi) + ", graph 1 nohead dt 2 lc rgb \"gray50\"\n";
+}
+
+std::string header(const RunAnalysis& a, const std::string& title, const std::string& x, const std::string& y) {
+  char buf[128];
+  std::snprintf(buf, sizeof buf, " (%s, theta = %.4g deg)", a.name.c_str(), a.theta_deg);
+  return "set title \"" + title + buf + "\"\nset xlabel \"" + x + "\"\nset ylabel \"" + y +
+         "\"\nset grid\nset key top right\n";
+}
+
+std::vector<Plot> run_plots(const RunAnalysis& a, const analysis::TimeSeries& s) {
+  std::vector<Plot> plots;
+  const std::string z_label = "z - base_top (d)";
+  plots.push_back({"phi", header(a, "packing fraction", z_label, "phi") + bulk_marks(a) +
+                              "plot 'profiles.dat' using 1:2:3 with yerrorbars pt 7 ps 0.6 title \"phi\", " +
+                              cell(a.phi_bulk.value) + " with lines dt 3 title \"bulk phi\"\n"});
+  std::string vx = header(a, "flow velocity", z_label, "v_x (sqrt(g d))") + bulk_marks(a) +
+                   "plot 'profiles.dat' using 1:6:7 with yerrorbars pt 7 ps 0.6 title \"v_x\"";
+  if (std::isfinite(a.A_velocity.value)) {
+    vx += ", (x < " + cell(a.h.value) + " ? " + cell(a.velocity_fit.a) + " + " + cell(a.velocity_fit.b) + " * (1 - ((" +
+          cell(a.h.value) + " - x) / " + cell(a.h.value) + ")**1.5) : NaN) with lines title \"Bagnold profile fit\"";
+  }
+  plots.push_back({"vx", vx + "\n"});
+  plots.push_back({"shear_rate", header(a, "shear rate", z_label, "d v_x / dz (sqrt(g/d))") + bulk_marks(a) +
+                                     "plot 'profiles.dat' using 1:8:9 with yerrorbars pt 7 ps 0.6 title \"shear rate\"\n"});
+  if (!a.sigma_zz.mean.empty()) {
+    std::string st = header(a, "stress", z_label, "stress") + bulk_marks(a) +
+                     "plot 'profiles.dat' using 1:15:16 with yerrorbars pt 7 ps 0.5 title \"sigma_zz\", "
+                     "'' using 1:11:12 with yerrorbars pt 5 ps 0.5 title \"sigma_xx\", ";
+    if (a.dimension == 3) st += "'' using 1:13:14 with yerrorbars pt 9 ps 0.5 title \"sigma_yy\", ";
+    st += "'' using 1:17:18 with yerrorbars pt 11 ps 0.5 title \"sigma_xz (sym.)\", "
+          "'' using 1:19 with lines lw 2 title \"Cauchy: g cos(theta) int rho\"";
+    if (std::isfinite(a.h.value))
+      st += ", (x < " + cell(a.h.value) + " ? " + cell(a.sigma_zz_fit.a) + " + " + cell(a.sigma_zz_fit.b) +
+            " * x : NaN) with lines dt 2 title \"bulk fit, h = " + with_error(a.h) + "\"";
+    plots.push_back({"stress", st + "\n"});
+    if (std::isfinite(a.A_bagnold.value)) {
+      const double inv_a2 = 1.0 / (a.A_bagnold.value * a.A_bagnold.value);
+      plots.push_back({"bagnold", header(a, "Bagnold rheology", "shear rate^2 (g/d)", "sigma_xz") +
+                                      "plot 'profiles.dat' using ($8**2):17 with points pt 6 ps 0.6 title \"all bins\", "
+                                      "'' using ($10 > 0 ? $8**2 : NaN):17 with points pt 7 ps 0.8 title \"bulk\", " +
+                                      cell(inv_a2) + " * x with lines title \"sigma_xz = gamma_dot^2 / A^2, A = " +
+                                      with_error(a.A_bagnold) + "\"\n"});
+    }
+    std::string angle = header(a, "Mohr stress angle", z_label, "2 phi (deg)") + bulk_marks(a) +
+                        "plot 'profiles.dat' using 1:20:21 with yerrorbars pt 7 ps 0.6 title \"2 phi\", " +
+                        cell(a.stress_angle_fluid_deg) + " with lines dt 3 title \"asin(tan theta)\"";
+    if (std::isfinite(a.stress_angle_delta.value)) {
+      const auto& f = a.stress_angle_fit;
+      angle += ", (x <= " + cell(a.h.value) + " ? " + cell(f.y_inf) + " + (" + cell(f.y0) + " - " + cell(f.y_inf) +
+               ") * exp(-(" + cell(a.h.value) + " - x) / " + cell(f.delta) + ") : NaN) with lines title \"fit, delta = " +
+               with_error(a.stress_angle_delta) + "\"";
+    }
+    plots.push_back({"stress_angle", angle + "\n"});
+  }
+  plots.push_back({"ke", header(a, "kinetic energy", "t (sqrt(d/g))", "energy (m g d)") +
+                             "plot 'timeseries.dat' using 1:2 with lines title \"translational\", '' using 1:3 with "
+                             "lines title \"rotational\"\n"});
+  std::string msd = header(a, "mean-square displacement", "t (sqrt(d/g))", "msd (d^2)") +
+                    "set key top left\nplot 'timeseries.dat' using 1:5 with lines title \"msd_z\"";
+  if (a.dimension == 3) msd += ", '' using 1:4 with lines title \"msd_y\"";
+  const double t0 = s.msd_t0;
+  if (std::isfinite(a.D_z.value))
+    msd += ", (x >= " + cell(a.msd_fit_from) + " ? " + cell(a.msd_z_fit.a) + " + " + cell(a.msd_z_fit.b) + " * (x - " +
+           cell(t0) + ") : NaN) with lines lw 2 title \"fit, D_z = " + with_error(a.D_z) + "\"";
+  if (std::isfinite(a.D_y.value))
+    msd += ", (x >= " + cell(a.msd_fit_from) + " ? " + cell(a.msd_y_fit.a) + " + " + cell(a.msd_y_fit.b) + " * (x - " +
+           cell(t0) + ") : NaN) with lines lw 2 title \"fit, D_y = " + with_error(a.D_y) + "\"";
+  plots.push_back({"msd", msd + "\n"});
+  return plots;
+}
+
+// Writes every .gp, then draws each PNG. Returns the PNGs drawn.
+int draw(const fs::path& dir, const std::vector<Plot>& plots, bool render) {
+  for (const Plot& p : plots) write_atomically(dir / (p.name + ".gp"), gnuplot::png_terminal(p.name + ".png") + p.body);
+  if (!render) return 0;
+  const std::string program = gnuplot::find_program();
+  int drawn = 0;
+  for (const Plot& p : plots) drawn += gnuplot::render(program, dir.string(), p.name + ".gp", p.name + ".png");
+  return drawn;
+}
+
+void write_run_outputs(const RunAnalysis& a, const RunData& run, const std::string& run_dir, bool plots) {
+  const fs::path dir = fs::path(run_dir) / "analysis";
+  fs::create_directories(dir);
+  write_atomically(dir / "profiles.dat", profiles_table(a));
+  write_atomically(dir / "timeseries.dat", series_table(run.series));
+  const std::vector<Plot> list = run_plots(a, run.series);
+  const int drawn = draw(dir, list, plots);
+  write_atomically(dir / "summary.json", run_json(a, run_dir).text() + "\n");
+  write_atomically(dir / "summary.md", run_markdown(a));
+  std::printf("%s: %s/summary.{json,md}, %d of %zu plots\n", a.name.c_str(), dir.string().c_str(), drawn, list.size());
+}
+
+// ------------------------------------------------------------------ several runs
+
+struct MultiResult {
+  std::vector<analysis::RunPoint> points;
+  std::vector<analysis::VelocityScaling> scaling;
+  bool have_packing = false;
+  analysis::PackingVsTilt packing;
+  std::string packing_unavailable;
+};
+
+MultiResult analyze_multi(const std::vector<RunAnalysis>& runs, const AnalyzeOptions& options) {
+  MultiResult m;
+  for (const RunAnalysis& a : runs) m.points.push_back({a.name, a.dimension, a.theta_deg, a.pile_H, a.v_rms, a.phi_bulk});
+  m.scaling = analysis::velocity_scaling(m.points);
+  try {
+    m.packing = analysis::packing_vs_tilt(m.points, options.phi_max, options.theta_r);
+    m.have_packing = true;
+  } catch (const std::exception& e) {
+    m.packing_unavailable = e.what();
+  }
+  return m;
+}
+
+std::string multi_json(const MultiResult& m, const std::vector<std::string>& run_jsons) {
+  JsonObject j;
+  j.raw("runs", json_array(run_jsons));
+  std::vector<std::string> groups;
+  for (const auto& g : m.scaling) {
+    std::vector<std::string> names;
+    for (int r : g.runs) names.push_back(m.points[static_cast<std::size_t>(r)].name);
+    groups.push_back(JsonObject()
+                         .num("theta_deg", g.theta_deg)
+                         .value("alpha", {g.fit.alpha, g.fit.sigma_alpha})
+                         .num("prefactor", g.fit.c)
+                         .strings("runs", names)
+                         .text(1));
+  }
+  j.raw("velocity_scaling", json_array(groups));
+  if (m.have_packing) {
+    const auto& p = m.packing;
+    j.object("packing_vs_tilt", JsonObject()
+                                    .value("intercept", {p.line.a, p.line.sigma_a})
+                                    .value("slope_per_deg", {p.line.b, p.line.sigma_b})
+                                    .num("phi_max", p.phi_max)
+                                    .value("theta_r_deg", p.theta_r)
+                                    .num("theta_r_given_deg", p.theta_r_given)
+                                    .value("phi_at_theta_r_given", p.phi_at_theta_r_given));
+  } else {
+    j.raw("packing_vs_tilt", "null").str("packing_vs_tilt_unavailable", m.packing_unavailable);
+  }
+  j.str("paper_alpha", "1.52 +- 0.05");
+  return j.text() + "\n";
+}
+
+std::string multi_markdown(const MultiResult& m) {
+  std::string md = "# Analysis of " + std::to_string(m.points.size()) + " runs\n\n"
+                   "| run | theta (deg) | H | bulk phi | <v^2>^(1/2) |\n|---|---|---|---|---|\n";
+  for (const auto& p : m.points)
+    md += "| " + p.name + " | " + plain(p.theta_deg) + " | " + plain(p.pile_H) + " | " + with_error(p.phi_bulk) + " | " +
+          with_error(p.v_rms) + " |\n";
+  md += "\n| quantity | these runs | paper |\n|---|---|---|\n";
+  for (const auto& g : m.scaling)
+    md += "| alpha, <v^2>^(1/2) ~ H^alpha at theta = " + plain(g.theta_deg) + " deg (" + std::to_string(g.runs.size()) +
+          " runs) | " + with_error({g.fit.alpha, g.fit.sigma_alpha}) + " | 1.52 ± 0.05 |\n";
+  if (m.scaling.empty()) md += "| alpha | n/a: no tilt with two pile heights or more | 1.52 ± 0.05 |\n";
+  if (m.have_packing) {
+    const auto& p = m.packing;
+    md += "| d phi / d theta (per deg) | " + with_error({p.line.b, p.line.sigma_b}) + " | linear near theta_r (Fig. 12) |\n";
+    md += "| theta_r where phi = " + plain(p.phi_max) + " | " + with_error(p.theta_r) + " | 19.4 (3D), 17.8 (2D) |\n";
+    if (std::isfinite(p.theta_r_given))
+      md += "| phi at theta_r = " + plain(p.theta_r_given) + " | " + with_error(p.phi_at_theta_r_given) +
+            " | 0.590(5) (3D), 0.815(5) (2D) |\n";
+  } else {
+    md += "| phi(theta) | n/a: " + m.packing_unavailable + " | |\n";
+  }
+  return md;
+}
+
+std::vector<Plot> multi_plots(const MultiResult& m) {
+  std::vector<Plot> plots;
+  std::string alpha = "set title \"velocity scaling\"\nset xlabel \"H (d)\"\nset ylabel \"<v^2>^(1/2)\"\n"
+                      "set logscale xy\nset grid\nset key top left\nplot ";
+  int index = 0;
+  for (const auto& g : m.scaling) {
+    alpha += std::string(index ? ", " : "") + "'runs.dat' using (abs($2 - " + cell(g.theta_deg) +
+             ") < 1e-6 ? $3 : NaN):4:5 with yerrorbars pt 7 title \"theta = " + plain(g.theta_deg) + "\", " +
+             cell(g.fit.c) + " * x**" + cell(g.fit.alpha) + " with lines title \"alpha = " +
+             with_error({g.fit.alpha, g.fit.sigma_alpha}) + "\"";
+    ++index;
+  }
+  if (index) plots.push_back({"alpha", alpha + "\n"});
+  if (m.have_packing) {
+    const auto& p = m.packing;
+    // An explicit range reaching theta_r: gnuplot samples functions over the data's range only.
+    double lo = p.theta_r.value, hi = p.theta_r.value;
+    for (const auto& point : m.points)
+      if (std::isfinite(point.theta_deg)) lo = std::fmin(lo, point.theta_deg), hi = std::fmax(hi, point.theta_deg);
+    const std::string range = "set xrange [" + cell(lo - 1) + ":" + cell(hi + 1) + "]\n";
+    plots.push_back({"phi_theta", "set title \"bulk packing fraction against tilt\"\nset xlabel \"theta (deg)\"\n"
+                                  "set ylabel \"bulk phi\"\nset grid\nset key top right\n" + range +
+                                  "plot 'runs.dat' using 2:6:7 with yerrorbars pt 7 title \"runs\", " +
+                                      cell(p.line.a) + " + " + cell(p.line.b) + " * x with lines title \"linear fit\", " +
+                                      cell(p.phi_max) + " with lines dt 2 title \"phi_max\"\n"});
+  }
+  return plots;
+}
+
+std::string runs_table(const MultiResult& m) {
+  std::string t = "# name theta_deg H v_rms v_rms_err phi_bulk phi_bulk_err\n";
+  for (const auto& p : m.points)
+    t += p.name + " " + cell(p.theta_deg) + " " + cell(p.pile_H) + " " + cell(p.v_rms.value) + " " +
+         error_cell(p.v_rms.error) + " " + cell(p.phi_bulk.value) + " " + error_cell(p.phi_bulk.error) + "\n";
+  return t;
+}
+
+void write_multi_outputs(const MultiResult& m, const std::vector<std::string>& run_jsons, const fs::path& dir,
+                         bool plots) {
+  fs::create_directories(dir);
+  write_atomically(dir / "runs.dat", runs_table(m));
+  const std::vector<Plot> list = multi_plots(m);
+  const int drawn = draw(dir, list, plots);
+  write_atomically(dir / "summary.json", multi_json(m, run_jsons));
+  write_atomically(dir / "summary.md", multi_markdown(m));
+  std::printf("combined: %s/summary.{json,md}, %d of %zu plots\n", dir.string().c_str(), drawn, list.size());
+}
+
+}  // namespace
+
+int analyze_command(const AnalyzeOptions& options) {
+  if (options.run_dirs.empty()) {
+    std::fprintf(stderr, "bagnold analyze: error: no RUN_DIR given\n");
+    return 2;
+  }
+  analysis::AnalysisOptions analysis_options;
+  analysis_options.bulk_lo = options.bulk_lo;
+  analysis_options.bulk_hi = options.bulk_hi;
+  analysis_options.t_min = options.t_min;
+
+  // Everything is read and analysed before anything is written.
+  std::vector<RunData> runs;
+  std::vector<RunAnalysis> results;
+  try {
+    for (const std::string& dir : options.run_dirs) {
+      runs.push_back(load_run(dir));
+      try {
+        results.push_back(analysis::analyze_run(runs.back(), analysis_options));
+      } catch (const AnalysisError& e) {
+        throw AnalysisError((fs::path(dir) / "run.h5").string() + ": cannot be analysed: " + e.what());
+      }
+    }
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "bagnold analyze: error: %s\n", e.what());
+    return 2;
+  }
+
+  try {
+    std::vector<std::string> run_jsons;
+    for (std::size_t k = 0; k < runs.size(); ++k) {
+      write_run_outputs(results[k], runs[k], options.run_dirs[k], options.plots);
+      run_jsons.push_back(run_json(results[k], options.run_dirs[k]).text(1));
+    }
+    if (runs.size() > 1) {
+      const fs::path out = options.out_dir.empty() ? fs::path("analysis-multi") : fs::path(options.out_dir);
+      write_multi_outputs(analyze_multi(results, options), run_jsons, out, options.plots);
+    }
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "bagnold analyze: error: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}
+
+}  // namespace bagnold

@@ -1,0 +1,124 @@
+// bagnold command line: `bagnold run [SCENE] ...`, `bagnold compare RUN_DIR ...` and
+// `bagnold sweep SCENE --vary KEY=v1,v2 --out DIR`.
+#include <CLI/CLI.hpp>
+#include <Kokkos_Core.hpp>
+#include <climits>
+#include <cstdlib>
+#ifdef __GLIBC__
+#include <malloc.h>
+#endif
+
+#include "commands/AnalyzeCommand.hpp"
+#include "base/Comm.hpp"
+#include "commands/CompareCommand.hpp"
+#include "run/Driver.hpp"
+#include "engine/MemoryTracker.hpp"
+#include "commands/SweepCommand.hpp"
+
+#ifndef BAGNOLD_SOURCE_DIR
+#define BAGNOLD_SOURCE_DIR "."
+#endif
+#define BAGNOLD_DEFAULT_SCENE BAGNOLD_SOURCE_DIR "/inputs/default.toml"
+
+int main(int argc, char** argv) {
+#ifdef __GLIBC__
+  // Freed host memory stays in the heap: every neighbor rebuild frees its scratch and allocates it
+  // afresh (peak memory, ARCHITECTURE.md), and glibc would otherwise give blocks this large back
+  // to the kernel and take a page fault per page to get them again (a quarter of the neighbor
+  // phase on the benchmark, perf/README.md). Blocks over 32 MiB are still mapped on their own.
+  mallopt(M_MMAP_THRESHOLD, 32 << 20);
+  mallopt(M_TRIM_THRESHOLD, INT_MAX);
+#endif
+  CLI::App app{"bagnold: discrete-element simulation of dense granular chute flow (Silbert et al. 2001)"};
+  app.require_subcommand(1);
+  bagnold::RunOptions options;
+  options.scene_path = BAGNOLD_DEFAULT_SCENE;
+  CLI::App* run = app.add_subcommand("run", "run a scene (default: the built-in default scene)");
+  run->add_option("scene", options.scene_path, "scene file (TOML)")->capture_default_str();
+  run->add_option("--steps", options.steps, "number of steps (overrides run.steps)")->check(CLI::NonNegativeNumber);
+  run->add_option("--out", options.out_dir, "output folder (overrides output.dir)");
+  run->add_option("--thermo-every", options.thermo_every, "thermo.csv row interval (overrides run.thermo_every)")
+      ->check(CLI::PositiveNumber);
+  run->add_option("--backend", options.backend, "serial, openmp, cuda or default")
+      ->check(CLI::IsMember({"default", "serial", "openmp", "cuda"}));
+  int threads = -1;
+  run->add_option("--threads", threads, "host threads (default: OMP_NUM_THREADS or all cores)")->check(CLI::PositiveNumber);
+  run->add_option("--set", options.overrides, "override a scene key: --set gravity.theta=22 (repeatable)")
+      ->allow_extra_args(false);
+  run->add_option("--restart", options.restart_dir,
+                  "continue the run in this folder from its checkpoint.bin (scene: the folder's config.resolved.toml "
+                  "unless given; only run.steps may differ)")
+      ->check(CLI::ExistingDirectory);
+  bool quiet = false;
+  run->add_flag("--no-progress", quiet, "no live progress line");
+  run->add_option("--position-jitter", options.position_jitter,
+                  "shift every moving grain by a uniform random amount up to this (in d): chaos-floor runs")
+      ->check(CLI::Range(0.0, 0.1));
+
+  bagnold::CompareOptions compare;
+  CLI::App* cmp = app.add_subcommand("compare", "compare a run with LAMMPS output or with another run");
+  cmp->add_option("run", compare.run_dir, "bagnold output folder (thermo.csv, final.dump)")->required()->check(CLI::ExistingDirectory);
+  const std::string ref = std::string(BAGNOLD_SOURCE_DIR) + "/tests/data/lammps-bench-chute/";
+  compare.lammps_log = ref + "log.chute.ref";
+  compare.lammps_dump = ref + "dump.step1000.gz";
+  cmp->add_option("--log", compare.lammps_log, "LAMMPS log with a thermo table")->capture_default_str();
+  cmp->add_option("--dump", compare.lammps_dump, "LAMMPS dump at the last step")->capture_default_str();
+  cmp->add_option("--against", compare.other_run, "another bagnold run folder instead of LAMMPS")->check(CLI::ExistingDirectory);
+  cmp->add_option("--steps", compare.steps, "comma-separated steps whose energies to compare")->capture_default_str();
+
+  bagnold::SweepOptions sweep;
+  CLI::App* swp = app.add_subcommand("sweep", "run a grid of scene-key values as independent cases (resumable)");
+  swp->add_option("scene", sweep.scene_path, "scene file (TOML)")->required();
+  // One KEY=v1,v2 per --vary, so that a scene path after it is not taken for another one.
+  swp->add_option("--vary", sweep.vary, "a key and its values: --vary gravity.theta=20,22,24 (repeatable; the grid is "
+                                        "their cartesian product)")
+      ->required()
+      ->allow_extra_args(false);
+  swp->add_option("--out", sweep.out_dir, "sweep folder: cases/NAME/, cases.csv, phase-diagram.png")->required();
+  swp->add_option("--jobs", sweep.jobs, "cases at once (default: cores / threads per case)")->check(CLI::Range(1, 4096));
+  swp->add_option("--threads-per-case", sweep.threads_per_case, "host threads of each case")
+      ->check(CLI::Range(1, 4096))
+      ->capture_default_str();
+  swp->add_option("--steps", sweep.steps, "steps of each case (overrides run.steps)")->check(CLI::NonNegativeNumber);
+  bagnold::AnalyzeOptions analyze;
+  CLI::App* ana = app.add_subcommand("analyze", "profiles, stress and rheology of finished runs: summary.json, summary.md, PNG plots");
+  ana->add_option("runs", analyze.run_dirs, "run folders holding run.h5 (several: also the H^alpha and phi(theta) fits)")
+      ->required()
+      ->check(CLI::ExistingDirectory);
+  ana->add_option("--out", analyze.out_dir, "folder for the combined analysis of several runs (default: analysis-multi)");
+  ana->add_option("--bulk-lo", analyze.bulk_lo, "bottom of the bulk region, in d above the base (default: from the profiles)");
+  ana->add_option("--bulk-hi", analyze.bulk_hi, "top of the bulk region, in d above the base (default: from the profiles)");
+  ana->add_option("--t-min", analyze.t_min, "leave out profile windows starting before this time");
+  ana->add_option("--phi-max", analyze.phi_max, "phi(theta) extrapolation target (default: the paper's 0.590 in 3D, 0.815 in 2D)");
+  ana->add_option("--theta-r", analyze.theta_r, "report the fitted phi at this angle of repose");
+  bool no_plots = false;
+  ana->add_flag("--no-plots", no_plots, "write the plot data and gnuplot scripts but no PNGs");
+  app.allow_extras(false);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int code = app.exit(e);
+    return *swp && code != 0 ? 2 : code;  // sweep: every bad argument is exit code 2
+  }
+  if (*cmp) return bagnold::compare_command(compare);
+  if (*ana) {
+    analyze.plots = !no_plots;
+    return bagnold::analyze_command(analyze);
+  }
+  if (*swp) return bagnold::sweep_command(sweep, argv[0]);  // the parent never starts Kokkos: its cases do
+  options.progress = !quiet;
+  if (!options.restart_dir.empty() && run->count("scene") == 0)
+    options.scene_path = options.restart_dir + "/config.resolved.toml";
+  // Threads stay unbound unless the user binds them (libgomp's own default); saying so up front
+  // keeps Kokkos from printing its binding advice on every run.
+  setenv("OMP_PROC_BIND", "false", 0);
+  // under mpirun every rank runs the scene on its block; a plain start is one rank without MPI
+  bagnold::MpiSession mpi(&argc, &argv);
+  options.comm = mpi.comm();
+  if (!mpi.comm().is_root()) options.progress = false;
+  Kokkos::InitArguments kokkos_args;
+  kokkos_args.num_threads = threads;
+  Kokkos::ScopeGuard kokkos(kokkos_args);
+  bagnold::memory::start_tracking();  // summary.txt's memory per grain
+  return bagnold::run_scene(options);
+}

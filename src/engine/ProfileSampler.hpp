@@ -1,0 +1,91 @@
+#pragma once
+// Drives the profile kernels of one run: accumulates samples on the device, hands out the stress
+// sink for sampling steps, and turns the sums into a ProfileWindow when a window is full.
+#include "kernels/Profiles.hpp"
+#include "engine/CheckpointViews.hpp"
+#include "base/Comm.hpp"
+#include "io/ProfileWindow.hpp"
+#include "engine/SimulationState.hpp"
+
+namespace bagnold {
+
+template <class ExecSpace>
+class ProfileSampler {
+ public:
+  using memory_space = typename ExecSpace::memory_space;
+
+  ProfileSampler(const ProfileSettings& settings, const ProfileGridShape& shape, double area)
+      : settings_(settings), grid_(shape), area_(area), sums_("Profiles::sums", shape.n_bins, field::Count) {
+    sink_.grid = grid_;
+    sink_.sums = sums_;
+  }
+
+  const ProfileGridShape& grid() const { return grid_; }
+  bool started() const { return started_; }
+  void start(double time) {
+    started_ = true;
+    window_start_ = time;
+  }
+  bool due(long step) const { return started_ && step % settings_.sample_every == 0; }
+  // For the force phase of a sampling step: null when the scene does not ask for stress.
+  const StressSink<memory_space>* stress_sink() const { return settings_.stress ? &sink_ : nullptr; }
+
+  void sample(const SimulationState<ExecSpace>& s) {
+    sample_grain_fields(s.space, s.particles, s.list, grid_, s.flat_wall, s.wall_z, sums_);
+    ++samples_;
+  }
+  bool window_full(double time, double dt) const {
+    return samples_ > 0 && time >= window_start_ + settings_.window - 0.5 * dt;
+  }
+  // Collective: the bin sums of every rank add up (MPI_Allreduce) before the window is made.
+  ProfileWindow finish_window(double time, double theta, int dimension, const Comm& comm = Comm::self()) {
+    std::vector<double> sums = global_sums(comm);
+    ProfileWindow w = bagnold::finish_window(sums, grid_, area_, samples_, settings_.stress, dimension);
+    w.t_start = window_start_;
+    w.t_end = time;
+    w.theta = theta;
+    Kokkos::deep_copy(sums_, 0.0);
+    samples_ = 0;
+    window_start_ = time;
+    return w;
+  }
+
+  // Collective; the checkpoint holds the sum over ranks, and only the root takes it back.
+  void save(CheckpointWriter& w, const Comm& comm = Comm::self()) const {
+    w.put("profiles.sums", global_sums(comm));
+    w.put_value("profiles.samples", samples_);
+    w.put_value("profiles.window_start", window_start_);
+    w.put_value("profiles.started", started_);
+  }
+  void load(const CheckpointReader& r, const Comm& comm = Comm::self()) {
+    if (r.get<double>("profiles.sums").size() != sums_.size())
+      throw CheckpointError(r.path() + ": its profile bins differ from the scene's");
+    Kokkos::View<double*, memory_space> f = flat();
+    if (comm.is_root()) get_view(r, "profiles.sums", f);
+    else Kokkos::deep_copy(f, 0.0);
+    samples_ = r.get_value<long>("profiles.samples");
+    window_start_ = r.get_value<double>("profiles.window_start");
+    started_ = r.get_value<bool>("profiles.started");
+  }
+
+ private:
+  std::vector<double> global_sums(const Comm& comm) const {
+    auto h = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), sums_);
+    std::vector<double> sums(h.data(), h.data() + h.size());
+    comm.sum_in_place(sums.data(), sums.size());
+    return sums;
+  }
+  Kokkos::View<double*, memory_space> flat() const {  // the sums as one row-major vector
+    return Kokkos::View<double*, memory_space>(sums_.data(), sums_.size());
+  }
+  ProfileSettings settings_;
+  ProfileGrid grid_;
+  double area_ = 1;
+  ProfileSums<memory_space> sums_;
+  StressSink<memory_space> sink_;
+  long samples_ = 0;
+  double window_start_ = 0;
+  bool started_ = false;
+};
+
+}  // namespace bagnold

@@ -1,0 +1,708 @@
+// Definitions of Simulation<ExecSpace>; included by one translation unit per execution space.
+#include <algorithm>
+#include <cmath>
+#include <random>
+#include <sstream>
+#include <unordered_map>
+
+#include "kernels/Diagnostics.hpp"
+#include "engine/CheckpointViews.hpp"
+#include "engine/Decomposition.hpp"
+#include "engine/ForceDispatch.hpp"
+#include "engine/ParticleMessages.hpp"
+#include "engine/Simulation.hpp"
+
+namespace bagnold {
+
+namespace detail {
+// A starting state made in code or read from a checkpoint must be finite as well (the data-file
+// reader already refuses "nan" and "inf" with their line).
+inline void check_finite_start(const Scene& scene, const HostParticles& initial) {
+  for (size_t i = 0; i < initial.size(); ++i) {
+    bool finite = std::isfinite(initial.radius[i]) && initial.radius[i] > 0 && std::isfinite(initial.mass[i]) && initial.mass[i] > 0;
+    for (int d = 0; d < 3; ++d)
+      finite = finite && std::isfinite(initial.x[i][d]) && std::isfinite(initial.v[i][d]) && std::isfinite(initial.omega[i][d]);
+    if (!finite) {
+      std::ostringstream why;
+      why << "grain " << initial.gid[i];
+      if (initial.source_line[i] > 0) why << " (" << scene.particles.lammps_data << ":" << initial.source_line[i] << ")";
+      why << " starts with a position, velocity, spin, radius or mass that is not a finite positive number";
+      scene.fail(scene.built ? "pile" : "particles.lammps_data", why.str());
+    }
+  }
+}
+}  // namespace detail
+
+template <class ExecSpace>
+Simulation<ExecSpace>::Simulation(const Scene& given, const HostParticles& initial, ExecSpace space, Comm comm)
+    : comm_(comm) {
+  SimulationState<ExecSpace>& s = state_;
+  // ---- checks that need the particles
+  const size_t n = initial.size();
+  const std::vector<std::uint8_t> frozen = frozen_flags(given, initial);
+  double& m_min = lightest_moving_mass_;
+  double r_max = 0;
+  for (size_t i = 0; i < n; ++i) {
+    if (!frozen[i]) m_min = std::min(m_min, initial.mass[i]);
+    r_max = std::max(r_max, initial.radius[i]);
+    s.max_gid = std::max(s.max_gid, initial.gid[i]);
+  }
+  detail::check_finite_start(given, initial);
+  Scene scene = given;
+  scene.resolve_for_grains(m_min);
+
+  s.space = space;
+  constexpr bool host_backend = Kokkos::SpaceAccessibility<Kokkos::HostSpace, memory_space>::accessible;
+  if (scene.run.neighbor_list == NeighborListKind::Half && !host_backend)
+    scene.fail("run.neighbor_list", "a half list needs a host backend (Serial or OpenMP); use \"full\" or \"auto\" on this one");
+  s.list.half = scene.run.neighbor_list == NeighborListKind::Half ||
+                (scene.run.neighbor_list == NeighborListKind::Auto && host_backend);
+  s.box = initial.box;
+  s.dt = scene.run.dt;
+  s.skin = scene.run.skin;
+  s.inertia_factor = scene.run.inertia_factor;
+  s.flat_wall = scene.built && scene.base.kind == BaseKind::FlatWall;
+  s.wall_z = 0.0;
+  g_ = scene.gravity;
+  gear_ = scene.run.integrator == Integrator::Gear;
+  rebuild_every_ = scene.run.rebuild_every;
+  skin_check_ = scene.run.skin_check;
+  overlap_warning_ = scene.run.overlap_warning;
+  set_theta(scene.theta_degrees);
+
+  check_time_step(scene, m_min);
+  s.ghost_cut = 2.0 * r_max + s.skin;
+  check_box_against_cutoff(scene);
+  const std::array<int, 2> ranks = choose_decomposition(scene, s.box, comm_.size(), s.ghost_cut);
+  const DomainGrid grid = DomainGrid::of(s.box, ranks[0], ranks[1], comm_.rank());
+  s.halo.set_grid(grid, comm_);
+  total_grains_ = static_cast<long>(n);
+
+  const int n_mine = upload_owned_grains(scene, initial, frozen, grid);
+  Particles<memory_space>& p = s.particles;
+  if (gear_) p.reserve_gear_derivatives(n_mine);
+  kernels_ = select_kernels(scene, s);
+
+  // ---- first neighbor list and forces; LAMMPS-like set-up: the history is not advanced
+  // (the empty list saves no history, so every pair starts at u_t = 0)
+  rebuild_ghosts();
+  rebuild_neighbors(step_);
+  check_initial_overlaps(scene, initial);
+  kernels_.forces(false, nullptr);
+  if (gear_) kernels_.start();  // x'' and w' from these forces
+  s.space.fence();
+}
+
+// Which grains are frozen (the scene's frozen types); a type that matches no grain of a data file is a mistake.
+template <class ExecSpace>
+std::vector<std::uint8_t> Simulation<ExecSpace>::frozen_flags(const Scene& given, const HostParticles& initial) {
+  const size_t n = initial.size();
+  std::vector<std::uint8_t> frozen(n, 0);
+  for (int t : given.particles.frozen_types) {
+    bool any = false;
+    for (size_t i = 0; i < n; ++i)
+      if (initial.type[i] == t) frozen[i] = 1, any = true;
+    if (!any && !given.built) given.fail("particles.frozen_types", "type " + std::to_string(t) + " matches no particle in " + given.particles.lammps_data);
+  }
+  return frozen;
+}
+
+// The contact must not be overdamped, and dt must resolve it (at most t_col/10).
+template <class ExecSpace>
+void Simulation<ExecSpace>::check_time_step(const Scene& scene, double m_min) {
+  const SimulationState<ExecSpace>& s = state_;
+  const ContactSettings& c = scene.contact;
+  if (std::isfinite(m_min)) {
+    std::ostringstream why;
+    if (2.0 * c.kn / m_min - 0.25 * c.gamma_n * c.gamma_n <= 0) {
+      why << "gamma_n = " << c.gamma_n << " overdamps a contact of the lightest grains (m = " << m_min
+          << "): needs gamma_n < sqrt(8 kn / m) = " << std::sqrt(8.0 * c.kn / m_min);
+      scene.fail("contact.gamma_n", why.str());
+    }
+    // For Model H, sqrt(delta/d) <= 1 makes the linear collision time a lower bound. Above
+    // t_col/10 velocity-Verlet's restitution error passes a few per cent for one pair, and a
+    // grain with several contacts sees a higher frequency still (docs/accuracy-cost.md).
+    t_col_ = Scene::collision_time(c.kn, c.gamma_n, m_min);
+    if (s.dt > t_col_ / 10 * (1 + 1e-12)) {
+      why << "dt = " << s.dt << " is above t_col/10 = " << t_col_ / 10 << " (t_col = " << t_col_
+          << " for the lightest grains, m = " << m_min << "); the paper uses about t_col/50";
+      scene.fail(scene.run.steps_per_collision > 0 ? "run.steps_per_collision" : "run.dt", why.str());
+    }
+  }
+}
+
+// Each periodic length must exceed twice the neighbor cutoff, so that no grain meets its own image.
+template <class ExecSpace>
+void Simulation<ExecSpace>::check_box_against_cutoff(const Scene& scene) const {
+  const SimulationState<ExecSpace>& s = state_;
+  for (int d = 0; d < 3; ++d)
+    if (s.box.periodic[d] && s.box.length(d) <= 2.0 * s.ghost_cut) {
+      std::ostringstream why;
+      why << "the periodic box is " << s.box.length(d) << " d long in " << char('x' + d)
+          << ", it must exceed twice the neighbor cutoff (2 x " << s.ghost_cut << ")";
+      scene.fail(scene.built ? (d == 0 ? "pile.length" : "pile.width") : "particles.lammps_data", why.str());
+    }
+}
+
+// This rank's grains onto the device, as the precision's storage would hold them; returns their count.
+template <class ExecSpace>
+int Simulation<ExecSpace>::upload_owned_grains(const Scene& scene, const HostParticles& initial,
+                                               const std::vector<std::uint8_t>& frozen, const DomainGrid& grid) {
+  SimulationState<ExecSpace>& s = state_;
+  const size_t n = initial.size();
+  // the starting state as the precision's storage would hold it; the jitter draws for every
+  // grain in file order, so all ranks agree on every position
+  std::mt19937_64 rng(scene.particles.seed);
+  std::uniform_real_distribution<double> jitter(-scene.particles.position_jitter, scene.particles.position_jitter);
+  const Precision precision = scene.run.precision;
+  auto as_position = [precision](double a) { return precision == Precision::Float ? double(float(a)) : a; };
+  auto as_real = [precision](double a) { return precision == Precision::Double ? a : double(float(a)); };
+  std::vector<std::array<double, 3>> start(n);
+  std::vector<size_t> mine;
+  for (size_t i = 0; i < n; ++i) {
+    for (int d = 0; d < 3; ++d)
+      start[i][d] = as_position(initial.x[i][d] + (frozen[i] || scene.particles.position_jitter == 0 ? 0.0 : jitter(rng)));
+    if (grid.owner(wrapped(s.box, 0, start[i][0]), wrapped(s.box, 1, start[i][1])) == comm_.rank()) mine.push_back(i);
+  }
+  const int n_mine = static_cast<int>(mine.size());
+  Particles<memory_space>& p = s.particles;
+  p.flat_wall = s.flat_wall;
+  p.reserve(n_mine);
+  p.reserve_owned_only(n_mine);
+  p.n_owned = n_mine;
+  p.n_ghost = 0;
+  {
+    auto x = Kokkos::create_mirror_view(p.x);
+    auto v = Kokkos::create_mirror_view(p.v);
+    auto w = Kokkos::create_mirror_view(p.omega);
+    auto radius = Kokkos::create_mirror_view(p.radius);
+    auto mass = Kokkos::create_mirror_view(p.mass);
+    auto type = Kokkos::create_mirror_view(p.type);
+    auto gid = Kokkos::create_mirror_view(p.gid);
+    auto fr = Kokkos::create_mirror_view(p.frozen);
+    auto image = Kokkos::create_mirror_view(p.image);
+    for (int k = 0; k < n_mine; ++k) {
+      const size_t i = mine[k];
+      for (int d = 0; d < 3; ++d) {
+        x(k, d) = start[i][d];
+        v(k, d) = frozen[i] ? 0.0 : as_real(initial.v[i][d]);
+        w(k, d) = frozen[i] ? 0.0 : as_real(initial.omega[i][d]);
+        image(k, d) = initial.image[i][d];
+      }
+      radius(k) = initial.radius[i];
+      mass(k) = initial.mass[i];
+      type(k) = initial.type[i];
+      gid(k) = initial.gid[i];
+      fr(k) = frozen[i];
+    }
+    Kokkos::deep_copy(p.x, x);
+    Kokkos::deep_copy(p.v, v);
+    Kokkos::deep_copy(p.omega, w);
+    Kokkos::deep_copy(p.radius, radius);
+    Kokkos::deep_copy(p.mass, mass);
+    Kokkos::deep_copy(p.type, type);
+    Kokkos::deep_copy(p.gid, gid);
+    Kokkos::deep_copy(p.frozen, fr);
+    Kokkos::deep_copy(p.image, image);
+  }
+  return n_mine;
+}
+
+template <class ExecSpace>
+void Simulation<ExecSpace>::step(const StressSink<memory_space>* stress, bool leave_kick) {
+  double moved2 = -1;  // the drift's skin check; Gear's prediction leaves it to needs_rebuild
+  state_.skin_shift = frame_.shift((step_ + 1 - built_at_step_) * state_.dt);  // the mean flow's part of a displacement
+  if (gear_) {
+    phase(Phase::Predict, kernels_.predict);   // x, v, a, a' (w, w', w'') by their Taylor series
+  } else if (kick_left_) {
+    moved2 = phase(Phase::KickKickDrift, kernels_.kick_kick_drift);  // the last step's half-kick, then the two below
+    kick_left_ = false;
+  } else {
+    phase(Phase::HalfKick, kernels_.half_kick);            // v += dt/2 F/m, w += dt/2 T/I
+    moved2 = phase(Phase::Drift, kernels_.drift);          // x += dt v, and how far since the last build
+  }
+  const bool rebuild = phase(Phase::Neighbors, [&] { return needs_rebuild(moved2); });
+  phase(Phase::Ghosts, [&] { rebuild ? rebuild_ghosts() : update_ghosts(); });
+  phase(Phase::Neighbors, [&] { if (rebuild) rebuild_neighbors(step_ + 1); });
+  phase(Phase::Forces, [&] { kernels_.forces(true, stress); });  // F, T and u_t at the new positions
+  if (gear_) phase(Phase::Correct, kernels_.correct);            // every value by a'' - a''_predicted
+  else if (leave_kick) kick_left_ = true;                        // done with the next step's drift
+  else phase(Phase::HalfKick, kernels_.half_kick);               // v += dt/2 F/m, w += dt/2 T/I
+  ++step_;
+  time_ += state_.dt;
+}
+
+template <class ExecSpace>
+void Simulation<ExecSpace>::finish_kick() {
+  if (!kick_left_) return;
+  phase(Phase::HalfKick, kernels_.half_kick);
+  kick_left_ = false;
+}
+
+template <class ExecSpace>
+void Simulation<ExecSpace>::require_finished_kick(const char* reader) const {
+  if (kick_left_)
+    throw std::logic_error(std::string("Simulation::") + reader +
+                           ": the last step left its closing half-kick (velocities lag half a step); call finish_kick first");
+}
+
+// LAMMPS's check: some grain moved more than half the skin since the last build. In the frame of
+// a mean flow (kernels/SkinFrame.hpp) the displacements are measured from where the flow carries
+// each grain, and the shear takes its part of the skin. The same reduction catches a position that
+// is no longer finite, so the guard costs nothing extra. The maximum is over all ranks, so every
+// rank rebuilds at the same step as one rank would.
+// With rebuild_every = N the list is rebuilt every N steps and never checked (LAMMPS's
+// "neigh_modify every N check no"): cheaper, and it misses contacts if N is too long.
+template <class ExecSpace>
+bool Simulation<ExecSpace>::needs_rebuild(double local_moved2) const {
+  const double half = 0.5 * state_.skin;
+  const double moved2 = comm_.max(local_moved2 >= 0 ? local_moved2
+                                                    : max_displacement_squared(state_.space, state_.particles, state_.skin_shift));
+  const double runaway = 1e3 * std::max({state_.box.length(0), state_.box.length(1), state_.box.length(2)});
+  if (!(moved2 < runaway * runaway)) {
+    stop_if_not_finite();
+    std::ostringstream why;  // finite but absurd: wrapping it back into the box would take forever
+    why << "step " << step_ + 1 << ": a grain moved " << std::sqrt(moved2)
+        << " d since the last neighbor build (less the mean flow's part), more than 1000 box lengths"
+        << " (dt = " << state_.dt << "); its velocity is not physical";
+    throw NumericalError(why.str());
+  }
+  if (rebuild_every_ > 0) return (step_ + 1) % rebuild_every_ == 0;
+  if (!frame_.in_use) return moved2 > half * half;
+  const double t = (step_ + 1 - built_at_step_) * state_.dt;  // since the build
+  const double peculiar = std::max(std::sqrt(moved2), t * frame_.frozen_speed);  // (a frozen grain's: it stays put)
+  const double skin_left = state_.skin - t * frame_.shear_rate * state_.ghost_cut;  // the skin less the shear's part
+  return 2.0 * peculiar > skin_left || peculiar + t * frame_.top_speed > state_.ghost_cut;
+}
+
+// The skin check's frame for the list just built (kernels/SkinFrame.hpp): the least-squares line
+// of the grains' velocities against height, from exact fixed-point sums over every rank, taken
+// where it predicts a longer interval to the next build than LAMMPS's check.
+template <class ExecSpace>
+void Simulation<ExecSpace>::choose_skin_frame() {
+  frame_ = SkinFrame{};
+  if (skin_check_ != SkinCheck::MeanFlow || rebuild_every_ > 0) return;
+  const SimulationState<ExecSpace>& s = state_;
+  std::array<double, 2> range = flow_fit_ranges(s.space, s.particles);
+  comm_.max_in_place(range.data(), range.size());
+  if (!(range[0] > 0 && range[0] < 1e300 && range[1] > 0 && range[1] < 1e300)) return;  // at rest, or not finite
+  const double z_unit = range[0] / kFitScale, v_unit = range[1] / kFitScale;
+  FlowFitSums sums = flow_fit_sums(s.space, s.particles, z_unit, v_unit);
+  comm_.sum_in_place(&sums.n, sizeof(FlowFitSums) / sizeof(long));
+  const SkinFrame line = fit_mean_flow(sums, z_unit, v_unit, s.box.periodic[2]);
+  if (!line.in_use) return;
+  FlowSpread spread = flow_spread(s.space, s.particles, line.at_zero, line.shear);
+  comm_.max_in_place(&spread.deviation2, sizeof(FlowSpread) / sizeof(double));
+  frame_ = choose_frame(line, spread, s.ghost_cut);
+}
+
+template <class ExecSpace>
+std::string Simulation<ExecSpace>::not_finite_message(int index) const {
+  const Particles<memory_space>& p = state_.particles;
+  // Whole views: this is the failure path, and on a GPU a one-row slice of a LayoutLeft view is
+  // not contiguous, which deep_copy cannot move between host and device.
+  auto one = [&](const auto& view) {
+    auto h = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), view);
+    std::ostringstream o;
+    o << "(" << h(index, 0) << ", " << h(index, 1) << ", " << h(index, 2) << ")";
+    return o.str();
+  };
+  auto all_gid = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), p.gid);
+  auto gid = Kokkos::subview(all_gid, std::make_pair(index, index + 1));
+  std::ostringstream why;
+  why << "step " << step_ + 1 << " (t = " << time_ + state_.dt << "): grain " << gid(0)
+      << " is no longer finite: x = " << one(p.x) << ", v = " << one(p.v) << ", w = " << one(p.omega)
+      << ", F = " << one(p.force) << ", T = " << one(p.torque)
+      << "; the time step is probably too large for the stiffness (dt = " << state_.dt << ", t_col = " << t_col_
+      << "), or grains overlap too much";
+  return why.str();
+}
+
+// The rank that holds a non-finite grain names it; every rank throws the same error.
+template <class ExecSpace>
+void Simulation<ExecSpace>::stop_if_not_finite() const {
+  const int bad = first_not_finite(state_.space, state_.particles);
+  const std::string why = comm_.first_message(bad >= 0 ? not_finite_message(bad) : std::string());
+  if (!why.empty()) throw NumericalError(why);
+}
+
+// History keys are read before anything moves; then owners wrap, go to the rank whose block
+// holds them (history rows with them), are reordered by cell (memory locality for the contact
+// loop) and the ghosts are remade.
+template <class ExecSpace>
+void Simulation<ExecSpace>::rebuild_ghosts() {
+  SimulationState<ExecSpace>& s = state_;
+  save_history(s.space, s.particles, s.list, s.max_gid, s.history);
+  // the old slots are done with: freed before the rebuild's scratch is allocated (peak memory)
+  s.list.partners = Kokkos::View<int*, memory_space>();
+  s.list.shear = Kokkos::View<double* [3], memory_space>();
+  s.list.touching = Kokkos::View<Touching*, memory_space>();
+  wrap_into_box(s.space, s.particles, s.box);
+  s.halo.migrate(s.space, s.particles, s.history);
+  sort_owned_by_cell(s.space, s.particles, s.halo.grid().block_box(), s.ghost_cut, s.sort_scratch);
+  s.halo.build(s.space, s.particles, s.ghost_cut);
+}
+
+template <class ExecSpace>
+void Simulation<ExecSpace>::update_ghosts() {
+  state_.halo.update(state_.space, state_.particles);
+}
+
+template <class ExecSpace>
+void Simulation<ExecSpace>::rebuild_neighbors(const long positions_step) {
+  SimulationState<ExecSpace>& s = state_;
+  kernels_.bin_and_build_list();
+  s.list.slab_start = s.sort_scratch.slab_start;  // the slabs of the order the list was built in
+  s.list.n_slabs = s.sort_scratch.n_slabs;
+  restore_history(s.space, s.particles, s.list, s.history);
+  s.history = HistorySnapshot<memory_space>();  // taken again at the next rebuild
+  const auto owned = std::make_pair(0, s.particles.n_owned);  // the owned count changes as grains change rank
+  Kokkos::deep_copy(s.space, Kokkos::subview(s.particles.x_at_build, owned, Kokkos::ALL),
+                    Kokkos::subview(s.particles.x, owned, Kokkos::ALL));
+  built_at_step_ = positions_step;
+  choose_skin_frame();
+}
+
+template <class ExecSpace>
+void Simulation<ExecSpace>::set_theta(double degrees) {
+  // LAMMPS's fix gravity chute arithmetic, so both codes see the same bits.
+  theta_degrees_ = degrees;
+  const double deg2rad = M_PI / 180.0;
+  const double polar = 180.0 - degrees;
+  state_.gravity = Vec3{g_ * std::sin(deg2rad * polar), 0.0, g_ * std::cos(deg2rad * polar)};
+}
+
+template <class ExecSpace>
+ThermoRow Simulation<ExecSpace>::thermo() const {
+  require_finished_kick("thermo");
+  const SimulationState<ExecSpace>& s = state_;
+  stop_if_not_finite();
+  const KineticEnergies ke = kinetic_energies(s.space, s.particles, s.inertia_factor);
+  const MovingGrains moving = moving_grains(s.space, s.particles);
+  const ContactCount contacts = count_contacts(s.space, s.particles, s.list);
+  const long wall = s.flat_wall ? wall_contacts(s.space, s.particles, s.wall_z) : 0;
+  double real[3] = {ke.translational, ke.rotational, moving.sum_z};
+  long integer[4] = {moving.count, contacts.twice, contacts.per_grain_sum, wall};
+  comm_.sum_in_place(real, 3);
+  comm_.sum_in_place(integer, 4);
+  ThermoRow row{step_, time_, real[0], real[1], integer[1] / 2 + integer[3], theta_degrees_, integer[0],
+                integer[0] > 0 ? real[2] / integer[0] : 0.0};
+  row.grain_contacts = integer[2] + integer[3];
+  return row;
+}
+
+template <class ExecSpace>
+double Simulation<ExecSpace>::max_overlap() const {
+  return comm_.max(max_overlap_fraction(state_.space, state_.particles, state_.list));
+}
+
+namespace detail {
+// Host copies of a view's first `rows` rows, flattened row-major, as doubles.
+template <class View>
+std::vector<double> rows_as_doubles(const View& view, int rows) {
+  auto h = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), view);
+  const int width = View::rank == 1 ? 1 : static_cast<int>(h.extent(1));
+  std::vector<double> out(static_cast<size_t>(rows) * width);
+  for (int i = 0; i < rows; ++i)
+    for (int c = 0; c < width; ++c) out[static_cast<size_t>(i) * width + c] = static_cast<double>(entry(h, i, c));
+  return out;
+}
+
+// A checkpoint's per-grain record: the owned fields, then x_at_build.
+template <class M>
+std::vector<std::pair<std::string, int>> checkpoint_fields(Particles<M>& p) {
+  std::vector<std::pair<std::string, int>> fields;
+  p.for_each_owned_field([&](const char* name, auto& view) {
+    fields.emplace_back(name, field_width<std::remove_reference_t<decltype(view)>>());
+  });
+  fields.emplace_back("x_at_build", 3);
+  return fields;
+}
+}  // namespace detail
+
+// Each rank sends [n, gids, records, history lengths, history (partner gid, u_t)] to the root,
+// which orders everything by gid and writes one record per field: "grain.x", "grain.v", ...
+template <class ExecSpace>
+void Simulation<ExecSpace>::write_checkpoint(CheckpointWriter& w) const {
+  require_finished_kick("write_checkpoint");
+  const SimulationState<ExecSpace>& s = state_;
+  Particles<memory_space> p = s.particles;  // shallow: the field visitor is not const
+  s.space.fence();
+  const int n = p.n_owned;
+  const auto fields = detail::checkpoint_fields(p);
+  std::vector<std::vector<double>> columns;
+  p.for_each_owned_field([&](const char*, auto& view) { columns.push_back(detail::rows_as_doubles(view, n)); });
+  columns.push_back(detail::rows_as_doubles(p.x_at_build, n));
+  auto gid = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), p.gid);
+  // the history in full orientation (both grains' rows), as a rebuild keeps it: any list kind and
+  // any rank count can restart from it
+  HistorySnapshot<memory_space> snap;
+  save_history(s.space, s.particles, s.list, s.max_gid, snap);
+  auto offsets = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), snap.offsets);
+  auto partner_gid = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), snap.partner_gid);
+  auto shear = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), snap.shear);
+  std::vector<char> bytes;
+  const long count = n;
+  append_bytes(bytes, &count, 1);
+  append_bytes(bytes, gid.data(), n);
+  for (const auto& c : columns) append_bytes(bytes, c.data(), c.size());
+  std::vector<int> lengths(n);
+  std::vector<double> history;
+  for (int i = 0; i < n; ++i) {
+    lengths[i] = offsets(i + 1) - offsets(i);
+    for (int k = offsets(i); k < offsets(i + 1); ++k) {
+      history.push_back(static_cast<double>(partner_gid(k)));
+      for (int d = 0; d < 3; ++d) history.push_back(shear(k, d));
+    }
+  }
+  append_bytes(bytes, lengths.data(), n);
+  append_bytes(bytes, history.data(), history.size());
+  const std::vector<char> all = comm_.gather(bytes);
+  if (!comm_.is_root()) return;
+  // ---- root: unpack every rank's part, then write by gid
+  std::vector<GlobalId> ids;
+  std::vector<std::vector<double>> merged(fields.size());
+  std::vector<int> all_lengths;
+  std::vector<std::vector<double>> rows;  // history of each grain
+  const char* c = all.data();
+  const char* end = c + all.size();
+  while (c < end) {
+    long m = 0;
+    std::memcpy(&m, c, sizeof m);
+    c += sizeof m;
+    const GlobalId* g = reinterpret_cast<const GlobalId*>(c);
+    ids.insert(ids.end(), g, g + m);
+    c += m * sizeof(GlobalId);
+    for (size_t f = 0; f < fields.size(); ++f) {
+      const double* v = reinterpret_cast<const double*>(c);
+      merged[f].insert(merged[f].end(), v, v + m * fields[f].second);
+      c += m * fields[f].second * sizeof(double);
+    }
+    const int* len = reinterpret_cast<const int*>(c);
+    std::vector<int> here(len, len + m);
+    c += m * sizeof(int);
+    for (long k = 0; k < m; ++k) {
+      const double* h = reinterpret_cast<const double*>(c);
+      rows.emplace_back(h, h + 4 * here[k]);
+      c += 4 * here[k] * sizeof(double);
+    }
+  }
+  std::vector<size_t> order(ids.size());
+  for (size_t k = 0; k < order.size(); ++k) order[k] = k;
+  std::sort(order.begin(), order.end(), [&](size_t a, size_t b) { return ids[a] < ids[b]; });
+  w.put_value("sim.step", step_);
+  w.put_value("sim.time", time_);
+  w.put_value("sim.theta", theta_degrees_);
+  w.put_value("sim.max_gid", s.max_gid);
+  w.put_value("sim.box", s.box);
+  w.put_value("sim.grains", static_cast<long>(ids.size()));
+  w.put_value("sim.ranks", comm_.size());
+  w.put_value("list.builds", s.list.builds);
+  const SkinFrame& f = frame_;
+  w.put("list.skin_frame", std::vector<double>{double(built_at_step_), double(f.in_use), f.at_zero.x, f.at_zero.y,
+                                               f.at_zero.z, f.shear.x, f.shear.y, f.shear.z, f.shear_rate, f.frozen_speed,
+                                               f.top_speed});
+  std::vector<GlobalId> sorted_ids;
+  for (size_t k : order) sorted_ids.push_back(ids[k]);
+  w.put("grain.gid_order", sorted_ids);
+  for (size_t f = 0; f < fields.size(); ++f) {
+    const int width = fields[f].second;
+    std::vector<double> column;
+    column.reserve(merged[f].size());
+    for (size_t k : order) column.insert(column.end(), merged[f].begin() + k * width, merged[f].begin() + (k + 1) * width);
+    w.put("grain." + fields[f].first, column);
+  }
+  std::vector<int> sorted_lengths;
+  std::vector<double> sorted_history;
+  for (size_t k : order) {
+    sorted_lengths.push_back(static_cast<int>(rows[k].size() / 4));
+    sorted_history.insert(sorted_history.end(), rows[k].begin(), rows[k].end());
+  }
+  w.put("history.lengths", sorted_lengths);
+  w.put("history.entries", sorted_history);
+}
+
+// The grains as they were at the last neighbor build (x = x_at_build): the Simulation made from
+// them builds the same list that run had; read_checkpoint() then puts back the present state.
+template <class ExecSpace>
+HostParticles Simulation<ExecSpace>::particles_in_checkpoint(const CheckpointReader& r) {
+  HostParticles h;
+  h.box = r.get_value<Box>("sim.box");
+  const auto ids = r.get<GlobalId>("grain.gid_order");
+  const auto x = r.get<double>("grain.x_at_build"), v = r.get<double>("grain.v"), w = r.get<double>("grain.omega");
+  const auto radius = r.get<double>("grain.radius"), mass = r.get<double>("grain.mass"), type = r.get<double>("grain.type");
+  const auto frozen = r.get<double>("grain.frozen"), image = r.get<double>("grain.image");
+  const size_t n = ids.size();
+  if (x.size() != 3 * n || radius.size() != n || image.size() != 3 * n)
+    throw CheckpointError(r.path() + ": its grain records disagree in length");
+  for (size_t i = 0; i < n; ++i) {
+    h.add(ids[i], static_cast<int>(type[i]), radius[i], mass[i], {x[3 * i], x[3 * i + 1], x[3 * i + 2]});
+    h.v.back() = {v[3 * i], v[3 * i + 1], v[3 * i + 2]};
+    h.omega.back() = {w[3 * i], w[3 * i + 1], w[3 * i + 2]};
+    h.image.back() = {int(image[3 * i]), int(image[3 * i + 1]), int(image[3 * i + 2])};
+    h.frozen.back() = frozen[i] != 0;
+  }
+  return h;
+}
+
+template <class ExecSpace>
+void Simulation<ExecSpace>::read_checkpoint(const CheckpointReader& r) {
+  SimulationState<ExecSpace>& s = state_;
+  Particles<memory_space>& p = s.particles;
+  const long grains = r.get_value<long>("sim.grains");
+  if (grains != total_grains_)
+    throw CheckpointError(r.path() + ": holds " + std::to_string(grains) + " grains, the scene " + std::to_string(total_grains_));
+  step_ = r.get_value<long>("sim.step");
+  time_ = r.get_value<double>("sim.time");
+  set_theta(r.get_value<double>("sim.theta"));
+  s.list.builds = r.get_value<int>("list.builds");
+  // the frame the list had (the rebuild from the build positions fitted one to the present velocities)
+  frame_ = SkinFrame{};
+  built_at_step_ = step_;  // (a checkpoint without a frame had LAMMPS's check, which needs no step)
+  if (r.has("list.skin_frame")) {
+    const auto f = r.get<double>("list.skin_frame");
+    bool finite = f.size() == 11;
+    for (double value : f) finite = finite && std::isfinite(value);
+    if (!finite) throw CheckpointError(r.path() + ": record 'list.skin_frame' has the wrong size or a value that is not finite");
+    built_at_step_ = static_cast<long>(f[0]);
+    frame_.in_use = f[1] != 0;
+    frame_.at_zero = {f[2], f[3], f[4]};
+    frame_.shear = {f[5], f[6], f[7]};
+    frame_.shear_rate = f[8];
+    frame_.frozen_speed = f[9];
+    frame_.top_speed = f[10];
+  }
+  const auto ids = r.get<GlobalId>("grain.gid_order");
+  std::unordered_map<GlobalId, size_t> where;
+  for (size_t k = 0; k < ids.size(); ++k) where[ids[k]] = k;
+  const int n = p.n_owned;
+  auto gid = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), p.gid);
+  std::vector<size_t> record(n);
+  for (int i = 0; i < n; ++i) record[i] = where.at(gid(i));
+  // every owned field, by gid
+  auto fill = [&](const std::string& name, auto& view) {
+    const std::vector<double> column = r.get<double>("grain." + name);
+    auto h = Kokkos::create_mirror_view(view);
+    Kokkos::deep_copy(h, view);
+    const int width = std::remove_reference_t<decltype(view)>::rank == 1 ? 1 : static_cast<int>(h.extent(1));
+    if (column.size() != ids.size() * width) throw CheckpointError(r.path() + ": record 'grain." + name + "' has the wrong size");
+    using T = typename std::remove_reference_t<decltype(view)>::non_const_value_type;
+    for (int i = 0; i < n; ++i)
+      for (int c = 0; c < width; ++c) detail::entry(h, i, c) = static_cast<T>(column[record[i] * width + c]);
+    Kokkos::deep_copy(view, h);
+  };
+  p.for_each_owned_field([&](const char* name, auto& view) { fill(name, view); });
+  fill("x_at_build", p.x_at_build);
+  // the history of the rows this rank owns, as a snapshot that the rebuilt list takes it from
+  const auto lengths = r.get<int>("history.lengths");
+  const auto entries = r.get<double>("history.entries");
+  std::vector<size_t> first(ids.size() + 1, 0);
+  for (size_t k = 0; k < ids.size(); ++k) first[k + 1] = first[k] + lengths.at(k);
+  if (entries.size() != 4 * first.back()) throw CheckpointError(r.path() + ": record 'history.entries' has the wrong size");
+  HistorySnapshot<memory_space>& snap = s.history;
+  std::vector<int> offsets(n + 1, 0);
+  for (int i = 0; i < n; ++i) offsets[i + 1] = offsets[i] + lengths[record[i]];
+  snap.offsets = Kokkos::View<int*, memory_space>("HistorySnapshot::offsets", n + 1);
+  snap.partner_gid = Kokkos::View<GlobalId*, memory_space>("HistorySnapshot::partner_gid", offsets[n]);
+  snap.shear = Kokkos::View<double* [3], memory_space>("HistorySnapshot::shear", offsets[n]);
+  snap.row_of_gid = Kokkos::View<int*, memory_space>("HistorySnapshot::row_of_gid", s.max_gid + 1);
+  snap.n_rows = n;
+  {
+    auto o = Kokkos::create_mirror_view(snap.offsets);
+    auto pg = Kokkos::create_mirror_view(snap.partner_gid);
+    auto sh = Kokkos::create_mirror_view(snap.shear);
+    auto row = Kokkos::create_mirror_view(snap.row_of_gid);
+    Kokkos::deep_copy(row, -1);
+    for (int i = 0; i <= n; ++i) o(i) = offsets[i];
+    for (int i = 0; i < n; ++i) {
+      row(gid(i)) = i;
+      for (int k = 0; k < lengths[record[i]]; ++k) {
+        const size_t e = 4 * (first[record[i]] + k);
+        pg(offsets[i] + k) = static_cast<GlobalId>(entries[e]);
+        for (int d = 0; d < 3; ++d) sh(offsets[i] + k, d) = entries[e + 1 + d];
+      }
+    }
+    Kokkos::deep_copy(snap.offsets, o);
+    Kokkos::deep_copy(snap.partner_gid, pg);
+    Kokkos::deep_copy(snap.shear, sh);
+    Kokkos::deep_copy(snap.row_of_gid, row);
+  }
+  restore_history(s.space, p, s.list, snap);
+  s.history = HistorySnapshot<memory_space>();
+  update_ghosts();
+  s.space.fence();
+}
+
+template <class ExecSpace>
+HostParticles Simulation<ExecSpace>::local_to_host() const {
+  require_finished_kick("local_to_host");
+  const Particles<memory_space>& p = state_.particles;
+  HostParticles h;
+  h.box = state_.box;
+  const int n = p.n_owned;
+  auto x = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), p.x);
+  auto v = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), p.v);
+  auto w = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), p.omega);
+  auto radius = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), p.radius);
+  auto mass = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), p.mass);
+  auto type = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), p.type);
+  auto gid = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), p.gid);
+  auto frozen = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), p.frozen);
+  auto image = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), p.image);
+  for (int i = 0; i < n; ++i) {
+    h.add(gid(i), type(i), radius(i), mass(i), {x(i, 0), x(i, 1), x(i, 2)});
+    h.v.back() = {v(i, 0), v(i, 1), v(i, 2)};
+    h.omega.back() = {w(i, 0), w(i, 1), w(i, 2)};
+    h.image.back() = {image(i, 0), image(i, 1), image(i, 2)};
+    h.frozen.back() = frozen(i);
+  }
+  return h;
+}
+
+template <class ExecSpace>
+HostParticles Simulation<ExecSpace>::to_host() const {
+  require_finished_kick("to_host");
+  return gather_particles(comm_, local_to_host());
+}
+
+template <class ExecSpace>
+void Simulation<ExecSpace>::check_initial_overlaps(const Scene& scene, const HostParticles& initial) const {
+  const double deepest = max_overlap();
+  if (deepest <= scene.particles.max_initial_overlap) return;
+  // too deep: a rank holding such a pair finds it on the host and names it
+  const SimulationState<ExecSpace>& s = state_;
+  auto x = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), s.particles.x);
+  auto radius = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), s.particles.radius);
+  auto offsets = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), s.list.offsets);
+  auto partners = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), s.list.partners);
+  auto gid = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), s.particles.gid);
+  const int n_owned = s.particles.n_owned;
+  double worst = 0;
+  GlobalId worst_a = 0, worst_b = 0;  // by global id: the owned order is not the file's order
+  for (int i = 0; i < n_owned; ++i)
+    for (int k = offsets(i); k < offsets(i + 1); ++k) {
+      const int j = partners(k);
+      double r2 = 0;
+      for (int d = 0; d < 3; ++d) r2 += (x(i, d) - x(j, d)) * (x(i, d) - x(j, d));
+      const double overlap = radius(i) + radius(j) - std::sqrt(r2);
+      const double fraction = overlap / (2.0 * std::min(radius(i), radius(j)));
+      if (fraction > worst) worst = fraction, worst_a = std::min(gid(i), gid(j)), worst_b = std::max(gid(i), gid(j));
+    }
+  std::ostringstream why;
+  if (worst > scene.particles.max_initial_overlap) {
+    auto where = [&](GlobalId id, bool first) {
+      for (size_t k = 0; k < initial.size(); ++k)
+        if (initial.gid[k] == id && initial.source_line[k] > 0)
+          return first ? " (" + scene.particles.lammps_data + ":" + std::to_string(initial.source_line[k]) + ")"
+                       : " (line " + std::to_string(initial.source_line[k]) + ")";
+      return std::string();
+    };
+    why << "particles " << worst_a << where(worst_a, true) << " and " << worst_b << where(worst_b, false)
+        << " overlap by " << worst
+        << " of the smaller diameter, more than max_initial_overlap = " << scene.particles.max_initial_overlap;
+  }
+  const std::string agreed = comm_.first_message(why.str());
+  if (!agreed.empty()) scene.fail("particles.max_initial_overlap", agreed);
+}
+
+}  // namespace bagnold

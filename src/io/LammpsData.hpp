@@ -1,0 +1,22 @@
+#pragma once
+// LAMMPS's file formats for grains: data files in and out, text dumps out.
+#include <string>
+
+#include "scene/InitialState.hpp"
+
+namespace bagnold {
+
+// LAMMPS data file, atom_style sphere ("id type diameter density x y z [ix iy iz]") with an
+// optional Velocities section ("id vx vy vz wx wy wz"); plain or gzip-compressed.
+// Masses follow LAMMPS: m = 4/3 pi R^3 density. Throws SceneError naming the file and line.
+HostParticles read_lammps_data(const std::string& path);
+
+// LAMMPS data file that read_lammps_data (and LAMMPS's read_data with atom_style sphere) reads
+// back: atoms sorted by id with image flags, and a Velocities section. A run's final.data
+// starts another run where this one ended (a warm start with other settings).
+void write_lammps_data(const std::string& path, const std::string& title, const HostParticles& p);
+
+// LAMMPS-style text dump, sorted by id: "id type x y z vx vy vz omegax omegay omegaz".
+void write_lammps_dump(const std::string& path, long step, const HostParticles& p);
+
+}  // namespace bagnold

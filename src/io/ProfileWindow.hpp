@@ -1,0 +1,34 @@
+#pragma once
+// One averaging window of depth profiles, computed on the host from the device's per-bin sums
+// (kernels/Profiles.hpp) when the window ends. Definitions: docs/output-format.md.
+#include <string>
+#include <vector>
+
+#include "kernels/ProfileFields.hpp"
+
+namespace bagnold {
+
+struct ProfileWindow {
+  double t_start = 0, t_end = 0, theta = 0;
+  long samples = 0;
+  bool has_stress = false;
+  std::vector<double> z;  // bin centres
+  std::vector<double> phi, rho, number, vx, vy, vz, shear_rate, T_x, T_y, T_z, T, coordination;
+  std::vector<double> stress_contact, stress_kinetic, stress;  // n_bins x 3 x 3, [bin][a][b]
+  size_t n_bins() const { return z.size(); }
+  // Every per-bin field, in the order checkpoints store them.
+  std::vector<std::vector<double>*> fields() {
+    return {&z, &phi, &rho, &number, &vx, &vy, &vz, &shear_rate, &T_x, &T_y, &T_z, &T, &coordination,
+            &stress_contact, &stress_kinetic, &stress};
+  }
+  std::vector<const std::vector<double>*> fields() const {
+    return {&z, &phi, &rho, &number, &vx, &vy, &vz, &shear_rate, &T_x, &T_y, &T_z, &T, &coordination,
+            &stress_contact, &stress_kinetic, &stress};
+  }
+};
+
+// sums: n_bins x field::Count, row-major, summed over `samples` samples; bin volume = area * bin_width.
+ProfileWindow finish_window(const std::vector<double>& sums, const ProfileGridShape& grid, double area, long samples,
+                            bool has_stress, int dimension);
+
+}  // namespace bagnold

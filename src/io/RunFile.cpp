@@ -1,0 +1,181 @@
+#include "io/RunFile.hpp"
+
+#include <cstdio>
+#include <filesystem>
+
+#include "base/AtomicFile.hpp"
+#include "io/Hdf5.hpp"
+
+namespace bagnold {
+
+namespace {
+
+std::string snapshot_name(long step) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "step_%010ld", step);
+  return buf;
+}
+
+void write_profile_window(hid_t parent, const std::string& name, const ProfileWindow& w) {
+  h5::Handle g = h5::create_group(parent, name);
+  h5::write_attr(g, "t_start", w.t_start);
+  h5::write_attr(g, "t_end", w.t_end);
+  h5::write_attr(g, "samples", w.samples);
+  h5::write_attr(g, "theta", w.theta);
+  const std::vector<std::pair<const char*, const std::vector<double>*>> fields = {
+      {"phi", &w.phi}, {"rho", &w.rho}, {"number", &w.number}, {"vx", &w.vx}, {"vy", &w.vy}, {"vz", &w.vz},
+      {"shear_rate", &w.shear_rate}, {"T_x", &w.T_x}, {"T_y", &w.T_y}, {"T_z", &w.T_z}, {"T", &w.T},
+      {"coordination", &w.coordination}};
+  for (const auto& [field, values] : fields) h5::write(g, field, *values);
+  const std::vector<hsize_t> tensor = {w.n_bins(), 3, 3};
+  h5::write(g, "stress_kinetic", w.stress_kinetic, tensor);
+  if (w.has_stress) {
+    h5::write(g, "stress_contact", w.stress_contact, tensor);
+    h5::write(g, "stress", w.stress, tensor);
+  }
+}
+
+}  // namespace
+
+RunFile::RunFile(std::string dir)
+    : dir_(std::move(dir)), h5_((std::filesystem::path(dir_) / "run.h5").string()),
+      xmf_((std::filesystem::path(dir_) / "run.xmf").string()) {}
+
+void RunFile::write(const RunInfo& info, const TimeSeries& series, const ProfileMeta* profiles,
+                    const std::vector<ProfileWindow>& windows, const Snapshot* snapshot) {
+  const std::string tmp = h5_ + ".tmp";
+  {
+    h5::Handle file = h5::create_file(tmp);
+    h5::write_attr(file, "format", std::string("bagnold-run"));
+    h5::write_attr(file, "format_version", 1L);
+
+    h5::Handle scene = h5::create_group(file, "scene");
+    h5::write_string(scene, "resolved_toml", info.resolved_toml);
+    h5::write_attr(scene, "name", info.name);
+    h5::write_attr(scene, "dimension", static_cast<long>(info.dimension));
+    h5::write_attr(scene, "g", info.g);
+    h5::write_attr(scene, "area", info.area);
+    h5::write_attr(scene, "grain_diameter", info.grain_diameter);
+    h5::write_attr(scene, "grain_density", info.grain_density);
+    h5::write_attr(scene, "base_top", info.base_top);
+    h5::write_attr(scene, "moving_grains", info.moving_grains);
+    h5::write_attr(scene, "pile_H", info.pile_H);
+    h5::write_attr(scene, "ranks", info.ranks);
+    h5::write_attr(scene, "decomposition", info.decomposition);
+
+    h5::Handle ts = h5::create_group(file, "timeseries");
+    TimeSeries copy = series;
+    const std::vector<std::string> names = TimeSeries::names();
+    const auto columns = copy.columns();
+    for (size_t k = 0; k < names.size(); ++k) h5::write(ts, names[k], *columns[k]);
+    h5::write_attr(ts, "msd_t0", series.msd_t0);
+    h5::write_attr(ts, "msd_z_lo", series.msd_z_lo);
+    h5::write_attr(ts, "msd_z_hi", series.msd_z_hi);
+    h5::write_attr(ts, "msd_grains", series.msd_grains);
+
+    if (profiles) {
+      h5::Handle pg = h5::create_group(file, "profiles");
+      const ProfileGridShape& g = profiles->grid;
+      h5::write_attr(pg, "bin_width", g.bin_width);
+      h5::write_attr(pg, "z_lo", g.z_lo);
+      h5::write_attr(pg, "n_bins", static_cast<long>(g.n_bins));
+      h5::write_attr(pg, "method", std::string(g.gaussian ? "gaussian" : "bins"));
+      h5::write_attr(pg, "gaussian_width", g.gaussian ? g.width : 0.0);
+      h5::write_attr(pg, "sample_every", profiles->sample_every);
+      h5::write_attr(pg, "window", profiles->window);
+      h5::write_attr(pg, "stress", static_cast<long>(profiles->stress));
+      std::vector<double> z(g.n_bins);
+      for (int b = 0; b < g.n_bins; ++b) z[b] = g.z_lo + (b + 0.5) * g.bin_width;
+      h5::write(pg, "z", z);
+      for (size_t k = 0; k < windows.size(); ++k) {
+        char name[32];
+        std::snprintf(name, sizeof name, "window_%04zu", k);
+        write_profile_window(pg, name, windows[k]);
+      }
+    }
+
+    // earlier snapshots from the previous file, then the new one
+    if (std::filesystem::exists(h5_)) {
+      h5::Handle old = h5::open_file(h5_, false);
+      if (h5::exists(old, "snapshots"))
+        if (H5Ocopy(old, "snapshots", file, "snapshots", H5P_DEFAULT, H5P_DEFAULT) < 0)
+          throw h5::Error(h5_ + ": cannot copy its snapshots");
+    }
+    if (snapshot) {
+      h5::Handle snaps = h5::exists(file, "snapshots") ? h5::open_group(file, "snapshots") : h5::create_group(file, "snapshots");
+      const std::string name = snapshot_name(snapshot->step);
+      if (h5::exists(snaps, name)) h5::remove(snaps, name);
+      h5::Handle s = h5::create_group(snaps, name);
+      h5::write_attr(s, "step", snapshot->step);
+      h5::write_attr(s, "time", snapshot->time);
+      const hsize_t n = snapshot->id.size();
+      h5::write(s, "id", snapshot->id);
+      h5::write(s, "type", snapshot->type);
+      h5::write(s, "radius", snapshot->radius);
+      h5::write(s, "x", snapshot->x, {n, 3});
+      h5::write(s, "v", snapshot->v, {n, 3});
+      h5::write(s, "omega", snapshot->omega, {n, 3});
+    }
+    H5Fflush(file, H5F_SCOPE_GLOBAL);
+  }
+  write_xmf(tmp);
+  if (std::rename(tmp.c_str(), h5_.c_str()) != 0) throw h5::Error(h5_ + ": cannot rename " + tmp + " into place");
+}
+
+void RunFile::drop_snapshots_after(long step) {
+  if (!std::filesystem::exists(h5_)) return;
+  const std::string tmp = h5_ + ".tmp";
+  std::filesystem::copy_file(h5_, tmp, std::filesystem::copy_options::overwrite_existing);
+  {
+    h5::Handle file = h5::open_file(tmp, true);
+    if (h5::exists(file, "snapshots")) {
+      h5::Handle snaps = h5::open_group(file, "snapshots");
+      for (const std::string& name : h5::children(snaps)) {
+        h5::Handle s = h5::open_group(snaps, name);
+        if (h5::read_attr_long(s, "step") > step) h5::remove(snaps, name);
+      }
+    }
+  }
+  write_xmf(tmp);
+  if (std::rename(tmp.c_str(), h5_.c_str()) != 0) throw h5::Error(h5_ + ": cannot rename " + tmp + " into place");
+}
+
+// The sidecar lists the snapshots of the file about to become run.h5.
+void RunFile::write_xmf(const std::string& h5_tmp) const {
+  AtomicFile f(xmf_);
+  std::FILE* o = f.handle();
+  std::fprintf(o, "<?xml version=\"1.0\" ?>\n<!DOCTYPE Xdmf SYSTEM \"Xdmf.dtd\" []>\n<Xdmf Version=\"2.0\">\n <Domain>\n");
+  std::fprintf(o, "  <Grid Name=\"grains\" GridType=\"Collection\" CollectionType=\"Temporal\">\n");
+  h5::Handle file = h5::open_file(h5_tmp, false);
+  if (h5::exists(file, "snapshots")) {
+    h5::Handle snaps = h5::open_group(file, "snapshots");
+    for (const std::string& name : h5::children(snaps)) {
+      h5::Handle s = h5::open_group(snaps, name);
+      const long n = static_cast<long>(h5::read_int64(s, "id").size());
+      const std::string at = "run.h5:/snapshots/" + name + "/";
+      std::fprintf(o, "   <Grid Name=\"%s\" GridType=\"Uniform\">\n    <Time Value=\"%.10g\"/>\n", name.c_str(),
+                   h5::read_attr_double(s, "time"));
+      std::fprintf(o, "    <Topology TopologyType=\"Polyvertex\" NumberOfElements=\"%ld\"/>\n", n);
+      std::fprintf(o, "    <Geometry GeometryType=\"XYZ\">\n     <DataItem Dimensions=\"%ld 3\" NumberType=\"Float\" "
+                      "Precision=\"8\" Format=\"HDF\">%sx</DataItem>\n    </Geometry>\n", n, at.c_str());
+      const struct { const char* name; const char* kind; const char* number; int precision; int width; } attrs[] = {
+          {"id", "Scalar", "Int", 8, 1}, {"type", "Scalar", "Int", 4, 1}, {"radius", "Scalar", "Float", 8, 1},
+          {"v", "Vector", "Float", 8, 3}, {"omega", "Vector", "Float", 8, 3}};
+      for (const auto& a : attrs) {
+        std::fprintf(o, "    <Attribute Name=\"%s\" AttributeType=\"%s\" Center=\"Node\">\n", a.name, a.kind);
+        if (a.width == 1)
+          std::fprintf(o, "     <DataItem Dimensions=\"%ld\" NumberType=\"%s\" Precision=\"%d\" Format=\"HDF\">%s%s</DataItem>\n",
+                       n, a.number, a.precision, at.c_str(), a.name);
+        else
+          std::fprintf(o, "     <DataItem Dimensions=\"%ld 3\" NumberType=\"%s\" Precision=\"%d\" Format=\"HDF\">%s%s</DataItem>\n",
+                       n, a.number, a.precision, at.c_str(), a.name);
+        std::fprintf(o, "    </Attribute>\n");
+      }
+      std::fprintf(o, "   </Grid>\n");
+    }
+  }
+  std::fprintf(o, "  </Grid>\n </Domain>\n</Xdmf>\n");
+  f.commit();
+}
+
+}  // namespace bagnold

@@ -1,0 +1,44 @@
+#include "run/Driver.hpp"
+
+#include <iostream>
+
+#include "run/Run.hpp"
+
+namespace bagnold {
+
+int run_scene(const RunOptions& options) {
+  try {
+    Scene scene = load_scene(options.scene_path, options.overrides);
+    if (options.steps >= 0) scene.run.steps = options.steps;
+    if (!options.out_dir.empty()) scene.output.dir = options.out_dir;
+    if (options.thermo_every > 0) scene.run.thermo_every = options.thermo_every;
+    if (options.position_jitter >= 0) scene.particles.position_jitter = options.position_jitter;
+    const std::string& b = options.backend;
+#ifdef KOKKOS_ENABLE_CUDA
+    if (b == "cuda" || b == "default") return Run<Kokkos::Cuda>(scene, options, "Cuda").execute();
+#endif
+#ifdef KOKKOS_ENABLE_OPENMP
+    if (b == "openmp" || b == "default") return Run<Kokkos::OpenMP>(scene, options, "OpenMP").execute();
+#endif
+#ifdef KOKKOS_ENABLE_SERIAL
+    if (b == "serial" || b == "default") return Run<Kokkos::Serial>(scene, options, "Serial").execute();
+#endif
+    std::cerr << "bagnold: backend '" << b << "' is not enabled in this build\n";
+    return 2;
+  } catch (const SceneError& e) {  // these three are the same on every rank: the root says it once
+    if (options.comm.is_root()) std::cerr << "bagnold: error: " << e.what() << "\n";
+    return 2;
+  } catch (const NumericalError& e) {
+    if (options.comm.is_root()) std::cerr << "\nbagnold: numerical failure: " << e.what() << "\n";
+    return 3;
+  } catch (const CheckpointError& e) {
+    if (options.comm.is_root()) std::cerr << "bagnold: error: " << e.what() << "\n";
+    return 2;
+  } catch (const std::exception& e) {
+    std::cerr << "\nbagnold: " << (options.comm.size() > 1 ? "rank " + std::to_string(options.comm.rank()) + ": " : "")
+              << e.what() << "\n";
+    return 1;
+  }
+}
+
+}  // namespace bagnold
