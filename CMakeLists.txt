@@ -80,7 +80,8 @@ add_library(bagnold_run STATIC src/run/Driver.cpp src/run/Run.cpp src/run/Summar
 target_link_libraries(bagnold_run PUBLIC bagnold_engine)
 
 add_library(bagnold_commands STATIC src/commands/SweepCommand.cpp src/commands/AnalyzeCommand.cpp
-                                     src/commands/CompareCommand.cpp src/commands/LammpsCompare.cpp)
+                                     src/commands/CompareCommand.cpp src/commands/LammpsCompare.cpp
+                                     src/commands/JudgeCommand.cpp)
 target_link_libraries(bagnold_commands PUBLIC bagnold_run PRIVATE tomlplusplus::tomlplusplus)
 
 set(BAGNOLD_HOST_ONLY bagnold_base bagnold_scene bagnold_io bagnold_analysis bagnold_commands)

@@ -2,7 +2,9 @@
 # bagnold run end to end: run.h5 (h5dump-valid, h5diff-identical across a restart), restart bit
 # identity (2N steps against N + restart + N, compared byte for byte in final.dump, thermo.csv and
 # run.h5), SIGTERM writes a checkpoint and the restart continues the same run, a restart with a
-# different scene is refused, and `bagnold analyze` makes every plot from the real data.
+# different scene is refused, a warm start carries a state on bit for bit and skips the
+# preparation, thermo.csv grows while the run goes, and `bagnold analyze` makes every plot from
+# the real data.
 # Usage: test_run_outputs.sh BAGNOLD_BINARY SOURCE_DIR
 set -u
 BIN=$1
@@ -89,6 +91,37 @@ if [ -n "$at" ]; then
 else
   fail "SIGTERM: no step in the message: $(cat "$WORK/c.log")"
 fi
+
+# a warm start from b's checkpoint at step 2000, with the same scene (no tilt, 2000 more steps):
+# the very state, history included, so it ends where the straight run a ends after 4000 steps
+# (final.dump byte for byte but its TIMESTEP line: the warm start's clock began at 0)
+run --out "$WORK/b2" --steps 2000 || fail "first half again: $(cat "$WORK/stderr")"
+run --out "$WORK/w" --from "$WORK/b2" --steps 2000 || fail "warm start: $(cat "$WORK/stderr")"
+cmp -s <(sed 1,2d "$WORK/a/final.dump") <(sed 1,2d "$WORK/w/final.dump") && pass "warm start: the state carries on bit for bit" ||
+  fail "warm start: final.dump differs from the straight run's"
+[ "$(sed -n 2p "$WORK/w/final.dump")" = 2000 ] && pass "warm start: its clock starts at 0" || fail "warm start: step $(sed -n 2p "$WORK/w/final.dump")"
+grep -q "^warm_start = " "$WORK/w/config.resolved.toml" && pass "warm start: recorded in config.resolved.toml" ||
+  fail "warm start: not in config.resolved.toml"
+# a warm start at another angle from a gzip-compressed checkpoint, skipping a cold_start_only segment
+gzip -c "$WORK/b2/checkpoint.bin" > "$WORK/state.ckpt.gz"
+printf '\n[[tilt]]\ntheta = 40.0\nduration = 1.0\ncold_start_only = true\n' >> "$WORK/scene.toml"
+run --out "$WORK/g" --from "$WORK/state.ckpt.gz" --steps 200 --set gravity.theta=20 || fail "warm start from .gz: $(cat "$WORK/stderr")"
+[ "$(tail -n 1 "$WORK/g/thermo.csv" | cut -d, -f6)" = 20 ] && pass "warm start: the scene's angle, the preparation left out" ||
+  fail "warm start: theta $(tail -n 1 "$WORK/g/thermo.csv" | cut -d, -f6)"
+run --out "$WORK/cold" --steps 200 --set gravity.theta=20 || fail "cold start: $(cat "$WORK/stderr")"
+[ "$(tail -n 1 "$WORK/cold/thermo.csv" | cut -d, -f6)" = 40 ] && pass "a cold start holds the preparation segment" ||
+  fail "cold start: theta $(tail -n 1 "$WORK/cold/thermo.csv" | cut -d, -f6)"
+run --out "$WORK/bad" --from "$WORK/scene.toml" || true
+grep -q "not a bagnold checkpoint" "$WORK/stderr" && [ ! -e "$WORK/bad/thermo.csv" ] && pass "a warm start from a non-checkpoint: refused, nothing written" ||
+  fail "warm start from a non-checkpoint: $(cat "$WORK/stderr")"
+
+# thermo.csv grows row by row while the run goes
+"$BIN" run "$WORK/scene.toml" --out "$WORK/live" --steps 400000 --no-progress > /dev/null 2>&1 &
+pid=$!
+for _ in $(seq 100); do [ "$(wc -l < "$WORK/live/thermo.csv" 2>/dev/null || echo 0)" -ge 3 ] && break; sleep 0.1; done
+rows=$(wc -l < "$WORK/live/thermo.csv" 2>/dev/null || echo 0)
+kill -TERM $pid; wait $pid
+[ "$rows" -ge 3 ] && pass "thermo.csv has $rows lines while the run goes" || fail "thermo.csv has $rows lines while the run goes"
 
 # analyze: every plot from the real run, non-empty
 "$BIN" analyze "$WORK/a" > "$WORK/analyze.log" 2>&1 && pass "analyze ran" || fail "analyze: $(cat "$WORK/analyze.log")"

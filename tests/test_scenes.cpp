@@ -2,6 +2,8 @@
 // Host-only suites (BuiltPiles, TiltSchedules, RegimeMonitors) check geometry and logic against
 // exact counts and brute-force distances; the typed suites run real simulations on every backend.
 #include <algorithm>
+#include <deque>
+#include <random>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -247,34 +249,97 @@ TEST(TiltSchedules, HysteresisScanRecordsStopAndFlowAngles) {
 }
 
 // ---------------------------------------------------------------- host-only: regime monitor
-TEST(RegimeMonitors, PlateauDecayGrowthAndLiftOff) {
-  auto run = [](auto ke, auto height, double until) {
-    RegimeMonitor m(fast_window());
-    for (double t = 0; t <= until + 1e-9; t += 0.1) m.add({t, ke(t), height(t)});
-    return m;
-  };
-  auto flat = [](double) { return 1.0; };
-  // a plateau with 1 % wiggles: steady from the start of its first full window
-  const RegimeMonitor steady = run([](double t) { return 2.0 * (1.0 + 0.01 * std::sin(7 * t)); }, flat, 20);
-  EXPECT_EQ(steady.regime(), FlowRegime::Steady) << steady.reason();
-  EXPECT_NEAR(steady.steady_since(), 0.0, 0.11);
+namespace {
+// A series of the kinetic energy per grain, one sample per 0.1 time units, with seeded noise:
+// independent Gaussian (correlation = 0) or AR(1) with that many samples' correlation time.
+struct Series {
+  std::mt19937_64 rng;
+  std::normal_distribution<double> normal{0.0, 1.0};
+  double correlation, state = 0;
+  explicit Series(std::uint64_t seed, double correlation_samples = 0) : rng(seed), correlation(correlation_samples) {}
+  double noise() {
+    if (correlation <= 0) return normal(rng);
+    const double a = std::exp(-1.0 / correlation);
+    return state = a * state + std::sqrt(1 - a * a) * normal(rng);
+  }
+};
+template <class Ke, class Height>
+RegimeMonitor judge_series(Ke ke, Height height, double until, std::uint64_t seed, double noise, SteadySettings s) {
+  RegimeMonitor m(s);
+  Series n(seed);
+  for (double t = 0; t <= until + 1e-9; t += 0.1) m.add({t, ke(t) * (1 + noise * n.noise()), height(t)});
+  return m;
+}
+double flat_height(double) { return 1.0; }
+}  // namespace
+
+// The trend's error comes from the scatter of block means, so it stays right for correlated
+// samples. Reference: the spread of the fitted slopes over 400 independent series of a known
+// line plus AR(1) noise (correlation time 5 samples, blocks of 50): their standard deviation
+// must match the mean reported error, and the mean slope the true one.
+TEST(RegimeMonitors, TrendErrorMatchesTheSpreadOfSlopesForCorrelatedNoise) {
+  const double window = 50, slope = 0.01;
+  std::vector<double> slopes;
+  double errors = 0;
+  for (std::uint64_t seed = 1; seed <= 400; ++seed) {
+    Series n(seed, 5.0);
+    std::deque<FlowSample> samples;
+    for (double t = 0; t <= window + 1e-9; t += 0.1) samples.push_back({t, 1.0 + slope * t + 0.05 * n.noise(), 1.0});
+    const Trend trend = kinetic_energy_trend(samples, window, window, 10);
+    ASSERT_TRUE(trend.valid);
+    slopes.push_back(trend.slope);
+    errors += trend.error;
+  }
+  double mean = 0, var = 0;
+  for (double b : slopes) mean += b / slopes.size();
+  for (double b : slopes) var += (b - mean) * (b - mean) / (slopes.size() - 1);
+  const double spread = std::sqrt(var), reported = errors / slopes.size();
+  EXPECT_NEAR(mean, slope, 3 * spread / std::sqrt(400.0)) << "the fit is unbiased";
+  EXPECT_GT(reported / spread, 0.8) << "reported " << reported << ", spread " << spread;
+  EXPECT_LT(reported / spread, 1.25) << "reported " << reported << ", spread " << spread;
+}
+
+// Pure noise about a constant: the trend test's false alarms stay near its stated rate (3 errors:
+// about 2 % for a t statistic with 8 degrees of freedom), so a steady flow is judged steady.
+TEST(RegimeMonitors, NoiseAboutAPlateauIsSteady) {
+  SteadySettings s;
+  s.window = 10.0;
+  int steady = 0;
+  for (std::uint64_t seed = 1; seed <= 200; ++seed)
+    steady += judge_series([](double) { return 2.0; }, flat_height, 30, seed, 0.03, s).regime() == FlowRegime::Steady;
+  EXPECT_GE(steady, 188) << "of 200 plateaus with 3 % noise";
+}
+
+TEST(RegimeMonitors, StoppingAcceleratingRelaxingAndLiftingOff) {
+  SteadySettings s;
+  s.window = 5.0;
   // exponential decay: stops once a whole window lies below stopped_ke = 1e-5 (t > ln(1e5) + 5)
-  const RegimeMonitor stops = run([](double t) { return std::exp(-t); }, flat, 20);
+  const RegimeMonitor stops = judge_series([](double t) { return std::exp(-t); }, flat_height, 20, 1, 0.01, s);
   EXPECT_EQ(stops.regime(), FlowRegime::NoFlow) << stops.reason();
-  EXPECT_EQ(run([](double t) { return std::exp(-t); }, flat, 14).regime(), FlowRegime::Transient) << "not yet a whole window below";
-  // KE growing like t^2: grows by more than 5 % in every window, unstable after three of them
-  const RegimeMonitor accelerates = run([](double t) { return 1 + t * t; }, flat, 16);
+  EXPECT_EQ(judge_series([](double t) { return std::exp(-t); }, flat_height, 14, 1, 0.01, s).regime(), FlowRegime::Transient)
+      << "not yet a whole window below";
+  // KE growing like t^2 (a constant acceleration): a significant, growing trend in every window,
+  // unstable after three of them
+  const RegimeMonitor accelerates = judge_series([](double t) { return 1 + t * t; }, flat_height, 16, 1, 0.01, s);
   EXPECT_EQ(accelerates.regime(), FlowRegime::Unstable) << accelerates.reason();
-  EXPECT_NE(run([](double t) { return 1 + t * t; }, flat, 12).regime(), FlowRegime::Unstable) << "only two windows yet";
-  // a slow approach to a plateau (time constant 20 windows' worth): grows by more than 5 % per
-  // window for a long time, but by less each window: levelling off, not accelerating
-  const RegimeMonitor levelling = run([](double t) { return 10.0 - 9.0 * std::exp(-t / 30.0); }, flat, 20);
-  EXPECT_EQ(levelling.regime(), FlowRegime::Transient) << levelling.reason();
+  EXPECT_NE(judge_series([](double t) { return 1 + t * t; }, flat_height, 12, 1, 0.01, s).regime(), FlowRegime::Unstable)
+      << "only two windows yet";
+  // a slow approach to a plateau (time constant 6 windows): grows by more than 5 % per window,
+  // but by significantly less each window: still relaxing, neither steady nor unstable
+  const RegimeMonitor relaxing =
+      judge_series([](double t) { return 10.0 - 9.0 * std::exp(-t / 30.0); }, flat_height, 20, 1, 0.01, s);
+  EXPECT_EQ(relaxing.regime(), FlowRegime::Transient) << relaxing.reason();
+  // a drift of 3 % per window, inside the tolerance but significant against 0.5 % noise: the
+  // trend test alone keeps it from being called steady (the two-halves test did)
+  const RegimeMonitor drifting = judge_series([](double t) { return 2.0 * (1 + 0.006 * t); }, flat_height, 20, 1, 0.005, s);
+  EXPECT_EQ(drifting.regime(), FlowRegime::Transient) << drifting.reason();
+  EXPECT_GT(drifting.trend().slope, 3 * drifting.trend().error);
   // steady KE but the pile's centre of mass doubles its height: lifting off
-  const RegimeMonitor lifts = run(flat, [](double t) { return 1.0 + 0.1 * t; }, 20);
+  const RegimeMonitor lifts = judge_series([](double) { return 1.0; }, [](double t) { return 1.0 + 0.1 * t; }, 20, 1, 0.01, s);
   EXPECT_EQ(lifts.regime(), FlowRegime::Unstable) << lifts.reason();
   // slowly decelerating but far from rest: neither steady nor stopped
-  EXPECT_EQ(run([](double t) { return 10.0 / (1 + 0.1 * t); }, flat, 20).regime(), FlowRegime::Transient);
+  EXPECT_EQ(judge_series([](double t) { return 10.0 / (1 + 0.1 * t); }, flat_height, 20, 1, 0.01, s).regime(),
+            FlowRegime::Transient);
 }
 
 // ---------------------------------------------------------------- typed: real simulations

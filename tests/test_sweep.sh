@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# `bagnold sweep`: a 2x1 grid runs, resumes (only the case without summary.txt is rerun), records
-# a failing case and retries it, turns fake summaries into cases.csv and a phase diagram, and
+# `bagnold sweep`: a 2x1 grid runs, resumes (only the case without summary.txt is rerun), resumes
+# a killed case from its checkpoint to the same final state, chains cases by warm starts, prints
+# its cost estimate (--dry-run: only that), records a failing case and retries it, turns fake summaries into cases.csv and a phase diagram, and
 # rejects bad arguments with exit code 2 without writing anything.
 #
 #   tests/test_sweep.sh BAGNOLD_EXECUTABLE SOURCE_DIR
@@ -51,8 +52,9 @@ fi
 check "the gnuplot script and data lie next to it" test -s "$OUT/phase-diagram.gp" -a -s "$OUT/phase-diagram.dat"
 
 # A marker in each case folder: a rerun case starts from an empty folder, so its marker goes.
+# (Without summary.txt and without a checkpoint: a case that never got far.)
 touch "$OUT/cases/theta=24_mu=0.5/marker" "$OUT/cases/theta=26_mu=0.5/marker"
-rm "$OUT/cases/theta=24_mu=0.5/summary.txt"
+rm "$OUT/cases/theta=24_mu=0.5/summary.txt" "$OUT/cases/theta=24_mu=0.5/checkpoint.bin"
 sweep --vary gravity.theta=24,26 --vary contact.mu=0.5 --out "$OUT" --jobs 2 > "$WORK/second.txt" 2>&1
 rc=$?
 cat "$WORK/second.txt"
@@ -64,6 +66,67 @@ check "exactly one case is rerun" test "$(grep -c '^run ' "$WORK/second.txt")" =
 check "the rerun case started from an empty folder" test ! -e "$OUT/cases/theta=24_mu=0.5/marker"
 check "the rerun case finished" test -s "$OUT/cases/theta=24_mu=0.5/summary.txt"
 check "cases.csv still has 2 rows" test "$(rows "$OUT/cases.csv")" = 2
+
+# ---------------------------------------------------------------- killed mid-case, then resumed
+# The same one-case sweep uninterrupted, and killed outright (SIGKILL to the case and to the sweep,
+# as a batch system's hard limit would) once the case has written a checkpoint by the clock
+# (output.checkpoint_minutes, varied at one value): the rerun resumes the case from its checkpoint
+# and ends with the same final.dump, byte for byte.
+KILL_STEPS=100000
+one_case() { "$BAGNOLD" sweep "$SCENE" --steps "$KILL_STEPS" --vary gravity.theta=26 --vary output.checkpoint_minutes=0.005 "$@"; }
+one_case --out "$WORK/straight" > "$WORK/straight.txt" 2>&1
+OUT="$WORK/killed"
+CASE="$OUT/cases/theta=26_checkpoint_minutes=0.005"
+one_case --out "$OUT" > "$WORK/killed.txt" 2>&1 &
+sweep_pid=$!
+for _ in $(seq 600); do
+  [ -s "$CASE/checkpoint.bin" ] && break
+  kill -0 "$sweep_pid" 2>/dev/null || break
+  sleep 0.1
+done
+sleep 0.3
+pkill -KILL -f -- "--out $CASE" 2>/dev/null
+kill -KILL "$sweep_pid" 2>/dev/null
+wait "$sweep_pid" 2>/dev/null
+check "the killed case left a checkpoint and no summary" test -s "$CASE/checkpoint.bin" -a ! -e "$CASE/summary.txt"
+check "the killed case left its thermo rows so far" test "$(rows "$CASE/thermo.csv" 2>/dev/null)" -ge 1
+one_case --out "$OUT" > "$WORK/resumed.txt" 2>&1
+rc=$?
+cat "$WORK/resumed.txt"
+check "the resumed sweep exits 0" test "$rc" = 0
+check "the killed case is resumed from its checkpoint" grep -q "^resume theta=26_checkpoint_minutes=0.005 from its checkpoint at step" "$WORK/resumed.txt"
+check "the resumed case ends as the uninterrupted one (final.dump)" \
+  cmp -s "$CASE/final.dump" "$WORK/straight/cases/theta=26_checkpoint_minutes=0.005/final.dump"
+check "and its thermo.csv" cmp -s "$CASE/thermo.csv" "$WORK/straight/cases/theta=26_checkpoint_minutes=0.005/thermo.csv"
+# an unreadable checkpoint: said so, and the case starts again
+rm "$CASE/summary.txt"
+printf 'not a checkpoint' > "$CASE/checkpoint.bin"
+one_case --out "$OUT" > "$WORK/unreadable.txt" 2>&1
+check "an unreadable checkpoint is reported" grep -q "its checkpoint is unreadable" "$WORK/unreadable.txt"
+check "and the case runs again from the start" grep -qx "run theta=26_checkpoint_minutes=0.005" "$WORK/unreadable.txt"
+check "to the same final.dump" cmp -s "$CASE/final.dump" "$WORK/straight/cases/theta=26_checkpoint_minutes=0.005/final.dump"
+
+# ---------------------------------------------------------------- chained cases and the cost estimate
+OUT="$WORK/chain"
+"$BAGNOLD" sweep "$SCENE" --steps 200 --vary gravity.theta=26,24 --chain gravity.theta --out "$OUT" --jobs 2 \
+  > "$WORK/chain.txt" 2>&1
+rc=$?
+cat "$WORK/chain.txt"
+check "a chained sweep exits 0" test "$rc" = 0
+check "the second case starts from the first one's state" grep -q "warm start from .*cases/theta=26/checkpoint.bin" "$OUT/cases/theta=24/log.txt"
+check "the first one is built" test "$(grep -c 'warm start' "$OUT/cases/theta=26/log.txt")" = 0
+check "the second case ran after the first" test "$(grep -n '^done theta=26' "$WORK/chain.txt" | cut -d: -f1)" -lt \
+  "$(grep -n '^run theta=24' "$WORK/chain.txt" | cut -d: -f1)"
+check "a sweep prints its estimated cost first" grep -q "^  total: .* atom-steps, about" "$WORK/chain.txt"
+"$BAGNOLD" sweep "$SCENE" --steps 200 --vary gravity.theta=20,22 --out "$WORK/dry" --dry-run > "$WORK/dry.txt" 2>&1
+rc=$?
+cat "$WORK/dry.txt"
+check "--dry-run exits 0" test "$rc" = 0
+check "--dry-run prints each case and the total" test "$(grep -c 'grains .* steps .* atom-steps' "$WORK/dry.txt")" = 2 -a \
+  "$(grep -c '^  total:' "$WORK/dry.txt")" = 1
+check "--dry-run writes nothing" test ! -e "$WORK/dry"
+"$BAGNOLD" sweep "$SCENE" --steps 200 --vary gravity.theta=20,22 --chain contact.mu --out "$WORK/badchain" > /dev/null 2>&1
+check "--chain of a key not varied: exit 2" test "$?" = 2
 
 # ---------------------------------------------------------------- a failing case
 # dt = 0.01 passes the scene checks but not the t_col/10 check of the run itself (exit code 2).

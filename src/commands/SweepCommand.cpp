@@ -13,8 +13,10 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <map>
 #include <set>
 #include <stdexcept>
@@ -23,6 +25,7 @@
 #include <vector>
 
 #include "base/AtomicFile.hpp"
+#include "io/Checkpoint.hpp"
 #include "scene/Scene.hpp"
 
 namespace bagnold {
@@ -48,6 +51,7 @@ struct Case {
   fs::path dir;
   enum class Status { pending, done, failed, interrupted } status = Status::pending;
   int exit_code = 0;
+  int predecessor = -1;  // --chain: the case whose final state this one starts from
 };
 
 std::string trim(const std::string& s) {
@@ -506,6 +510,13 @@ void write_cases_csv(const fs::path& out_dir, const std::vector<VariedKey>& keys
   write_text_atomically(out_dir / "cases.csv", csv);
 }
 
+std::string format_hms(double seconds) {
+  const long s = static_cast<long>(seconds + 0.5);
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%ld:%02ld:%02ld", s / 3600, (s / 60) % 60, s % 60);
+  return buf;
+}
+
 double seconds_since(std::chrono::steady_clock::time_point t) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
 }
@@ -518,7 +529,11 @@ class Sweep {
 
  private:
   void validate();  // throws UsageError; writes nothing
+  void link_chain();
   bool find_cases_to_run();
+  void estimate_cost();
+  std::vector<std::string> case_arguments(Case& c, bool& resumed);
+  bool startable(const Case& c);
   void start_case(Case& c);
   void finish_case(pid_t pid, int status);
   void run_cases();
@@ -530,6 +545,7 @@ class Sweep {
   std::vector<Case> grid;
   fs::path out_dir, cases_dir;
   std::string scene_name, exe;
+  int chain_key = -1;
   int jobs = 1;
   std::vector<size_t> to_run;
   sigset_t old_mask{};  // the signal mask before the sweep blocked its signals: the children's
@@ -562,6 +578,116 @@ void Sweep::validate() {
   }
   if (fs::exists(out_dir) && !fs::is_directory(out_dir))
     throw UsageError("--out " + o.out_dir + ": exists and is not a folder");
+  if (!o.chain.empty()) {
+    for (size_t k = 0; k < keys.size(); ++k)
+      if (keys[k].key == o.chain) chain_key = static_cast<int>(k);
+    if (chain_key < 0) throw UsageError("--chain " + o.chain + ": not one of the varied keys");
+    link_chain();
+  }
+}
+
+// Each case's predecessor along the chained key: the same values of the other keys, the chained
+// key's previous value in the order given.
+void Sweep::link_chain() {
+  const std::vector<std::string>& values = keys[chain_key].values;
+  for (Case& c : grid) {
+    const auto at = std::find(values.begin(), values.end(), c.values[chain_key]);
+    if (at == values.begin()) continue;
+    for (size_t j = 0; j < grid.size(); ++j) {
+      bool same = true;
+      for (size_t k = 0; k < keys.size(); ++k)
+        same = same && (static_cast<int>(k) == chain_key ? grid[j].values[k] == *(at - 1) : grid[j].values[k] == c.values[k]);
+      if (same) c.predecessor = static_cast<int>(j);
+    }
+  }
+}
+
+// A short calibration run: the set-up time and the step rate of one case's scene on this
+// machine, with the case's threads.
+struct Calibration {
+  double setup_seconds = 0, steps_per_second = 0;
+  long grains = 0;
+  bool ok = false;
+};
+
+Calibration calibrate(const std::string& exe, const SweepOptions& o, const Case& c, long case_steps, const fs::path& dir) {
+  Calibration cal;
+  const Scene scene = load_scene(o.scene_path, c.overrides);
+  const long pile = scene.built ? scene.pile.count(scene.dimension) : 10000;
+  // enough steps to time (at least 200), at most about 2e7 grain-steps
+  const long steps = std::max(200L, std::min(case_steps, std::max(2000L, 20000000L / std::max(pile, 1L))));
+  std::vector<std::string> args = {exe, "run", o.scene_path};
+  for (const std::string& s : c.overrides) args.insert(args.end(), {"--set", s});
+  args.insert(args.end(), {"--out", dir.string(), "--no-progress", "--threads", std::to_string(o.threads_per_case),
+                           "--steps", std::to_string(steps), "--set", "output.checkpoint_minutes=0", "--set",
+                           "output.dump_final=false"});
+  const int log_fd = open((dir.string() + ".log").c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  sigset_t none;
+  sigemptyset(&none);
+  const auto t0 = std::chrono::steady_clock::now();
+  const pid_t pid = spawn(exec_path(args), args, log_fd, none, false, nullptr);
+  if (log_fd >= 0) close(log_fd);
+  int status = 0;
+  while (pid > 0 && waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+  }
+  const double total = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const auto summary = read_summary(dir / "summary.txt");
+  double wall = 0, done = 0, grains = 0;
+  if (pid > 0 && WIFEXITED(status) && WEXITSTATUS(status) == 0 && parse_number(lookup(summary, "wall_seconds"), wall) &&
+      parse_number(lookup(summary, "steps"), done) && parse_number(lookup(summary, "grains"), grains) && wall > 0) {
+    cal.setup_seconds = std::max(0.0, total - wall);
+    cal.steps_per_second = done / wall;
+    cal.grains = static_cast<long>(grains);
+    cal.ok = true;
+  }
+  return cal;
+}
+
+// Before anything runs: each case's atom-steps and wall time (set-up, then its steps at the rate
+// a short calibration run measured here; the cases that differ only in angle share one), and the
+// sweep's total with `jobs` cases at a time and each chained case after its predecessor.
+void Sweep::estimate_cost() {
+  if (to_run.empty()) return;
+  char tmpl[] = "/tmp/bagnold-calibration-XXXXXX";
+  const char* tmp = mkdtemp(tmpl);
+  if (!tmp) return;
+  std::map<std::string, Calibration> by_size;
+  std::vector<double> seconds(grid.size(), 0.0);
+  double atom_steps = 0;
+  std::printf("estimated cost (calibrated on this machine, %d thread%s per case):\n", o.threads_per_case,
+              o.threads_per_case == 1 ? "" : "s");
+  for (size_t i : to_run) {
+    const Case& c = grid[i];
+    const Scene scene = load_scene(o.scene_path, c.overrides);
+    const long steps = o.steps >= 0 ? o.steps : scene.run.steps;
+    std::string size_key;  // the overrides that can change the grains or the kernel: all but the angle
+    for (const std::string& ov : c.overrides)
+      if (ov.rfind("gravity.theta=", 0) != 0) size_key += ov + ";";
+    if (!by_size.count(size_key)) by_size[size_key] = calibrate(exe, o, c, steps, fs::path(tmp) / std::to_string(i));
+    const Calibration& cal = by_size[size_key];
+    if (!cal.ok) {
+      std::printf("  %-32s calibration failed: no estimate\n", c.name.c_str());
+      continue;
+    }
+    seconds[i] = cal.setup_seconds + steps / cal.steps_per_second;
+    atom_steps += double(steps) * cal.grains;
+    std::printf("  %-32s %8ld grains  %10ld steps  %9.3g atom-steps  %s\n", c.name.c_str(), cal.grains, steps,
+                double(steps) * cal.grains, format_hms(seconds[i]).c_str());
+  }
+  std::error_code ec;
+  fs::remove_all(tmp, ec);
+  // the schedule: each case on the first free slot, after its predecessor
+  std::vector<double> slot_free(std::max(1, jobs), 0.0), end(grid.size(), 0.0);
+  double total = 0;
+  for (size_t i : to_run) {
+    auto slot = std::min_element(slot_free.begin(), slot_free.end());
+    const double start = std::max(*slot, grid[i].predecessor >= 0 ? end[grid[i].predecessor] : 0.0);
+    *slot = end[i] = start + seconds[i];
+    total = std::max(total, end[i]);
+  }
+  std::printf("  total: %.3g atom-steps, about %s of wall time with %d case%s at a time (runs that end on their own "
+              "end sooner)\n", atom_steps, format_hms(total).c_str(), jobs, jobs == 1 ? "" : "s");
+  std::fflush(stdout);
 }
 
 // Done cases (with summary.txt) are skipped; the others run.
@@ -584,17 +710,64 @@ bool Sweep::find_cases_to_run() {
   return true;
 }
 
+// The case's command: a restart from its own checkpoint when an interrupted run left a readable
+// one, else a fresh run (its folder cleared), warm-started from its predecessor with --chain.
+std::vector<std::string> Sweep::case_arguments(Case& c, bool& resumed) {
+  std::error_code ec;
+  const fs::path checkpoint = c.dir / "checkpoint.bin";
+  resumed = false;
+  // (a case that failed by its own exit code, a scene error or a numerical failure, runs again
+  // from the start; one killed by a signal, say an out-of-memory kill, resumes)
+  std::ifstream failed(c.dir / "failed.txt");
+  const std::string failure((std::istreambuf_iterator<char>(failed)), std::istreambuf_iterator<char>());
+  const bool resumable = failure.empty() || failure.find("killed by signal") != std::string::npos;
+  if (resumable && fs::is_regular_file(checkpoint, ec)) {
+    try {
+      const CheckpointReader r(checkpoint.string());
+      resumed = true;
+      std::printf("resume %s from its checkpoint at step %ld\n", c.name.c_str(), r.get_value<long>("sim.step"));
+    } catch (const CheckpointError& e) {
+      std::printf("%s: its checkpoint is unreadable (%s): the case starts again\n", c.name.c_str(), e.what());
+    }
+  }
+  std::vector<std::string> args = {exe, "run"};
+  if (resumed) {
+    fs::remove(c.dir / "failed.txt", ec);  // (a signal's: the case goes on)
+    args.insert(args.end(), {"--restart", c.dir.string()});
+  } else {
+    fs::remove_all(c.dir, ec);  // a case without summary.txt or a checkpoint starts from nothing
+    fs::create_directories(c.dir, ec);
+    args.push_back(o.scene_path);
+    for (const std::string& s : c.overrides) args.insert(args.end(), {"--set", s});
+    if (c.predecessor >= 0) args.insert(args.end(), {"--from", grid[c.predecessor].dir.string()});
+    args.insert(args.end(), {"--out", c.dir.string()});
+  }
+  args.insert(args.end(), {"--no-progress", "--threads", std::to_string(o.threads_per_case)});
+  if (o.steps >= 0) args.insert(args.end(), {"--steps", std::to_string(o.steps)});
+  return args;
+}
+
+// A chained case waits for its predecessor; if that one failed, so does it.
+bool Sweep::startable(const Case& c) {
+  if (c.predecessor < 0) return true;
+  const Case& before = grid[c.predecessor];
+  return before.status == Case::Status::done || before.status == Case::Status::failed;
+}
+
 void Sweep::start_case(Case& c) {
+  if (c.predecessor >= 0 && grid[c.predecessor].status == Case::Status::failed) {
+    std::fprintf(stderr, "FAILED %s: the case it is chained to (%s) failed\n", c.name.c_str(), grid[c.predecessor].name.c_str());
+    c.status = Case::Status::failed;
+    c.exit_code = -1;
+    ++failures;
+    return;
+  }
   std::error_code ec;
   const bool retry = fs::exists(c.dir / "failed.txt", ec);
-  fs::remove_all(c.dir, ec);  // a case without summary.txt starts from nothing
-  fs::create_directories(c.dir, ec);
-  std::vector<std::string> args = {exe, "run", o.scene_path};
-  for (const std::string& s : c.overrides) args.insert(args.end(), {"--set", s});
-  args.insert(args.end(), {"--out", c.dir.string(), "--no-progress", "--threads", std::to_string(o.threads_per_case)});
-  if (o.steps >= 0) args.insert(args.end(), {"--steps", std::to_string(o.steps)});
+  bool resumed = false;
+  const std::vector<std::string> args = case_arguments(c, resumed);
   const std::string log_path = (c.dir / "log.txt").string();
-  const int log_fd = open(log_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  const int log_fd = open(log_path.c_str(), O_WRONLY | O_CREAT | (resumed ? O_APPEND : O_TRUNC) | O_CLOEXEC, 0644);
   if (log_fd < 0) {
     std::fprintf(stderr, "FAILED %s: cannot create %s: %s\n", c.name.c_str(), log_path.c_str(), std::strerror(errno));
     c.status = Case::Status::failed;
@@ -619,7 +792,7 @@ void Sweep::start_case(Case& c) {
   }
   running[pid] = static_cast<size_t>(&c - grid.data());
   started[pid] = std::chrono::steady_clock::now();
-  std::printf("%s %s\n", retry ? "retry" : "run", c.name.c_str());
+  if (!resumed) std::printf("%s %s\n", retry ? "retry" : "run", c.name.c_str());
   std::fflush(stdout);
 }
 
@@ -661,10 +834,17 @@ void Sweep::run_cases() {
   sigset_t waited = stops;
   sigaddset(&waited, SIGCHLD);
   sigprocmask(SIG_BLOCK, &waited, &old_mask);
-  size_t next = 0;
+  std::vector<size_t> waiting = to_run;  // in grid order; chained cases wait for their predecessor
   while (true) {
-    while (!stop_signal && running.size() < static_cast<size_t>(jobs) && next < to_run.size())
-      start_case(grid[to_run[next++]]);
+    for (size_t k = 0; k < waiting.size() && !stop_signal && running.size() < static_cast<size_t>(jobs);) {
+      Case& c = grid[waiting[k]];
+      if (!startable(c)) {
+        ++k;
+        continue;
+      }
+      waiting.erase(waiting.begin() + static_cast<long>(k));
+      start_case(c);
+    }
     if (running.empty()) break;
     siginfo_t info;
     const int sig = sigwaitinfo(&waited, &info);
@@ -720,7 +900,14 @@ int Sweep::run() {
   }
   exe = self_executable(argv0_);
   jobs = o.jobs > 0 ? o.jobs : std::max(1, usable_cores() / o.threads_per_case);
+  if (o.dry_run) {
+    for (size_t i = 0; i < grid.size(); ++i)
+      if (!fs::is_regular_file(grid[i].dir / "summary.txt")) to_run.push_back(i);
+    estimate_cost();
+    return 0;
+  }
   if (!find_cases_to_run()) return 1;
+  estimate_cost();
   std::printf("sweep: %zu cases, %zu to run, %d at a time, %d thread%s each\n", grid.size(), to_run.size(),
               std::min<int>(jobs, static_cast<int>(std::max<size_t>(to_run.size(), 1))), o.threads_per_case,
               o.threads_per_case == 1 ? "" : "s");

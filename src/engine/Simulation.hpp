@@ -84,7 +84,9 @@ class Simulation {
   // A Simulation made from particles_in_checkpoint() continues the same run with read_checkpoint(),
   // on any number of ranks: it rebuilds the neighbor list the run had, from the build positions.
   void write_checkpoint(CheckpointWriter& w) const;
-  void read_checkpoint(const CheckpointReader& r);
+  // warm: the grains, velocities and contact history only, for a new run from another's state
+  // (a warm start): the clock starts at step 0 and the angle is this scene's.
+  void read_checkpoint(const CheckpointReader& r, bool warm = false);
   static HostParticles particles_in_checkpoint(const CheckpointReader& r);
 
   long step_count() const { return step_; }

@@ -546,16 +546,19 @@ HostParticles Simulation<ExecSpace>::particles_in_checkpoint(const CheckpointRea
 }
 
 template <class ExecSpace>
-void Simulation<ExecSpace>::read_checkpoint(const CheckpointReader& r) {
+void Simulation<ExecSpace>::read_checkpoint(const CheckpointReader& r, bool warm) {
   SimulationState<ExecSpace>& s = state_;
   Particles<memory_space>& p = s.particles;
   const long grains = r.get_value<long>("sim.grains");
   if (grains != total_grains_)
     throw CheckpointError(r.path() + ": holds " + std::to_string(grains) + " grains, the scene " + std::to_string(total_grains_));
-  step_ = r.get_value<long>("sim.step");
-  time_ = r.get_value<double>("sim.time");
-  set_theta(r.get_value<double>("sim.theta"));
-  s.list.builds = r.get_value<int>("list.builds");
+  const long their_step = r.get_value<long>("sim.step");
+  if (!warm) {  // a warm start keeps its own clock (step 0, t = 0) and its scene's angle
+    step_ = their_step;
+    time_ = r.get_value<double>("sim.time");
+    set_theta(r.get_value<double>("sim.theta"));
+    s.list.builds = r.get_value<int>("list.builds");
+  }
   // the frame the list had (the rebuild from the build positions fitted one to the present velocities)
   frame_ = SkinFrame{};
   built_at_step_ = step_;  // (a checkpoint without a frame had LAMMPS's check, which needs no step)
@@ -564,7 +567,7 @@ void Simulation<ExecSpace>::read_checkpoint(const CheckpointReader& r) {
     bool finite = f.size() == 11;
     for (double value : f) finite = finite && std::isfinite(value);
     if (!finite) throw CheckpointError(r.path() + ": record 'list.skin_frame' has the wrong size or a value that is not finite");
-    built_at_step_ = static_cast<long>(f[0]);
+    built_at_step_ = static_cast<long>(f[0]) - their_step + step_;
     frame_.in_use = f[1] != 0;
     frame_.at_zero = {f[2], f[3], f[4]};
     frame_.shear = {f[5], f[6], f[7]};

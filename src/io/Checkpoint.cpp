@@ -1,14 +1,15 @@
 #include "io/Checkpoint.hpp"
 
+#include <zlib.h>
+
 #include <cstdio>
-#include <fstream>
-#include <iterator>
 
 #include "base/AtomicFile.hpp"
 
 namespace bagnold {
 
 namespace {
+// The format's version is in the magic line; a later version still reads this one.
 const char kMagic[] = "bagnold checkpoint 1\n";
 const size_t kMagicLength = sizeof(kMagic) - 1;
 
@@ -48,9 +49,16 @@ void CheckpointWriter::commit(const std::string& path) const {
 }
 
 CheckpointReader::CheckpointReader(const std::string& path) : path_(path) {
-  std::ifstream in(path, std::ios::binary);
+  // plain or gzip-compressed (the shipped states of inputs/states/ are .gz)
+  gzFile in = gzopen(path.c_str(), "rb");
   if (!in) throw CheckpointError(path + ": cannot open the checkpoint");
-  const std::vector<char> all((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  std::vector<char> all;
+  char buffer[1 << 16];
+  int got = 0;
+  while ((got = gzread(in, buffer, sizeof buffer)) > 0) all.insert(all.end(), buffer, buffer + got);
+  const bool failed = got < 0;
+  gzclose(in);
+  if (failed) throw CheckpointError(path + ": cannot read the checkpoint (a damaged compressed file?)");
   if (all.size() < kMagicLength || std::memcmp(all.data(), kMagic, kMagicLength) != 0)
     throw CheckpointError(path + ": not a bagnold checkpoint (no magic line)");
   size_t at = kMagicLength;

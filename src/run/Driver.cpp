@@ -1,5 +1,6 @@
 #include "run/Driver.hpp"
 
+#include <filesystem>
 #include <iostream>
 
 #include "run/Run.hpp"
@@ -8,7 +9,18 @@ namespace bagnold {
 
 int run_scene(const RunOptions& options) {
   try {
-    Scene scene = load_scene(options.scene_path, options.overrides);
+    std::vector<std::string> overrides = options.overrides;
+    if (!options.from.empty()) {  // as the key, but relative to the working folder
+      const std::filesystem::path from = std::filesystem::absolute(options.from);
+      overrides.push_back("particles.warm_start=\"" + from.string() + "\"");
+    }
+    Scene scene = load_scene(options.scene_path, overrides);
+    if (!scene.particles.warm_start.empty() && options.restart_dir.empty()) {  // the state is prepared already
+      std::vector<TiltSegment> kept;
+      for (const TiltSegment& g : scene.tilt)
+        if (!g.cold_start_only) kept.push_back(g);
+      scene.tilt = kept;
+    }
     if (options.steps >= 0) scene.run.steps = options.steps;
     if (!options.out_dir.empty()) scene.output.dir = options.out_dir;
     if (options.thermo_every > 0) scene.run.thermo_every = options.thermo_every;

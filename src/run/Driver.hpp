@@ -18,6 +18,7 @@ struct RunOptions {
   double position_jitter = -1;      // override particles.position_jitter when >= 0
   std::vector<std::string> overrides;  // "table.key=value", applied to the scene file
   std::string restart_dir;  // continue the run whose checkpoint.bin is in this folder
+  std::string from;         // a warm start from this run folder or checkpoint (sets particles.warm_start)
   Comm comm = Comm::self();  // the ranks of an mpirun start (MpiSession)
 };
 

@@ -5,8 +5,11 @@
 #include <algorithm>
 #include <chrono>
 #include <csignal>
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
 #include <sstream>
+#include <stdexcept>
 
 #include "base/AtomicFile.hpp"
 #include "engine/BuildInitialState.hpp"
@@ -76,18 +79,23 @@ class StopSignals {
   struct sigaction old_int_ {}, old_term_ {};
 };
 
-// The resolved scene without what a restart may change: steps, the output folder, the rank
-// layout (checkpoints hold grains by global id) and the rebuild criterion (a checkpoint keeps
-// its frame, so it gives the same pairs at every step); derived values (dt, gamma_n) follow the
-// grains, not the scene.
+// The resolved scene without what a restart may change: steps, the output settings, the rank
+// layout (checkpoints hold grains by global id), the rebuild criterion (a checkpoint keeps its
+// frame, so it gives the same pairs at every step) and the steady-state judgement (which reads
+// the trajectory but does not change it), except stop_when and sample_time, which end the run.
+// Derived values (dt, gamma_n) follow the grains, not the scene.
 std::vector<std::string> restart_fingerprint(const std::string& resolved) {
   std::vector<std::string> lines;
   std::istringstream in(resolved);
-  std::string line;
+  std::string line, section;
   while (std::getline(in, line)) {
     const size_t note = line.find("  # ");
     if (note != std::string::npos) line.erase(note);
-    if (line.rfind("# resolved", 0) != 0 && line.rfind("steps = ", 0) != 0 && line.rfind("dir = ", 0) != 0 &&
+    if (line.rfind("[", 0) == 0) section = line;
+    const bool judgement = section == "[steady]" && line.rfind("stop_when = ", 0) != 0 &&
+                           line.rfind("sample_time = ", 0) != 0 && line != section;
+    const bool output = section == "[output]" && line != section;
+    if (line.rfind("# resolved", 0) != 0 && line.rfind("steps = ", 0) != 0 && !output && !judgement &&
         line.rfind("decomposition = ", 0) != 0 && line.rfind("skin_check = ", 0) != 0)
       lines.push_back(line);
   }
@@ -103,8 +111,18 @@ void check_same_scene(const Scene& scene, const CheckpointReader& r) {
     if (a != b)
       throw SceneError(scene.path + ": differs from the scene of checkpoint " + r.path() + " (scene has '" + a +
                        "', checkpoint '" + b +
-                       "'); only run.steps, run.decomposition, run.skin_check and output.dir may change on a restart");
+                       "'); only run.steps, run.decomposition, run.skin_check, [output] and the [steady] judgement "
+                       "settings may change on a restart");
   }
+}
+
+// A warm start takes another scene's grains: the dimension must be the same.
+void check_same_dimension(const Scene& scene, const CheckpointReader& r) {
+  const std::string theirs = r.get_string("driver.scene");
+  const std::string line = "\ndimension = " + std::to_string(scene.dimension) + "\n";
+  if (theirs.find(line) == std::string::npos)
+    throw SceneError(scene.path + ": particles.warm_start = " + r.path() + " holds a run of another dimension than " +
+                     std::to_string(scene.dimension));
 }
 
 void save_window(CheckpointWriter& w, size_t k, const ProfileWindow& p) {
@@ -177,6 +195,25 @@ BaseReport BaseNumbers::report(const std::string& kind) const {
   return b;
 }
 
+ThermoFile::ThermoFile(const std::string& path, const std::vector<std::string>& rows_so_far) : path_(path) {
+  if (!rows_so_far.empty()) {
+    AtomicFile f(path);
+    for (const std::string& row : rows_so_far) std::fputs(row.c_str(), f.handle());
+    f.commit();
+  }
+  file_ = std::fopen(path.c_str(), rows_so_far.empty() ? "w" : "a");
+  if (!file_) throw std::runtime_error(path + ": cannot write it: " + std::strerror(errno));
+}
+
+ThermoFile::~ThermoFile() {
+  if (file_) std::fclose(file_);
+}
+
+void ThermoFile::add(const std::string& row) {
+  if (std::fputs(row.c_str(), file_) < 0 || std::fflush(file_) != 0)
+    throw std::runtime_error(path_ + ": cannot write it: " + std::strerror(errno));
+}
+
 // ---------------------------------------------------------------------------------- set-up
 
 template <class ExecSpace>
@@ -189,8 +226,10 @@ Run<ExecSpace>::Run(const Scene& scene, const RunOptions& options, const char* b
       restart_(options.restart_dir.empty() ? nullptr
                                            : std::make_unique<CheckpointReader>(
                                                  (std::filesystem::path(options.restart_dir) / "checkpoint.bin").string())),
+      warm_(restart_ || scene.particles.warm_start.empty() ? nullptr
+                                                           : std::make_unique<CheckpointReader>(scene.particles.warm_start)),
       initial_(starting_state()),
-      first_(at_starting_angle(scene, restart_ != nullptr)),
+      first_(at_starting_angle(scene, restart_ != nullptr || warm_ != nullptr)),
       schedule_(scene.run.steps, scene.run.thermo_every, scene.output.dump_every, scene.output.snapshot_every,
                 scene.output.checkpoint_every),
       monitor_(scene.steady),
@@ -201,6 +240,11 @@ Run<ExecSpace>::Run(const Scene& scene, const RunOptions& options, const char* b
     sim_->read_checkpoint(*restart_);
     CheckpointLoad load(*restart_);
     progress_.fields(load);
+  } else if (warm_) {
+    sim_->read_checkpoint(*warm_, /*warm=*/true);
+    progress_.floor = warm_->get_value<double>("driver.floor");
+    progress_.base_kind = initial_.base.kind;
+    progress_.base = BaseNumbers::of(initial_.base);
   } else {
     progress_.floor = initial_.built ? initial_.base.top : base_top(initial_.particles, scene_);
     progress_.base_kind = initial_.base.kind;
@@ -226,6 +270,13 @@ InitialState Run<ExecSpace>::starting_state() {
     initial.particles = Simulation<ExecSpace>::particles_in_checkpoint(*restart_);
     initial.built = scene_.built;
     initial.base = restart_->get_value<BaseNumbers>("driver.base").report(restart_->get_string("driver.base_kind"));
+    return initial;
+  }
+  if (warm_) {  // another run's state: its grains as its list was built from (read_checkpoint adds the rest)
+    check_same_dimension(scene_, *warm_);
+    initial.particles = Simulation<ExecSpace>::particles_in_checkpoint(*warm_);
+    initial.base = warm_->get_value<BaseNumbers>("driver.base").report(warm_->get_string("driver.base_kind"));
+    initial.built = !initial.base.kind.empty();
     return initial;
   }
   std::string error;
@@ -264,7 +315,6 @@ void Run<ExecSpace>::prepare_output_folder() {
   const DomainGrid& grid = sim_->decomposition();
   decomposition_ = std::to_string(grid.ranks[0]) + " x " + std::to_string(grid.ranks[1]);
   run_file_ = std::make_unique<RunFile>(out_.string());
-  if (root_) thermo_ = std::make_unique<AtomicFile>((out_ / "thermo.csv").string());
   live_ = options_.progress && isatty(STDERR_FILENO);
 }
 
@@ -318,6 +368,10 @@ void Run<ExecSpace>::make_profile_sampler() {
 
 template <class ExecSpace>
 void Run<ExecSpace>::start_fresh() {
+  if (root_) thermo_ = std::make_unique<ThermoFile>((out_ / "thermo.csv").string(), std::vector<std::string>{});
+  if (warm_ && root_)
+    std::printf("  warm start from %s: its grains, velocities and contact history at t = %.10g\n", warm_->path().c_str(),
+                warm_->get_value<double>("sim.time"));
   add_csv_line("step,time,ke_trans,ke_rot,contacts,theta,height,regime,coordination,msd_y,msd_z\n");
   record(progress_.row);
   const ProfileSettings& ps = scene_.profiles;
@@ -329,9 +383,7 @@ void Run<ExecSpace>::resume() {
   const CheckpointReader& r = *restart_;
   CheckpointLoad load(r);
   first_step_ = progress_.done + 1;
-  const std::vector<std::string> lines = std::move(progress_.thermo_lines);
-  progress_.thermo_lines.clear();
-  for (const std::string& line : lines) add_csv_line(line);
+  if (root_) thermo_ = std::make_unique<ThermoFile>((out_ / "thermo.csv").string(), progress_.thermo_lines);
   series_.fields(load);
   const auto n_windows = r.get_value<std::uint64_t>("driver.windows");
   for (std::uint64_t k = 0; k < n_windows; ++k) windows_.push_back(load_window(r, k));
@@ -376,7 +428,7 @@ template <class ExecSpace>
 int Run<ExecSpace>::execute() {
   print_banner();
   StopSignals signals;
-  wall_start_ = last_display_ = now_seconds();
+  wall_start_ = last_display_ = last_checkpoint_ = now_seconds();
   memory::reset_peak();  // the peak of the time-stepping loop, with everything it starts from
   try {
     for (long k = first_step_; k <= scene_.run.steps; ++k) {
@@ -400,8 +452,8 @@ int Run<ExecSpace>::execute() {
       if (signal != 0) return stop_on_signal(signal, k);
     }
   } catch (const NumericalError& e) {
-    if (thermo_) thermo_->commit();  // keep the rows up to the failure: they show how it went wrong
-    if (scene_.output.checkpoint_every > 0) {
+    thermo_.reset();  // the rows up to the failure stay: they show how it went wrong
+    if (scene_.output.checkpoints()) {
       // the failing state, for inspection; checkpoint.bin still holds the last good one
       write_checkpoint("emergency-checkpoint.bin");
       throw NumericalError(std::string(e.what()) + "\n  the failing state is in " +
@@ -419,7 +471,7 @@ int Run<ExecSpace>::execute() {
   std::printf("%s", s.text().c_str());
   std::printf("results in %s/ (thermo.csv, run.h5, run.xmf, summary.txt, config.resolved.toml%s%s)\n", out_.string().c_str(),
               scene_.output.dump_final ? ", final.dump, final.data" : "",
-              scene_.output.checkpoint_every > 0 ? ", checkpoint.bin" : "");
+              scene_.output.checkpoints() ? ", checkpoint.bin" : "");
   if (sampler_) std::printf("profile windows: %zu (bagnold analyze %s)\n", windows_.size(), out_.string().c_str());
   return 0;
 }
@@ -433,6 +485,7 @@ DueOutputs Run<ExecSpace>::step(long k) {
     if (theta != sim_->theta_degrees()) sim_->set_theta(theta);
   }
   DueOutputs due = schedule_.at(k);
+  due.checkpoint = due.checkpoint || (due.thermo && checkpoint_clock_due());
   due.sample = sampler_ && sampler_->due(k);
   memory::begin_step();
   sim_->step(due.sample ? sampler_->stress_sink() : nullptr, /*leave_kick=*/true);
@@ -530,6 +583,7 @@ void Run<ExecSpace>::write_checkpoint(const char* name) {
   }
   sim_->write_checkpoint(w);  // collective: every rank's grains reach the root's writer
   if (root_) w.commit((out_ / name).string());
+  last_checkpoint_ = now_seconds();
 }
 
 template <class ExecSpace>
@@ -545,12 +599,22 @@ void Run<ExecSpace>::show_progress(long k, bool last) {
   std::fflush(stderr);
 }
 
+// output.checkpoint_minutes since the last checkpoint (asked at thermo rows: every rank gets
+// the root's answer, so that all of them write it at the same step).
+template <class ExecSpace>
+bool Run<ExecSpace>::checkpoint_clock_due() const {
+  if (scene_.output.checkpoint_minutes <= 0) return false;
+  long due = now_seconds() - last_checkpoint_ >= 60.0 * scene_.output.checkpoint_minutes;
+  if (comm_.size() > 1) due = comm_.max(root_ ? due : 0L);
+  return due != 0;
+}
+
 // A checkpoint at a step boundary; thermo.csv and run.h5 as they stand; no summary.txt.
 template <class ExecSpace>
 int Run<ExecSpace>::stop_on_signal(int signal, long k) {
   write_run_file(nullptr);
   write_checkpoint();
-  if (thermo_) thermo_->commit();
+  thermo_.reset();
   if (live_ && root_) std::fprintf(stderr, "\n");
   const char* name = signal == SIGINT ? "SIGINT" : "SIGTERM";
   if (root_)
@@ -561,7 +625,7 @@ int Run<ExecSpace>::stop_on_signal(int signal, long k) {
 
 template <class ExecSpace>
 void Run<ExecSpace>::finish() {
-  if (thermo_) thermo_->commit();
+  thermo_.reset();
   if (scene_.output.dump_final) {
     const HostParticles final_state = sim_->to_host();
     const std::string title = "bagnold " + scene_.name + " at step " + std::to_string(sim_->step_count()) +
@@ -570,7 +634,7 @@ void Run<ExecSpace>::finish() {
     if (root_) write_lammps_data((out_ / "final.data").string(), title, final_state);
   }
   write_run_file(nullptr);
-  if (scene_.output.checkpoint_every > 0) write_checkpoint();
+  if (scene_.output.checkpoints()) write_checkpoint();  // (a warm start or a longer run continues from it)
 }
 
 // ---------------------------------------------------------------------------------- records
@@ -612,7 +676,7 @@ void Run<ExecSpace>::record(const ThermoRow& r) {
 template <class ExecSpace>
 void Run<ExecSpace>::add_csv_line(const std::string& line) {
   progress_.thermo_lines.push_back(line);
-  if (thermo_) std::fputs(line.c_str(), thermo_->handle());
+  if (thermo_) thermo_->add(line);
 }
 
 template <class ExecSpace>

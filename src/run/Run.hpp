@@ -2,6 +2,7 @@
 // One `bagnold run` on one execution space: set-up (a new state or a checkpoint's), the step loop
 // with its outputs when due, and the summary. Every rank runs it; only the root writes files.
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <memory>
 #include <string>
@@ -19,8 +20,23 @@
 
 namespace bagnold {
 
-class AtomicFile;
 class Summary;
+
+// thermo.csv, row by row as the run goes: each row is flushed as it is written, so that a reader
+// (`tail -f`, a live plot) sees whole rows. A restart rewrites the rows it continues from first,
+// atomically.
+class ThermoFile {
+ public:
+  ThermoFile(const std::string& path, const std::vector<std::string>& rows_so_far);
+  ~ThermoFile();
+  ThermoFile(const ThermoFile&) = delete;
+  ThermoFile& operator=(const ThermoFile&) = delete;
+  void add(const std::string& row);
+
+ private:
+  std::string path_;
+  std::FILE* file_ = nullptr;
+};
 
 // BaseReport without its name, as one checkpoint record.
 struct BaseNumbers {
@@ -92,6 +108,7 @@ class Run {
   void write_checkpoint(const char* name = "checkpoint.bin");
   void show_progress(long k, bool last);
   int stop_on_signal(int signal, long k);
+  bool checkpoint_clock_due() const;
   void finish();
   // what the rows, files and summary say
   void record(const ThermoRow& row);
@@ -107,7 +124,8 @@ class Run {
   const char* backend_;
   const Comm& comm_;
   const bool root_;
-  std::unique_ptr<CheckpointReader> restart_;
+  std::unique_ptr<CheckpointReader> restart_;  // --restart: the same run continues
+  std::unique_ptr<CheckpointReader> warm_;     // particles.warm_start: a new run from another's state
   InitialState initial_;
   Scene first_;  // the scene at its starting angle (a tilt history's first segment)
   std::unique_ptr<Simulation<ExecSpace>> sim_;
@@ -126,12 +144,12 @@ class Run {
   MsdReference<memory_space> msd_;
   double length_y_ = 0;  // the periodic width in y that displacements unwrap with (0 in 2D)
   std::unique_ptr<RunFile> run_file_;
-  std::unique_ptr<AtomicFile> thermo_;
+  std::unique_ptr<ThermoFile> thermo_;
   long first_step_ = 1;
   double max_overlap_ = 0;
   long overlap_warnings_ = 0;
   bool live_ = false;  // the one-line progress display
-  double wall_start_ = 0, last_display_ = 0;
+  double wall_start_ = 0, last_display_ = 0, last_checkpoint_ = 0;
 };
 
 }  // namespace bagnold

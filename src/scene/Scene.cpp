@@ -255,6 +255,13 @@ void read_particles(Scene& s, TableReader& top, TableReader& particles, const to
   s.particles.max_initial_overlap = particles.number_in("max_initial_overlap", 0.05, 0.0, 0.5);
   s.particles.position_jitter = particles.number_in("position_jitter", 0.0, 0.0, 0.1);
   s.particles.seed = static_cast<std::uint64_t>(particles.integer_in("seed", 1, 0, INT64_MAX));
+  const std::string warm = particles.string("warm_start", "");
+  if (!warm.empty()) {
+    std::filesystem::path p = std::filesystem::path(warm).is_absolute() ? std::filesystem::path(warm) : dir / warm;
+    if (std::filesystem::is_directory(p)) p /= "checkpoint.bin";
+    if (!std::filesystem::is_regular_file(p)) particles.fail("warm_start", "no checkpoint at " + p.string());
+    s.particles.warm_start = p.string();
+  }
 }
 
 void read_contact(Scene& s, TableReader& contact) {
@@ -359,6 +366,7 @@ std::vector<TableReader> read_tilt(Scene& s, TableReader& top, const toml::table
         if (!r.has("duration")) r.fail("duration", g.until == Until::Time ? "a hold needs a duration" : "a hold with `until` needs a duration: the longest it waits");
         g.duration = r.number_in("duration", 0.0, 0.0, 1e9, true);
       }
+      g.cold_start_only = r.boolean("cold_start_only", false);
       s.tilt.push_back(g);
     }
     if (s.tilt.empty()) top.fail("tilt", "a tilt history needs at least one [[tilt]] segment");
@@ -370,6 +378,8 @@ std::vector<TableReader> read_tilt(Scene& s, TableReader& top, const toml::table
 void read_steady(Scene& s, TableReader& steady) {
   SteadySettings& st = s.steady;
   st.window = steady.number_in("window", 50.0, 0.0, 1e9, true);
+  st.blocks = static_cast<int>(steady.integer_in("blocks", 10, 3, 1000));
+  st.significance = steady.number_in("significance", 3.0, 0.0, 100.0, true);
   st.tolerance = steady.number_in("tolerance", 0.05, 0.0, 10.0, true);
   st.stopped_ke = steady.number_in("stopped_ke", 1e-5, 0.0, 1e9, true);
   st.flowing_ke = steady.number_in("flowing_ke", 1e-3, 0.0, 1e9, true);
@@ -454,6 +464,7 @@ void read_output(Scene& s, TableReader& output) {
   s.output.dump_final = output.boolean("dump_final", true);
   s.output.snapshot_every = output.integer_in("snapshot_every", 0, 0, INT64_MAX / 2);
   s.output.checkpoint_every = output.integer_in("checkpoint_every", 0, 0, INT64_MAX / 2);
+  s.output.checkpoint_minutes = output.number_in("checkpoint_minutes", 15.0, 0.0, 1e6);
 }
 
 }  // namespace
@@ -517,7 +528,9 @@ std::string Scene::resolved_toml() const {
   o << "lammps_data = " << q(particles.lammps_data) << "\nfrozen_types = [";
   for (size_t i = 0; i < particles.frozen_types.size(); ++i) o << (i ? ", " : "") << particles.frozen_types[i];
   o << "]\nmax_initial_overlap = " << particles.max_initial_overlap << "\nposition_jitter = " << particles.position_jitter
-    << "\nseed = " << particles.seed << "\n\n[contact]\n";
+    << "\nseed = " << particles.seed << "\n";
+  if (!particles.warm_start.empty()) o << "warm_start = " << q(particles.warm_start) << "\n";
+  o << "\n[contact]\n";
   o << "model = " << q(contact.model == ContactModel::L ? "L" : "H") << "\nkn = " << contact.kn
     << (std::isfinite(contact.restitution) ? "\nrestitution = " : "\ngamma_n = ")
     << (std::isfinite(contact.restitution) ? contact.restitution : contact.gamma_n)
@@ -543,6 +556,7 @@ std::string Scene::resolved_toml() const {
   const char* untils[] = {"time", "steady", "stopped", "flowing", "settled"};
   for (const TiltSegment& g : tilt) {
     o << "\n[[tilt]]\n";
+    if (g.cold_start_only) o << "cold_start_only = true\n";
     switch (g.kind) {
       case TiltSegment::Kind::Hold:
         if (std::isfinite(g.theta)) o << "theta = " << g.theta << "\n";
@@ -562,7 +576,8 @@ std::string Scene::resolved_toml() const {
     }
   }
   const char* stops[] = {"never", "steady", "stopped", "settled"};
-  o << "\n[steady]\nwindow = " << steady.window << "\ntolerance = " << steady.tolerance << "\nstopped_ke = " << steady.stopped_ke
+  o << "\n[steady]\nwindow = " << steady.window << "\nblocks = " << steady.blocks << "\nsignificance = " << steady.significance
+    << "\ntolerance = " << steady.tolerance << "\nstopped_ke = " << steady.stopped_ke
     << "\nflowing_ke = " << steady.flowing_ke << "\nunstable_windows = " << steady.unstable_windows
     << "\nliftoff_rise = " << steady.liftoff_rise << "\nstop_when = " << q(stops[static_cast<int>(steady.stop_when)])
     << "\nsample_time = " << steady.sample_time << "\n\n[profiles]\n";
@@ -586,7 +601,7 @@ std::string Scene::resolved_toml() const {
     << "\ninertia = " << q(run.inertia_factor == 0.5 ? "disc" : "sphere") << "\n\n[output]\n";
   o << "dir = " << q(output.dir) << "\ndump_every = " << output.dump_every
     << "\ndump_final = " << (output.dump_final ? "true" : "false") << "\nsnapshot_every = " << output.snapshot_every
-    << "\ncheckpoint_every = " << output.checkpoint_every << "\n";
+    << "\ncheckpoint_every = " << output.checkpoint_every << "\ncheckpoint_minutes = " << output.checkpoint_minutes << "\n";
   return o.str();
 }
 

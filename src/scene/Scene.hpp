@@ -48,6 +48,9 @@ struct ParticleSettings {
   double max_initial_overlap = 0.05;  // of the smaller diameter
   double position_jitter = 0.0;       // uniform random shift of moving particles, in d
   std::uint64_t seed = 1;
+  // a warm start: another run's checkpoint (a file, plain or .gz, or a run folder's checkpoint.bin)
+  // whose grains, velocities and contact history replace the built or read starting state
+  std::string warm_start;
 };
 
 // The frozen rough bottom of a built scene (no LAMMPS data file).
@@ -123,12 +126,17 @@ struct TiltSegment {
   double step = 0.5;
   double lowest = 0, highest = 90;
   long line = 0;           // where the segment stood in the scene file
+  // preparation of a built state (a lattice disordered at 30 degrees): left out of a warm start,
+  // which begins from a state already prepared
+  bool cold_start_only = false;
 };
 
 // Steady-state and regime detection from the kinetic-energy time series (docs/regimes.md).
 struct SteadySettings {
-  double window = 50.0;          // time units of the plateau window
-  double tolerance = 0.05;       // |mean(2nd half) - mean(1st half)| / mean over the window
+  double window = 50.0;          // time units of the judgement window
+  int blocks = 10;               // blocks of the window whose means the trend is fitted through
+  double significance = 3.0;     // a trend counts when |slope| > significance x its standard error
+  double tolerance = 0.05;       // largest change over a window that the trend may make, / mean
   double stopped_ke = 1e-5;      // KE per moving grain (m g d) below which the pile is at rest
   double flowing_ke = 1e-3;      // KE per moving grain above which the pile counts as flowing
   int unstable_windows = 3;      // consecutive windows of growth above tolerance: accelerating
@@ -157,7 +165,11 @@ struct OutputSettings {
   long dump_every = 0;  // 0: no periodic dumps
   bool dump_final = true;
   long snapshot_every = 0;    // particle snapshots into run.h5 every this many steps; 0: none
-  long checkpoint_every = 0;  // checkpoint.bin every this many steps; 0: only on SIGINT/SIGTERM
+  long checkpoint_every = 0;  // checkpoint.bin every this many steps; 0: none by step count
+  // checkpoint.bin every this many minutes of wall time, and at the end; 0: none by the clock
+  // (SIGINT and SIGTERM write one either way)
+  double checkpoint_minutes = 15.0;
+  bool checkpoints() const { return checkpoint_every > 0 || checkpoint_minutes > 0; }
 };
 
 struct Scene {

@@ -1,0 +1,102 @@
+#include "commands/JudgeCommand.hpp"
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <vector>
+
+#include "analysis/FlowRegime.hpp"
+
+namespace bagnold {
+
+namespace {
+
+std::vector<std::string> split(const std::string& line) {
+  std::vector<std::string> cells;
+  std::stringstream in(line);
+  std::string cell;
+  while (std::getline(in, cell, ',')) cells.push_back(cell);
+  return cells;
+}
+
+long moving_grains(const std::string& summary) {
+  std::ifstream in(summary);
+  std::string line;
+  while (std::getline(in, line))
+    if (line.rfind("moving_grains: ", 0) == 0) return std::stol(line.substr(15));
+  return 0;
+}
+
+}  // namespace
+
+SteadySettings run_steady_settings(const std::string& run_dir, const std::string& scene) {
+  if (!scene.empty()) return load_scene(scene).steady;
+  if (std::filesystem::is_directory(run_dir))
+    return load_scene((std::filesystem::path(run_dir) / "config.resolved.toml").string()).steady;
+  return SteadySettings{};
+}
+
+int judge_command(const JudgeOptions& o) {
+  const bool folder = std::filesystem::is_directory(o.run_dir);
+  const std::filesystem::path thermo = folder ? std::filesystem::path(o.run_dir) / "thermo.csv" : std::filesystem::path(o.run_dir);
+  const std::string summary = !o.summary.empty() ? o.summary
+                              : folder           ? (std::filesystem::path(o.run_dir) / "summary.txt").string()
+                                                 : std::string();
+  std::ifstream in(thermo);
+  if (!in) {
+    std::fprintf(stderr, "bagnold judge: %s: cannot read it\n", thermo.c_str());
+    return 2;
+  }
+  const long grains = o.grains > 0 ? o.grains : moving_grains(summary);
+  if (grains <= 0) {
+    std::fprintf(stderr, "bagnold judge: no summary.txt with moving_grains for %s (a run in progress?): give --grains N\n",
+                 o.run_dir.c_str());
+    return 2;
+  }
+  std::string line;
+  std::getline(in, line);
+  const std::vector<std::string> header = split(line);
+  auto column = [&](const char* name) {
+    for (size_t k = 0; k < header.size(); ++k)
+      if (header[k] == name) return static_cast<int>(k);
+    return -1;
+  };
+  const int c_time = column("time"), c_ke = column("ke_trans"), c_rot = column("ke_rot"), c_theta = column("theta"),
+            c_height = column("height");
+  if (c_time < 0 || c_ke < 0 || c_rot < 0 || c_theta < 0 || c_height < 0) {
+    std::fprintf(stderr, "bagnold judge: %s:1: expected the columns time, ke_trans, ke_rot, theta, height\n", thermo.c_str());
+    return 2;
+  }
+  RegimeMonitor monitor(o.steady);
+  std::printf("judging %s with window %g, %d blocks, significance %g, tolerance %g%s\n", thermo.c_str(), o.steady.window,
+              o.steady.blocks, o.steady.significance, o.steady.tolerance, o.overrides_note.c_str());
+  double theta = NAN, time = NAN;
+  FlowRegime last = FlowRegime::Transient;
+  long row = 1;
+  while (std::getline(in, line)) {
+    ++row;
+    const std::vector<std::string> c = split(line);
+    if (c.size() < header.size()) {
+      std::fprintf(stderr, "bagnold judge: %s:%ld: a short row (a run still writing it?): stopped there\n", thermo.c_str(), row);
+      break;
+    }
+    time = std::stod(c[c_time]);
+    const double th = std::stod(c[c_theta]);
+    if (!std::isnan(theta) && th != theta) {
+      std::printf("  t = %g: theta %g -> %g; the regime was %s (%s)\n", time, theta, th, regime_name(monitor.regime()),
+                  monitor.reason().c_str());
+      monitor.restart(time);
+    }
+    theta = th;
+    monitor.add({time, (std::stod(c[c_ke]) + std::stod(c[c_rot])) / grains, std::stod(c[c_height])});
+    if (o.timeline && monitor.regime() != last)
+      std::printf("  t = %g: %s (%s)\n", time, regime_name(monitor.regime()), monitor.reason().c_str());
+    last = monitor.regime();
+  }
+  std::printf("end (t = %g): %s (%s)\nsteady since: %g\n", time, regime_name(monitor.regime()), monitor.reason().c_str(),
+              monitor.steady_since());
+  return 0;
+}
+
+}  // namespace bagnold
