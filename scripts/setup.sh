@@ -24,7 +24,7 @@ log() { printf '[setup] %s\n' "$*"; }
 # ---------------------------------------------------------------- Debian packages
 PACKAGES=(build-essential cmake dpkg-dev xz-utils libopenmpi-dev openmpi-bin libhdf5-dev
           libeigen3-dev libgtest-dev libbenchmark-dev libtomlplusplus-dev libcli11-dev
-          libfmt-dev zlib1g-dev lammps python3 gnuplot-nox hdf5-tools)
+          libfmt-dev zlib1g-dev lammps python3 gnuplot-nox hdf5-tools clang-format)
 missing=()
 for p in "${PACKAGES[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

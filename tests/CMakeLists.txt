@@ -80,6 +80,8 @@ add_test(NAME test_registration COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/chec
 set_tests_properties(test_registration PROPERTIES ENVIRONMENT "${BAGNOLD_TEST_ENV};OMP_NUM_THREADS=1")
 # The source tree's layering (src/ folders include only lower ones; kernels/ free of MPI and I/O).
 add_test(NAME layers COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_layers.sh ${CMAKE_SOURCE_DIR})
+# The C++ sources as .clang-format has them.
+add_test(NAME format COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_format.sh ${CMAKE_SOURCE_DIR})
 
 # One scene on 1, 2 and 4 ranks (MPI), against the same scene on one rank without MPI; 4 ranks
 # on 2 cores need --oversubscribe. CI runs as root, which Open MPI refuses unless told.

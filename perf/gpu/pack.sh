@@ -67,7 +67,8 @@ tree_kib="$(git -C "$ROOT" ls-files -z | xargs -0 du -ck 2>/dev/null | tail -n 1
 log "gpu-bundle/: $((size_kib / 1024)) MiB (the repository's tracked files: $((tree_kib / 1024)) MiB; 64 MiB travel in all)"
 if ((size_kib + tree_kib > 60 * 1024)); then echo "pack.sh: bundle and tree exceed 60 MiB" >&2; exit 1; fi
 cat <<EOF
-[pack] ready. On the GPU machine (device tool), one call, about 8 minutes:
-  run(command="perf/gpu/run.sh", carry=["gpu-bundle"], timeout_s=600)
+[pack] ready. Copy this checkout with gpu-bundle/ to the GPU machine and run there, from its
+root (about 8 minutes):
+  perf/gpu/run.sh
 then copy its files (gpu.md, gpu.json, gpu.log) into perf/results/.
 EOF

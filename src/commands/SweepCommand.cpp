@@ -602,26 +602,20 @@ void Sweep::link_chain() {
   }
 }
 
-// A short calibration run: the set-up time and the step rate of one case's scene on this
-// machine, with the case's threads.
+// A calibration: the set-up time and the step rate of one case's scene on this machine, with the
+// case's threads. A built pile starts as a lattice that falls for several time units and runs
+// faster than it will flow (a few contacts, rare rebuilds), so the rate is the marginal one of the
+// second half of K steps (a restart from the first half's checkpoint), K the case's steps up to
+// 60 000 (6 time units at the paper's dt).
 struct Calibration {
   double setup_seconds = 0, steps_per_second = 0;
   long grains = 0;
   bool ok = false;
 };
 
-Calibration calibrate(const std::string& exe, const SweepOptions& o, const Case& c, long case_steps, const fs::path& dir) {
-  Calibration cal;
-  const Scene scene = load_scene(o.scene_path, c.overrides);
-  const long pile = scene.built ? scene.pile.count(scene.dimension) : 10000;
-  // enough steps to time (at least 200), at most about 2e7 grain-steps
-  const long steps = std::max(200L, std::min(case_steps, std::max(2000L, 20000000L / std::max(pile, 1L))));
-  std::vector<std::string> args = {exe, "run", o.scene_path};
-  for (const std::string& s : c.overrides) args.insert(args.end(), {"--set", s});
-  args.insert(args.end(), {"--out", dir.string(), "--no-progress", "--threads", std::to_string(o.threads_per_case),
-                           "--steps", std::to_string(steps), "--set", "output.checkpoint_minutes=0", "--set",
-                           "output.dump_final=false"});
-  const int log_fd = open((dir.string() + ".log").c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+// Runs a child `bagnold ARGS...` with its output into LOG; its wall time, or a negative number.
+double timed_child(const std::vector<std::string>& args, const std::string& log) {
+  const int log_fd = open(log.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
   sigset_t none;
   sigemptyset(&none);
   const auto t0 = std::chrono::steady_clock::now();
@@ -630,16 +624,35 @@ Calibration calibrate(const std::string& exe, const SweepOptions& o, const Case&
   int status = 0;
   while (pid > 0 && waitpid(pid, &status, 0) < 0 && errno == EINTR) {
   }
-  const double total = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  const auto summary = read_summary(dir / "summary.txt");
-  double wall = 0, done = 0, grains = 0;
-  if (pid > 0 && WIFEXITED(status) && WEXITSTATUS(status) == 0 && parse_number(lookup(summary, "wall_seconds"), wall) &&
-      parse_number(lookup(summary, "steps"), done) && parse_number(lookup(summary, "grains"), grains) && wall > 0) {
-    cal.setup_seconds = std::max(0.0, total - wall);
-    cal.steps_per_second = done / wall;
-    cal.grains = static_cast<long>(grains);
-    cal.ok = true;
-  }
+  const bool ok = pid > 0 && WIFEXITED(status) && WEXITSTATUS(status) == 0;
+  return ok ? std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() : -1.0;
+}
+
+Calibration calibrate(const std::string& exe, const SweepOptions& o, const Case& c, long case_steps, const fs::path& dir) {
+  Calibration cal;
+  const long steps = std::max(200L, std::min(case_steps, 60000L));
+  const long half = steps / 2;
+  const std::string threads = std::to_string(o.threads_per_case), log = dir.string() + ".log";
+  std::vector<std::string> first = {exe, "run", o.scene_path};
+  for (const std::string& s : c.overrides) first.insert(first.end(), {"--set", s});
+  first.insert(first.end(), {"--out", dir.string(), "--no-progress", "--threads", threads, "--steps", std::to_string(half),
+                             "--set", "output.checkpoint_minutes=0", "--set", "output.checkpoint_every=" + std::to_string(half),
+                             "--set", "output.dump_final=false"});
+  const double total = timed_child(first, log);
+  double wall = 0, grains = 0;
+  auto summary = read_summary(dir / "summary.txt");
+  if (total < 0 || !parse_number(lookup(summary, "wall_seconds"), wall) || !parse_number(lookup(summary, "grains"), grains))
+    return cal;
+  cal.setup_seconds = std::max(0.0, total - wall);
+  cal.grains = static_cast<long>(grains);
+  const std::vector<std::string> second = {exe, "run", "--restart", dir.string(), "--no-progress", "--threads", threads,
+                                           "--steps", std::to_string(steps)};
+  double done = 0;
+  summary = timed_child(second, log) < 0 ? std::map<std::string, std::string>{} : read_summary(dir / "summary.txt");
+  if (!parse_number(lookup(summary, "wall_seconds"), wall) || !parse_number(lookup(summary, "steps"), done) || wall <= 0)
+    return cal;
+  cal.steps_per_second = done / wall;
+  cal.ok = true;
   return cal;
 }
 

@@ -526,10 +526,13 @@ template <class ExecSpace>
 bool Run<ExecSpace>::flow_reached() const {
   using StopWhen = SteadySettings::StopWhen;
   const FlowRegime r = monitor_.regime();
+  // steady without a break for a whole window after the first one that found no trend: one
+  // window at the edge of the trend test's confidence is not enough to stop a run on
+  const bool steady = r == FlowRegime::Steady && sim_->time() - monitor_.steady_since() >= 2 * scene_.steady.window * (1 - 1e-9);
   switch (scene_.steady.stop_when) {
-    case StopWhen::Steady: return r == FlowRegime::Steady;
+    case StopWhen::Steady: return steady;
     case StopWhen::Stopped: return r == FlowRegime::NoFlow;
-    case StopWhen::Settled: return r == FlowRegime::Steady || r == FlowRegime::NoFlow;
+    case StopWhen::Settled: return steady || r == FlowRegime::NoFlow;
     default: return false;
   }
 }
