@@ -16,7 +16,7 @@ struct HistorySnapshot {
   Kokkos::View<int*, MemorySpace> offsets;
   Kokkos::View<GlobalId*, MemorySpace> partner_gid;
   Kokkos::View<double* [3], MemorySpace> shear;
-  Kokkos::View<int*, MemorySpace> row_of_gid;  // gid -> old row, -1 where none
+  Kokkos::View<int*, MemorySpace> row_of_gid;     // gid -> old row, -1 where none
   Kokkos::View<int*, MemorySpace> own, mirrored;  // scratch: entries per row from its own list row and from partners'
   int n_rows = 0;  // old rows, and rows of grains that arrived from other ranks since (src/engine/HaloExchange.hpp)
 };
@@ -83,8 +83,10 @@ void save_history(const ExecSpace& space, const Particles<MemorySpace>& p, const
   if (static_cast<int>(snap.partner_gid.extent(0)) < entries) {
     // no slack: the snapshot is dropped after every carry-over, so each one is allocated afresh
     // (not zeroed: the fills below write every entry)
-    snap.partner_gid = Kokkos::View<GlobalId*, MemorySpace>(Kokkos::view_alloc(Kokkos::WithoutInitializing, "HistorySnapshot::partner_gid"), entries + 16);
-    snap.shear = Kokkos::View<double* [3], MemorySpace>(Kokkos::view_alloc(Kokkos::WithoutInitializing, "HistorySnapshot::shear"), entries + 16);
+    snap.partner_gid = Kokkos::View<GlobalId*, MemorySpace>(
+        Kokkos::view_alloc(Kokkos::WithoutInitializing, "HistorySnapshot::partner_gid"), entries + 16);
+    snap.shear = Kokkos::View<double* [3], MemorySpace>(
+        Kokkos::view_alloc(Kokkos::WithoutInitializing, "HistorySnapshot::shear"), entries + 16);
   }
   const auto partner_gid = snap.partner_gid;
   const auto shear = snap.shear;
@@ -132,14 +134,16 @@ void save_history(const ExecSpace& space, const Particles<MemorySpace>& p, const
 
 // Fill list.shear for the freshly built list from the snapshot; new pairs start at zero.
 template <class ExecSpace, class MemorySpace>
-void restore_history(const ExecSpace& space, const Particles<MemorySpace>& p,
-                     NeighborList<MemorySpace>& list, const HistorySnapshot<MemorySpace>& snap) {
+void restore_history(const ExecSpace& space, const Particles<MemorySpace>& p, NeighborList<MemorySpace>& list,
+                     const HistorySnapshot<MemorySpace>& snap) {
   if (static_cast<int>(list.shear.extent(0)) < list.n_slots) {
-    const int capacity = list.n_slots + 64;  // a rebuild frees the old slots first, so no slack is kept
+    const int capacity = list.n_slots + 64;                 // a rebuild frees the old slots first, so no slack is kept
     list.shear = Kokkos::View<double* [3], MemorySpace>();  // free the old one first: peak memory
     // (not zeroed: the carry-over below writes every slot of every row)
-    list.shear = Kokkos::View<double* [3], MemorySpace>(Kokkos::view_alloc(Kokkos::WithoutInitializing, "NeighborList::shear"), capacity);
-    list.touching = Kokkos::View<Touching*, MemorySpace>(Kokkos::view_alloc(Kokkos::WithoutInitializing, "NeighborList::touching"), capacity);
+    list.shear = Kokkos::View<double* [3], MemorySpace>(
+        Kokkos::view_alloc(Kokkos::WithoutInitializing, "NeighborList::shear"), capacity);
+    list.touching = Kokkos::View<Touching*, MemorySpace>(
+        Kokkos::view_alloc(Kokkos::WithoutInitializing, "NeighborList::touching"), capacity);
   }
   const auto shear = list.shear;
   const auto touching = list.touching;
@@ -151,8 +155,7 @@ void restore_history(const ExecSpace& space, const Particles<MemorySpace>& p,
   const auto old_shear = snap.shear;
   const auto row_of_gid = snap.row_of_gid;
   Kokkos::parallel_for(
-      "ContactHistory::carry_over", Kokkos::RangePolicy<ExecSpace>(space, 0, list.n_rows),
-      KOKKOS_LAMBDA(const int i) {
+      "ContactHistory::carry_over", Kokkos::RangePolicy<ExecSpace>(space, 0, list.n_rows), KOKKOS_LAMBDA(const int i) {
         const int old_row = row_of_gid(gid(i));
         int k = old_row >= 0 ? old_offsets(old_row) : 0;
         const int k_end = old_row >= 0 ? old_offsets(old_row + 1) : 0;

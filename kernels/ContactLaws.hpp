@@ -24,14 +24,18 @@ struct SpringDashpotParameters {
 // Model L: f(delta/d) = 1.
 struct LinearStiffness {
   template <class R>
-  static KOKKOS_FORCEINLINE_FUNCTION R scale(R /*overlap*/, R /*d_eff*/) { return R(1); }
+  static KOKKOS_FORCEINLINE_FUNCTION R scale(R /*overlap*/, R /*d_eff*/) {
+    return R(1);
+  }
 };
 
 // Model H: f(delta/d) = sqrt(delta/d), with d the harmonic mean of the two diameters (equal to d
 // for a monodisperse pile, and the Hertz reduced radius 4 R_i R_j/(R_i+R_j) in general).
 struct HertzStiffness {
   template <class R>
-  static KOKKOS_FORCEINLINE_FUNCTION R scale(R overlap, R d_eff) { return square_root(overlap / d_eff); }
+  static KOKKOS_FORCEINLINE_FUNCTION R scale(R overlap, R d_eff) {
+    return square_root(overlap / d_eff);
+  }
 };
 
 // F_n = f (k_n delta n - gamma_n m_eff v_n) and F_t = -f (k_t u_t + gamma_t m_eff v_t), with
@@ -41,7 +45,9 @@ struct SpringDashpot {
   SpringDashpotParameters p;
 
   template <class R>
-  KOKKOS_FORCEINLINE_FUNCTION R scale(R overlap, R d_eff) const { return Stiffness::scale(overlap, d_eff); }
+  KOKKOS_FORCEINLINE_FUNCTION R scale(R overlap, R d_eff) const {
+    return Stiffness::scale(overlap, d_eff);
+  }
 
   // Normal force along n (positive pushes i away from j), in the arithmetic R of the run's precision.
   template <class R>
@@ -80,7 +86,8 @@ struct SpringDashpot {
     const R ft2 = norm2(ft);
     const R ft_max = R(p.mu) * absolute(fn);
     const auto slides = ft2 > ft_max * ft_max;
-    if (!SelectCap && !any(slides)) return;  // (with SelectCap every contact computes the ratio; selects keep a sticking one's values)
+    if (!SelectCap && !any(slides))
+      return;  // (with SelectCap every contact computes the ratio; selects keep a sticking one's values)
     const R ratio = choose(slides, ft_max / square_root(ft2), R(1));
     if constexpr (Fx::friction && Fx::truncate) {
       if constexpr (Fx::tangential_damping) {

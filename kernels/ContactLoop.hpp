@@ -77,7 +77,9 @@ struct ContactLoop {
   static KOKKOS_FORCEINLINE_FUNCTION T effective_mass(T mi, T mj, bool frozen_j) {
     return frozen_j ? mi : mi * mj / (mi + mj);
   }
-  KOKKOS_FORCEINLINE_FUNCTION bool adds_reaction(int j, bool frozen_j) const { return half && j < n_owned && !frozen_j; }
+  KOKKOS_FORCEINLINE_FUNCTION bool adds_reaction(int j, bool frozen_j) const {
+    return half && j < n_owned && !frozen_j;
+  }
   // the stress of a pair held in two rows comes half from each
   static KOKKOS_FORCEINLINE_FUNCTION double stress_share(bool frozen_j, bool reaction) {
     return frozen_j || reaction ? 1.0 : 0.5;
@@ -92,8 +94,8 @@ struct ContactLoop {
     const R meff = effective_mass(mi, mj, frozen_j);
     Vec3T<R> u = Fx::friction ? convert<R>(load(shear, s)) : Vec3T<R>{0, 0, 0};
     contact_force<Fx>(law_, del, rsq, ri, rj, R(4) * ri * rj / (ri + rj), vi - convert<R>(load(v, j)), wi,
-                                 Fx::rotation ? convert<R>(load(omega, j)) : Vec3T<R>{0, 0, 0}, meff, R(dt_),
-                                 advance_history, u, fij, tij, tji);
+                      Fx::rotation ? convert<R>(load(omega, j)) : Vec3T<R>{0, 0, 0}, meff, R(dt_), advance_history, u,
+                      fij, tij, tji);
     if (Fx::friction) store(shear, s, u);  // (the caller marks the slot touching)
     const bool reaction = adds_reaction(j, frozen_j);
     if (Sink::active) sink.contact(xi, convert<double>(del), convert<double>(fij), stress_share(frozen_j, reaction));
@@ -165,8 +167,9 @@ template <class Fx, class Law, class MemorySpace, class Sink>
 ContactLoop<Fx, Law, MemorySpace, Sink> contact_loop(const Law& law, const Particles<MemorySpace>& p,
                                                      const NeighborList<MemorySpace>& list, Vec3 gravity, double dt,
                                                      bool advance_history, const Sink& sink) {
-  return {law, p.x, p.v, p.omega, p.force, p.torque, p.radius, p.mass, p.frozen, list.offsets, list.partners,
-          list.shear, list.touching, gravity, dt, advance_history, sink, list.half, p.n_owned};
+  return {law,      p.x,          p.v,           p.omega,    p.force,       p.torque, p.radius, p.mass,
+          p.frozen, list.offsets, list.partners, list.shear, list.touching, gravity,  dt,       advance_history,
+          sink,     list.half,    p.n_owned};
 }
 
 }  // namespace detail
@@ -175,8 +178,8 @@ ContactLoop<Fx, Law, MemorySpace, Sink> contact_loop(const Law& law, const Parti
 // against a partner that never moves, with the lever arm R_i (the paper's r_ij/2 is R only for
 // two equal grains) and u_t kept per grain. Runs after compute_contact_forces and adds to it.
 template <class Fx, class Law, class ExecSpace, class MemorySpace, class Sink = NoStress>
-void add_wall_forces(const ExecSpace& space, const Law& law, const Particles<MemorySpace>& p, double wall_z,
-                     double dt, bool advance_history, const Sink& sink = Sink{}) {
+void add_wall_forces(const ExecSpace& space, const Law& law, const Particles<MemorySpace>& p, double wall_z, double dt,
+                     bool advance_history, const Sink& sink = Sink{}) {
   using WallFx = Effects<Fx::dim, Fx::friction, Fx::rotation, Fx::tangential_damping, LeverArm::Radius, Fx::update,
                          Fx::truncate, Fx::precision>;
   const auto x = p.x;

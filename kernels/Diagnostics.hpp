@@ -59,7 +59,8 @@ struct ContactCount {
 // A pair that two rows hold (kernels/NeighborList.hpp) counts once in each, one that a single row
 // holds twice; a half list's pair of owned moving grains is a contact of both.
 template <class ExecSpace, class MemorySpace>
-ContactCount count_contacts(const ExecSpace& space, const Particles<MemorySpace>& p, const NeighborList<MemorySpace>& list) {
+ContactCount count_contacts(const ExecSpace& space, const Particles<MemorySpace>& p,
+                            const NeighborList<MemorySpace>& list) {
   const auto x = p.x;
   const auto radius = p.radius;
   const auto frozen = p.frozen;
@@ -122,7 +123,8 @@ int first_not_finite(const ExecSpace& space, const Particles<MemorySpace>& p) {
 
 // The deepest overlap of any listed contact, as a fraction of the smaller diameter.
 template <class ExecSpace, class MemorySpace>
-double max_overlap_fraction(const ExecSpace& space, const Particles<MemorySpace>& p, const NeighborList<MemorySpace>& list) {
+double max_overlap_fraction(const ExecSpace& space, const Particles<MemorySpace>& p,
+                            const NeighborList<MemorySpace>& list) {
   const auto x = p.x;
   const auto radius = p.radius;
   const auto offsets = list.offsets;

@@ -19,8 +19,8 @@ enum class HistoryUpdate {
   Lammps  // u += v_t dt, then projected onto the current tangent plane
 };
 
-template <int Dim_, bool Friction_, bool Rotation_, bool TangentialDamping_, LeverArm Lever_,
-          HistoryUpdate Update_, bool Truncate_, Precision Precision_ = Precision::Double>
+template <int Dim_, bool Friction_, bool Rotation_, bool TangentialDamping_, LeverArm Lever_, HistoryUpdate Update_,
+          bool Truncate_, Precision Precision_ = Precision::Double>
 struct Effects {
   static_assert(Dim_ == 2 || Dim_ == 3, "dimension must be 2 or 3");
   static constexpr int dim = Dim_;

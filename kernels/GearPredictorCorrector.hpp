@@ -16,7 +16,8 @@ template <int Dim, bool Rotation, class MemorySpace, Precision P = Precision::Do
 struct GearPredictorCorrector : IntegratorViews<MemorySpace, P> {
   using Views = IntegratorViews<MemorySpace, P>;
   using typename Views::R, typename Views::X;
-  using Views::x, Views::v, Views::omega, Views::force, Views::torque, Views::radius, Views::mass, Views::frozen, Views::dt;
+  using Views::x, Views::v, Views::omega, Views::force, Views::torque, Views::radius, Views::mass, Views::frozen,
+      Views::dt;
   struct Start {};
   struct Predict {};
   struct Correct {};
@@ -25,12 +26,18 @@ struct GearPredictorCorrector : IntegratorViews<MemorySpace, P> {
   double inertia_factor = 0.4;
 
   GearPredictorCorrector(const Particles<MemorySpace>& p, double dt_, double inertia_factor_)
-      : Views(p, dt_), acc(p.acceleration), jerk(p.jerk), spin_acc(p.spin_acceleration), spin_jerk(p.spin_jerk),
+      : Views(p, dt_),
+        acc(p.acceleration),
+        jerk(p.jerk),
+        spin_acc(p.spin_acceleration),
+        spin_jerk(p.spin_jerk),
         inertia_factor(inertia_factor_) {}
 
-  KOKKOS_INLINE_FUNCTION static constexpr int translated(int k) { return Dim == 3 ? k : 2 * k; }  // the moving components: x, z in 2D
+  KOKKOS_INLINE_FUNCTION static constexpr int translated(int k) {
+    return Dim == 3 ? k : 2 * k;
+  }  // the moving components: x, z in 2D
   static constexpr int n_translated = Dim == 3 ? 3 : 2;
-  KOKKOS_INLINE_FUNCTION static constexpr int spun(int k) { return Dim == 3 ? k : 1; }            // the spin about y in 2D
+  KOKKOS_INLINE_FUNCTION static constexpr int spun(int k) { return Dim == 3 ? k : 1; }  // the spin about y in 2D
   static constexpr int n_spun = Dim == 3 ? 3 : 1;
 
   KOKKOS_INLINE_FUNCTION double inverse_inertia(int i) const {

@@ -16,8 +16,7 @@ void group_by_key(const ExecSpace& space, const Kokkos::View<int*, MemorySpace>&
   } else {
     Kokkos::deep_copy(space, count, 0);
   }
-  if (static_cast<int>(order.extent(0)) < n)
-    order = Kokkos::View<int*, MemorySpace>("GroupByKey::order", n + n / 8);
+  if (static_cast<int>(order.extent(0)) < n) order = Kokkos::View<int*, MemorySpace>("GroupByKey::order", n + n / 8);
   const auto c = count;
   const auto s = start;
   const auto o = order;

@@ -21,13 +21,18 @@ void wrap_into_box(const ExecSpace& space, const Particles<MemorySpace>& p, cons
   const auto image = p.image;
   const Box b = box;
   Kokkos::parallel_for(
-      "Halo::wrap_into_box", Kokkos::RangePolicy<ExecSpace>(space, 0, p.n_owned),
-      KOKKOS_LAMBDA(const int i) {
+      "Halo::wrap_into_box", Kokkos::RangePolicy<ExecSpace>(space, 0, p.n_owned), KOKKOS_LAMBDA(const int i) {
         for (int d = 0; d < 3; ++d) {
           if (!b.periodic[d]) continue;
           const double length = b.hi[d] - b.lo[d];
-          while (x(i, d) >= b.hi[d]) { x(i, d) -= length; image(i, d) += 1; }
-          while (x(i, d) < b.lo[d]) { x(i, d) += length; image(i, d) -= 1; }
+          while (x(i, d) >= b.hi[d]) {
+            x(i, d) -= length;
+            image(i, d) += 1;
+          }
+          while (x(i, d) < b.lo[d]) {
+            x(i, d) += length;
+            image(i, d) -= 1;
+          }
         }
       });
 }
@@ -113,7 +118,14 @@ struct GhostMessage {
   Kokkos::View<std::uint8_t*, MemorySpace> frozen;
   bool with_static;
   GhostMessage(const Particles<MemorySpace>& p, bool with_static_)
-      : x(p.x), v(p.v), omega(p.omega), radius(p.radius), mass(p.mass), type(p.type), gid(p.gid), frozen(p.frozen),
+      : x(p.x),
+        v(p.v),
+        omega(p.omega),
+        radius(p.radius),
+        mass(p.mass),
+        type(p.type),
+        gid(p.gid),
+        frozen(p.frozen),
         with_static(with_static_) {}
   KOKKOS_INLINE_FUNCTION int stride() const { return kGhostMoving + (with_static ? kGhostStatic : 0); }
 
@@ -158,7 +170,9 @@ void unpack_swap(const ExecSpace& space, const Particles<MemorySpace>& p, int to
   Kokkos::parallel_for(
       "Halo::unpack", Kokkos::RangePolicy<ExecSpace>(space, 0, n), KOKKOS_LAMBDA(const int k) {
         const double* b = &buffer(static_cast<size_t>(k) * message.stride());
-        message.fields(to + k, [&](int slot, auto& field) { field = static_cast<std::remove_reference_t<decltype(field)>>(b[slot]); });
+        message.fields(to + k, [&](int slot, auto& field) {
+          field = static_cast<std::remove_reference_t<decltype(field)>>(b[slot]);
+        });
       });
 }
 
@@ -167,8 +181,10 @@ void unpack_swap(const ExecSpace& space, const Particles<MemorySpace>& p, int to
 // Doubles one entry of `view` takes in a record.
 template <class View>
 constexpr int field_width() {
-  if constexpr (View::rank == 1) return 1;
-  else return static_cast<int>(View::static_extent(1));
+  if constexpr (View::rank == 1)
+    return 1;
+  else
+    return static_cast<int>(View::static_extent(1));
 }
 
 namespace detail {
@@ -193,19 +209,21 @@ void pack_field(const ExecSpace& space, const View& view, const Kokkos::View<int
   Kokkos::parallel_for(
       "Halo::pack_field", Kokkos::RangePolicy<ExecSpace>(space, 0, n), KOKKOS_LAMBDA(const int k) {
         const int i = index(k);
-        for (int c = 0; c < width; ++c) record(static_cast<size_t>(k) * stride + offset + c) = static_cast<double>(detail::entry(view, i, c));
+        for (int c = 0; c < width; ++c)
+          record(static_cast<size_t>(k) * stride + offset + c) = static_cast<double>(detail::entry(view, i, c));
       });
 }
 
 // view(first + k, c) = record(k * stride + offset + c)
 template <class ExecSpace, class View, class MemorySpace>
-void unpack_field(const ExecSpace& space, const View& view, int first, int n, const Kokkos::View<double*, MemorySpace>& record,
-                  int stride, int offset) {
+void unpack_field(const ExecSpace& space, const View& view, int first, int n,
+                  const Kokkos::View<double*, MemorySpace>& record, int stride, int offset) {
   using T = typename View::non_const_value_type;
   constexpr int width = field_width<View>();
   Kokkos::parallel_for(
       "Halo::unpack_field", Kokkos::RangePolicy<ExecSpace>(space, 0, n), KOKKOS_LAMBDA(const int k) {
-        for (int c = 0; c < width; ++c) detail::entry(view, first + k, c) = static_cast<T>(record(static_cast<size_t>(k) * stride + offset + c));
+        for (int c = 0; c < width; ++c)
+          detail::entry(view, first + k, c) = static_cast<T>(record(static_cast<size_t>(k) * stride + offset + c));
       });
 }
 
@@ -213,7 +231,8 @@ void unpack_field(const ExecSpace& space, const View& view, int first, int n, co
 template <class MemorySpace>
 int owned_record_width(Particles<MemorySpace>& p) {
   int width = 0;
-  p.for_each_owned_field([&](const char*, auto& view) { width += field_width<std::remove_reference_t<decltype(view)>>(); });
+  p.for_each_owned_field(
+      [&](const char*, auto& view) { width += field_width<std::remove_reference_t<decltype(view)>>(); });
   return width;
 }
 

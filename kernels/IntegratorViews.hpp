@@ -16,8 +16,15 @@ struct IntegratorViews {
   double dt = 0;
 
   IntegratorViews(const Particles<MemorySpace>& p, double dt_)
-      : x(p.x), v(p.v), omega(p.omega), force(p.force), torque(p.torque), radius(p.radius), mass(p.mass),
-        frozen(p.frozen), dt(dt_) {}
+      : x(p.x),
+        v(p.v),
+        omega(p.omega),
+        force(p.force),
+        torque(p.torque),
+        radius(p.radius),
+        mass(p.mass),
+        frozen(p.frozen),
+        dt(dt_) {}
 };
 
 }  // namespace bagnold

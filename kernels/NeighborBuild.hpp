@@ -13,10 +13,10 @@ namespace bagnold {
 
 template <class MemorySpace>
 struct CellBins {
-  Kokkos::View<int*, MemorySpace> cell_of;     // cell of each local particle
-  Kokkos::View<int*, MemorySpace> count;       // particles per cell
-  Kokkos::View<int*, MemorySpace> start;       // first slot of each cell in `particles`
-  Kokkos::View<int*, MemorySpace> particles;   // local indices grouped by cell
+  Kokkos::View<int*, MemorySpace> cell_of;    // cell of each local particle
+  Kokkos::View<int*, MemorySpace> count;      // particles per cell
+  Kokkos::View<int*, MemorySpace> start;      // first slot of each cell in `particles`
+  Kokkos::View<int*, MemorySpace> particles;  // local indices grouped by cell
   // Copies in cell order (x, y, z, radius; the half list's key), so that a candidate scan reads
   // memory in sequence instead of jumping through unsorted particle arrays.
   Kokkos::View<double* [4], MemorySpace> binned_xr;
@@ -50,10 +50,14 @@ Bounds bounds(const ExecSpace& space, const PositionView& x, int n) {
         b1 = x(i, 1) > b1 ? x(i, 1) : b1;
         b2 = x(i, 2) > b2 ? x(i, 2) : b2;
       },
-      Kokkos::Min<double>(lo0), Kokkos::Min<double>(lo1), Kokkos::Min<double>(lo2),
-      Kokkos::Max<double>(hi0), Kokkos::Max<double>(hi1), Kokkos::Max<double>(hi2));
-  b.lo[0] = lo0; b.lo[1] = lo1; b.lo[2] = lo2;
-  b.hi[0] = hi0; b.hi[1] = hi1; b.hi[2] = hi2;
+      Kokkos::Min<double>(lo0), Kokkos::Min<double>(lo1), Kokkos::Min<double>(lo2), Kokkos::Max<double>(hi0),
+      Kokkos::Max<double>(hi1), Kokkos::Max<double>(hi2));
+  b.lo[0] = lo0;
+  b.lo[1] = lo1;
+  b.lo[2] = lo2;
+  b.hi[0] = hi0;
+  b.hi[1] = hi1;
+  b.hi[2] = hi2;
   return b;
 }
 
@@ -67,8 +71,7 @@ KOKKOS_INLINE_FUNCTION int cell_coordinate(double xd, double lo, double inv_widt
 
 // Bin every local particle (owned and ghost) into cells at least `cut` wide.
 template <int Dim, class ExecSpace, class MemorySpace>
-void bin_particles(const ExecSpace& space, const Particles<MemorySpace>& p, double cut,
-                   CellBins<MemorySpace>& bins) {
+void bin_particles(const ExecSpace& space, const Particles<MemorySpace>& p, double cut, CellBins<MemorySpace>& bins) {
   const detail::Bounds b = detail::bounds(space, p.x, p.n_local());
   const int n_local = p.n_local();
   // Cap the cell count near a few per particle so an escaped grain cannot blow up the grid.
@@ -78,7 +81,8 @@ void bin_particles(const ExecSpace& space, const Particles<MemorySpace>& p, doub
     const double range = b.hi[d] - b.lo[d];
     int n = (Dim == 2 && d == 1) ? 1 : static_cast<int>(range / cut);
     n = n < 1 ? 1 : n;
-    if (d == 2 && total * n > max_cells) n = static_cast<int>(max_cells / total) > 0 ? static_cast<int>(max_cells / total) : 1;
+    if (d == 2 && total * n > max_cells)
+      n = static_cast<int>(max_cells / total) > 0 ? static_cast<int>(max_cells / total) : 1;
     bins.n[d] = n;
     bins.lo[d] = b.lo[d];
     bins.inv_width[d] = range > 0 ? n / range * (1.0 - 1e-12) : 0.0;
@@ -88,8 +92,10 @@ void bin_particles(const ExecSpace& space, const Particles<MemorySpace>& p, doub
   if (static_cast<int>(bins.cell_of.extent(0)) < n_local) {
     const int cap = n_local + n_local / 8;
     bins.cell_of = Kokkos::View<int*, MemorySpace>("CellBins::cell_of", cap);
-    bins.binned_xr = Kokkos::View<double* [4], MemorySpace>(Kokkos::view_alloc(Kokkos::WithoutInitializing, "CellBins::binned_xr"), cap);
-    bins.binned_key = Kokkos::View<GlobalId*, MemorySpace>(Kokkos::view_alloc(Kokkos::WithoutInitializing, "CellBins::binned_key"), cap);
+    bins.binned_xr = Kokkos::View<double* [4], MemorySpace>(
+        Kokkos::view_alloc(Kokkos::WithoutInitializing, "CellBins::binned_xr"), cap);
+    bins.binned_key = Kokkos::View<GlobalId*, MemorySpace>(
+        Kokkos::view_alloc(Kokkos::WithoutInitializing, "CellBins::binned_key"), cap);
   }
   const auto x = p.x;
   const auto cell_of = bins.cell_of;
@@ -97,8 +103,7 @@ void bin_particles(const ExecSpace& space, const Particles<MemorySpace>& p, doub
   const double iw0 = bins.inv_width[0], iw1 = bins.inv_width[1], iw2 = bins.inv_width[2];
   const int n0 = bins.n[0], n1 = bins.n[1], n2 = bins.n[2];
   Kokkos::parallel_for(
-      "NeighborBuild::assign_cells", Kokkos::RangePolicy<ExecSpace>(space, 0, n_local),
-      KOKKOS_LAMBDA(const int i) {
+      "NeighborBuild::assign_cells", Kokkos::RangePolicy<ExecSpace>(space, 0, n_local), KOKKOS_LAMBDA(const int i) {
         const int cx = detail::cell_coordinate<Dim>(x(i, 0), lo0, iw0, n0);
         const int cy = Dim == 3 ? detail::cell_coordinate<Dim>(x(i, 1), lo1, iw1, n1) : 0;
         const int cz = detail::cell_coordinate<Dim>(x(i, 2), lo2, iw2, n2);
@@ -132,27 +137,31 @@ namespace detail {
 // grain i, with the scalar test's arithmetic: the kept ones, in candidate order, written from
 // row[n] on, never past row[stride]; returns n plus the number kept (counted past the stride too,
 // so that an overflow is seen). xr holds x, y, z, R of each binned candidate, four doubles a row.
-inline int candidates_in_lanes(const double* xr, const int* candidate, const GlobalId* key, const int k, const int n_left,
-                               const Vec3 xi, const double ri, const double skin, const int i, const GlobalId gi, int* row,
-                               const int n, const int stride) {
+inline int candidates_in_lanes(const double* xr, const int* candidate, const GlobalId* key, const int k,
+                               const int n_left, const Vec3 xi, const double ri, const double skin, const int i,
+                               const GlobalId gi, int* row, const int n, const int stride) {
   // lanes in use; the four loads of two candidates each take four lanes per candidate
   auto first = [](int m) { return m >= 8 ? __mmask8(0xff) : __mmask8((1u << m) - 1); };
   auto pair_of = [](int m) { return m >= 2 ? __mmask8(0xff) : m == 1 ? __mmask8(0x0f) : __mmask8(0); };
   const __mmask8 live = first(n_left);
   const double* p = xr + 4L * k;
   const __m512d a0 = _mm512_maskz_loadu_pd(pair_of(n_left), p), a1 = _mm512_maskz_loadu_pd(pair_of(n_left - 2), p + 8);
-  const __m512d a2 = _mm512_maskz_loadu_pd(pair_of(n_left - 4), p + 16), a3 = _mm512_maskz_loadu_pd(pair_of(n_left - 6), p + 24);
+  const __m512d a2 = _mm512_maskz_loadu_pd(pair_of(n_left - 4), p + 16),
+                a3 = _mm512_maskz_loadu_pd(pair_of(n_left - 6), p + 24);
   // rows of (x, y, z, R) to one pack per column
   const __m512i low = _mm512_setr_epi64(0, 4, 8, 12, 1, 5, 9, 13), high = _mm512_setr_epi64(2, 6, 10, 14, 3, 7, 11, 15);
   const __m512d xy0 = _mm512_permutex2var_pd(a0, low, a1), zr0 = _mm512_permutex2var_pd(a0, high, a1);
   const __m512d xy1 = _mm512_permutex2var_pd(a2, low, a3), zr1 = _mm512_permutex2var_pd(a2, high, a3);
   // (the zero-masked shuffles: the plain ones start from an undefined register, which GCC 12 warns of)
-  const __m512d x = _mm512_maskz_shuffle_f64x2(0xff, xy0, xy1, 0x44), y = _mm512_maskz_shuffle_f64x2(0xff, xy0, xy1, 0xee);
-  const __m512d z = _mm512_maskz_shuffle_f64x2(0xff, zr0, zr1, 0x44), r = _mm512_maskz_shuffle_f64x2(0xff, zr0, zr1, 0xee);
+  const __m512d x = _mm512_maskz_shuffle_f64x2(0xff, xy0, xy1, 0x44),
+                y = _mm512_maskz_shuffle_f64x2(0xff, xy0, xy1, 0xee);
+  const __m512d z = _mm512_maskz_shuffle_f64x2(0xff, zr0, zr1, 0x44),
+                r = _mm512_maskz_shuffle_f64x2(0xff, zr0, zr1, 0xee);
   const __m512d cut = _mm512_add_pd(_mm512_add_pd(_mm512_set1_pd(ri), r), _mm512_set1_pd(skin));
   const __m512d dx = _mm512_sub_pd(_mm512_set1_pd(xi.x), x), dy = _mm512_sub_pd(_mm512_set1_pd(xi.y), y);
   const __m512d dz = _mm512_sub_pd(_mm512_set1_pd(xi.z), z);
-  const __m512d d2 = _mm512_fmadd_pd(dz, dz, _mm512_fmadd_pd(dx, dx, _mm512_mul_pd(dy, dy)));  // squared_distance, as the scalar test
+  const __m512d d2 =
+      _mm512_fmadd_pd(dz, dz, _mm512_fmadd_pd(dx, dx, _mm512_mul_pd(dy, dy)));  // squared_distance, as the scalar test
   __mmask8 keep = _mm512_mask_cmp_pd_mask(live, d2, _mm512_mul_pd(cut, cut), _CMP_LT_OQ);
   const __m256i j = _mm256_maskz_loadu_epi32(live, candidate + k);
   keep &= _mm256_cmpneq_epi32_mask(j, _mm256_set1_epi32(i));
@@ -172,9 +181,8 @@ inline int candidates_in_lanes(const double* xr, const int* candidate, const Glo
 // its outcome. Afterwards the bins are no longer needed (the caller may free them before the
 // compaction allocates the rows: peak memory). Returns the longest row.
 template <int Dim, class ExecSpace, class MemorySpace>
-int search_neighbor_rows(const ExecSpace& space, const Particles<MemorySpace>& p,
-                         const CellBins<MemorySpace>& bins, double skin,
-                         NeighborList<MemorySpace>& list) {
+int search_neighbor_rows(const ExecSpace& space, const Particles<MemorySpace>& p, const CellBins<MemorySpace>& bins,
+                         double skin, NeighborList<MemorySpace>& list) {
   const int n_owned = p.n_owned;
   if (static_cast<int>(list.offsets.extent(0)) < n_owned + 1)
     list.offsets = Kokkos::View<int*, MemorySpace>("NeighborList::offsets", n_owned + 1);
@@ -197,10 +205,12 @@ int search_neighbor_rows(const ExecSpace& space, const Particles<MemorySpace>& p
   int longest = 0;
   for (;;) {
     const int stride = list.row_capacity;
-    const int pitch = stride + 1;  // one spare slot per row takes the writes of rejected candidates once the row is full
+    const int pitch =
+        stride + 1;  // one spare slot per row takes the writes of rejected candidates once the row is full
     if (static_cast<long>(list.padded.extent(0)) < static_cast<long>(n_owned) * pitch)
-      list.padded = Kokkos::View<int*, MemorySpace>(Kokkos::view_alloc(Kokkos::WithoutInitializing, "NeighborList::padded"),
-                                                    static_cast<size_t>(n_owned) * pitch);
+      list.padded =
+          Kokkos::View<int*, MemorySpace>(Kokkos::view_alloc(Kokkos::WithoutInitializing, "NeighborList::padded"),
+                                          static_cast<size_t>(n_owned) * pitch);
     const auto padded = list.padded;
     Kokkos::parallel_reduce(
         "NeighborBuild::search", Kokkos::RangePolicy<ExecSpace>(space, 0, n_owned),
@@ -226,8 +236,8 @@ int search_neighbor_rows(const ExecSpace& space, const Particles<MemorySpace>& p
 #if BAGNOLD_SEARCH_IN_LANES
                 if (in_lanes) {
                   for (int k = first; k < last; k += 8)
-                    n = detail::candidates_in_lanes(xr.data(), cell_particles.data(), binned_key.data(), k, last - k, xi, ri,
-                                                    skin, i, gi, padded.data() + row, n, stride);
+                    n = detail::candidates_in_lanes(xr.data(), cell_particles.data(), binned_key.data(), k, last - k,
+                                                    xi, ri, skin, i, gi, padded.data() + row, n, stride);
                   continue;
                 }
 #endif
@@ -274,7 +284,8 @@ void compact_neighbor_rows(const ExecSpace& space, const Particles<MemorySpace>&
   if (static_cast<int>(list.partners.extent(0)) < n_slots) {  // (a rebuild has freed the old slots: no slack)
     list.partners = Kokkos::View<int*, MemorySpace>();
     // (not zeroed: the compaction writes every slot of every row)
-    list.partners = Kokkos::View<int*, MemorySpace>(Kokkos::view_alloc(Kokkos::WithoutInitializing, "NeighborList::partners"), n_slots + 64);
+    list.partners = Kokkos::View<int*, MemorySpace>(
+        Kokkos::view_alloc(Kokkos::WithoutInitializing, "NeighborList::partners"), n_slots + 64);
   }
   list.n_rows = n_owned;
   list.n_slots = n_slots;
@@ -282,8 +293,7 @@ void compact_neighbor_rows(const ExecSpace& space, const Particles<MemorySpace>&
   const auto padded = list.padded;
   const int pitch = list.row_capacity + 1;  // the search's row pitch
   Kokkos::parallel_for(
-      "NeighborBuild::compact", Kokkos::RangePolicy<ExecSpace>(space, 0, n_owned),
-      KOKKOS_LAMBDA(const int i) {
+      "NeighborBuild::compact", Kokkos::RangePolicy<ExecSpace>(space, 0, n_owned), KOKKOS_LAMBDA(const int i) {
         const int begin = offsets(i);
         const int end = offsets(i + 1);
         const long row = static_cast<long>(i) * pitch;
@@ -327,9 +337,8 @@ void compact_neighbor_rows(const ExecSpace& space, const Particles<MemorySpace>&
 
 // Search and compaction in one call (tests and benchmarks; the time step frees the bins between).
 template <int Dim, class ExecSpace, class MemorySpace>
-void build_neighbor_list(const ExecSpace& space, const Particles<MemorySpace>& p,
-                         const CellBins<MemorySpace>& bins, double skin,
-                         NeighborList<MemorySpace>& list) {
+void build_neighbor_list(const ExecSpace& space, const Particles<MemorySpace>& p, const CellBins<MemorySpace>& bins,
+                         double skin, NeighborList<MemorySpace>& list) {
   const int longest = search_neighbor_rows<Dim>(space, p, bins, skin, list);
   compact_neighbor_rows(space, p, longest, list);
 }

@@ -24,15 +24,15 @@ enum class Touching : std::uint8_t { no = 0, yes = 1 };
 
 template <class MemorySpace>
 struct NeighborList {
-  Kokkos::View<int*, MemorySpace> offsets;    // n_owned + 1 row starts
-  Kokkos::View<int*, MemorySpace> partners;   // local index (owned or ghost) of each slot
+  Kokkos::View<int*, MemorySpace> offsets;       // n_owned + 1 row starts
+  Kokkos::View<int*, MemorySpace> partners;      // local index (owned or ghost) of each slot
   Kokkos::View<double* [3], MemorySpace> shear;  // contact history u_t per slot, keyed by global ids at rebuilds
   // yes where the slot's u_t may be nonzero: an open contact then costs a 1-byte read instead of
   // a 24-byte store of zeros.
   Kokkos::View<Touching*, MemorySpace> touching;
-  Kokkos::View<int*, MemorySpace> padded;     // build scratch: n_rows x row_capacity
-  Kokkos::View<int*, MemorySpace> slab_start; // half list: first row of each slab, n_slabs + 1 entries
-  int n_slabs = 0;        // 0: all rows form one slab
+  Kokkos::View<int*, MemorySpace> padded;      // build scratch: n_rows x row_capacity
+  Kokkos::View<int*, MemorySpace> slab_start;  // half list: first row of each slab, n_slabs + 1 entries
+  int n_slabs = 0;                             // 0: all rows form one slab
   bool half = false;
   int row_capacity = 16;  // slots per row in the scratch table; raised when a row overflows
   int n_rows = 0;
@@ -45,7 +45,7 @@ struct NeighborList {
 // full list or for a pair with a ghost (whose row sits with its owner), one row otherwise.
 template <class MemorySpace>
 KOKKOS_INLINE_FUNCTION bool pair_listed_once(bool half, int j, int n_owned,
-                                            const Kokkos::View<std::uint8_t*, MemorySpace>& frozen) {
+                                             const Kokkos::View<std::uint8_t*, MemorySpace>& frozen) {
   return frozen(j) || (half && j < n_owned);
 }
 

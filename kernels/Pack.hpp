@@ -11,7 +11,8 @@
 
 #include "Vec3.hpp"
 
-#if defined(__GNUC__) && !defined(__CUDACC__) && !defined(KOKKOS_ENABLE_CUDA) && (defined(__x86_64__) || defined(__aarch64__))
+#if defined(__GNUC__) && !defined(__CUDACC__) && !defined(KOKKOS_ENABLE_CUDA) && \
+    (defined(__x86_64__) || defined(__aarch64__))
 #define BAGNOLD_HOST_PACKS 1
 #if defined(__x86_64__)
 #include <immintrin.h>
@@ -83,10 +84,10 @@ struct PackMask {
   typename Pack<T, W>::Mask m;
 };
 
-#define BAGNOLD_PACK_BINARY(op)                                                                     \
-  template <class T, int W>                                                                         \
-  KOKKOS_FORCEINLINE_FUNCTION Pack<T, W> operator op(Pack<T, W> a, Pack<T, W> b) {                  \
-    return Pack<T, W>::of(a.v op b.v);                                                              \
+#define BAGNOLD_PACK_BINARY(op)                                                    \
+  template <class T, int W>                                                        \
+  KOKKOS_FORCEINLINE_FUNCTION Pack<T, W> operator op(Pack<T, W> a, Pack<T, W> b) { \
+    return Pack<T, W>::of(a.v op b.v);                                             \
   }
 BAGNOLD_PACK_BINARY(+)
 BAGNOLD_PACK_BINARY(-)
@@ -94,13 +95,23 @@ BAGNOLD_PACK_BINARY(*)
 BAGNOLD_PACK_BINARY(/)
 #undef BAGNOLD_PACK_BINARY
 template <class T, int W>
-KOKKOS_FORCEINLINE_FUNCTION Pack<T, W> operator-(Pack<T, W> a) { return Pack<T, W>::of(-a.v); }
+KOKKOS_FORCEINLINE_FUNCTION Pack<T, W> operator-(Pack<T, W> a) {
+  return Pack<T, W>::of(-a.v);
+}
 template <class T, int W>
-KOKKOS_FORCEINLINE_FUNCTION Pack<T, W>& operator+=(Pack<T, W>& a, Pack<T, W> b) { a.v += b.v; return a; }
+KOKKOS_FORCEINLINE_FUNCTION Pack<T, W>& operator+=(Pack<T, W>& a, Pack<T, W> b) {
+  a.v += b.v;
+  return a;
+}
 template <class T, int W>
-KOKKOS_FORCEINLINE_FUNCTION Pack<T, W>& operator-=(Pack<T, W>& a, Pack<T, W> b) { a.v -= b.v; return a; }
+KOKKOS_FORCEINLINE_FUNCTION Pack<T, W>& operator-=(Pack<T, W>& a, Pack<T, W> b) {
+  a.v -= b.v;
+  return a;
+}
 template <class T, int W>
-KOKKOS_FORCEINLINE_FUNCTION PackMask<T, W> operator>(Pack<T, W> a, Pack<T, W> b) { return {a.v > b.v}; }
+KOKKOS_FORCEINLINE_FUNCTION PackMask<T, W> operator>(Pack<T, W> a, Pack<T, W> b) {
+  return {a.v > b.v};
+}
 template <class T, int W>
 KOKKOS_FORCEINLINE_FUNCTION Pack<T, W> choose(PackMask<T, W> c, Pack<T, W> a, Pack<T, W> b) {
   return Pack<T, W>::of(c.m ? a.v : b.v);
@@ -112,7 +123,9 @@ KOKKOS_FORCEINLINE_FUNCTION bool any(PackMask<T, W> c) {
   return r;
 }
 template <class T, int W>
-KOKKOS_FORCEINLINE_FUNCTION Pack<T, W> absolute(Pack<T, W> a) { return Pack<T, W>::of(a.v < T(0) ? -a.v : a.v); }
+KOKKOS_FORCEINLINE_FUNCTION Pack<T, W> absolute(Pack<T, W> a) {
+  return Pack<T, W>::of(a.v < T(0) ? -a.v : a.v);
+}
 
 template <class T, int W>
 KOKKOS_FORCEINLINE_FUNCTION Pack<T, W> square_root(Pack<T, W> a) {
@@ -122,13 +135,16 @@ KOKKOS_FORCEINLINE_FUNCTION Pack<T, W> square_root(Pack<T, W> a) {
     // of at every use)
     if constexpr (sizeof(T) == 8)
       return Pack<T, W>::of((typename Pack<T, W>::V)_mm512_maskz_sqrt_pd(__mmask8(0xff), (__m512d)a.v));
-    else return Pack<T, W>::of((typename Pack<T, W>::V)_mm512_maskz_sqrt_ps(__mmask16(0xffff), (__m512)a.v));
+    else
+      return Pack<T, W>::of((typename Pack<T, W>::V)_mm512_maskz_sqrt_ps(__mmask16(0xffff), (__m512)a.v));
   }
 #endif
 #if defined(__x86_64__) && defined(__AVX__)
   if constexpr (sizeof(a) == 32) {
-    if constexpr (sizeof(T) == 8) return Pack<T, W>::of((typename Pack<T, W>::V)_mm256_sqrt_pd((__m256d)a.v));
-    else return Pack<T, W>::of((typename Pack<T, W>::V)_mm256_sqrt_ps((__m256)a.v));
+    if constexpr (sizeof(T) == 8)
+      return Pack<T, W>::of((typename Pack<T, W>::V)_mm256_sqrt_pd((__m256d)a.v));
+    else
+      return Pack<T, W>::of((typename Pack<T, W>::V)_mm256_sqrt_ps((__m256)a.v));
   }
 #endif
   Pack<T, W> r;  // other widths and targets: lane by lane (each correctly rounded all the same)
@@ -142,17 +158,23 @@ KOKKOS_FORCEINLINE_FUNCTION Pack<T, W> mul_add(Pack<T, W> a, Pack<T, W> b, Pack<
   using V = typename Pack<T, W>::V;
 #if defined(__AVX512F__)
   if constexpr (sizeof(a) == 64) {
-    if constexpr (sizeof(T) == 8) return Pack<T, W>::of((V)_mm512_fmadd_pd((__m512d)a.v, (__m512d)b.v, (__m512d)c.v));
-    else return Pack<T, W>::of((V)_mm512_fmadd_ps((__m512)a.v, (__m512)b.v, (__m512)c.v));
+    if constexpr (sizeof(T) == 8)
+      return Pack<T, W>::of((V)_mm512_fmadd_pd((__m512d)a.v, (__m512d)b.v, (__m512d)c.v));
+    else
+      return Pack<T, W>::of((V)_mm512_fmadd_ps((__m512)a.v, (__m512)b.v, (__m512)c.v));
   }
 #endif
   if constexpr (sizeof(a) == 32) {
-    if constexpr (sizeof(T) == 8) return Pack<T, W>::of((V)_mm256_fmadd_pd((__m256d)a.v, (__m256d)b.v, (__m256d)c.v));
-    else return Pack<T, W>::of((V)_mm256_fmadd_ps((__m256)a.v, (__m256)b.v, (__m256)c.v));
+    if constexpr (sizeof(T) == 8)
+      return Pack<T, W>::of((V)_mm256_fmadd_pd((__m256d)a.v, (__m256d)b.v, (__m256d)c.v));
+    else
+      return Pack<T, W>::of((V)_mm256_fmadd_ps((__m256)a.v, (__m256)b.v, (__m256)c.v));
   }
   if constexpr (sizeof(a) == 16) {
-    if constexpr (sizeof(T) == 8) return Pack<T, W>::of((V)_mm_fmadd_pd((__m128d)a.v, (__m128d)b.v, (__m128d)c.v));
-    else return Pack<T, W>::of((V)_mm_fmadd_ps((__m128)a.v, (__m128)b.v, (__m128)c.v));
+    if constexpr (sizeof(T) == 8)
+      return Pack<T, W>::of((V)_mm_fmadd_pd((__m128d)a.v, (__m128d)b.v, (__m128d)c.v));
+    else
+      return Pack<T, W>::of((V)_mm_fmadd_ps((__m128)a.v, (__m128)b.v, (__m128)c.v));
   }
 #endif
   Pack<T, W> r;  // lane by lane, as the scalar form rounds
@@ -172,12 +194,18 @@ KOKKOS_FORCEINLINE_FUNCTION Pack<T, W> load_lanes(const T* p) {
   return r;
 }
 template <class T, int W>
-KOKKOS_FORCEINLINE_FUNCTION void store_lanes(T* p, Pack<T, W> a) { __builtin_memcpy(p, &a.v, sizeof a.v); }
+KOKKOS_FORCEINLINE_FUNCTION void store_lanes(T* p, Pack<T, W> a) {
+  __builtin_memcpy(p, &a.v, sizeof a.v);
+}
 
 template <class T, int W>
-KOKKOS_FORCEINLINE_FUNCTION T lane(const Pack<T, W>& a, int b) { return a.v[b]; }
+KOKKOS_FORCEINLINE_FUNCTION T lane(const Pack<T, W>& a, int b) {
+  return a.v[b];
+}
 template <class T, int W>
-KOKKOS_FORCEINLINE_FUNCTION void set_lane(Pack<T, W>& a, int b, T value) { a.v[b] = value; }
+KOKKOS_FORCEINLINE_FUNCTION void set_lane(Pack<T, W>& a, int b, T value) {
+  a.v[b] = value;
+}
 
 template <class T>
 using Lanes = Pack<T, pack_width<T>()>;

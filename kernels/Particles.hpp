@@ -22,7 +22,7 @@ struct Particles {
   Kokkos::View<int*, MemorySpace> type{"Particles::type", 0};
   Kokkos::View<GlobalId*, MemorySpace> gid{"Particles::gid", 0};  // global id: the key of contact history
   Kokkos::View<std::uint8_t*, MemorySpace> frozen{"Particles::frozen", 0};
-  Kokkos::View<int* [3], MemorySpace> image{"Particles::image", 0};  // periodic image counters of owned particles
+  Kokkos::View<int* [3], MemorySpace> image { "Particles::image", 0 };  // periodic image counters of owned particles
   Vec3View wall_shear{"Particles::wall_shear", 0};  // u_t of an owned grain's contact with a flat wall
   bool flat_wall = false;                           // wall_shear is kept (scenes with a flat wall only)
   // Gear predictor-corrector only (empty under velocity-Verlet): the higher time derivatives of
@@ -61,11 +61,23 @@ struct Particles {
   // need fewer: kernels/Halo.hpp). x_at_build is left out: a rebuild follows every move.
   template <class F>
   void for_each_owned_field(F&& f) {
-    f("x", x); f("v", v); f("omega", omega); f("force", force); f("torque", torque); f("radius", radius);
-    f("mass", mass); f("type", type); f("gid", gid); f("frozen", frozen); f("image", image);
+    f("x", x);
+    f("v", v);
+    f("omega", omega);
+    f("force", force);
+    f("torque", torque);
+    f("radius", radius);
+    f("mass", mass);
+    f("type", type);
+    f("gid", gid);
+    f("frozen", frozen);
+    f("image", image);
     if (flat_wall) f("wall_shear", wall_shear);
     if (has_gear_derivatives()) {
-      f("acceleration", acceleration); f("jerk", jerk); f("spin_acceleration", spin_acceleration); f("spin_jerk", spin_jerk);
+      f("acceleration", acceleration);
+      f("jerk", jerk);
+      f("spin_acceleration", spin_acceleration);
+      f("spin_jerk", spin_jerk);
     }
   }
   bool has_gear_derivatives() const { return acceleration.extent(0) > 0; }

@@ -20,9 +20,9 @@ enum class Precision { Double, Mixed, Float };
 
 template <Precision P>
 struct PrecisionTraits {
-  using Real = std::conditional_t<P == Precision::Double, double, float>;      // forces, velocities, u_t
-  using Position = std::conditional_t<P == Precision::Float, float, double>;   // positions
-  using Sum = std::conditional_t<P == Precision::Float, float, double>;        // per-grain force sums
+  using Real = std::conditional_t<P == Precision::Double, double, float>;     // forces, velocities, u_t
+  using Position = std::conditional_t<P == Precision::Float, float, double>;  // positions
+  using Sum = std::conditional_t<P == Precision::Float, float, double>;       // per-grain force sums
 };
 
 }  // namespace bagnold

@@ -5,11 +5,11 @@ namespace bagnold {
 
 namespace field {
 enum : int {
-  Volume = 0,    // grain volume inside the bin (every grain, frozen ones included)
-  MassShare,     // grain mass times the fraction of its volume inside the bin
-  Number,        // moving grains by centre
-  Mass,          // their mass
-  Momentum,      // 3 columns: sum m v_a
+  Volume = 0,                   // grain volume inside the bin (every grain, frozen ones included)
+  MassShare,                    // grain mass times the fraction of its volume inside the bin
+  Number,                       // moving grains by centre
+  Mass,                         // their mass
+  Momentum,                     // 3 columns: sum m v_a
   SecondMoment = Momentum + 3,  // 9 columns: sum m v_a v_b, [a][b] row-major
   Contacts = SecondMoment + 9,  // contacts of moving grains, by centre
   ContactStress,                // 9 columns: sum r_a F_b of contacts' shares, [a][b] row-major
@@ -18,12 +18,12 @@ enum : int {
 }  // namespace field
 
 struct ProfileGridShape {
-  double z_lo = 0;       // lower edge of bin 0 (bins) or centre of point 0 minus half a spacing (gaussian)
+  double z_lo = 0;  // lower edge of bin 0 (bins) or centre of point 0 minus half a spacing (gaussian)
   double bin_width = 0.5;
   int n_bins = 0;
   int dim = 3;
   bool gaussian = false;
-  double width = 0.5;    // Gaussian standard deviation
+  double width = 0.5;  // Gaussian standard deviation
 };
 
 }  // namespace bagnold

@@ -168,7 +168,8 @@ void sample_grain_fields(const ExecSpace& space, const Particles<MemorySpace>& p
           Kokkos::atomic_add(&sums(b, field::Contacts), w * contacts);
           for (int a = 0; a < 3; ++a) {
             Kokkos::atomic_add(&sums(b, field::Momentum + a), w * m * vel[a]);
-            for (int c = 0; c < 3; ++c) Kokkos::atomic_add(&sums(b, field::SecondMoment + 3 * a + c), w * m * vel[a] * vel[c]);
+            for (int c = 0; c < 3; ++c)
+              Kokkos::atomic_add(&sums(b, field::SecondMoment + 3 * a + c), w * m * vel[a] * vel[c]);
           }
         }
       });
@@ -230,7 +231,8 @@ struct MsdSums {
 };
 
 template <class ExecSpace, class MemorySpace>
-MsdSums msd_sums(const ExecSpace& space, const Particles<MemorySpace>& p, double length_y, const MsdReference<MemorySpace>& ref) {
+MsdSums msd_sums(const ExecSpace& space, const Particles<MemorySpace>& p, double length_y,
+                 const MsdReference<MemorySpace>& ref) {
   if (ref.grains == 0) return {};
   const auto x = p.x;
   const auto image = p.image;
@@ -256,8 +258,8 @@ MsdSums msd_sums(const ExecSpace& space, const Particles<MemorySpace>& p, double
 
 // One rank's mean-square displacement (src/run/Run.cpp adds the sums of all ranks first).
 template <class ExecSpace, class MemorySpace>
-MeanSquareDisplacement mean_square_displacement(const ExecSpace& space, const Particles<MemorySpace>& p, double length_y,
-                                                const MsdReference<MemorySpace>& ref) {
+MeanSquareDisplacement mean_square_displacement(const ExecSpace& space, const Particles<MemorySpace>& p,
+                                                double length_y, const MsdReference<MemorySpace>& ref) {
   if (ref.grains == 0) return {std::nan(""), std::nan("")};
   return msd_sums(space, p, length_y, ref).of(ref.grains);
 }

@@ -51,7 +51,7 @@ KOKKOS_FORCEINLINE_FUNCTION T squared_in_frame(const T moved0, const T moved1, c
 
 // The frame of one neighbor list: V(z) = at_zero + z shear, and what the skin check needs of it.
 struct SkinFrame {
-  bool in_use = false;      // false: LAMMPS's check
+  bool in_use = false;  // false: LAMMPS's check
   Vec3 at_zero{0, 0, 0};
   Vec3 shear{0, 0, 0};      // dV/dz
   double shear_rate = 0;    // L = |shear|
@@ -97,7 +97,8 @@ std::array<double, 2> flow_fit_ranges(const ExecSpace& space, const Particles<Me
 }
 
 template <class ExecSpace, class MemorySpace>
-FlowFitSums flow_fit_sums(const ExecSpace& space, const Particles<MemorySpace>& p, const double z_unit, const double v_unit) {
+FlowFitSums flow_fit_sums(const ExecSpace& space, const Particles<MemorySpace>& p, const double z_unit,
+                          const double v_unit) {
   const auto x = p.x;
   const auto v = p.v;
   const auto frozen = p.frozen;

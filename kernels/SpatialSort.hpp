@@ -64,11 +64,13 @@ void sort_owned_by_cell(const ExecSpace& space, Particles<MemorySpace>& p, const
   long total = 1;
   for (int d = 0; d < 3; ++d) {
     nc[d] = range[d] > width ? static_cast<int>(range[d] / width) : 1;
-    if (d == 2 && total * nc[d] > 4L * n + 64) nc[d] = static_cast<int>((4L * n + 64) / total) > 0 ? static_cast<int>((4L * n + 64) / total) : 1;
+    if (d == 2 && total * nc[d] > 4L * n + 64)
+      nc[d] = static_cast<int>((4L * n + 64) / total) > 0 ? static_cast<int>((4L * n + 64) / total) : 1;
     total *= nc[d];
   }
   const int n_cells = static_cast<int>(total);
-  Kokkos::View<int*, MemorySpace> key(Kokkos::view_alloc(Kokkos::WithoutInitializing, "SpatialSort::key"), n), count, start, order;
+  Kokkos::View<int*, MemorySpace> key(Kokkos::view_alloc(Kokkos::WithoutInitializing, "SpatialSort::key"), n), count,
+      start, order;
   const double l0 = lo[0], l1 = lo[1], l2 = lo[2];
   const double i0 = nc[0] / range[0], i1 = nc[1] / range[1], i2 = range[2] > 0 ? nc[2] / range[2] : 0.0;
   const int n0 = nc[0], n1 = nc[1], n2 = nc[2];
@@ -81,7 +83,8 @@ void sort_owned_by_cell(const ExecSpace& space, Particles<MemorySpace>& p, const
         key(i) = (c[0] * n1 + c[1]) * n2 + c[2];  // x slowest: an x column of cells is one index range
       });
   group_by_key(space, key, n, n_cells, count, start, order);
-  if (static_cast<int>(s.slab_start.extent(0)) < n0 + 1) s.slab_start = Kokkos::View<int*, MemorySpace>("SpatialSort::slab_start", n0 + 1);
+  if (static_cast<int>(s.slab_start.extent(0)) < n0 + 1)
+    s.slab_start = Kokkos::View<int*, MemorySpace>("SpatialSort::slab_start", n0 + 1);
   s.n_slabs = n0;
   const auto slab_start = s.slab_start;
   const int column = n1 * n2;

@@ -13,7 +13,8 @@ template <int Dim, bool Rotation, class MemorySpace, Precision P = Precision::Do
 struct VelocityVerlet : IntegratorViews<MemorySpace, P> {
   using Views = IntegratorViews<MemorySpace, P>;
   using typename Views::R, typename Views::X;
-  using Views::x, Views::v, Views::omega, Views::force, Views::torque, Views::radius, Views::mass, Views::frozen, Views::dt;
+  using Views::x, Views::v, Views::omega, Views::force, Views::torque, Views::radius, Views::mass, Views::frozen,
+      Views::dt;
   struct HalfKick {};
   struct Drift {};
   struct KickKickDrift {};
@@ -21,11 +22,14 @@ struct VelocityVerlet : IntegratorViews<MemorySpace, P> {
   typename Particles<MemorySpace>::Vec3View x_at_build;  // the skin check's reference positions
   double half_dt = 0;
   double half_dt_over_inertia_factor = 0;  // I = inertia_factor m R^2 (2/5 for spheres)
-  FlowShift shift;  // the skin check's frame (kernels/SkinFrame.hpp); zero: LAMMPS's check
+  FlowShift shift;                         // the skin check's frame (kernels/SkinFrame.hpp); zero: LAMMPS's check
 
   VelocityVerlet(const Particles<MemorySpace>& p, double dt_, double inertia_factor, FlowShift shift_ = FlowShift{})
-      : Views(p, dt_), x_at_build(p.x_at_build), half_dt(0.5 * dt_),
-        half_dt_over_inertia_factor(0.5 * dt_ / inertia_factor), shift(shift_) {}
+      : Views(p, dt_),
+        x_at_build(p.x_at_build),
+        half_dt(0.5 * dt_),
+        half_dt_over_inertia_factor(0.5 * dt_ / inertia_factor),
+        shift(shift_) {}
 
   // The arithmetic of one grain, shared by the per-grain operators and the host's block pass.
   // The step's constants come as arguments and values in and out as numbers, so that a caller
@@ -91,7 +95,8 @@ struct VelocityVerlet : IntegratorViews<MemorySpace, P> {
 
   template <class ExecSpace>
   void half_kick(const ExecSpace& space, int n_owned) const {
-    Kokkos::parallel_for("VelocityVerlet::half_kick", Kokkos::RangePolicy<ExecSpace, HalfKick>(space, 0, n_owned), *this);
+    Kokkos::parallel_for("VelocityVerlet::half_kick", Kokkos::RangePolicy<ExecSpace, HalfKick>(space, 0, n_owned),
+                         *this);
   }
   // x += dt v; returns the largest squared displacement of a moving grain since the last build
   template <class ExecSpace>
@@ -175,10 +180,10 @@ struct VelocityVerlet : IntegratorViews<MemorySpace, P> {
       Mask moving;  // per grain
       for (int g = 0; g < W; ++g) moving[g] = zp[i + g] ? 0 : -1;
       const PR m = convert_lanes<R>(load_lanes<W>(mp + i)), r = convert_lanes<R>(load_lanes<W>(rp + i));
-      const PR dtfm = PR(kick_dt) / m;                 // kick_factor, lane by lane
+      const PR dtfm = PR(kick_dt) / m;                     // kick_factor, lane by lane
       const PR dtirotate = PR(kick_dt_rot) / (r * r * m);  // spin_factor
-      PD moved[3];  // x - x_at_build, in storage order
-      PD built[3];  // x_at_build, in storage order
+      PD moved[3];                                         // x - x_at_build, in storage order
+      PD built[3];                                         // x_at_build, in storage order
       for (int p = 0; p < 3; ++p) {
         const int at = 3 * i + W * p;  // component k of pack p is component (W p + k) % 3 of grain (W p + k) / 3
         PR factor, spin_factor;
@@ -203,7 +208,8 @@ struct VelocityVerlet : IntegratorViews<MemorySpace, P> {
         if constexpr (Rotation) {
           const PD w_old = load_lanes<W>(wp + at);
           const PR t = convert_lanes<R>(load_lanes<W>(tp + at));
-          const PD w_new = convert_lanes<double>(mul_add(spin_factor, t, mul_add(spin_factor, t, convert_lanes<R>(w_old))));
+          const PD w_new =
+              convert_lanes<double>(mul_add(spin_factor, t, mul_add(spin_factor, t, convert_lanes<R>(w_old))));
           store_lanes(wp + at, PD::of(spins ? w_new.v : w_old.v));
         }
       }
@@ -231,12 +237,14 @@ struct VelocityVerlet : IntegratorViews<MemorySpace, P> {
     if constexpr (Kokkos::SpaceAccessibility<Kokkos::HostSpace, MemorySpace>::accessible) {
       VelocityVerlet blocks = *this;
       blocks.n_grains = n_owned;
-      Kokkos::parallel_reduce("VelocityVerlet::kick_kick_drift",
-                              Kokkos::RangePolicy<ExecSpace, KickKickDriftBlock>(space, 0, (n_owned + block - 1) / block),
-                              blocks, Kokkos::Max<double>(moved2));
+      Kokkos::parallel_reduce(
+          "VelocityVerlet::kick_kick_drift",
+          Kokkos::RangePolicy<ExecSpace, KickKickDriftBlock>(space, 0, (n_owned + block - 1) / block), blocks,
+          Kokkos::Max<double>(moved2));
     } else {
-      Kokkos::parallel_reduce("VelocityVerlet::kick_kick_drift", Kokkos::RangePolicy<ExecSpace, KickKickDrift>(space, 0, n_owned),
-                              *this, Kokkos::Max<double>(moved2));
+      Kokkos::parallel_reduce("VelocityVerlet::kick_kick_drift",
+                              Kokkos::RangePolicy<ExecSpace, KickKickDrift>(space, 0, n_owned), *this,
+                              Kokkos::Max<double>(moved2));
     }
     return moved2;
   }

@@ -64,10 +64,11 @@ void collision(const Knobs& k) {
   resolved.resolve_for_grains(m);
   const double t_col = Scene::collision_time(resolved.contact.kn, resolved.contact.gamma_n, m);
   const double e = std::exp(-0.5 * resolved.contact.gamma_n * t_col);
-  std::printf("{\"restitution\": %.12g, \"restitution_error\": %.6g, \"contact_time_error\": %.6g, \"touched\": %s, "
-              "\"steps\": %ld, \"seconds\": %.6g}\n",
-              r.restitution, std::abs(r.restitution - e) / e, std::abs(r.contact_time / t_col - 1), r.touched ? "true" : "false",
-              r.steps, wall);
+  std::printf(
+      "{\"restitution\": %.12g, \"restitution_error\": %.6g, \"contact_time_error\": %.6g, \"touched\": %s, "
+      "\"steps\": %ld, \"seconds\": %.6g}\n",
+      r.restitution, std::abs(r.restitution - e) / e, std::abs(r.contact_time / t_col - 1),
+      r.touched ? "true" : "false", r.steps, wall);
 }
 
 // Elastic energy of every touching pair, minimum image in a fully periodic cube of side L.
@@ -102,7 +103,8 @@ void gas(const Knobs& k) {
   for (int i = 0; i < per_side; ++i)
     for (int j = 0; j < per_side; ++j)
       for (int l = 0; l < per_side; ++l) {
-        p.add(id++, 1, 0.5, kUnitSphereMass, {(i + 0.5) * a + jitter(rng), (j + 0.5) * a + jitter(rng), (l + 0.5) * a + jitter(rng)});
+        p.add(id++, 1, 0.5, kUnitSphereMass,
+              {(i + 0.5) * a + jitter(rng), (j + 0.5) * a + jitter(rng), (l + 0.5) * a + jitter(rng)});
         p.v.back() = {normal(rng), normal(rng), normal(rng)};
       }
   Simulation<Space> sim(scene, p);
@@ -117,10 +119,11 @@ void gas(const Knobs& k) {
   Space().fence();
   const double wall = seconds_since(t0);
   const double e1 = energy();
-  std::printf("{\"energy_drift\": %.6g, \"steps\": %ld, \"grains\": %d, \"seconds\": %.6g, \"atom_steps_per_second\": %.6g, "
-              "\"neighbor_builds\": %d, \"dt\": %.6g}\n",
-              std::abs(e1 - e0) / e0, steps, sim.n_owned(), wall, double(steps) * sim.n_owned() / wall, sim.neighbor_builds(),
-              sim.dt());
+  std::printf(
+      "{\"energy_drift\": %.6g, \"steps\": %ld, \"grains\": %d, \"seconds\": %.6g, \"atom_steps_per_second\": %.6g, "
+      "\"neighbor_builds\": %d, \"dt\": %.6g}\n",
+      std::abs(e1 - e0) / e0, steps, sim.n_owned(), wall, double(steps) * sim.n_owned() / wall, sim.neighbor_builds(),
+      sim.dt());
 }
 
 }  // namespace
@@ -133,20 +136,33 @@ int main(int argc, char** argv) {
     Knobs k;
     for (int i = 2; i + 1 < argc; i += 2) {
       const std::string key = argv[i], value = argv[i + 1];
-      if (key == "--steps-per-collision") k.steps_per_collision = std::stod(value);
-      else if (key == "--kn") k.kn = std::stod(value);
-      else if (key == "--restitution") k.restitution = std::stod(value);
-      else if (key == "--skin") k.skin = std::stod(value);
-      else if (key == "--time") k.time = std::stod(value);
-      else if (key == "--rebuild-every") k.rebuild_every = std::stol(value);
-      else if (key == "--integrator") k.integrator = value == "gear" ? Integrator::Gear : Integrator::Verlet;
-      else if (key == "--precision") k.precision = value == "float" ? Precision::Float : value == "mixed" ? Precision::Mixed : Precision::Double;
-      else if (key == "--model") k.model = value == "H" ? ContactModel::H : ContactModel::L;
-      else throw std::runtime_error("unknown option " + key);
+      if (key == "--steps-per-collision")
+        k.steps_per_collision = std::stod(value);
+      else if (key == "--kn")
+        k.kn = std::stod(value);
+      else if (key == "--restitution")
+        k.restitution = std::stod(value);
+      else if (key == "--skin")
+        k.skin = std::stod(value);
+      else if (key == "--time")
+        k.time = std::stod(value);
+      else if (key == "--rebuild-every")
+        k.rebuild_every = std::stol(value);
+      else if (key == "--integrator")
+        k.integrator = value == "gear" ? Integrator::Gear : Integrator::Verlet;
+      else if (key == "--precision")
+        k.precision = value == "float" ? Precision::Float : value == "mixed" ? Precision::Mixed : Precision::Double;
+      else if (key == "--model")
+        k.model = value == "H" ? ContactModel::H : ContactModel::L;
+      else
+        throw std::runtime_error("unknown option " + key);
     }
-    if (mode == "collision") collision(k);
-    else if (mode == "gas") gas(k);
-    else throw std::runtime_error("unknown mode " + mode);
+    if (mode == "collision")
+      collision(k);
+    else if (mode == "gas")
+      gas(k);
+    else
+      throw std::runtime_error("unknown mode " + mode);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "accuracy_probe: %s\n", e.what());
     return 2;

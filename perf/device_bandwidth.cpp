@@ -24,26 +24,30 @@ using Array = Kokkos::View<double*, Space::memory_space>;
 using Range = Kokkos::RangePolicy<Space>;
 
 void copy(const Array& a, const Array& b) {
-  Kokkos::parallel_for("Perf::copy", Range(0, a.extent(0)), KOKKOS_LAMBDA(const long i) { a(i) = b(i); });
+  Kokkos::parallel_for(
+      "Perf::copy", Range(0, a.extent(0)), KOKKOS_LAMBDA(const long i) { a(i) = b(i); });
 }
 
 void triad(const Array& a, const Array& b, const Array& c) {
   const double scale = 0.5;
-  Kokkos::parallel_for("Perf::triad", Range(0, a.extent(0)), KOKKOS_LAMBDA(const long i) { a(i) = b(i) + scale * c(i); });
+  Kokkos::parallel_for(
+      "Perf::triad", Range(0, a.extent(0)), KOKKOS_LAMBDA(const long i) { a(i) = b(i) + scale * c(i); });
 }
 
 double read(const Array& b) {
   double total = 0.0;
-  Kokkos::parallel_reduce("Perf::read", Range(0, b.extent(0)), KOKKOS_LAMBDA(const long i, double& sum) { sum += b(i); }, total);
+  Kokkos::parallel_reduce(
+      "Perf::read", Range(0, b.extent(0)), KOKKOS_LAMBDA(const long i, double& sum) { sum += b(i); }, total);
   return total;
 }
 
 void fill(const Array& a, const Array& b, const Array& c) {
-  Kokkos::parallel_for("Perf::fill", Range(0, a.extent(0)), KOKKOS_LAMBDA(const long i) {
-    a(i) = 0.0;
-    b(i) = 1.0 + 1e-9 * double(i % 1000);
-    c(i) = 2.0;
-  });
+  Kokkos::parallel_for(
+      "Perf::fill", Range(0, a.extent(0)), KOKKOS_LAMBDA(const long i) {
+        a(i) = 0.0;
+        b(i) = 1.0 + 1e-9 * double(i % 1000);
+        c(i) = 2.0;
+      });
 }
 
 // Best of `repeat` timed calls, after one untimed call (first touch, one-time launch costs).
@@ -103,9 +107,10 @@ int main(int argc, char** argv) {
       return 1;
     }
     const double bytes = 8.0 * double(n);
-    std::printf("{\"space\": \"%s\", \"doubles\": %ld, \"repeat\": %d, \"copy_GBps\": %.1f, \"triad_GBps\": %.1f, "
-                "\"read_GBps\": %.1f}\n",
-                Space::name(), n, repeat, 2 * bytes / copy_s * 1e-9, 3 * bytes / triad_s * 1e-9, bytes / read_s * 1e-9);
+    std::printf(
+        "{\"space\": \"%s\", \"doubles\": %ld, \"repeat\": %d, \"copy_GBps\": %.1f, \"triad_GBps\": %.1f, "
+        "\"read_GBps\": %.1f}\n",
+        Space::name(), n, repeat, 2 * bytes / copy_s * 1e-9, 3 * bytes / triad_s * 1e-9, bytes / read_s * 1e-9);
   }
   Kokkos::finalize();
   return 0;

@@ -30,8 +30,9 @@ Bench& bench() {
     auto* made = new Bench;
     made->scene = load_scene(std::string(BAGNOLD_SOURCE_DIR) + "/inputs/lammps-bench-chute.toml");
     const HostParticles initial = read_lammps_data(made->scene.particles.lammps_data);
-    for (auto [kind, sim] : {std::pair{NeighborListKind::Half, &made->half}, std::pair{NeighborListKind::Full, &made->full},
-                             std::pair{NeighborListKind::Half, &made->scratch}}) {
+    for (auto [kind, sim] :
+         {std::pair{NeighborListKind::Half, &made->half}, std::pair{NeighborListKind::Full, &made->full},
+          std::pair{NeighborListKind::Half, &made->scratch}}) {
       made->scene.run.neighbor_list = kind;
       *sim = std::make_unique<Simulation<Space>>(made->scene, initial);
       (*sim)->run(100);
@@ -127,7 +128,9 @@ void stream(benchmark::State& st, int n) {
   Kokkos::deep_copy(b, 1.0);
   Kokkos::deep_copy(c, 2.0);
   for (auto _ : st) {
-    Kokkos::parallel_for("Perf::stream_triad", Kokkos::RangePolicy<Space>(0, n), KOKKOS_LAMBDA(const int i) { a(i) = b(i) + 0.5 * c(i); });
+    Kokkos::parallel_for(
+        "Perf::stream_triad", Kokkos::RangePolicy<Space>(0, n),
+        KOKKOS_LAMBDA(const int i) { a(i) = b(i) + 0.5 * c(i); });
     Kokkos::fence();
   }
   st.SetBytesProcessed(static_cast<int64_t>(st.iterations()) * 3 * 8 * n);
@@ -140,21 +143,23 @@ void BM_Fma(benchmark::State& st) {
   constexpr int kRepeat = 4096;
   Kokkos::View<double*, M> sink("sink", threads);
   for (auto _ : st) {
-    Kokkos::parallel_for("Perf::fma", Kokkos::RangePolicy<Space>(0, threads), KOKKOS_LAMBDA(const int t) {
-      double acc[kLanes];
-      for (int l = 0; l < kLanes; ++l) acc[l] = 1.0 + 1e-3 * (l + t);
-      for (int r = 0; r < kRepeat; ++r) {
+    Kokkos::parallel_for(
+        "Perf::fma", Kokkos::RangePolicy<Space>(0, threads), KOKKOS_LAMBDA(const int t) {
+          double acc[kLanes];
+          for (int l = 0; l < kLanes; ++l) acc[l] = 1.0 + 1e-3 * (l + t);
+          for (int r = 0; r < kRepeat; ++r) {
 #pragma omp simd
-        for (int l = 0; l < kLanes; ++l) acc[l] = acc[l] * 0.999999 + 1e-7;
-      }
-      double total = 0;
-      for (int l = 0; l < kLanes; ++l) total += acc[l];
-      sink(t) = total;
-    });
+            for (int l = 0; l < kLanes; ++l) acc[l] = acc[l] * 0.999999 + 1e-7;
+          }
+          double total = 0;
+          for (int l = 0; l < kLanes; ++l) total += acc[l];
+          sink(t) = total;
+        });
     Kokkos::fence();
   }
   benchmark::DoNotOptimize(sink.data());
-  st.counters["flops"] = benchmark::Counter(2.0 * kLanes * kRepeat * threads, benchmark::Counter::kIsIterationInvariantRate);
+  st.counters["flops"] =
+      benchmark::Counter(2.0 * kLanes * kRepeat * threads, benchmark::Counter::kIsIterationInvariantRate);
 }
 BENCHMARK(BM_Fma)->Unit(benchmark::kMicrosecond);
 
@@ -162,8 +167,12 @@ BENCHMARK(BM_Fma)->Unit(benchmark::kMicrosecond);
 
 int main(int argc, char** argv) {
   Kokkos::ScopeGuard kokkos(argc, argv);
-  benchmark::RegisterBenchmark("Stream/dram", [](benchmark::State& st) { stream(st, 1 << 24); })->Unit(benchmark::kMillisecond);
-  benchmark::RegisterBenchmark("Stream/working_set", [](benchmark::State& st) { stream(st, 400000); })->Unit(benchmark::kMicrosecond);
+  benchmark::RegisterBenchmark("Stream/dram", [](benchmark::State& st) {
+    stream(st, 1 << 24);
+  })->Unit(benchmark::kMillisecond);
+  benchmark::RegisterBenchmark("Stream/working_set", [](benchmark::State& st) {
+    stream(st, 400000);
+  })->Unit(benchmark::kMicrosecond);
   benchmark::Initialize(&argc, argv);
   benchmark::RunSpecifiedBenchmarks();
   benchmark::Shutdown();

@@ -53,8 +53,8 @@ int main(int argc, char** argv) {
     allreduce = t < allreduce ? t : allreduce;
   }
   if (rank == 0)
-    std::printf("{\"ranks\": %d, \"latency_s\": %.4g, \"bandwidth_bytes_per_s\": %.4g, \"allreduce_s\": %.4g}\n", size, latency,
-                bandwidth, allreduce);
+    std::printf("{\"ranks\": %d, \"latency_s\": %.4g, \"bandwidth_bytes_per_s\": %.4g, \"allreduce_s\": %.4g}\n", size,
+                latency, bandwidth, allreduce);
   MPI_Finalize();
   return 0;
 }

@@ -20,16 +20,19 @@ using Backends = ::testing::Types<
     Kokkos::Serial
 #endif
 #ifdef KOKKOS_ENABLE_OPENMP
-    , Kokkos::OpenMP
+    ,
+    Kokkos::OpenMP
 #endif
 #ifdef KOKKOS_ENABLE_CUDA
-    , Kokkos::Cuda
+    ,
+    Kokkos::Cuda
 #endif
     >;
 
 // Serial and OpenMP; a device backend (Cuda) has memory the host cannot read.
 template <class ExecSpace>
-constexpr bool host_backend = Kokkos::SpaceAccessibility<Kokkos::HostSpace, typename ExecSpace::memory_space>::accessible;
+constexpr bool host_backend =
+    Kokkos::SpaceAccessibility<Kokkos::HostSpace, typename ExecSpace::memory_space>::accessible;
 
 struct BackendName {
   template <class T>

@@ -31,7 +31,8 @@ double deg(double rad) { return rad * 180 / pi; }
 // |value - truth| within n_sigma reported errors, and the error itself finite and positive.
 void expect_within(double value, double error, double truth, const char* what, double n_sigma = 3) {
   ASSERT_TRUE(std::isfinite(error) && error > 0) << what << ": error " << error;
-  EXPECT_LE(std::abs(value - truth), n_sigma * error) << what << " = " << value << " +- " << error << ", truth " << truth;
+  EXPECT_LE(std::abs(value - truth), n_sigma * error)
+      << what << " = " << value << " +- " << error << ", truth " << truth;
 }
 
 std::vector<double> linspace(double a, double b, int n) {
@@ -157,7 +158,8 @@ TEST(Fits, TooFewPointsThrow) {
 TEST(Analysis, MohrAngleFluidLikeIsArcsinTanTheta) {
   for (double theta : {20.0, 22.0, 24.0, 26.0}) {
     const double szz = 7.0;
-    EXPECT_NEAR(analysis::mohr_stress_angle(szz, szz, szz * std::tan(rad(theta))), std::asin(std::tan(rad(theta))), 1e-12)
+    EXPECT_NEAR(analysis::mohr_stress_angle(szz, szz, szz * std::tan(rad(theta))), std::asin(std::tan(rad(theta))),
+                1e-12)
         << theta;
   }
 }
@@ -235,7 +237,8 @@ analysis::ProfileWindow flow_window(const FlowSpec& s, const std::vector<double>
     w.phi.push_back(pile ? noisy(base ? 0.6 : s.phi) : 0);
     w.rho.push_back(pile ? noisy((base ? 0.6 : s.phi) * grain_density(s.dimension)) : 0);
     const double szz = rho * cos_t * depth, sxz = rho * sin_t * depth;
-    w.vx.push_back(base || !pile ? (base ? 0 : s.v0 + amplitude) : noisy(s.v0 + amplitude * (1 - std::pow(depth / s.h, 1.5))));
+    w.vx.push_back(base || !pile ? (base ? 0 : s.v0 + amplitude)
+                                 : noisy(s.v0 + amplitude * (1 - std::pow(depth / s.h, 1.5))));
     w.shear_rate.push_back(base || !pile ? 0 : noisy(s.A * std::sqrt(sxz)));
     if (!s.stress) continue;
     analysis::Tensor t{};
@@ -352,7 +355,8 @@ TEST(Analysis, NoisyBagnoldFlowIsRecoveredWithinErrors) {
   expect_within(a.chi.value, a.chi.error, expected_chi(spec, a.bulk_lo, a.bulk_hi), "chi");
   expect_within(a.syy_over_szz.value, a.syy_over_szz.error, spec.syy_ratio, "syy / szz");
   expect_within(a.stress_angle_bulk_deg.value, a.stress_angle_bulk_deg.error, spec.angle_bulk, "2 phi bulk");
-  expect_within(a.stress_angle_surface_deg.value, a.stress_angle_surface_deg.error, spec.angle_surface, "2 phi surface");
+  expect_within(a.stress_angle_surface_deg.value, a.stress_angle_surface_deg.error, spec.angle_surface,
+                "2 phi surface");
   expect_within(a.stress_angle_delta.value, a.stress_angle_delta.error, spec.delta, "delta");
   EXPECT_LT(a.cauchy_rms_rel_dev, 0.01);
 }
@@ -532,7 +536,8 @@ TEST(Analysis, AnalyzeCommandWritesSummariesAndPlots) {
     EXPECT_EQ(json.find("nan"), std::string::npos) << "NaN must be written as null";
     EXPECT_EQ(json.find("inf"), std::string::npos);
   }
-  for (const char* f : {"summary.json", "summary.md", "alpha.png", "phi_theta.png"}) expect_nonempty(root / "multi" / f);
+  for (const char* f : {"summary.json", "summary.md", "alpha.png", "phi_theta.png"})
+    expect_nonempty(root / "multi" / f);
   EXPECT_NE(read_text(root / "multi" / "summary.json").find("\"theta_r_deg\""), std::string::npos);
 
   AnalyzeOptions single;

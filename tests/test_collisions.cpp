@@ -61,7 +61,9 @@ TYPED_TEST(Collisions, ModelHDampedAgainstFineOdeIntegration) {
   const double kn = 2e5, gamma_n = 50.0, meff = 0.5 * kMass;
   for (double v : {0.5, 2.0}) {
     const double v_rel = 2 * v;
-    auto accel = [&](double d, double dd) { return d > 0 ? -std::sqrt(d) * (kn * d + gamma_n * meff * dd) / meff : 0.0; };
+    auto accel = [&](double d, double dd) {
+      return d > 0 ? -std::sqrt(d) * (kn * d + gamma_n * meff * dd) / meff : 0.0;
+    };
     const double delta_max = std::pow(5.0 * meff * v_rel * v_rel / (4.0 * kn), 0.4);
     const double h = 2.943 * delta_max / v_rel / 20000;
     double d = 0, dd = v_rel, t = 0;
@@ -96,7 +98,8 @@ TYPED_TEST(Collisions, ObliqueImpactSticksOrSlides) {
   const double mu = 0.3, vn = 1.0, radius = 0.5, big = 1000.0;
   const double t_col = M_PI / std::sqrt(2e5 / kMass);
   for (HistoryUpdate update : {HistoryUpdate::Lammps, HistoryUpdate::Paper}) {
-    for (double ratio : {0.5, 0.9, 6.0, 12.0}) {  // v_t / v_n: stick below (7/2) mu = 1.05, slide throughout above 7 mu = 2.1
+    for (double ratio :
+         {0.5, 0.9, 6.0, 12.0}) {  // v_t / v_n: stick below (7/2) mu = 1.05, slide throughout above 7 mu = 2.1
       Scene scene = plain_scene(2e5, 0.0, mu);
       scene.contact.lever_arm = LeverArm::Radius;
       scene.contact.history_update = update;

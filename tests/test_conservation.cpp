@@ -85,12 +85,13 @@ TYPED_TEST(Conservation, EnergyAndMomentumAtSecondOrder) {
     const double t_col = M_PI / std::sqrt(2e4 / (M_PI / 12));  // pair collision time, Model L
     const double coarse = energy_error<TypeParam>(model, t_col / 20, 0.3);
     const double fine = energy_error<TypeParam>(model, t_col / 40, 0.3);
-    std::cout << "  energy error, model " << (model == ContactModel::L ? "L" : "H") << ": " << coarse << " at t_col/20, "
-              << fine << " at t_col/40\n";
+    std::cout << "  energy error, model " << (model == ContactModel::L ? "L" : "H") << ": " << coarse
+              << " at t_col/20, " << fine << " at t_col/40\n";
     EXPECT_LT(coarse, 2e-2);
     EXPECT_GT(coarse, 0.0);
     const double order = std::log2(coarse / fine);
-    EXPECT_GT(order, 1.6) << "energy error should fall as dt^2 (model " << (model == ContactModel::L ? "L" : "H") << ")";
+    EXPECT_GT(order, 1.6) << "energy error should fall as dt^2 (model " << (model == ContactModel::L ? "L" : "H")
+                          << ")";
     EXPECT_LT(order, 2.6);
   }
 }

@@ -44,7 +44,8 @@ std::pair<double, double> analytic_collision(double kn, double gamma_n, double m
 }
 
 Scene load_text(const std::string& text) {
-  const std::filesystem::path dir = std::filesystem::temp_directory_path() / ("bagnold-hard-" + std::to_string(::getpid()));
+  const std::filesystem::path dir =
+      std::filesystem::temp_directory_path() / ("bagnold-hard-" + std::to_string(::getpid()));
   std::filesystem::create_directories(dir);
   const std::filesystem::path file = dir / "scene.toml";
   std::ofstream(file) << text;
@@ -97,7 +98,8 @@ TYPED_TEST(HardCases, TimeStepNearTheStabilityLimit) {
   add_sphere(p, 1, {10.0, 20.0, 20.0}, {1.0, 0.0, 0.0});
   add_sphere(p, 2, {11.002, 20.0, 20.0}, {-1.0, 0.0, 0.0});
   Scene scene = plain_scene(2e5, 50.0, 0.0);
-  scene.run.steps_per_collision = 5;  // velocity-Verlet is still stable for one pair (w dt = 0.63 < 2), not for a packing
+  scene.run.steps_per_collision =
+      5;  // velocity-Verlet is still stable for one pair (w dt = 0.63 < 2), not for a packing
   try {
     Simulation<TypeParam> sim(scene, p);
     ADD_FAILURE() << "dt = t_col/5 was accepted";
@@ -146,7 +148,8 @@ TYPED_TEST(HardCases, TallTwoDimensionalPileSettlesWithoutCreepOrGrowth) {
   auto min_over = [&](const std::vector<double>& v, int from, int to) {
     return *std::min_element(v.begin() + from, v.begin() + to);
   };
-  for (size_t k = 0; k < ke.size(); k += 8) std::printf("  t = %5.2f  KE per grain %.3g  height %.6f\n", 0.25 * (k + 1), ke[k], height[k]);
+  for (size_t k = 0; k < ke.size(); k += 8)
+    std::printf("  t = %5.2f  KE per grain %.3g  height %.6f\n", 0.25 * (k + 1), ke[k], height[k]);
   EXPECT_LT(max_over(ke, 20, 120), 1e-3) << "KE per grain after the drop (v ~ 0.03 sqrt(g d))";
   EXPECT_LT(max_over(ke, 80, 120), 0.8 * max_over(ke, 20, 60)) << "the ringing must decay, not grow";
   EXPECT_LT(max_over(height, 40, 120) - min_over(height, 40, 120), 5e-3) << "the mean height must hold";
@@ -193,7 +196,8 @@ TYPED_TEST(HardCases, LongStickingContactJustBelowTheSlidingAngle) {
     const HostParticles h = sim.to_host();
     for (size_t i = 0; i < h.size(); ++i) {
       const size_t k = std::find(h0.gid.begin(), h0.gid.end(), h.gid[i]) - h0.gid.begin();
-      const double moved = std::hypot(h.x[i][0] + h.image[i][0] * 220.0 - h0.x[k][0] - h0.image[k][0] * 220.0, h.x[i][1] - h0.x[k][1]);
+      const double moved =
+          std::hypot(h.x[i][0] + h.image[i][0] * 220.0 - h0.x[k][0] - h0.image[k][0] * 220.0, h.x[i][1] - h0.x[k][1]);
       if (h.gid[i] == 1) drift_wall = moved;
       if (h.gid[i] == 2) drift_sphere = moved;
     }
@@ -233,8 +237,9 @@ TYPED_TEST(HardCases, GrazingFrictionalImpactsNeverGainEnergy) {
           gain[k] = (r.energy_after - r.energy_before) / r.energy_before;
         }
         // at least first-order convergence (a factor 4 for 4x smaller dt) towards no gain
-        EXPECT_LE(gain[1], std::max(0.0, gain[0]) / 3 + 1e-9) << "angle " << angle << " spin " << spin << " frozen " << frozen
-                                                              << ": gain " << gain[0] << " at t_col/50, " << gain[1] << " at t_col/200";
+        EXPECT_LE(gain[1], std::max(0.0, gain[0]) / 3 + 1e-9)
+            << "angle " << angle << " spin " << spin << " frozen " << frozen << ": gain " << gain[0] << " at t_col/50, "
+            << gain[1] << " at t_col/200";
         EXPECT_LT(gain[0], 1e-3) << "angle " << angle << " spin " << spin << " frozen " << frozen;
         ++cases;
       }
@@ -350,7 +355,8 @@ TYPED_TEST(HardCases, HertzPairsWithinUlpsOfTouchingStayFinite) {
     for (int a = 0; a < 10; ++a)
       for (int b = 0; b < 10; ++b)
         for (int c = 0; c < 10; ++c) {
-          const std::array<double, 3> xa{4.0 * a + 1.5 + 0.2 * u(rng), 4.0 * b + 1.5 + 0.2 * u(rng), 4.0 * c + 1.5 + 0.2 * u(rng)};
+          const std::array<double, 3> xa{4.0 * a + 1.5 + 0.2 * u(rng), 4.0 * b + 1.5 + 0.2 * u(rng),
+                                         4.0 * c + 1.5 + 0.2 * u(rng)};
           std::array<double, 3> e;
           double norm = 0;
           while (norm < 0.1 || norm > 1.0) {  // a direction uniform on the sphere

@@ -28,7 +28,8 @@ PairHistory read_all(Simulation<ExecSpace>& sim) {
     for (int k = h.offsets(i); k < h.offsets(i + 1); ++k) {
       const int j = h.partners(k);
       const double radsum = h.radius(i) + h.radius(j);
-      if (h.distance2(i, j) < radsum * radsum) out[{h.gid(i), h.gid(j)}] = {h.shear(k, 0), h.shear(k, 1), h.shear(k, 2)};
+      if (h.distance2(i, j) < radsum * radsum)
+        out[{h.gid(i), h.gid(j)}] = {h.shear(k, 0), h.shear(k, 1), h.shear(k, 2)};
     }
   return out;
 }

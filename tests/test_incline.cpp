@@ -27,7 +27,8 @@ HostParticles run_on_incline(double spacing, double theta, double mu, double tim
   HostParticles p = empty_box(L, L, 20);
   GlobalId id = 10;
   for (int i = 0; i < kBase; ++i)
-    for (int j = 0; j < kBase; ++j) add_sphere(p, id++, {(i + 0.5) * spacing, (j + 0.5) * spacing, 0.5}, {0, 0, 0}, 1.0, 2);
+    for (int j = 0; j < kBase; ++j)
+      add_sphere(p, id++, {(i + 0.5) * spacing, (j + 0.5) * spacing, 0.5}, {0, 0, 0}, 1.0, 2);
   const double h = std::sqrt(1.0 - 0.5 * spacing * spacing);
   // in the hollow at the middle of the bed, a hair above contact
   add_sphere(p, 1, {0.5 * L, 0.5 * L, 0.5 + h + (lift ? 0.05 : 1e-4)});

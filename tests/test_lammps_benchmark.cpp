@@ -49,14 +49,19 @@ TYPED_TEST(LammpsBenchmark, MatchesLammpsWithinTargetOrChaosFloor) {
   const BenchRun run = run_benchmark<TypeParam>(0.0);
   const BenchRun perturbed = run_benchmark<TypeParam>(1e-13);
 
-  struct Check { const char* what; double diff, floor, target; };
+  struct Check {
+    const char* what;
+    double diff, floor, target;
+  };
   std::vector<Check> checks;
   for (long step : {100L, 1000L}) {
     const auto& ours = run.ke.at(step);
     const auto& theirs = log.at(step);
     const auto& other = perturbed.ke.at(step);
-    checks.push_back({step == 100 ? "ke_trans@100" : "ke_trans@1000", rel(ours[0], theirs[0]), rel(ours[0], other[0]), step == 100 ? 1e-6 : 1e-5});
-    checks.push_back({step == 100 ? "ke_rot@100" : "ke_rot@1000", rel(ours[1], theirs[1]), rel(ours[1], other[1]), step == 100 ? 1e-4 : 1e-3});
+    checks.push_back({step == 100 ? "ke_trans@100" : "ke_trans@1000", rel(ours[0], theirs[0]), rel(ours[0], other[0]),
+                      step == 100 ? 1e-6 : 1e-5});
+    checks.push_back({step == 100 ? "ke_rot@100" : "ke_rot@1000", rel(ours[1], theirs[1]), rel(ours[1], other[1]),
+                      step == 100 ? 1e-4 : 1e-3});
   }
   const StateDifference vs_lammps = compare_states(run.final_state, lammps_final);
   const StateDifference floor = compare_states(run.final_state, perturbed.final_state);
@@ -131,7 +136,8 @@ TYPED_TEST(LammpsBenchmark, AgreesWithTheSerialRunToTheChaosFloor) {
     for (int k : {0, 1}) {
       const double d = rel(device.ke.at(1000)[k], serial.ke.at(1000)[k]);
       const double f = rel(perturbed.ke.at(1000)[k], serial.ke.at(1000)[k]);
-      std::cout << "  " << (k == 0 ? "ke_trans" : "ke_rot") << "@1000: |device - Serial| = " << d << ", chaos floor = " << f << "\n";
+      std::cout << "  " << (k == 0 ? "ke_trans" : "ke_rot") << "@1000: |device - Serial| = " << d
+                << ", chaos floor = " << f << "\n";
       EXPECT_LE(d, 5.0 * f);
     }
   }

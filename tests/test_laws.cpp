@@ -24,8 +24,8 @@ using Frictionless = Effects<3, false, false, false, LeverArm::Radius, HistoryUp
 template <class Law>
 Vec3 force_on_i(const Law& law, Vec3 del, double ri, double rj) {
   Vec3 u{0, 0, 0}, f{0, 0, 0}, t{0, 0, 0}, t_j{0, 0, 0};
-  contact_force<Frictionless>(law, del, norm2(del), ri, rj, 4.0 * ri * rj / (ri + rj), Vec3{0, 0, 0}, Vec3{0, 0, 0}, Vec3{0, 0, 0}, 1.0, 1e-4,
-                              true, u, f, t, t_j);
+  contact_force<Frictionless>(law, del, norm2(del), ri, rj, 4.0 * ri * rj / (ri + rj), Vec3{0, 0, 0}, Vec3{0, 0, 0},
+                              Vec3{0, 0, 0}, 1.0, 1e-4, true, u, f, t, t_j);
   return f;
 }
 
@@ -120,7 +120,6 @@ void check_packs_against_single_contacts(const Law& law, double tolerance) {
   EXPECT_GT(sticking, 20) << "sticking contacts must be among the lanes";
 }
 
-
 }  // namespace
 
 TEST(ContactLaws, ModelLIsMinusGradientOfHarmonicEnergy) { check_law<LinearSpringDashpot>(false); }
@@ -132,7 +131,8 @@ TEST(ContactLaws, PackedContactsMatchSingleContacts) {
   check_packs_against_single_contacts<Effects<3, true, true, false, LeverArm::Radius, HistoryUpdate::Lammps, true>>(
       LinearSpringDashpot{p}, 1e-12);
   check_packs_against_single_contacts<
-      Effects<3, true, true, true, LeverArm::HalfDistance, HistoryUpdate::Paper, false>>(HertzSpringDashpot{damped}, 1e-12);
+      Effects<3, true, true, true, LeverArm::HalfDistance, HistoryUpdate::Paper, false>>(HertzSpringDashpot{damped},
+                                                                                         1e-12);
   // In float the overlap R_i + R_j - r is a difference of numbers of order 1: its rounding, about
   // 6e-8 d, gives forces that differ by k_n 6e-8 ~ 0.01 (5e-6 of the force scale) between any two
   // evaluation orders, and the same holds of float against double here.

@@ -37,14 +37,15 @@ Scene bench_scene(NeighborListKind kind = NeighborListKind::Full) {
 }
 
 struct State {
-  std::map<GlobalId, std::array<double, 9>> grains;  // x, v, omega
+  std::map<GlobalId, std::array<double, 9>> grains;                        // x, v, omega
   std::map<std::pair<GlobalId, GlobalId>, std::array<double, 3>> history;  // (i, j) -> u_t of row i
 };
 
 State by_gid(const HostParticles& h) {
   State s;
   for (size_t i = 0; i < h.size(); ++i)
-    s.grains[h.gid[i]] = {h.x[i][0], h.x[i][1], h.x[i][2], h.v[i][0], h.v[i][1], h.v[i][2], h.omega[i][0], h.omega[i][1], h.omega[i][2]};
+    s.grains[h.gid[i]] = {h.x[i][0], h.x[i][1],     h.x[i][2],     h.v[i][0],    h.v[i][1],
+                          h.v[i][2], h.omega[i][0], h.omega[i][1], h.omega[i][2]};
   return s;
 }
 
@@ -217,11 +218,14 @@ TEST(Decomposition, ChosenFromTheBoxShape) {
   box.hi[0] = 40, box.hi[1] = 20;
   EXPECT_EQ(choose_decomposition(scene, box, 1, 1.1), (std::array<int, 2>{1, 1}));
   EXPECT_EQ(choose_decomposition(scene, box, 2, 1.1), (std::array<int, 2>{2, 1}));  // cut across the long side
-  EXPECT_EQ(choose_decomposition(scene, box, 4, 1.1), (std::array<int, 2>{4, 1}));  // 20 per block < 2 x 20 / 2 + 40 / 2
+  EXPECT_EQ(choose_decomposition(scene, box, 4, 1.1),
+            (std::array<int, 2>{4, 1}));  // 20 per block < 2 x 20 / 2 + 40 / 2
   box.hi[1] = 40;
-  EXPECT_EQ(choose_decomposition(scene, box, 4, 1.1), (std::array<int, 2>{1, 4}));  // a tie with 2 x 2: the first, fewer messages
+  EXPECT_EQ(choose_decomposition(scene, box, 4, 1.1),
+            (std::array<int, 2>{1, 4}));  // a tie with 2 x 2: the first, fewer messages
   EXPECT_EQ(choose_decomposition(scene, box, 64, 1.1), (std::array<int, 2>{8, 8}));
-  EXPECT_EQ(choose_decomposition(scene, box, 40, 1.1), (std::array<int, 2>{5, 8}));  // 8 + 5 per block beats 10 + 4; a tie goes to the first
+  EXPECT_EQ(choose_decomposition(scene, box, 40, 1.1),
+            (std::array<int, 2>{5, 8}));  // 8 + 5 per block beats 10 + 4; a tie goes to the first
   EXPECT_THROW(choose_decomposition(scene, box, 2000, 1.1), SceneError);  // blocks under a cutoff wide
   box.hi[0] = 80, box.hi[1] = 80;
   EXPECT_EQ(choose_decomposition(scene, box, 16, 1.1), (std::array<int, 2>{4, 4}));  // 20 + 20 beats 10 + 40 and 80

@@ -70,7 +70,8 @@ std::set<std::pair<GlobalId, GlobalId>> list_pairs(Simulation<ExecSpace>& sim, b
 // The pairs a half list holds (kernels/NeighborList.hpp): a pair of owned moving grains once, in
 // the smaller gid's row; a pair with a frozen grain, or one that meets only across a periodic face
 // (through a ghost image, on one rank), as in the full list.
-std::set<std::pair<GlobalId, GlobalId>> half_of(const std::set<std::pair<GlobalId, GlobalId>>& full, const HostParticles& p) {
+std::set<std::pair<GlobalId, GlobalId>> half_of(const std::set<std::pair<GlobalId, GlobalId>>& full,
+                                                const HostParticles& p) {
   std::map<GlobalId, size_t> at;
   for (size_t i = 0; i < p.size(); ++i) at[p.gid[i]] = i;
   std::set<std::pair<GlobalId, GlobalId>> half;
@@ -151,7 +152,7 @@ struct SkinCheckTally {
 template <class Space>
 SkinCheckTally<Space> tally_skin_check(const Scene& scene, const HostParticles& p, int steps) {
   Simulation<Space> sim(scene, p);
-  std::set<std::pair<GlobalId, GlobalId>> seen;  // every pair that touched at some step
+  std::set<std::pair<GlobalId, GlobalId>> seen;                            // every pair that touched at some step
   const auto at_start = brute_force_pairs(sim.to_host(), scene.run.skin);  // the first list's pairs
   SkinCheckTally<Space> t;
   for (int n = 0; n < steps; ++n) {
@@ -253,7 +254,8 @@ HostParticles sliding_layers() {
 TYPED_TEST(Neighbors, MeanFlowSkinCheckCountsTheShear) {
   Scene scene = plain_scene(2e5, 50.0, 0.5);
   scene.run.neighbor_list = NeighborListKind::Full;
-  const int steps = 1500;  // adjacent layers slide 0.59 d past each other; the first contacts form after about 700 steps
+  const int steps =
+      1500;  // adjacent layers slide 0.59 d past each other; the first contacts form after about 700 steps
   const auto sheared = tally_skin_check<TypeParam>(scene, sliding_layers(), steps);
   EXPECT_EQ(sheared.missed, 0) << "touching pairs the list did not hold";
   EXPECT_GT(sheared.formed, 100) << "the shear must bring pairs into contact from beyond the first list's reach";
@@ -262,7 +264,8 @@ TYPED_TEST(Neighbors, MeanFlowSkinCheckCountsTheShear) {
   // before any contact: 2 p + L t (2 R_max + skin) reaches the skin at
   // t = 0.1 / (2 x 0.087 + 4 x 1.1) = 0.0219, step 219 (p grows at most at the spread, 0.05 sqrt 3)
   EXPECT_GE(sheared.first_rebuild, 215) << "rebuilt before the skin was used up";
-  EXPECT_LE(sheared.first_rebuild, 228) << "the shear's part of the skin (0.0227 time units on its own) was not counted";
+  EXPECT_LE(sheared.first_rebuild, 228)
+      << "the shear's part of the skin (0.0227 time units on its own) was not counted";
 }
 
 TYPED_TEST(Neighbors, SlotStorageGrowsInsteadOfTruncating) {
@@ -392,13 +395,16 @@ TYPED_TEST(Neighbors, TwoDimensionalBinningMatchesBruteForce) {
 // measured difference is about 1e-11 of the largest force); a missing reaction, a wrong torque
 // arm or lost history would be a difference of order one.
 TYPED_TEST(Neighbors, HalfAndFullListsGiveTheSameForces) {
-  if constexpr (!host_backend<TypeParam>) GTEST_SKIP() << "a half list needs a host backend (refused: MatchesBruteForceAcrossPeriodicFaces)";
+  if constexpr (!host_backend<TypeParam>)
+    GTEST_SKIP() << "a half list needs a host backend (refused: MatchesBruteForceAcrossPeriodicFaces)";
   Scene scene = load_scene(std::string(BAGNOLD_SOURCE_DIR) + "/inputs/lammps-bench-chute.toml");
   // a small skin, so that the steps cross several rebuilds in the mean flow's frame (about every
   // 25 steps; with the default skin the first comes after some 170: kernels/SkinFrame.hpp)
   scene.run.skin = 0.015;
   const HostParticles initial = read_lammps_data(scene.particles.lammps_data);
-  struct Grain { std::array<double, 3> x, f, t; };
+  struct Grain {
+    std::array<double, 3> x, f, t;
+  };
   auto run = [&](NeighborListKind kind, ThermoRow& row) {
     scene.run.neighbor_list = kind;
     Simulation<TypeParam> sim(scene, initial);
@@ -429,8 +435,8 @@ TYPED_TEST(Neighbors, HalfAndFullListsGiveTheSameForces) {
       dt = std::max(dt, std::abs(h.t[d] - g.t[d]));
       dx = std::max(dx, std::abs(h.x[d] - g.x[d]));
     }
-  std::cout << "  half vs full after 100 steps: max |dF| / max |F| = " << df / f_max << ", max |dT| / max |T| = " << dt / t_max
-            << ", max |dx| = " << dx << " d\n";
+  std::cout << "  half vs full after 100 steps: max |dF| / max |F| = " << df / f_max
+            << ", max |dT| / max |T| = " << dt / t_max << ", max |dx| = " << dx << " d\n";
   EXPECT_GT(t_max, 0.0) << "the benchmark has friction and spin";
   EXPECT_LT(df, 1e-9 * f_max);
   EXPECT_LT(dt, 1e-9 * t_max);

@@ -157,7 +157,7 @@ void expect_fused_pass_equals_three(const char* what) {
   Kokkos::deep_copy(p.radius, radius);
   Kokkos::deep_copy(p.mass, mass);
   Kokkos::deep_copy(p.frozen, frozen);
-  Particles<M> q = p;  // the same state in copies of every moving field
+  Particles<M> q = p;                 // the same state in copies of every moving field
   const size_t rows = p.x.extent(0);  // (reserve's slack included)
   q.x = decltype(p.x)("x", rows), q.v = decltype(p.v)("v", rows), q.omega = decltype(p.omega)("omega", rows);
   Kokkos::deep_copy(q.x, p.x), Kokkos::deep_copy(q.v, p.v), Kokkos::deep_copy(q.omega, p.omega);
@@ -183,7 +183,8 @@ void expect_fused_pass_equals_three(const char* what) {
   Kokkos::deep_copy(wb, q.omega);
   // the maximum from the positions the drift left: the Gear path's reduction on the same backend,
   // and on a host backend (whose multiply-adds round as the kernels' do) grain by grain here
-  EXPECT_EQ(moved_three, max_displacement_squared(space, p, shift)) << what << ": the drift's maximum against the reduction's";
+  EXPECT_EQ(moved_three, max_displacement_squared(space, p, shift))
+      << what << ": the drift's maximum against the reduction's";
   if constexpr (host_backend<Space>) {
     double largest = 0;
     for (int i = 0; i < n; ++i) {

@@ -76,7 +76,8 @@ TYPED_TEST(Profiles, LatticePackingFractionIsExact) {
     if (half.z[b] > 1.5 && half.z[b] < 8.0) EXPECT_NEAR(half.phi[b], expected, 1e-12) << "bin at z = " << half.z[b];
   const ProfileWindow shifted = sample_now(sim, bins(0.73, 1.0, 10), area);
   for (size_t b = 0; b < shifted.n_bins(); ++b)
-    if (shifted.z[b] > 1.5 && shifted.z[b] < 7.5) EXPECT_NEAR(shifted.phi[b], expected, 1e-12) << "bin at z = " << shifted.z[b];
+    if (shifted.z[b] > 1.5 && shifted.z[b] < 7.5)
+      EXPECT_NEAR(shifted.phi[b], expected, 1e-12) << "bin at z = " << shifted.z[b];
   // the lattice's total volume, whatever the bins: N pi d^3 / 6
   double total = 0;
   for (size_t b = 0; b < half.n_bins(); ++b) total += half.phi[b] * area * 0.5;
@@ -293,7 +294,9 @@ TYPED_TEST(Profiles, RestartIsBitIdentical) {
   first.run(n);
   CheckpointWriter w;
   first.write_checkpoint(w);
-  const std::string path = (std::filesystem::temp_directory_path() / ("bagnold-restart-" + std::string(TypeParam::name()) + ".bin")).string();
+  const std::string path =
+      (std::filesystem::temp_directory_path() / ("bagnold-restart-" + std::string(TypeParam::name()) + ".bin"))
+          .string();
   w.commit(path);
   Simulation<TypeParam> resumed(scene, first.to_host());
   resumed.read_checkpoint(CheckpointReader(path));

@@ -157,7 +157,8 @@ TEST(RunFiles, FinalDataRoundTrips) {
   p.omega.back() = {-1.0, 0.5, 1.0 / 9.0};
   p.image.back() = {-3, 2, 0};
   p.add(2, 2, 0.5, M_PI / 6.0, {9.999, 2.5, -0.5});
-  const std::string path = (std::filesystem::temp_directory_path() / ("bagnold-final-" + std::to_string(::getpid()) + ".data")).string();
+  const std::string path =
+      (std::filesystem::temp_directory_path() / ("bagnold-final-" + std::to_string(::getpid()) + ".data")).string();
   write_lammps_data(path, "round trip", p);
   const HostParticles q = read_lammps_data(path);
   std::filesystem::remove(path);

@@ -39,12 +39,16 @@ class SceneErrors : public ::testing::Test {
   }
   void TearDown() override { fs::remove_all(dir_); }
 
-  struct Atom { int id, type; double d, x, y, z; };
+  struct Atom {
+    int id, type;
+    double d, x, y, z;
+  };
   static std::string data_file(const std::vector<Atom>& atoms) {
-    std::string s = "test data\n\n" + std::to_string(atoms.size()) + " atoms\n2 atom types\n0 10 xlo xhi\n0 10 ylo yhi\n-1 10 zlo zhi\n\nAtoms # sphere\n\n";
+    std::string s = "test data\n\n" + std::to_string(atoms.size()) +
+                    " atoms\n2 atom types\n0 10 xlo xhi\n0 10 ylo yhi\n-1 10 zlo zhi\n\nAtoms # sphere\n\n";
     for (const Atom& a : atoms)
-      s += std::to_string(a.id) + " " + std::to_string(a.type) + " " + std::to_string(a.d) + " 1 " + std::to_string(a.x) +
-           " " + std::to_string(a.y) + " " + std::to_string(a.z) + "\n";
+      s += std::to_string(a.id) + " " + std::to_string(a.type) + " " + std::to_string(a.d) + " 1 " +
+           std::to_string(a.x) + " " + std::to_string(a.y) + " " + std::to_string(a.z) + "\n";
     return s;
   }
   fs::path write(const std::string& name, const std::string& text) {
@@ -63,7 +67,8 @@ class SceneErrors : public ::testing::Test {
     const fs::path path = write("scene.toml", scene_text);
     const Outcome r = run_bagnold(path.string());
     EXPECT_EQ(r.exit_code, 2) << r.output;
-    for (const std::string& part : parts) EXPECT_NE(r.output.find(part), std::string::npos) << "missing '" << part << "' in: " << r.output;
+    for (const std::string& part : parts)
+      EXPECT_NE(r.output.find(part), std::string::npos) << "missing '" << part << "' in: " << r.output;
     EXPECT_FALSE(fs::exists(dir_ / "out")) << "a failed run must write nothing";
   }
   fs::path dir_;
@@ -78,40 +83,58 @@ TEST_F(SceneErrors, ValidSceneRuns) {
 }
 
 TEST_F(SceneErrors, TomlSyntax) { expect_error(scene("kn = = 3\n"), {"scene.toml:8:"}); }
-TEST_F(SceneErrors, UnknownKey) { expect_error(scene("kn_typo = 3\n"), {"scene.toml:8:", "key 'contact.kn_typo'", "unknown key"}); }
+TEST_F(SceneErrors, UnknownKey) {
+  expect_error(scene("kn_typo = 3\n"), {"scene.toml:8:", "key 'contact.kn_typo'", "unknown key"});
+}
 TEST_F(SceneErrors, UnknownTable) { expect_error(scene() + "[contactt]\nkn = 1\n", {"key 'contactt'", "unknown key"}); }
-TEST_F(SceneErrors, WrongType) { expect_error(scene("kn = \"stiff\"\n"), {"scene.toml:8:", "key 'contact.kn'", "expected a number"}); }
-TEST_F(SceneErrors, NegativeStiffness) { expect_error(scene("kn = -2e5\n"), {"scene.toml:8:", "key 'contact.kn'", "must be in"}); }
-TEST_F(SceneErrors, OutOfRange) { expect_error(scene("kt_over_kn = -0.1\n"), {"scene.toml:8:", "key 'contact.kt_over_kn'"}); }
-TEST_F(SceneErrors, UnknownChoice) { expect_error(scene("lever_arm = \"long\"\n"), {"scene.toml:8:", "key 'contact.lever_arm'", "half_distance"}); }
+TEST_F(SceneErrors, WrongType) {
+  expect_error(scene("kn = \"stiff\"\n"), {"scene.toml:8:", "key 'contact.kn'", "expected a number"});
+}
+TEST_F(SceneErrors, NegativeStiffness) {
+  expect_error(scene("kn = -2e5\n"), {"scene.toml:8:", "key 'contact.kn'", "must be in"});
+}
+TEST_F(SceneErrors, OutOfRange) {
+  expect_error(scene("kt_over_kn = -0.1\n"), {"scene.toml:8:", "key 'contact.kt_over_kn'"});
+}
+TEST_F(SceneErrors, UnknownChoice) {
+  expect_error(scene("lever_arm = \"long\"\n"), {"scene.toml:8:", "key 'contact.lever_arm'", "half_distance"});
+}
 TEST_F(SceneErrors, TimeStepAboveTenthOfCollisionTime) {
   expect_error(scene("", "dt = 0.002\n"), {"scene.toml:12:", "key 'run.dt'", "t_col/10"});
 }
-TEST_F(SceneErrors, Overdamped) { expect_error(scene("gamma_n = 5000\n"), {"scene.toml:8:", "key 'contact.gamma_n'", "overdamps"}); }
-TEST_F(SceneErrors, MissingDataFile) { expect_error(scene("", "", "nowhere.data"), {"scene.toml:3:", "key 'particles.lammps_data'", "not found"}); }
+TEST_F(SceneErrors, Overdamped) {
+  expect_error(scene("gamma_n = 5000\n"), {"scene.toml:8:", "key 'contact.gamma_n'", "overdamps"});
+}
+TEST_F(SceneErrors, MissingDataFile) {
+  expect_error(scene("", "", "nowhere.data"), {"scene.toml:3:", "key 'particles.lammps_data'", "not found"});
+}
 TEST_F(SceneErrors, FrozenTypeMatchesNothing) {
   std::string s = scene();
   s.replace(s.find("frozen_types = [2]"), 18, "frozen_types = [7]");
   expect_error(s, {"scene.toml:4:", "key 'particles.frozen_types'", "type 7"});
 }
 TEST_F(SceneErrors, BadDataLine) {
-  write("bad.data", "test\n\n2 atoms\n0 10 xlo xhi\n0 10 ylo yhi\n0 10 zlo zhi\n\nAtoms\n\n1 1 1.0 1 5 5\n2 1 1.0 1 7 5 5\n");
+  write("bad.data",
+        "test\n\n2 atoms\n0 10 xlo xhi\n0 10 ylo yhi\n0 10 zlo zhi\n\nAtoms\n\n1 1 1.0 1 5 5\n2 1 1.0 1 7 5 5\n");
   expect_error(scene("", "", "bad.data"), {"bad.data:10:", "7 or 10 columns"});
 }
 TEST_F(SceneErrors, OverlappingParticles) {
   // far-apart grains first, so that reordering by cell moves the culprits (lines 12 and 13)
-  write("overlap.data", data_file({{1, 1, 1.0, 8.0, 8.0, 1.0}, {2, 1, 1.0, 1.0, 1.0, 1.0}, {3, 1, 1.0, 1.5, 1.0, 1.0},
+  write("overlap.data", data_file({{1, 1, 1.0, 8.0, 8.0, 1.0},
+                                   {2, 1, 1.0, 1.0, 1.0, 1.0},
+                                   {3, 1, 1.0, 1.5, 1.0, 1.0},
                                    {4, 1, 1.0, 5.0, 5.0, 1.0}}));
   std::string s = scene("", "", "overlap.data");
   s.replace(s.find("frozen_types = [2]"), 18, "frozen_types = []");
-  expect_error(s, {"key 'particles.max_initial_overlap'", "particles 2 (", "overlap.data:12)", "and 3 (line 13)", "overlap by 0.5"});
+  expect_error(s, {"key 'particles.max_initial_overlap'", "particles 2 (", "overlap.data:12)", "and 3 (line 13)",
+                   "overlap by 0.5"});
 }
 
 // Built scenes ([pile], [base], [[tilt]], [steady]) and --set overrides.
 namespace {
 std::string built(const std::string& extra, const std::string& out) {
-  return "dimension = 3\n[base]\nkind = \"row\"\n[pile]\nlength = 6\nwidth = 6\nheight = 2\n[gravity]\ntheta = 20\n" + extra +
-         "[run]\nsteps = 5\n[output]\ndir = \"" + out + "\"\n";
+  return "dimension = 3\n[base]\nkind = \"row\"\n[pile]\nlength = 6\nwidth = 6\nheight = 2\n[gravity]\ntheta = 20\n" +
+         extra + "[run]\nsteps = 5\n[output]\ndir = \"" + out + "\"\n";
 }
 }  // namespace
 
@@ -137,7 +160,8 @@ TEST_F(SceneErrors, UnknownBaseKind) {
   expect_error(s, {"scene.toml:3:", "key 'base.kind'", "random_packing"});
 }
 TEST_F(SceneErrors, RampNeedsDurationOrRate) {
-  expect_error(built("[[tilt]]\nramp_to = 25\n", (dir_ / "out").string()), {"scene.toml:11:", "key 'tilt[1].ramp_to'", "exactly one of duration and rate"});
+  expect_error(built("[[tilt]]\nramp_to = 25\n", (dir_ / "out").string()),
+               {"scene.toml:11:", "key 'tilt[1].ramp_to'", "exactly one of duration and rate"});
 }
 TEST_F(SceneErrors, WaitingHoldShorterThanTheWindow) {
   expect_error(built("[[tilt]]\nuntil = \"steady\"\nduration = 10\n", (dir_ / "out").string()),

@@ -31,7 +31,8 @@ Scene scene_from(const std::string& text, const std::string& name = "scene.toml"
   return load_scene(file.string());
 }
 
-double min_distance(const HostParticles& p, const Box& box, int type_a, int type_b, double* ratio_to_contact = nullptr) {
+double min_distance(const HostParticles& p, const Box& box, int type_a, int type_b,
+                    double* ratio_to_contact = nullptr) {
   double best = 1e300, best_ratio = 1e300;
   for (size_t i = 0; i < p.size(); ++i)
     for (size_t j = i + 1; j < p.size(); ++j) {
@@ -137,8 +138,10 @@ TEST(BuiltPiles, TwoDimensionalRowBaseAndTriangularPile) {
 
 TEST(BuiltPiles, DisorderedMonolayerHasNoOverlapAndNoHoleAGrainFallsThrough) {
   for (int dim : {2, 3}) {
-    const std::string text = dim == 3 ? "dimension = 3\n[base]\nkind = \"disordered_monolayer\"\ncoverage = 0.4\n[pile]\nlength = 12\nwidth = 8\nheight = 2\n"
-                                      : "dimension = 2\n[base]\nkind = \"disordered_monolayer\"\ncoverage = 0.5\n[pile]\nlength = 40\nheight = 2\n";
+    const std::string text = dim == 3 ? "dimension = 3\n[base]\nkind = \"disordered_monolayer\"\ncoverage = "
+                                        "0.4\n[pile]\nlength = 12\nwidth = 8\nheight = 2\n"
+                                      : "dimension = 2\n[base]\nkind = \"disordered_monolayer\"\ncoverage = "
+                                        "0.5\n[pile]\nlength = 40\nheight = 2\n";
     const Scene scene = scene_from(text);
     SceneRandom random(11);
     const HostParticles p = lattice_base(scene, scene.base.kind, scene.base.diameter, random);
@@ -220,8 +223,10 @@ TEST(TiltSchedules, RampByRateFromAStartAngleStopsWhenTheFlowStarts) {
   theta = flow.update(6.5, m);
   EXPECT_NEAR(theta, 20, 1e-12) << "the ramp ended when the flow started; the next hold is at 20";
   bool found = false;
-  for (const std::string& e : flow.events()) found |= e.find("t = 6.5: theta 18 -> 18 (flow started)") != std::string::npos;
-  EXPECT_TRUE(found) << "the flow sampled at t = 6 stops the ramp at the next update, at the angle it had (15 + 0.5 x 6)";
+  for (const std::string& e : flow.events())
+    found |= e.find("t = 6.5: theta 18 -> 18 (flow started)") != std::string::npos;
+  EXPECT_TRUE(found)
+      << "the flow sampled at t = 6 stops the ramp at the next update, at the angle it had (15 + 0.5 x 6)";
 }
 
 // A model pile with hysteresis: it stops below 21.5 degrees and restarts only above 23.5.
@@ -316,13 +321,15 @@ TEST(RegimeMonitors, StoppingAcceleratingRelaxingAndLiftingOff) {
   // exponential decay: stops once a whole window lies below stopped_ke = 1e-5 (t > ln(1e5) + 5)
   const RegimeMonitor stops = judge_series([](double t) { return std::exp(-t); }, flat_height, 20, 1, 0.01, s);
   EXPECT_EQ(stops.regime(), FlowRegime::NoFlow) << stops.reason();
-  EXPECT_EQ(judge_series([](double t) { return std::exp(-t); }, flat_height, 14, 1, 0.01, s).regime(), FlowRegime::Transient)
+  EXPECT_EQ(judge_series([](double t) { return std::exp(-t); }, flat_height, 14, 1, 0.01, s).regime(),
+            FlowRegime::Transient)
       << "not yet a whole window below";
   // KE growing like t^2 (a constant acceleration): a significant, growing trend in every window,
   // unstable after three of them
   const RegimeMonitor accelerates = judge_series([](double t) { return 1 + t * t; }, flat_height, 16, 1, 0.01, s);
   EXPECT_EQ(accelerates.regime(), FlowRegime::Unstable) << accelerates.reason();
-  EXPECT_NE(judge_series([](double t) { return 1 + t * t; }, flat_height, 12, 1, 0.01, s).regime(), FlowRegime::Unstable)
+  EXPECT_NE(judge_series([](double t) { return 1 + t * t; }, flat_height, 12, 1, 0.01, s).regime(),
+            FlowRegime::Unstable)
       << "only two windows yet";
   // a slow approach to a plateau (time constant 6 windows): grows by more than 5 % per window,
   // but by significantly less each window: still relaxing, neither steady nor unstable
@@ -331,11 +338,13 @@ TEST(RegimeMonitors, StoppingAcceleratingRelaxingAndLiftingOff) {
   EXPECT_EQ(relaxing.regime(), FlowRegime::Transient) << relaxing.reason();
   // a drift of 3 % per window, inside the tolerance but significant against 0.5 % noise: the
   // trend test alone keeps it from being called steady (the two-halves test did)
-  const RegimeMonitor drifting = judge_series([](double t) { return 2.0 * (1 + 0.006 * t); }, flat_height, 20, 1, 0.005, s);
+  const RegimeMonitor drifting =
+      judge_series([](double t) { return 2.0 * (1 + 0.006 * t); }, flat_height, 20, 1, 0.005, s);
   EXPECT_EQ(drifting.regime(), FlowRegime::Transient) << drifting.reason();
   EXPECT_GT(drifting.trend().slope, 3 * drifting.trend().error);
   // steady KE but the pile's centre of mass doubles its height: lifting off
-  const RegimeMonitor lifts = judge_series([](double) { return 1.0; }, [](double t) { return 1.0 + 0.1 * t; }, 20, 1, 0.01, s);
+  const RegimeMonitor lifts =
+      judge_series([](double) { return 1.0; }, [](double t) { return 1.0 + 0.1 * t; }, 20, 1, 0.01, s);
   EXPECT_EQ(lifts.regime(), FlowRegime::Unstable) << lifts.reason();
   // slowly decelerating but far from rest: neither steady nor stopped
   EXPECT_EQ(judge_series([](double t) { return 10.0 / (1 + 0.1 * t); }, flat_height, 20, 1, 0.01, s).regime(),
@@ -372,7 +381,9 @@ TYPED_TEST(BuiltScenes, RandomPackingBaseIsCloseToRandomClosePackingAndAbout1poi
 // 2D (reference: exact invariants): the kernels instantiated for dimension 2 never move a grain
 // out of y = 0, never give it v_y, and spin it only about y, for 1e5 steps of real flow.
 TYPED_TEST(BuiltScenes, TwoDimensionalInvariantsHoldExactlyFor100000Steps) {
-  const Scene scene = scene_from("dimension = 2\n[pile]\nlength = 20\nheight = 5\nvelocity_spread = 0.2\n[gravity]\ntheta = 26\n[contact]\ngamma_n = 33.5\n");
+  const Scene scene = scene_from(
+      "dimension = 2\n[pile]\nlength = 20\nheight = 5\nvelocity_spread = 0.2\n[gravity]\ntheta = "
+      "26\n[contact]\ngamma_n = 33.5\n");
   const InitialState s = build_initial_state<TypeParam>(scene);
   Simulation<TypeParam> sim(scene, s.particles);
   sim.run(100000);
@@ -398,34 +409,35 @@ TYPED_TEST(BuiltScenes, TwoDimensionalInvariantsHoldExactlyFor100000Steps) {
 // must be generalised (r_ij R_i/(R_i + R_j)): plain r_ij/2 would be a lever of 500.
 TYPED_TEST(BuiltScenes, TwoDimensionalMomentOfInertiaSphereOrDisc) {
   for (LeverArm lever : {LeverArm::Radius, LeverArm::HalfDistance})
-  for (double k : {0.4, 0.5}) {
-    HostParticles p;
-    p.box.lo[0] = -50, p.box.hi[0] = 50;
-    p.box.lo[1] = -0.5, p.box.hi[1] = 0.5;
-    p.box.lo[2] = -2001, p.box.hi[2] = 10;
-    p.box.periodic[0] = p.box.periodic[1] = p.box.periodic[2] = false;
-    add_sphere(p, 2, {0.0, 0.0, -1000.0}, {0, 0, 0}, 2000.0, 2);
-    const double overlap = 1.0 * 1.0 / 2e5;  // resting: k_n delta = m g with m = 1
-    add_sphere(p, 1, {0.0, 0.0, 0.5 - overlap});
-    p.mass.back() = 1.0;
-    const double w0 = 2.0;  // w0 R = 1
-    p.omega.back() = {0.0, w0, 0.0};
-    Scene scene = plain_scene(2e5, 50.0, 0.5);
-    scene.dimension = 2;
-    scene.run.inertia_factor = k;
-    scene.contact.lever_arm = lever;
-    scene.particles.frozen_types = {2};
-    scene.gravity = 1.0;
-    scene.theta_degrees = 0.0;
-    Simulation<TypeParam> sim(scene, p);
-    sim.run(15000);  // slipping ends after k/(1+k) w0 R / (mu g) < 0.7 time units
-    const HostParticles h = sim.to_host();
-    size_t i = h.gid[0] == 1 ? 0 : 1;
-    const double v = h.v[i][0], w = h.omega[i][1];
-    EXPECT_NEAR(v, k / (1 + k) * w0 * 0.5, 0.01 * k / (1 + k)) << "k = " << k << ", lever " << static_cast<int>(lever);
-    // rolling, w R = v, up to the stick oscillation of the undamped tangential spring (gamma_t = 0)
-    EXPECT_NEAR(0.5 * w, v, 0.02 * v) << "k = " << k;
-  }
+    for (double k : {0.4, 0.5}) {
+      HostParticles p;
+      p.box.lo[0] = -50, p.box.hi[0] = 50;
+      p.box.lo[1] = -0.5, p.box.hi[1] = 0.5;
+      p.box.lo[2] = -2001, p.box.hi[2] = 10;
+      p.box.periodic[0] = p.box.periodic[1] = p.box.periodic[2] = false;
+      add_sphere(p, 2, {0.0, 0.0, -1000.0}, {0, 0, 0}, 2000.0, 2);
+      const double overlap = 1.0 * 1.0 / 2e5;  // resting: k_n delta = m g with m = 1
+      add_sphere(p, 1, {0.0, 0.0, 0.5 - overlap});
+      p.mass.back() = 1.0;
+      const double w0 = 2.0;  // w0 R = 1
+      p.omega.back() = {0.0, w0, 0.0};
+      Scene scene = plain_scene(2e5, 50.0, 0.5);
+      scene.dimension = 2;
+      scene.run.inertia_factor = k;
+      scene.contact.lever_arm = lever;
+      scene.particles.frozen_types = {2};
+      scene.gravity = 1.0;
+      scene.theta_degrees = 0.0;
+      Simulation<TypeParam> sim(scene, p);
+      sim.run(15000);  // slipping ends after k/(1+k) w0 R / (mu g) < 0.7 time units
+      const HostParticles h = sim.to_host();
+      size_t i = h.gid[0] == 1 ? 0 : 1;
+      const double v = h.v[i][0], w = h.omega[i][1];
+      EXPECT_NEAR(v, k / (1 + k) * w0 * 0.5, 0.01 * k / (1 + k))
+          << "k = " << k << ", lever " << static_cast<int>(lever);
+      // rolling, w R = v, up to the stick oscillation of the undamped tangential spring (gamma_t = 0)
+      EXPECT_NEAR(0.5 * w, v, 0.02 * v) << "k = " << k;
+    }
 }
 
 // Regimes of real (short) runs through `bagnold run`: a pile at 12 degrees stops, one at 40
@@ -439,10 +451,11 @@ TYPED_TEST(BuiltScenes, LowAngleStopsAndSteepAngleAccelerates) {
   auto run_at = [&](double theta, const std::string& stop_when, long steps) {
     const fs::path out = dir / ("theta" + std::to_string(static_cast<int>(theta)));
     std::ofstream(dir / "scene.toml") << "dimension = 3\n[base]\nkind = \"disordered_monolayer\"\ncoverage = 0.45\n"
-                                      << "[pile]\nlength = 6\nwidth = 6\nheight = 6\n[gravity]\ntheta = " << theta << "\n"
+                                      << "[pile]\nlength = 6\nwidth = 6\nheight = 6\n[gravity]\ntheta = " << theta
+                                      << "\n"
                                       << "[steady]\nwindow = 4.0\nstop_when = \"" << stop_when << "\"\n"
-                                      << "[run]\nsteps = " << steps << "\nthermo_every = 200\n[output]\ndir = \"" << out.string()
-                                      << "\"\ndump_final = false\n";
+                                      << "[run]\nsteps = " << steps << "\nthermo_every = 200\n[output]\ndir = \""
+                                      << out.string() << "\"\ndump_final = false\n";
     const std::string cmd = std::string(BAGNOLD_EXECUTABLE) + " run " + (dir / "scene.toml").string() +
                             " --no-progress --backend " + backend + " > " + (dir / "log.txt").string() + " 2>&1";
     EXPECT_EQ(std::system(cmd.c_str()), 0) << cmd;

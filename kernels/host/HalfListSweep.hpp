@@ -16,12 +16,12 @@ namespace bagnold::detail {
 template <class Fx, class Law, class MemorySpace, class Sink>
 struct HalfListSweep : ContactLoop<Fx, Law, MemorySpace, Sink> {
   using Loop = ContactLoop<Fx, Law, MemorySpace, Sink>;
-  using typename Loop::R;
-  using typename Loop::Sum;
-  using Loop::x, Loop::v, Loop::omega, Loop::force, Loop::torque, Loop::radius, Loop::mass, Loop::frozen;
   using Loop::offsets, Loop::partners, Loop::shear, Loop::touching, Loop::law, Loop::dt, Loop::advance_history;
   using Loop::sink, Loop::n_owned, Loop::row, Loop::start_sums, Loop::adds_reaction, Loop::effective_mass;
   using Loop::stress_share;
+  using Loop::x, Loop::v, Loop::omega, Loop::force, Loop::torque, Loop::radius, Loop::mass, Loop::frozen;
+  using typename Loop::R;
+  using typename Loop::Sum;
   // positions and arithmetic in double: the AVX2 forms of the two passes apply (BAGNOLD_AVX2_ROWS)
   static constexpr bool double_rows = std::is_same_v<R, double> && std::is_same_v<typename Fx::Position, double>;
 
@@ -100,7 +100,8 @@ struct HalfListSweep : ContactLoop<Fx, Law, MemorySpace, Sink> {
       const Vec3T<R> f = lane(fij, b);
       const bool reaction = adds_reaction(j, frozen_other[b]);
       if (Sink::active)
-        sink.contact(load(x, i), convert<double>(lane(del, b)), convert<double>(f), stress_share(frozen_other[b], reaction));
+        sink.contact(load(x, i), convert<double>(lane(del, b)), convert<double>(f),
+                     stress_share(frozen_other[b], reaction));
       accumulate(force, i, convert<Sum>(f));
       if (Fx::rotation) accumulate(torque, i, convert<Sum>(lane(tij, b)));
       // j always takes a sum, zero where the reaction is not this row's (j frozen or a ghost):
@@ -145,9 +146,10 @@ struct HalfListSweep : ContactLoop<Fx, Law, MemorySpace, Sink> {
 #if BAGNOLD_AVX2_ROWS
       if constexpr (double_rows)
         if (x.stride_0() == 3)
-          k = contact_tests_in_lanes<Fx::friction>(x.data(), radius.data(), partners.data() + s0, row_of,
-                                                   Fx::friction ? reinterpret_cast<std::uint8_t*>(touching.data()) + s0 : nullptr, s0, n,
-                                                   contact, n_contacts, opened, n_opened);
+          k = contact_tests_in_lanes<Fx::friction>(
+              x.data(), radius.data(), partners.data() + s0, row_of,
+              Fx::friction ? reinterpret_cast<std::uint8_t*>(touching.data()) + s0 : nullptr, s0, n, contact,
+              n_contacts, opened, n_opened);
 #endif
       for (; k < n; ++k) {
         const int s = s0 + k;
@@ -175,7 +177,8 @@ struct HalfListSweep : ContactLoop<Fx, Law, MemorySpace, Sink> {
         if constexpr (Fx::rotation) prefetch(&omega(j, 0));
       }
 
-      for (int m = 0; m < n_contacts; m += lanes_of<R>) contacts_in_lanes(law_, dt_, s0, row_of, contact + m, n_contacts - m);
+      for (int m = 0; m < n_contacts; m += lanes_of<R>)
+        contacts_in_lanes(law_, dt_, s0, row_of, contact + m, n_contacts - m);
       i0 = i1;
     }
   }
@@ -267,8 +270,8 @@ void compute_half_list_forces(const ExecSpace& space, const ContactLoop<Fx, Law,
   Sweep sweep{rows, list.slab_start, list.n_slabs};
   const int n_owned = rows.n_owned;
   if (ExecSpace::concurrency() == 1 && list.n_slabs > 0) {
-    Kokkos::parallel_for("ContactForces::compute_half", Kokkos::RangePolicy<ExecSpace, typename Sweep::OneSweep>(space, 0, 1),
-                         sweep);
+    Kokkos::parallel_for("ContactForces::compute_half",
+                         Kokkos::RangePolicy<ExecSpace, typename Sweep::OneSweep>(space, 0, 1), sweep);
     return;
   }
   const int blocks = ExecSpace::concurrency() < list.n_slabs / 6 ? ExecSpace::concurrency() : list.n_slabs / 6;
@@ -293,7 +296,8 @@ void compute_half_list_forces(const ExecSpace& space, const ContactLoop<Fx, Law,
   for (int colour = 0; colour < 3 && colour < slabs; ++colour) {
     sweep.colour = colour;
     Kokkos::parallel_for("ContactForces::compute_half",
-                         Kokkos::RangePolicy<ExecSpace, typename Sweep::Slab>(space, 0, (slabs - colour + 2) / 3), sweep);
+                         Kokkos::RangePolicy<ExecSpace, typename Sweep::Slab>(space, 0, (slabs - colour + 2) / 3),
+                         sweep);
   }
 }
 

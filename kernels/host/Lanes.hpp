@@ -50,7 +50,7 @@ KOKKOS_FORCEINLINE_FUNCTION __m256d packed_row(const double* p, const int i) {
   return _mm256_maskload_pd(p + 3L * i, _mm256_setr_epi64x(-1, -1, -1, 0));
 }
 KOKKOS_FORCEINLINE_FUNCTION Vec3T<Pack<double, 4>> columns(const __m256d r0, const __m256d r1, const __m256d r2,
-                                                          const __m256d r3) {
+                                                           const __m256d r3) {
   using P = Pack<double, 4>;
   using V = P::V;
   const __m256d xz01 = _mm256_unpacklo_pd(r0, r1), y01 = _mm256_unpackhi_pd(r0, r1);
@@ -62,7 +62,8 @@ KOKKOS_FORCEINLINE_FUNCTION Vec3T<Pack<double, 4>> columns(const __m256d r0, con
 KOKKOS_FORCEINLINE_FUNCTION Vec3T<Pack<double, 4>> row_columns(const double* p, const int* index) {
   return columns(packed_row(p, index[0]), packed_row(p, index[1]), packed_row(p, index[2]), packed_row(p, index[3]));
 }
-KOKKOS_FORCEINLINE_FUNCTION Vec3T<Pack<double, 4>> row_difference_columns(const double* p, const int* own, const int* other) {
+KOKKOS_FORCEINLINE_FUNCTION Vec3T<Pack<double, 4>> row_difference_columns(const double* p, const int* own,
+                                                                          const int* other) {
   auto difference = [&](const int b) { return _mm256_sub_pd(packed_row(p, own[b]), packed_row(p, other[b])); };
   return columns(difference(0), difference(1), difference(2), difference(3));
 }
@@ -93,14 +94,16 @@ inline int contact_tests_in_lanes(const double* x, const double* radius, const i
     // (not >=, unordered true: a NaN counts as a contact, as in the scalar test)
     const int in_contact = _mm256_movemask_pd(_mm256_cmp_pd(rsq, _mm256_mul_pd(radsum, radsum), _CMP_NGE_UQ));
     // (nc <= k: the four lanes stay within the group's slots)
-    _mm_storeu_si128(reinterpret_cast<__m128i*>(contact + nc), _mm_add_epi32(_mm_set1_epi32(k), kept_lanes(in_contact)));
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(contact + nc),
+                     _mm_add_epi32(_mm_set1_epi32(k), kept_lanes(in_contact)));
     nc += __builtin_popcount(unsigned(in_contact));
     if constexpr (Friction) {
       std::uint32_t flags;
       __builtin_memcpy(&flags, touching + k, 4);
       const int was = _mm_movemask_epi8(_mm_cmpeq_epi8(_mm_cvtsi32_si128(int(flags)), _mm_set1_epi8(1))) & 0xf;
       const int opened_now = was & ~in_contact;
-      _mm_storeu_si128(reinterpret_cast<__m128i*>(opened + no), _mm_add_epi32(_mm_set1_epi32(s0 + k), kept_lanes(opened_now)));
+      _mm_storeu_si128(reinterpret_cast<__m128i*>(opened + no),
+                       _mm_add_epi32(_mm_set1_epi32(s0 + k), kept_lanes(opened_now)));
       no += __builtin_popcount(unsigned(opened_now));
       __builtin_memcpy(touching + k, &lane_tables.bytes[in_contact], 4);
     }

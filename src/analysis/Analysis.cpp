@@ -94,8 +94,7 @@ std::vector<std::size_t> bins_between(const std::vector<double>& height, double 
 }
 
 // Windows to average: from t_min (or the steady time) on, at the tilt of the last of them.
-std::vector<const ProfileWindow*> select_windows(const RunData& run, const AnalysisOptions& options,
-                                                 RunAnalysis& out) {
+std::vector<const ProfileWindow*> select_windows(const RunData& run, const AnalysisOptions& options, RunAnalysis& out) {
   double t_min = options.t_min;
   std::string why = "t_min option";
   if (!std::isfinite(t_min) && std::isfinite(run.steady_time)) t_min = run.steady_time, why = "steady_time";
@@ -181,7 +180,8 @@ void analyze_effective_height(RunAnalysis& a, const RunData& run, const std::vec
   a.expected_slope = -a.rho_bulk.value * weight;
   const double ratio = a.sigma_zz_fit.b / a.expected_slope;
   const double rel_b = a.sigma_zz_fit.sigma_b / a.sigma_zz_fit.b, rel_rho = a.rho_bulk.error / a.rho_bulk.value;
-  a.slope_ratio = {ratio, std::abs(ratio) * std::sqrt(rel_b * rel_b + (std::isfinite(rel_rho) ? rel_rho * rel_rho : 0))};
+  a.slope_ratio = {ratio,
+                   std::abs(ratio) * std::sqrt(rel_b * rel_b + (std::isfinite(rel_rho) ? rel_rho * rel_rho : 0))};
 }
 
 // sigma_zz(z) = g cos(theta) * integral from z to the top of rho: midpoint sum from the top bin down.
@@ -238,8 +238,8 @@ void analyze_bagnold(RunAnalysis& a, const RunData& run, const std::vector<std::
   }
   try {
     a.velocity_fit = fit::fit_line(shape, vx, weights_or_none(vx_err));
-    const double scale = std::pow(h, 1.5) * (2.0 / 3.0) *
-                         std::sqrt(a.rho_bulk.value * run.g * std::sin(radians(a.theta_deg)));
+    const double scale =
+        std::pow(h, 1.5) * (2.0 / 3.0) * std::sqrt(a.rho_bulk.value * run.g * std::sin(radians(a.theta_deg)));
     const double A = a.velocity_fit.b / scale;
     // First order, treating the errors of c, h and rho as independent.
     const double rel_c = a.velocity_fit.sigma_b / a.velocity_fit.b, rel_h = 1.5 * a.h.error / h,
@@ -255,19 +255,16 @@ void analyze_bagnold(RunAnalysis& a, const RunData& run, const std::vector<std::
 
 void analyze_normal_stresses(RunAnalysis& a, const std::vector<const ProfileWindow*>& windows,
                              const std::vector<std::size_t>& bulk) {
-  a.shear_ratio = bulk_mean(windows, bulk, [](const ProfileWindow& w, std::size_t i) {
-    return symmetric_xz(w.stress[i]) / w.stress[i][ZZ];
-  });
+  a.shear_ratio = bulk_mean(
+      windows, bulk, [](const ProfileWindow& w, std::size_t i) { return symmetric_xz(w.stress[i]) / w.stress[i][ZZ]; });
   a.chi = bulk_mean(windows, bulk, [](const ProfileWindow& w, std::size_t i) {
     return (w.stress[i][ZZ] - w.stress[i][XX]) / w.stress[i][ZZ];
   });
   if (a.dimension == 3) {
-    a.syy_over_szz = bulk_mean(windows, bulk, [](const ProfileWindow& w, std::size_t i) {
-      return w.stress[i][YY] / w.stress[i][ZZ];
-    });
-    a.syy_over_sxx = bulk_mean(windows, bulk, [](const ProfileWindow& w, std::size_t i) {
-      return w.stress[i][YY] / w.stress[i][XX];
-    });
+    a.syy_over_szz = bulk_mean(windows, bulk,
+                               [](const ProfileWindow& w, std::size_t i) { return w.stress[i][YY] / w.stress[i][ZZ]; });
+    a.syy_over_sxx = bulk_mean(windows, bulk,
+                               [](const ProfileWindow& w, std::size_t i) { return w.stress[i][YY] / w.stress[i][XX]; });
   } else {
     a.unavailable.push_back("sigma_yy ratios: a 2D run has no y direction");
   }
@@ -290,8 +287,7 @@ void analyze_stress_angle(RunAnalysis& a, const std::vector<const ProfileWindow*
   a.stress_angle_deg.error = per_window.error;
   a.stress_angle_deg.mean.resize(bins);
   for (std::size_t i = 0; i < bins; ++i)  // the angle of the mean stress: less biased by noise than the mean angle
-    a.stress_angle_deg.mean[i] =
-        degrees(mohr_stress_angle(a.sigma_xx.mean[i], a.sigma_zz.mean[i], a.sigma_xz.mean[i]));
+    a.stress_angle_deg.mean[i] = degrees(mohr_stress_angle(a.sigma_xx.mean[i], a.sigma_zz.mean[i], a.sigma_xz.mean[i]));
   a.stress_angle_fluid_deg = degrees(std::asin(a.tan_theta));
 
   std::vector<double> depth, angle, error;
@@ -334,7 +330,8 @@ void analyze_stress(RunAnalysis& a, const RunData& run, const std::vector<const 
     analyze_effective_height(a, run, bulk);
   }
   if (!(std::isfinite(a.h.value) && a.h.value > 0)) {
-    a.unavailable.push_back("h: sigma_zz does not decrease with height in the bulk; Bagnold and stress-angle fits skipped");
+    a.unavailable.push_back(
+        "h: sigma_zz does not decrease with height in the bulk; Bagnold and stress-angle fits skipped");
     analyze_cauchy(a, run, bulk);
     analyze_normal_stresses(a, windows, bulk);
     return;

@@ -90,13 +90,13 @@ struct RunAnalysis {
   double expected_slope = not_a_number;            // -rho_bulk g cos(theta)
   Value slope_ratio;                               // b / expected_slope
   double cauchy_max_rel_dev = not_a_number, cauchy_rms_rel_dev = not_a_number;
-  Value shear_ratio;  // sigma_xz / sigma_zz, to compare with tan(theta)
+  Value shear_ratio;                 // sigma_xz / sigma_zz, to compare with tan(theta)
   fit::ProportionalFit bagnold_fit;  // gamma_dot = A sqrt(sigma_xz) in the bulk
   Value A_bagnold;                   // from bagnold_fit
   fit::LinearFit velocity_fit;       // vx = v0 + c [1 - ((h - z)/h)^(3/2)] in the bulk
   Value A_velocity;                  // from c = A h^(3/2) (2/3) sqrt(rho g sin(theta))
   Value chi, syy_over_szz, syy_over_sxx;
-  Profile stress_angle_deg;  // 2 phi per bin, degrees
+  Profile stress_angle_deg;                      // 2 phi per bin, degrees
   double stress_angle_fluid_deg = not_a_number;  // asin(tan(theta)): sigma_xx = sigma_zz
   fit::ExponentialApproachFit stress_angle_fit;  // over 0 <= height <= h, s = h - height
   Value stress_angle_surface_deg, stress_angle_bulk_deg, stress_angle_delta;

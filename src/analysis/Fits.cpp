@@ -199,8 +199,7 @@ double golden_section(const std::function<double(double)>& f, double lo, double 
 }  // namespace
 
 ExponentialApproachFit fit_exponential_approach(const std::vector<double>& s, const std::vector<double>& y,
-                                                const std::vector<double>& sigma, double delta_min,
-                                                double delta_max) {
+                                                const std::vector<double>& sigma, double delta_min, double delta_max) {
   const Points p = usable_points(s, y, sigma);
   require_points(p, 3, "exponential fit");
   const Eigen::VectorXd w = weights_sqrt(p);

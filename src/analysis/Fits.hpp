@@ -19,9 +19,9 @@ struct LinearFit {
   bool weighted = false;
   double reduced_chi2() const;
   double at(double x) const { return a + b * x; }
-  double sigma_at(double x) const;   // standard error of a + b x
-  double root(double y) const;       // x where a + b x = y
-  double sigma_root(double y) const; // its standard error (first order)
+  double sigma_at(double x) const;    // standard error of a + b x
+  double root(double y) const;        // x where a + b x = y
+  double sigma_root(double y) const;  // its standard error (first order)
 };
 
 // y = b x

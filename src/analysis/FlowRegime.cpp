@@ -153,7 +153,8 @@ void RegimeMonitor::judge() {
     if (regime_ != FlowRegime::Steady) steady_since_ = last.time - s_.window;
     regime_ = FlowRegime::Steady;
   } else {
-    why << (std::fabs(t.slope) > s_.significance * t.error ? ": a trend" : ": no significant trend, but too large a change");
+    why << (std::fabs(t.slope) > s_.significance * t.error ? ": a trend"
+                                                           : ": no significant trend, but too large a change");
     regime_ = FlowRegime::Transient;
     steady_since_ = NAN;
   }

@@ -58,11 +58,11 @@ class RegimeMonitor {
   SteadySettings s_;
   std::deque<FlowSample> samples_;  // since the last restart, within one window
   bool started_ = false;
-  double since_ = 0;                // time of the last restart
-  double next_block_end_ = 0;       // non-overlapping windows for the growth count
+  double since_ = 0;                        // time of the last restart
+  double next_block_end_ = 0;               // non-overlapping windows for the growth count
   double last_slope_ = 0, last_error_ = 0;  // the trend of the previous such window
   int growth_blocks_ = 0;
-  double lowest_height_ = 1e300;    // densest state seen in the whole run (lift-off reference)
+  double lowest_height_ = 1e300;  // densest state seen in the whole run (lift-off reference)
   FlowRegime regime_ = FlowRegime::Transient;
   double steady_since_ = std::nan("");
   Trend trend_;

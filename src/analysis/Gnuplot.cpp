@@ -34,9 +34,13 @@ std::string png_terminal(const std::string& default_png, int width, int height) 
   const std::string size = std::to_string(width) + "," + std::to_string(height);
   return "if (!exists(\"out\")) out = \"" + default_png + "\"\n" +
          "if (strstrt(GPVAL_TERMINALS, \"pngcairo\") > 0) {\n"
-         "  set terminal pngcairo noenhanced size " + size + " font \"sans,11\"\n"
+         "  set terminal pngcairo noenhanced size " +
+         size +
+         " font \"sans,11\"\n"
          "} else {\n"
-         "  set terminal png noenhanced size " + size + "\n"
+         "  set terminal png noenhanced size " +
+         size +
+         "\n"
          "}\n"
          "set output out\n";
 }

@@ -63,7 +63,8 @@ void Comm::exchange(int to, const std::vector<char>& send, int from, std::vector
   }
   long n_send = static_cast<long>(send.size()), n_recv = 0;
   check(MPI_Sendrecv(&n_send, 1, MPI_LONG, peer(to), tag, &n_recv, 1, MPI_LONG, peer(from), tag, MPI_COMM_WORLD,
-                     MPI_STATUS_IGNORE), "Sendrecv");
+                     MPI_STATUS_IGNORE),
+        "Sendrecv");
   recv.assign(from >= 0 ? static_cast<size_t>(n_recv) : 0, 0);
   check(MPI_Sendrecv(send.data(), static_cast<int>(to >= 0 ? n_send : 0), MPI_BYTE, peer(to), tag, recv.data(),
                      static_cast<int>(recv.size()), MPI_BYTE, peer(from), tag, MPI_COMM_WORLD, MPI_STATUS_IGNORE),
@@ -75,9 +76,10 @@ void Comm::exchange(int to, const double* send, size_t n, int from, double* recv
     if (from >= 0 && to >= 0 && m > 0) std::memcpy(recv, send, m * sizeof(double));
     return;
   }
-  check(MPI_Sendrecv(send, static_cast<int>(to >= 0 ? n : 0), MPI_DOUBLE, peer(to), tag, recv,
-                     static_cast<int>(from >= 0 ? m : 0), MPI_DOUBLE, peer(from), tag, MPI_COMM_WORLD, MPI_STATUS_IGNORE),
-        "Sendrecv");
+  check(
+      MPI_Sendrecv(send, static_cast<int>(to >= 0 ? n : 0), MPI_DOUBLE, peer(to), tag, recv,
+                   static_cast<int>(from >= 0 ? m : 0), MPI_DOUBLE, peer(from), tag, MPI_COMM_WORLD, MPI_STATUS_IGNORE),
+      "Sendrecv");
 }
 
 std::vector<std::vector<char>> Comm::all_to_all(const std::vector<std::vector<char>>& out) const {
@@ -94,7 +96,8 @@ std::vector<std::vector<char>> Comm::all_to_all(const std::vector<std::vector<ch
   for (int r = 0; r < size_; ++r) recv_at[r] = total, total += recv_counts[r];
   std::vector<char> recv(total);
   check(MPI_Alltoallv(send.data(), send_counts.data(), send_at.data(), MPI_BYTE, recv.data(), recv_counts.data(),
-                      recv_at.data(), MPI_BYTE, MPI_COMM_WORLD), "Alltoallv");
+                      recv_at.data(), MPI_BYTE, MPI_COMM_WORLD),
+        "Alltoallv");
   std::vector<std::vector<char>> in(size_);
   for (int r = 0; r < size_; ++r) in[r].assign(recv.begin() + recv_at[r], recv.begin() + recv_at[r] + recv_counts[r]);
   return in;
@@ -108,7 +111,8 @@ std::vector<char> Comm::gather(const std::vector<char>& bytes) const {
   int total = 0;
   for (int r = 0; r < size_; ++r) at[r] = total, total += counts[r];
   std::vector<char> all(is_root() ? total : 0);
-  check(MPI_Gatherv(bytes.data(), n, MPI_BYTE, all.data(), counts.data(), at.data(), MPI_BYTE, 0, MPI_COMM_WORLD), "Gatherv");
+  check(MPI_Gatherv(bytes.data(), n, MPI_BYTE, all.data(), counts.data(), at.data(), MPI_BYTE, 0, MPI_COMM_WORLD),
+        "Gatherv");
   return all;
 }
 

@@ -160,7 +160,8 @@ RunData load_run(const std::string& run_dir) {
   if (!fs::is_regular_file(path, ec)) root.fail("no such file");
   RunData run;
   run.name = fs::path(run_dir).lexically_normal().filename().string();
-  if (run.name.empty() || run.name == ".") run.name = fs::absolute(run_dir).lexically_normal().parent_path().filename().string();
+  if (run.name.empty() || run.name == ".")
+    run.name = fs::absolute(run_dir).lexically_normal().parent_path().filename().string();
   h5::Handle file;
   try {
     file = h5::open_file(path.string(), false);
@@ -196,13 +197,16 @@ std::string number(double v) {
 std::string quoted(const std::string& s) {
   std::string out = "\"";
   for (char c : s) {
-    if (c == '"' || c == '\\') out += '\\', out += c;
-    else if (c == '\n') out += "\\n";
+    if (c == '"' || c == '\\')
+      out += '\\', out += c;
+    else if (c == '\n')
+      out += "\\n";
     else if (static_cast<unsigned char>(c) < 0x20) {
       char buf[8];
       std::snprintf(buf, sizeof buf, "\\u%04x", c);
       out += buf;
-    } else out += c;
+    } else
+      out += c;
   }
   return out + "\"";
 }
@@ -232,7 +236,8 @@ class JsonObject {
     std::string t = "{\n";
     for (std::size_t i = 0; i < members_.size(); ++i) {
       std::string v = members_[i].second;
-      for (std::size_t p = 0; (p = v.find('\n', p)) != std::string::npos; p += 1 + 2 * level) v.insert(p + 1, 2 * level, ' ');
+      for (std::size_t p = 0; (p = v.find('\n', p)) != std::string::npos; p += 1 + 2 * level)
+        v.insert(p + 1, 2 * level, ' ');
       t += pad + quoted(members_[i].first) + ": " + v + (i + 1 < members_.size() ? ",\n" : "\n");
     }
     return t + std::string(2 * level, ' ') + "}";
@@ -287,10 +292,9 @@ JsonObject run_json(const RunAnalysis& a, const std::string& run_dir) {
                                  .value("delta", a.stress_angle_delta)
                                  .num("fluid_limit_deg", a.stress_angle_fluid_deg)
                                  .flag("delta_at_scan_edge", a.stress_angle_fit.delta_at_scan_edge));
-    j.object("kinetic_share", JsonObject()
-                                  .value("xz", a.kinetic_share_xz)
-                                  .value("zz", a.kinetic_share_zz)
-                                  .value("xx", a.kinetic_share_xx));
+    j.object(
+        "kinetic_share",
+        JsonObject().value("xz", a.kinetic_share_xz).value("zz", a.kinetic_share_zz).value("xx", a.kinetic_share_xx));
   }
   j.value("D_z", a.D_z).value("D_y", a.D_y).num("msd_fit_from", a.msd_fit_from);
   j.strings("notes", a.notes).strings("unavailable", a.unavailable);
@@ -302,8 +306,10 @@ JsonObject run_json(const RunAnalysis& a, const std::string& run_dir) {
 std::string with_error(const Value& v) {
   if (!std::isfinite(v.value)) return "n/a";
   char buf[96];
-  if (std::isfinite(v.error)) std::snprintf(buf, sizeof buf, "%.4g ± %.2g", v.value, v.error);
-  else std::snprintf(buf, sizeof buf, "%.4g", v.value);
+  if (std::isfinite(v.error))
+    std::snprintf(buf, sizeof buf, "%.4g ± %.2g", v.value, v.error);
+  else
+    std::snprintf(buf, sizeof buf, "%.4g", v.value);
   return buf;
 }
 
@@ -312,20 +318,22 @@ std::string plain(double v) { return with_error({v, nan}); }
 std::string run_markdown(const RunAnalysis& a) {
   std::string md = "# Analysis of " + a.name + "\n\n";
   char buf[256];
-  std::snprintf(buf, sizeof buf, "%dD, theta = %.4g deg, H = %.4g, %zu profile windows, bulk %.3g <= z - base_top <= %.3g (%s)\n\n",
+  std::snprintf(buf, sizeof buf,
+                "%dD, theta = %.4g deg, H = %.4g, %zu profile windows, bulk %.3g <= z - base_top <= %.3g (%s)\n\n",
                 a.dimension, a.theta_deg, a.pile_H, a.windows_used.size(), a.bulk_lo, a.bulk_hi,
                 a.bulk_from_options ? "from the options" : "chosen from the profiles");
   md += buf;
-  md += "Errors: standard errors of the mean over the profile windows (block averages) or fit errors.\n"
-        "Paper: Silbert et al. 2001 (values quoted in its text; figures cited where it gives no number).\n\n"
-        "| quantity | this run | paper |\n|---|---|---|\n";
+  md +=
+      "Errors: standard errors of the mean over the profile windows (block averages) or fit errors.\n"
+      "Paper: Silbert et al. 2001 (values quoted in its text; figures cited where it gives no number).\n\n"
+      "| quantity | this run | paper |\n|---|---|---|\n";
   auto row = [&](const std::string& q, const std::string& v, const std::string& paper) {
     md += "| " + q + " | " + v + " | " + paper + " |\n";
   };
   const double paper_phi_max = analysis::paper_phi_max(a.dimension);
   row("bulk phi", with_error(a.phi_bulk),
-      "decreases linearly with theta to " + plain(paper_phi_max) + " at theta_r " + (a.dimension == 3 ? "19.4" : "17.8") +
-          " deg (Fig. 12)");
+      "decreases linearly with theta to " + plain(paper_phi_max) + " at theta_r " +
+          (a.dimension == 3 ? "19.4" : "17.8") + " deg (Fig. 12)");
   const bool stress = !a.sigma_zz.mean.empty();
   if (stress) {
     // the weight per area fixes h: rho_bulk h = N m / A, so h = H (grain volume / d^D) / phi_bulk
@@ -334,7 +342,8 @@ std::string run_markdown(const RunAnalysis& a) {
         "H x " + plain(grain_share) + " / phi_bulk = " + plain(a.pile_H * grain_share / a.phi_bulk.value) +
             " (mass balance); H = " + plain(a.pile_H));
     row("sigma_zz slope / (-rho g cos theta)", with_error(a.slope_ratio), "1 (Cauchy, constant density)");
-    row("Cauchy: max / rms relative deviation of sigma_zz", plain(a.cauchy_max_rel_dev) + " / " + plain(a.cauchy_rms_rel_dev), "0");
+    row("Cauchy: max / rms relative deviation of sigma_zz",
+        plain(a.cauchy_max_rel_dev) + " / " + plain(a.cauchy_rms_rel_dev), "0");
     row("sigma_xz / sigma_zz", with_error(a.shear_ratio), "tan theta = " + plain(a.tan_theta));
     row("A_Bag = gamma_dot / sqrt(sigma_xz) (rheology fit)", with_error(a.A_bagnold), "Fig. 18; -> 0 at theta_r in 3D");
     row("A_Bag from the v_x(z) profile", with_error(a.A_velocity), "same as above for Bagnold flow");
@@ -343,12 +352,14 @@ std::string run_markdown(const RunAnalysis& a) {
       row("sigma_yy / sigma_zz", with_error(a.syy_over_szz), "0.80 - 0.85 (15-20% below)");
       row("sigma_yy / sigma_xx", with_error(a.syy_over_sxx), "0.80 - 0.85");
     }
-    row("2 phi surface (deg)", with_error(a.stress_angle_surface_deg), a.dimension == 3 ? "-> 0 near theta_r (Fig. 14b)" : "Fig. 14a");
+    row("2 phi surface (deg)", with_error(a.stress_angle_surface_deg),
+        a.dimension == 3 ? "-> 0 near theta_r (Fig. 14b)" : "Fig. 14a");
     row("2 phi bulk (deg)", with_error(a.stress_angle_bulk_deg),
         "close to asin(tan theta) = " + plain(a.stress_angle_fluid_deg));
     row("2 phi decay length delta (d)", with_error(a.stress_angle_delta), "1.3 - 2.2");
     row("kinetic share xz / zz / xx",
-        with_error(a.kinetic_share_xz) + " / " + with_error(a.kinetic_share_zz) + " / " + with_error(a.kinetic_share_xx),
+        with_error(a.kinetic_share_xz) + " / " + with_error(a.kinetic_share_zz) + " / " +
+            with_error(a.kinetic_share_xx),
         "about 0.01");
   }
   row("D_z (msd_z = 2 D_z t)", with_error(a.D_z), "diffusive (Fig. 5), no value quoted");
@@ -386,8 +397,7 @@ std::string error_cell(double e) { return std::isfinite(e) ? cell(e) : "0"; }
 std::string profiles_table(const RunAnalysis& a) {
   const bool stress = !a.sigma_zz.mean.empty();
   std::string t = "# height phi phi_err rho rho_err vx vx_err shear_rate shear_rate_err in_bulk";
-  if (stress)
-    t += " sxx sxx_err syy syy_err szz szz_err sxz sxz_err cauchy_szz angle_deg angle_err";
+  if (stress) t += " sxx sxx_err syy syy_err szz szz_err sxz sxz_err cauchy_szz angle_deg angle_err";
   t += "\n# errors: block standard errors over the profile windows (0: not available)\n";
   for (std::size_t i = 0; i < a.height.size(); ++i) {
     const bool bulk = a.height[i] >= a.bulk_lo && a.height[i] <= a.bulk_hi;
@@ -398,8 +408,9 @@ std::string profiles_table(const RunAnalysis& a) {
     if (stress) {
       for (const analysis::Profile* p : {&a.sigma_xx, &a.sigma_yy, &a.sigma_zz, &a.sigma_xz})
         t += " " + cell(p->mean[i]) + " " + error_cell(p->error[i]);
-      t += " " + cell(a.cauchy_sigma_zz[i]) + " " + cell(a.stress_angle_deg.mean.empty() ? NAN : a.stress_angle_deg.mean[i]) +
-           " " + error_cell(a.stress_angle_deg.error.empty() ? NAN : a.stress_angle_deg.error[i]);
+      t += " " + cell(a.cauchy_sigma_zz[i]) + " " +
+           cell(a.stress_angle_deg.mean.empty() ? NAN : a.stress_angle_deg.mean[i]) + " " +
+           error_cell(a.stress_angle_deg.error.empty() ? NAN : a.stress_angle_deg.error[i]);
     }
     t += "\n";
   }
@@ -445,26 +456,29 @@ std::vector<Plot> run_plots(const RunAnalysis& a, const analysis::TimeSeries& s)
           cell(a.h.value) + " - x) / " + cell(a.h.value) + ")**1.5) : NaN) with lines title \"Bagnold profile fit\"";
   }
   plots.push_back({"vx", vx + "\n"});
-  plots.push_back({"shear_rate", header(a, "shear rate", z_label, "d v_x / dz (sqrt(g/d))") + bulk_marks(a) +
-                                     "plot 'profiles.dat' using 1:8:9 with yerrorbars pt 7 ps 0.6 title \"shear rate\"\n"});
+  plots.push_back(
+      {"shear_rate", header(a, "shear rate", z_label, "d v_x / dz (sqrt(g/d))") + bulk_marks(a) +
+                         "plot 'profiles.dat' using 1:8:9 with yerrorbars pt 7 ps 0.6 title \"shear rate\"\n"});
   if (!a.sigma_zz.mean.empty()) {
     std::string st = header(a, "stress", z_label, "stress") + bulk_marks(a) +
                      "plot 'profiles.dat' using 1:15:16 with yerrorbars pt 7 ps 0.5 title \"sigma_zz\", "
                      "'' using 1:11:12 with yerrorbars pt 5 ps 0.5 title \"sigma_xx\", ";
     if (a.dimension == 3) st += "'' using 1:13:14 with yerrorbars pt 9 ps 0.5 title \"sigma_yy\", ";
-    st += "'' using 1:17:18 with yerrorbars pt 11 ps 0.5 title \"sigma_xz (sym.)\", "
-          "'' using 1:19 with lines lw 2 title \"Cauchy: g cos(theta) int rho\"";
+    st +=
+        "'' using 1:17:18 with yerrorbars pt 11 ps 0.5 title \"sigma_xz (sym.)\", "
+        "'' using 1:19 with lines lw 2 title \"Cauchy: g cos(theta) int rho\"";
     if (std::isfinite(a.h.value))
       st += ", (x < " + cell(a.h.value) + " ? " + cell(a.sigma_zz_fit.a) + " + " + cell(a.sigma_zz_fit.b) +
             " * x : NaN) with lines dt 2 title \"bulk fit, h = " + with_error(a.h) + "\"";
     plots.push_back({"stress", st + "\n"});
     if (std::isfinite(a.A_bagnold.value)) {
       const double inv_a2 = 1.0 / (a.A_bagnold.value * a.A_bagnold.value);
-      plots.push_back({"bagnold", header(a, "Bagnold rheology", "shear rate^2 (g/d)", "sigma_xz") +
-                                      "plot 'profiles.dat' using ($8**2):17 with points pt 6 ps 0.6 title \"all bins\", "
-                                      "'' using ($10 > 0 ? $8**2 : NaN):17 with points pt 7 ps 0.8 title \"bulk\", " +
-                                      cell(inv_a2) + " * x with lines title \"sigma_xz = gamma_dot^2 / A^2, A = " +
-                                      with_error(a.A_bagnold) + "\"\n"});
+      plots.push_back(
+          {"bagnold", header(a, "Bagnold rheology", "shear rate^2 (g/d)", "sigma_xz") +
+                          "plot 'profiles.dat' using ($8**2):17 with points pt 6 ps 0.6 title \"all bins\", "
+                          "'' using ($10 > 0 ? $8**2 : NaN):17 with points pt 7 ps 0.8 title \"bulk\", " +
+                          cell(inv_a2) + " * x with lines title \"sigma_xz = gamma_dot^2 / A^2, A = " +
+                          with_error(a.A_bagnold) + "\"\n"});
     }
     std::string angle = header(a, "Mohr stress angle", z_label, "2 phi (deg)") + bulk_marks(a) +
                         "plot 'profiles.dat' using 1:20:21 with yerrorbars pt 7 ps 0.6 title \"2 phi\", " +
@@ -472,8 +486,8 @@ std::vector<Plot> run_plots(const RunAnalysis& a, const analysis::TimeSeries& s)
     if (std::isfinite(a.stress_angle_delta.value)) {
       const auto& f = a.stress_angle_fit;
       angle += ", (x <= " + cell(a.h.value) + " ? " + cell(f.y_inf) + " + (" + cell(f.y0) + " - " + cell(f.y_inf) +
-               ") * exp(-(" + cell(a.h.value) + " - x) / " + cell(f.delta) + ") : NaN) with lines title \"fit, delta = " +
-               with_error(a.stress_angle_delta) + "\"";
+               ") * exp(-(" + cell(a.h.value) + " - x) / " + cell(f.delta) +
+               ") : NaN) with lines title \"fit, delta = " + with_error(a.stress_angle_delta) + "\"";
     }
     plots.push_back({"stress_angle", angle + "\n"});
   }
@@ -528,7 +542,8 @@ struct MultiResult {
 
 MultiResult analyze_multi(const std::vector<RunAnalysis>& runs, const AnalyzeOptions& options) {
   MultiResult m;
-  for (const RunAnalysis& a : runs) m.points.push_back({a.name, a.dimension, a.theta_deg, a.pile_H, a.v_rms, a.phi_bulk});
+  for (const RunAnalysis& a : runs)
+    m.points.push_back({a.name, a.dimension, a.theta_deg, a.pile_H, a.v_rms, a.phi_bulk});
   m.scaling = analysis::velocity_scaling(m.points);
   try {
     m.packing = analysis::packing_vs_tilt(m.points, options.phi_max, options.theta_r);
@@ -571,11 +586,12 @@ std::string multi_json(const MultiResult& m, const std::vector<std::string>& run
 }
 
 std::string multi_markdown(const MultiResult& m) {
-  std::string md = "# Analysis of " + std::to_string(m.points.size()) + " runs\n\n"
+  std::string md = "# Analysis of " + std::to_string(m.points.size()) +
+                   " runs\n\n"
                    "| run | theta (deg) | H | bulk phi | <v^2>^(1/2) |\n|---|---|---|---|---|\n";
   for (const auto& p : m.points)
-    md += "| " + p.name + " | " + plain(p.theta_deg) + " | " + plain(p.pile_H) + " | " + with_error(p.phi_bulk) + " | " +
-          with_error(p.v_rms) + " |\n";
+    md += "| " + p.name + " | " + plain(p.theta_deg) + " | " + plain(p.pile_H) + " | " + with_error(p.phi_bulk) +
+          " | " + with_error(p.v_rms) + " |\n";
   md += "\n| quantity | these runs | paper |\n|---|---|---|\n";
   for (const auto& g : m.scaling)
     md += "| alpha, <v^2>^(1/2) ~ H^alpha at theta = " + plain(g.theta_deg) + " deg (" + std::to_string(g.runs.size()) +
@@ -583,7 +599,8 @@ std::string multi_markdown(const MultiResult& m) {
   if (m.scaling.empty()) md += "| alpha | n/a: no tilt with two pile heights or more | 1.52 ± 0.05 |\n";
   if (m.have_packing) {
     const auto& p = m.packing;
-    md += "| d phi / d theta (per deg) | " + with_error({p.line.b, p.line.sigma_b}) + " | linear near theta_r (Fig. 12) |\n";
+    md += "| d phi / d theta (per deg) | " + with_error({p.line.b, p.line.sigma_b}) +
+          " | linear near theta_r (Fig. 12) |\n";
     md += "| theta_r where phi = " + plain(p.phi_max) + " | " + with_error(p.theta_r) + " | 19.4 (3D), 17.8 (2D) |\n";
     if (std::isfinite(p.theta_r_given))
       md += "| phi at theta_r = " + plain(p.theta_r_given) + " | " + with_error(p.phi_at_theta_r_given) +
@@ -596,14 +613,15 @@ std::string multi_markdown(const MultiResult& m) {
 
 std::vector<Plot> multi_plots(const MultiResult& m) {
   std::vector<Plot> plots;
-  std::string alpha = "set title \"velocity scaling\"\nset xlabel \"H (d)\"\nset ylabel \"<v^2>^(1/2)\"\n"
-                      "set logscale xy\nset grid\nset key top left\nplot ";
+  std::string alpha =
+      "set title \"velocity scaling\"\nset xlabel \"H (d)\"\nset ylabel \"<v^2>^(1/2)\"\n"
+      "set logscale xy\nset grid\nset key top left\nplot ";
   int index = 0;
   for (const auto& g : m.scaling) {
     alpha += std::string(index ? ", " : "") + "'runs.dat' using (abs($2 - " + cell(g.theta_deg) +
              ") < 1e-6 ? $3 : NaN):4:5 with yerrorbars pt 7 title \"theta = " + plain(g.theta_deg) + "\", " +
-             cell(g.fit.c) + " * x**" + cell(g.fit.alpha) + " with lines title \"alpha = " +
-             with_error({g.fit.alpha, g.fit.sigma_alpha}) + "\"";
+             cell(g.fit.c) + " * x**" + cell(g.fit.alpha) +
+             " with lines title \"alpha = " + with_error({g.fit.alpha, g.fit.sigma_alpha}) + "\"";
     ++index;
   }
   if (index) plots.push_back({"alpha", alpha + "\n"});
@@ -614,11 +632,12 @@ std::vector<Plot> multi_plots(const MultiResult& m) {
     for (const auto& point : m.points)
       if (std::isfinite(point.theta_deg)) lo = std::fmin(lo, point.theta_deg), hi = std::fmax(hi, point.theta_deg);
     const std::string range = "set xrange [" + cell(lo - 1) + ":" + cell(hi + 1) + "]\n";
-    plots.push_back({"phi_theta", "set title \"bulk packing fraction against tilt\"\nset xlabel \"theta (deg)\"\n"
-                                  "set ylabel \"bulk phi\"\nset grid\nset key top right\n" + range +
-                                  "plot 'runs.dat' using 2:6:7 with yerrorbars pt 7 title \"runs\", " +
-                                      cell(p.line.a) + " + " + cell(p.line.b) + " * x with lines title \"linear fit\", " +
-                                      cell(p.phi_max) + " with lines dt 2 title \"phi_max\"\n"});
+    plots.push_back({"phi_theta",
+                     "set title \"bulk packing fraction against tilt\"\nset xlabel \"theta (deg)\"\n"
+                     "set ylabel \"bulk phi\"\nset grid\nset key top right\n" +
+                         range + "plot 'runs.dat' using 2:6:7 with yerrorbars pt 7 title \"runs\", " + cell(p.line.a) +
+                         " + " + cell(p.line.b) + " * x with lines title \"linear fit\", " + cell(p.phi_max) +
+                         " with lines dt 2 title \"phi_max\"\n"});
   }
   return plots;
 }

@@ -39,7 +39,8 @@ SteadySettings run_steady_settings(const std::string& run_dir, const std::string
 
 int judge_command(const JudgeOptions& o) {
   const bool folder = std::filesystem::is_directory(o.run_dir);
-  const std::filesystem::path thermo = folder ? std::filesystem::path(o.run_dir) / "thermo.csv" : std::filesystem::path(o.run_dir);
+  const std::filesystem::path thermo =
+      folder ? std::filesystem::path(o.run_dir) / "thermo.csv" : std::filesystem::path(o.run_dir);
   const std::string summary = !o.summary.empty() ? o.summary
                               : folder           ? (std::filesystem::path(o.run_dir) / "summary.txt").string()
                                                  : std::string();
@@ -50,7 +51,8 @@ int judge_command(const JudgeOptions& o) {
   }
   const long grains = o.grains > 0 ? o.grains : moving_grains(summary);
   if (grains <= 0) {
-    std::fprintf(stderr, "bagnold judge: no summary.txt with moving_grains for %s (a run in progress?): give --grains N\n",
+    std::fprintf(stderr,
+                 "bagnold judge: no summary.txt with moving_grains for %s (a run in progress?): give --grains N\n",
                  o.run_dir.c_str());
     return 2;
   }
@@ -65,12 +67,13 @@ int judge_command(const JudgeOptions& o) {
   const int c_time = column("time"), c_ke = column("ke_trans"), c_rot = column("ke_rot"), c_theta = column("theta"),
             c_height = column("height");
   if (c_time < 0 || c_ke < 0 || c_rot < 0 || c_theta < 0 || c_height < 0) {
-    std::fprintf(stderr, "bagnold judge: %s:1: expected the columns time, ke_trans, ke_rot, theta, height\n", thermo.c_str());
+    std::fprintf(stderr, "bagnold judge: %s:1: expected the columns time, ke_trans, ke_rot, theta, height\n",
+                 thermo.c_str());
     return 2;
   }
   RegimeMonitor monitor(o.steady);
-  std::printf("judging %s with window %g, %d blocks, significance %g, tolerance %g%s\n", thermo.c_str(), o.steady.window,
-              o.steady.blocks, o.steady.significance, o.steady.tolerance, o.overrides_note.c_str());
+  std::printf("judging %s with window %g, %d blocks, significance %g, tolerance %g%s\n", thermo.c_str(),
+              o.steady.window, o.steady.blocks, o.steady.significance, o.steady.tolerance, o.overrides_note.c_str());
   double theta = NAN, time = NAN;
   FlowRegime last = FlowRegime::Transient;
   long row = 1;
@@ -78,7 +81,8 @@ int judge_command(const JudgeOptions& o) {
     ++row;
     const std::vector<std::string> c = split(line);
     if (c.size() < header.size()) {
-      std::fprintf(stderr, "bagnold judge: %s:%ld: a short row (a run still writing it?): stopped there\n", thermo.c_str(), row);
+      std::fprintf(stderr, "bagnold judge: %s:%ld: a short row (a run still writing it?): stopped there\n",
+                   thermo.c_str(), row);
       break;
     }
     time = std::stod(c[c_time]);
@@ -94,8 +98,8 @@ int judge_command(const JudgeOptions& o) {
       std::printf("  t = %g: %s (%s)\n", time, regime_name(monitor.regime()), monitor.reason().c_str());
     last = monitor.regime();
   }
-  std::printf("end (t = %g): %s (%s)\nsteady since: %g\n", time, regime_name(monitor.regime()), monitor.reason().c_str(),
-              monitor.steady_since());
+  std::printf("end (t = %g): %s (%s)\nsteady since: %g\n", time, regime_name(monitor.regime()),
+              monitor.reason().c_str(), monitor.steady_since());
   return 0;
 }
 

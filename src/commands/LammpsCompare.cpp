@@ -149,8 +149,8 @@ DumpFrame to_frame(const HostParticles& p, long step) {
   f.step = step;
   f.box = p.box;
   for (size_t i = 0; i < p.size(); ++i)
-    f.atoms[p.gid[i]] = {p.x[i][0], p.x[i][1], p.x[i][2], p.v[i][0], p.v[i][1], p.v[i][2],
-                         p.omega[i][0], p.omega[i][1], p.omega[i][2]};
+    f.atoms[p.gid[i]] = {p.x[i][0], p.x[i][1],     p.x[i][2],     p.v[i][0],    p.v[i][1],
+                         p.v[i][2], p.omega[i][0], p.omega[i][1], p.omega[i][2]};
   return f;
 }
 

@@ -45,9 +45,9 @@ struct VariedKey {
 };
 
 struct Case {
-  std::string name;                       // theta=22_height=40
-  std::vector<std::string> values;        // one per varied key
-  std::vector<std::string> overrides;     // "gravity.theta=22", ...
+  std::string name;                    // theta=22_height=40
+  std::vector<std::string> values;     // one per varied key
+  std::vector<std::string> overrides;  // "gravity.theta=22", ...
   fs::path dir;
   enum class Status { pending, done, failed, interrupted } status = Status::pending;
   int exit_code = 0;
@@ -75,8 +75,10 @@ std::vector<std::string> split_values(const std::string& list, const std::string
     const char c = list[i];
     if (quote) {
       current += c;
-      if (c == '\\' && quote == '"' && i + 1 < list.size()) current += list[++i];
-      else if (c == quote) quote = 0;
+      if (c == '\\' && quote == '"' && i + 1 < list.size())
+        current += list[++i];
+      else if (c == quote)
+        quote = 0;
       continue;
     }
     if (c == '"' || c == '\'') quote = c;
@@ -152,7 +154,8 @@ std::vector<Case> make_grid(const std::vector<VariedKey>& keys, const fs::path& 
   std::set<std::string> names;
   for (Case& c : grid) {
     if (!names.insert(c.name).second)
-      throw UsageError("two cases would share the folder name '" + c.name + "': make the values differ in [A-Za-z0-9._-]");
+      throw UsageError("two cases would share the folder name '" + c.name +
+                       "': make the values differ in [A-Za-z0-9._-]");
     c.dir = cases_dir / c.name;
   }
   return grid;
@@ -350,7 +353,8 @@ PhaseAxes choose_axes(const std::vector<VariedKey>& keys) {
   for (size_t k = 0; k < keys.size(); ++k)
     if (keys[k].key == "gravity.theta") a.x_key = static_cast<int>(k);
   for (size_t k = 0; k < keys.size(); ++k)
-    if (static_cast<int>(k) != a.x_key && (a.y_key < 0 || (keys[a.y_key].values.size() == 1 && keys[k].values.size() > 1)))
+    if (static_cast<int>(k) != a.x_key &&
+        (a.y_key < 0 || (keys[a.y_key].values.size() == 1 && keys[k].values.size() > 1)))
       a.y_key = static_cast<int>(k);
   a.x = make_axis(keys, a.x_key);
   a.y = make_axis(keys, a.y_key);
@@ -367,8 +371,9 @@ PhaseAxes choose_axes(const std::vector<VariedKey>& keys) {
 // The points: one per finished case, classed by its regime, and a hysteretic case's theta_stop
 // and theta_flow.
 struct PhasePoints {
-  std::string data = "# bagnold sweep phase diagram: x y class case (class: steady, no_flow, unstable, transient,\n"
-                     "# hysteresis = the theta_stop and theta_flow of a hysteretic case). Failed cases are left out.\n";
+  std::string data =
+      "# bagnold sweep phase diagram: x y class case (class: steady, no_flow, unstable, transient,\n"
+      "# hysteresis = the theta_stop and theta_flow of a hysteretic case). Failed cases are left out.\n";
   std::set<std::string> classes;
   double x_min = INFINITY, x_max = -INFINITY, y_min = INFINITY, y_max = -INFINITY;
   void add(double px, double py, const std::string& cls, const std::string& name) {
@@ -385,7 +390,8 @@ PhasePoints phase_points(const PhaseAxes& axes, const std::vector<Case>& grid) {
   for (const Case& c : grid) {
     if (c.status != Case::Status::done) continue;
     double px, py;
-    if (!axes.x.coordinate(c.values[axes.x_key], px) || !axes.y.coordinate(axes.y_key < 0 ? "" : c.values[axes.y_key], py))
+    if (!axes.x.coordinate(c.values[axes.x_key], px) ||
+        !axes.y.coordinate(axes.y_key < 0 ? "" : c.values[axes.y_key], py))
       continue;
     const auto summary = read_summary(c.dir / "summary.txt");
     const std::string regime = lookup(summary, "regime");
@@ -425,15 +431,19 @@ std::string phase_script(const fs::path& out_dir, const std::vector<VariedKey>& 
                    "if (!exists(\"out\")) out = \"phase-diagram.png\"\n"
                    "set terminal pngcairo noenhanced size 900,650 font \"sans,11\"\n"
                    "set output out\n"
-                   "set title \"" + scene_name + "\"\n"
+                   "set title \"" +
+                   scene_name +
+                   "\"\n"
                    "set key below center horizontal\n"
                    "set grid\n"
                    "set offsets graph 0.06, graph 0.06, graph 0.08, graph 0.08\n";
   const Axis& x = axes.x;
   const Axis& y = axes.y;
   gp += "set xlabel \"" + keys[axes.x_key].key + "\"\n";
-  if (!x.numeric) gp += "set xtics " + x.tics() + "\nset xrange [-0.5:" + std::to_string(x.position.size() - 0.5) + "]\n";
-  else gp += range_if_flat("x", points.x_min, points.x_max);
+  if (!x.numeric)
+    gp += "set xtics " + x.tics() + "\nset xrange [-0.5:" + std::to_string(x.position.size() - 0.5) + "]\n";
+  else
+    gp += range_if_flat("x", points.x_min, points.x_max);
   if (axes.y_key < 0) {
     gp += "unset ytics\nset yrange [-1:1]\n";
   } else {
@@ -478,14 +488,14 @@ void plot_phase_diagram(const fs::path& out_dir, const std::vector<VariedKey>& k
   // Drawn under a temporary name and renamed, like every other output.
   const std::string work_dir = out_dir.string();
   std::fflush(nullptr);
-  const pid_t pid =
-      spawn(gnuplot.c_str(), {gnuplot, "-e", "out='phase-diagram.png.tmp'", "phase-diagram.gp"}, -1, child_mask, false,
-            work_dir.c_str());
+  const pid_t pid = spawn(gnuplot.c_str(), {gnuplot, "-e", "out='phase-diagram.png.tmp'", "phase-diagram.gp"}, -1,
+                          child_mask, false, work_dir.c_str());
   int status = 0;
   while (pid > 0 && waitpid(pid, &status, 0) < 0 && errno == EINTR) {
   }
   std::error_code ec;
-  if (pid > 0 && WIFEXITED(status) && WEXITSTATUS(status) == 0 && fs::file_size(out_dir / "phase-diagram.png.tmp", ec) > 0) {
+  if (pid > 0 && WIFEXITED(status) && WEXITSTATUS(status) == 0 &&
+      fs::file_size(out_dir / "phase-diagram.png.tmp", ec) > 0) {
     fs::rename(out_dir / "phase-diagram.png.tmp", out_dir / "phase-diagram.png");
     std::printf("phase diagram: %s\n", (out_dir / "phase-diagram.png").string().c_str());
   } else {
@@ -501,8 +511,8 @@ void write_cases_csv(const fs::path& out_dir, const std::vector<VariedKey>& keys
   for (const char* column : from_summary) csv += std::string(column) + ",";
   csv += "status,dir\n";
   for (const Case& c : grid) {
-    const auto summary = c.status == Case::Status::done ? read_summary(c.dir / "summary.txt")
-                                                        : std::map<std::string, std::string>{};
+    const auto summary =
+        c.status == Case::Status::done ? read_summary(c.dir / "summary.txt") : std::map<std::string, std::string>{};
     for (const std::string& v : c.values) csv += csv_cell(display_value(v)) + ",";
     for (const char* column : from_summary) csv += csv_cell(lookup(summary, column)) + ",";
     csv += std::string(c.status == Case::Status::done ? "done" : "failed") + "," + csv_cell("cases/" + c.name) + "\n";
@@ -548,7 +558,7 @@ class Sweep {
   int chain_key = -1;
   int jobs = 1;
   std::vector<size_t> to_run;
-  sigset_t old_mask{};  // the signal mask before the sweep blocked its signals: the children's
+  sigset_t old_mask{};              // the signal mask before the sweep blocked its signals: the children's
   std::map<pid_t, size_t> running;  // pid -> case
   std::map<pid_t, std::chrono::steady_clock::time_point> started;
   int stop_signal = 0;
@@ -596,7 +606,8 @@ void Sweep::link_chain() {
     for (size_t j = 0; j < grid.size(); ++j) {
       bool same = true;
       for (size_t k = 0; k < keys.size(); ++k)
-        same = same && (static_cast<int>(k) == chain_key ? grid[j].values[k] == *(at - 1) : grid[j].values[k] == c.values[k]);
+        same = same &&
+               (static_cast<int>(k) == chain_key ? grid[j].values[k] == *(at - 1) : grid[j].values[k] == c.values[k]);
       if (same) c.predecessor = static_cast<int>(j);
     }
   }
@@ -628,28 +639,31 @@ double timed_child(const std::vector<std::string>& args, const std::string& log)
   return ok ? std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() : -1.0;
 }
 
-Calibration calibrate(const std::string& exe, const SweepOptions& o, const Case& c, long case_steps, const fs::path& dir) {
+Calibration calibrate(const std::string& exe, const SweepOptions& o, const Case& c, long case_steps,
+                      const fs::path& dir) {
   Calibration cal;
   const long steps = std::max(200L, std::min(case_steps, 60000L));
   const long half = steps / 2;
   const std::string threads = std::to_string(o.threads_per_case), log = dir.string() + ".log";
   std::vector<std::string> first = {exe, "run", o.scene_path};
   for (const std::string& s : c.overrides) first.insert(first.end(), {"--set", s});
-  first.insert(first.end(), {"--out", dir.string(), "--no-progress", "--threads", threads, "--steps", std::to_string(half),
-                             "--set", "output.checkpoint_minutes=0", "--set", "output.checkpoint_every=" + std::to_string(half),
-                             "--set", "output.dump_final=false"});
+  first.insert(first.end(), {"--out", dir.string(), "--no-progress", "--threads", threads, "--steps",
+                             std::to_string(half), "--set", "output.checkpoint_minutes=0", "--set",
+                             "output.checkpoint_every=" + std::to_string(half), "--set", "output.dump_final=false"});
   const double total = timed_child(first, log);
   double wall = 0, grains = 0;
   auto summary = read_summary(dir / "summary.txt");
-  if (total < 0 || !parse_number(lookup(summary, "wall_seconds"), wall) || !parse_number(lookup(summary, "grains"), grains))
+  if (total < 0 || !parse_number(lookup(summary, "wall_seconds"), wall) ||
+      !parse_number(lookup(summary, "grains"), grains))
     return cal;
   cal.setup_seconds = std::max(0.0, total - wall);
   cal.grains = static_cast<long>(grains);
-  const std::vector<std::string> second = {exe, "run", "--restart", dir.string(), "--no-progress", "--threads", threads,
-                                           "--steps", std::to_string(steps)};
+  const std::vector<std::string> second = {exe,         "run",   "--restart", dir.string(),         "--no-progress",
+                                           "--threads", threads, "--steps",   std::to_string(steps)};
   double done = 0;
   summary = timed_child(second, log) < 0 ? std::map<std::string, std::string>{} : read_summary(dir / "summary.txt");
-  if (!parse_number(lookup(summary, "wall_seconds"), wall) || !parse_number(lookup(summary, "steps"), done) || wall <= 0)
+  if (!parse_number(lookup(summary, "wall_seconds"), wall) || !parse_number(lookup(summary, "steps"), done) ||
+      wall <= 0)
     return cal;
   cal.steps_per_second = done / wall;
   cal.ok = true;
@@ -698,8 +712,10 @@ void Sweep::estimate_cost() {
     *slot = end[i] = start + seconds[i];
     total = std::max(total, end[i]);
   }
-  std::printf("  total: %.3g atom-steps, about %s of wall time with %d case%s at a time (runs that end on their own "
-              "end sooner)\n", atom_steps, format_hms(total).c_str(), jobs, jobs == 1 ? "" : "s");
+  std::printf(
+      "  total: %.3g atom-steps, about %s of wall time with %d case%s at a time (runs that end on their own "
+      "end sooner)\n",
+      atom_steps, format_hms(total).c_str(), jobs, jobs == 1 ? "" : "s");
   std::fflush(stdout);
 }
 
@@ -769,7 +785,8 @@ bool Sweep::startable(const Case& c) {
 
 void Sweep::start_case(Case& c) {
   if (c.predecessor >= 0 && grid[c.predecessor].status == Case::Status::failed) {
-    std::fprintf(stderr, "FAILED %s: the case it is chained to (%s) failed\n", c.name.c_str(), grid[c.predecessor].name.c_str());
+    std::fprintf(stderr, "FAILED %s: the case it is chained to (%s) failed\n", c.name.c_str(),
+                 grid[c.predecessor].name.c_str());
     c.status = Case::Status::failed;
     c.exit_code = -1;
     ++failures;
@@ -827,10 +844,12 @@ void Sweep::finish_case(pid_t pid, int status) {
     c.status = Case::Status::failed;
     c.exit_code = code == 0 ? 1 : code;  // exit 0 without summary.txt is a failure too
     ++failures;
-    std::string why = signalled ? "killed by signal " + std::to_string(WTERMSIG(status))
-                                : code == 0 ? "exit code 0 but no summary.txt" : "exit code " + std::to_string(code);
+    std::string why = signalled   ? "killed by signal " + std::to_string(WTERMSIG(status))
+                      : code == 0 ? "exit code 0 but no summary.txt"
+                                  : "exit code " + std::to_string(code);
     try {
-      write_text_atomically(c.dir / "failed.txt", "exit_code: " + std::to_string(c.exit_code) + "\nreason: " + why + "\n");
+      write_text_atomically(c.dir / "failed.txt",
+                            "exit_code: " + std::to_string(c.exit_code) + "\nreason: " + why + "\n");
     } catch (const std::exception& e) {
       std::fprintf(stderr, "bagnold sweep: %s\n", e.what());
     }
@@ -896,7 +915,8 @@ int Sweep::report() const {
   }
   if (failures) {
     std::fflush(stdout);  // this line last, also when both go to one file
-    std::fprintf(stderr, "bagnold sweep: %d of %zu cases failed (see their failed.txt and log.txt)\n", failures, grid.size());
+    std::fprintf(stderr, "bagnold sweep: %d of %zu cases failed (see their failed.txt and log.txt)\n", failures,
+                 grid.size());
     return 1;
   }
   return 0;

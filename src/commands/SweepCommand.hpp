@@ -17,11 +17,11 @@ struct SweepOptions {
   std::string scene_path;
   std::vector<std::string> vary;  // "table.key=v1,v2,...", each value a TOML literal
   std::string out_dir;
-  int jobs = 0;                   // cases at once; 0: usable cores / threads_per_case, at least 1
+  int jobs = 0;  // cases at once; 0: usable cores / threads_per_case, at least 1
   int threads_per_case = 1;
-  long steps = -1;                // passed on as `--steps` when >= 0
-  std::string chain;              // a varied key: each case warm-starts from its neighbour's checkpoint
-  bool dry_run = false;           // print the estimated cost only
+  long steps = -1;       // passed on as `--steps` when >= 0
+  std::string chain;     // a varied key: each case warm-starts from its neighbour's checkpoint
+  bool dry_run = false;  // print the estimated cost only
 };
 
 // argv0 is the fallback executable for the cases when /proc/self/exe cannot be read.

@@ -42,7 +42,8 @@ void add_run(CLI::App& app, RunCommand& r) {
       ->check(CLI::PositiveNumber);
   run->add_option("--backend", options.backend, "serial, openmp, cuda or default")
       ->check(CLI::IsMember({"default", "serial", "openmp", "cuda"}));
-  run->add_option("--threads", r.threads, "host threads (default: OMP_NUM_THREADS or all cores)")->check(CLI::PositiveNumber);
+  run->add_option("--threads", r.threads, "host threads (default: OMP_NUM_THREADS or all cores)")
+      ->check(CLI::PositiveNumber);
   run->add_option("--set", options.overrides, "override a scene key: --set gravity.theta=22 (repeatable)")
       ->allow_extra_args(false);
   run->add_option("--restart", options.restart_dir,
@@ -62,13 +63,16 @@ void add_run(CLI::App& app, RunCommand& r) {
 
 CLI::App* add_compare(CLI::App& app, bagnold::CompareOptions& compare) {
   CLI::App* cmp = app.add_subcommand("compare", "compare a run with LAMMPS output or with another run");
-  cmp->add_option("run", compare.run_dir, "bagnold output folder (thermo.csv, final.dump)")->required()->check(CLI::ExistingDirectory);
+  cmp->add_option("run", compare.run_dir, "bagnold output folder (thermo.csv, final.dump)")
+      ->required()
+      ->check(CLI::ExistingDirectory);
   const std::string ref = std::string(BAGNOLD_SOURCE_DIR) + "/tests/data/lammps-bench-chute/";
   compare.lammps_log = ref + "log.chute.ref";
   compare.lammps_dump = ref + "dump.step1000.gz";
   cmp->add_option("--log", compare.lammps_log, "LAMMPS log with a thermo table")->capture_default_str();
   cmp->add_option("--dump", compare.lammps_dump, "LAMMPS dump at the last step")->capture_default_str();
-  cmp->add_option("--against", compare.other_run, "another bagnold run folder instead of LAMMPS")->check(CLI::ExistingDirectory);
+  cmp->add_option("--against", compare.other_run, "another bagnold run folder instead of LAMMPS")
+      ->check(CLI::ExistingDirectory);
   cmp->add_option("--steps", compare.steps, "comma-separated steps whose energies to compare")->capture_default_str();
   return cmp;
 }
@@ -77,12 +81,14 @@ CLI::App* add_sweep(CLI::App& app, bagnold::SweepOptions& sweep) {
   CLI::App* swp = app.add_subcommand("sweep", "run a grid of scene-key values as independent cases (resumable)");
   swp->add_option("scene", sweep.scene_path, "scene file (TOML)")->required();
   // One KEY=v1,v2 per --vary, so that a scene path after it is not taken for another one.
-  swp->add_option("--vary", sweep.vary, "a key and its values: --vary gravity.theta=20,22,24 (repeatable; the grid is "
-                                        "their cartesian product)")
+  swp->add_option("--vary", sweep.vary,
+                  "a key and its values: --vary gravity.theta=20,22,24 (repeatable; the grid is "
+                  "their cartesian product)")
       ->required()
       ->allow_extra_args(false);
   swp->add_option("--out", sweep.out_dir, "sweep folder: cases/NAME/, cases.csv, phase-diagram.png")->required();
-  swp->add_option("--jobs", sweep.jobs, "cases at once (default: cores / threads per case)")->check(CLI::Range(1, 4096));
+  swp->add_option("--jobs", sweep.jobs, "cases at once (default: cores / threads per case)")
+      ->check(CLI::Range(1, 4096));
   swp->add_option("--threads-per-case", sweep.threads_per_case, "host threads of each case")
       ->check(CLI::Range(1, 4096))
       ->capture_default_str();
@@ -95,15 +101,21 @@ CLI::App* add_sweep(CLI::App& app, bagnold::SweepOptions& sweep) {
 }
 
 CLI::App* add_analyze(CLI::App& app, bagnold::AnalyzeOptions& analyze, bool& no_plots) {
-  CLI::App* ana = app.add_subcommand("analyze", "profiles, stress and rheology of finished runs: summary.json, summary.md, PNG plots");
-  ana->add_option("runs", analyze.run_dirs, "run folders holding run.h5 (several: also the H^alpha and phi(theta) fits)")
+  CLI::App* ana = app.add_subcommand(
+      "analyze", "profiles, stress and rheology of finished runs: summary.json, summary.md, PNG plots");
+  ana->add_option("runs", analyze.run_dirs,
+                  "run folders holding run.h5 (several: also the H^alpha and phi(theta) fits)")
       ->required()
       ->check(CLI::ExistingDirectory);
-  ana->add_option("--out", analyze.out_dir, "folder for the combined analysis of several runs (default: analysis-multi)");
-  ana->add_option("--bulk-lo", analyze.bulk_lo, "bottom of the bulk region, in d above the base (default: from the profiles)");
-  ana->add_option("--bulk-hi", analyze.bulk_hi, "top of the bulk region, in d above the base (default: from the profiles)");
+  ana->add_option("--out", analyze.out_dir,
+                  "folder for the combined analysis of several runs (default: analysis-multi)");
+  ana->add_option("--bulk-lo", analyze.bulk_lo,
+                  "bottom of the bulk region, in d above the base (default: from the profiles)");
+  ana->add_option("--bulk-hi", analyze.bulk_hi,
+                  "top of the bulk region, in d above the base (default: from the profiles)");
   ana->add_option("--t-min", analyze.t_min, "leave out profile windows starting before this time");
-  ana->add_option("--phi-max", analyze.phi_max, "phi(theta) extrapolation target (default: the paper's 0.590 in 3D, 0.815 in 2D)");
+  ana->add_option("--phi-max", analyze.phi_max,
+                  "phi(theta) extrapolation target (default: the paper's 0.590 in 3D, 0.815 in 2D)");
   ana->add_option("--theta-r", analyze.theta_r, "report the fitted phi at this angle of repose");
   ana->add_flag("--no-plots", no_plots, "write the plot data and gnuplot scripts but no PNGs");
   return ana;
@@ -119,8 +131,10 @@ struct JudgeCommand {
 };
 
 void add_judge(CLI::App& app, JudgeCommand& j) {
-  CLI::App* jdg = j.app = app.add_subcommand("judge", "judge a run's flow regime again from its thermo.csv (docs/regimes.md)");
-  jdg->add_option("run", j.options.run_dir, "run folder (thermo.csv, config.resolved.toml, summary.txt), or a thermo CSV")
+  CLI::App* jdg = j.app =
+      app.add_subcommand("judge", "judge a run's flow regime again from its thermo.csv (docs/regimes.md)");
+  jdg->add_option("run", j.options.run_dir,
+                  "run folder (thermo.csv, config.resolved.toml, summary.txt), or a thermo CSV")
       ->required()
       ->check(CLI::ExistingPath);
   jdg->add_option("--scene", j.scene, "scene whose [steady] settings to start from (default: the run's)")

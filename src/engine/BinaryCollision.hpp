@@ -14,13 +14,13 @@ namespace bagnold {
 constexpr double kUnitSphereMass = M_PI / 6.0;  // unit diameter and density, like LAMMPS
 
 struct CollisionResult {
-  double contact_time = 0;    // interpolated between the steps where the overlap changes sign
-  double restitution = 0;     // -v_n' / v_n
+  double contact_time = 0;  // interpolated between the steps where the overlap changes sign
+  double restitution = 0;   // -v_n' / v_n
   std::array<double, 3> v_after{}, w_after{};
-  double max_overlap = 0;     // deepest overlap seen, in d
+  double max_overlap = 0;                      // deepest overlap seen, in d
   double energy_before = 0, energy_after = 0;  // kinetic, translational and rotational
-  bool touched = false;       // the contact opened and closed again
-  long steps = 0;             // steps taken
+  bool touched = false;                        // the contact opened and closed again
+  long steps = 0;                              // steps taken
 };
 
 // Sphere 1 (moving, at the origin side) approaches sphere 2 along x; sphere 2 is moving or frozen.
@@ -29,8 +29,8 @@ struct CollisionResult {
 // displaced along the relative velocity so that the first touch is exactly along x; otherwise
 // it starts 0.002 d away along x.
 template <class ExecSpace>
-CollisionResult measure_collision(Scene scene, double vn, double vt, bool frozen_partner, double x0 = 10.0, double box_x = 40.0,
-                        double spin_z = 0.0, bool aimed = false) {
+CollisionResult measure_collision(Scene scene, double vn, double vt, bool frozen_partner, double x0 = 10.0,
+                                  double box_x = 40.0, double spin_z = 0.0, bool aimed = false) {
   HostParticles p;
   p.box.lo[0] = p.box.lo[1] = p.box.lo[2] = 0.0;
   p.box.hi[0] = box_x;

@@ -13,13 +13,15 @@ namespace bagnold {
 
 inline std::array<int, 2> choose_decomposition(const Scene& scene, const Box& box, int n_ranks, double cut) {
   // one block in a direction needs nothing (the periodic box check covers it)
-  auto fits = [&](int rx, int ry) { return (rx == 1 || box.length(0) / rx >= cut) && (ry == 1 || box.length(1) / ry >= cut); };
+  auto fits = [&](int rx, int ry) {
+    return (rx == 1 || box.length(0) / rx >= cut) && (ry == 1 || box.length(1) / ry >= cut);
+  };
   const std::vector<int>& given = scene.run.decomposition;
   if (!given.empty()) {
     std::ostringstream why;
     if (given[0] * given[1] != n_ranks) {
-      why << "[" << given[0] << ", " << given[1] << "] makes " << given[0] * given[1] << " blocks, the run has " << n_ranks
-          << " ranks";
+      why << "[" << given[0] << ", " << given[1] << "] makes " << given[0] * given[1] << " blocks, the run has "
+          << n_ranks << " ranks";
       scene.fail("run.decomposition", why.str());
     }
     if (!fits(given[0], given[1])) {

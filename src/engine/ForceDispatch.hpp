@@ -1,8 +1,8 @@
 #pragma once
-// Scene -> compile-time effects (dimension and precision included). Irrelevant switches are folded before instantiation (no
-// friction: no history update variant; no tangential force: no rotation or lever arm), so only
-// meaningful kernels are compiled. Each (execution space, model) pair is compiled in its own
-// translation unit (see CMakeLists.txt) to keep builds parallel.
+// Scene -> compile-time effects (dimension and precision included). Irrelevant switches are folded before instantiation
+// (no friction: no history update variant; no tangential force: no rotation or lever arm), so only meaningful kernels
+// are compiled. Each (execution space, model) pair is compiled in its own translation unit (see CMakeLists.txt) to keep
+// builds parallel.
 #include <type_traits>
 
 #include "kernels/ContactForces.hpp"
@@ -20,25 +20,34 @@ inline constexpr auto value_of = std::decay_t<Constant>::value;
 
 template <class F>
 void on(bool b, F&& f) {
-  if (b) f(std::true_type{});
-  else f(std::false_type{});
+  if (b)
+    f(std::true_type{});
+  else
+    f(std::false_type{});
 }
 template <class F>
 void on_lever(LeverArm l, F&& f) {
-  if (l == LeverArm::Radius) f(std::integral_constant<LeverArm, LeverArm::Radius>{});
-  else f(std::integral_constant<LeverArm, LeverArm::HalfDistance>{});
+  if (l == LeverArm::Radius)
+    f(std::integral_constant<LeverArm, LeverArm::Radius>{});
+  else
+    f(std::integral_constant<LeverArm, LeverArm::HalfDistance>{});
 }
 template <class F>
 void on_update(HistoryUpdate u, F&& f) {
-  if (u == HistoryUpdate::Lammps) f(std::integral_constant<HistoryUpdate, HistoryUpdate::Lammps>{});
-  else f(std::integral_constant<HistoryUpdate, HistoryUpdate::Paper>{});
+  if (u == HistoryUpdate::Lammps)
+    f(std::integral_constant<HistoryUpdate, HistoryUpdate::Lammps>{});
+  else
+    f(std::integral_constant<HistoryUpdate, HistoryUpdate::Paper>{});
 }
 
 template <class F>
 void on_precision(Precision p, F&& f) {
-  if (p == Precision::Float) f(std::integral_constant<Precision, Precision::Float>{});
-  else if (p == Precision::Mixed) f(std::integral_constant<Precision, Precision::Mixed>{});
-  else f(std::integral_constant<Precision, Precision::Double>{});
+  if (p == Precision::Float)
+    f(std::integral_constant<Precision, Precision::Float>{});
+  else if (p == Precision::Mixed)
+    f(std::integral_constant<Precision, Precision::Mixed>{});
+  else
+    f(std::integral_constant<Precision, Precision::Double>{});
 }
 
 // Calls run(Effects<...>{}) for the scene's effects.
@@ -55,18 +64,22 @@ void with_effects(const ContactSettings& c, Run&& run) {
         on(c.spins(), [&](auto rotation) {
           auto with_lever = [&](auto lever) {
             if constexpr (!value_of<decltype(friction)>) {
-              run(Effects<Dim, false, value_of<decltype(rotation)>, true, value_of<decltype(lever)>, kAnyUpdate, true, P>{});
+              run(Effects<Dim, false, value_of<decltype(rotation)>, true, value_of<decltype(lever)>, kAnyUpdate, true,
+                          P>{});
             } else {
               on_update(c.history_update, [&](auto update) {
                 on(c.truncate_history, [&](auto truncate) {
                   run(Effects<Dim, true, value_of<decltype(rotation)>, value_of<decltype(damping)>,
-                              value_of<decltype(lever)>, value_of<decltype(update)>, value_of<decltype(truncate)>, P>{});
+                              value_of<decltype(lever)>, value_of<decltype(update)>, value_of<decltype(truncate)>,
+                              P>{});
                 });
               });
             }
           };
-          if constexpr (value_of<decltype(rotation)>) on_lever(c.lever_arm, with_lever);
-          else with_lever(std::integral_constant<LeverArm, kAnyLever>{});
+          if constexpr (value_of<decltype(rotation)>)
+            on_lever(c.lever_arm, with_lever);
+          else
+            with_lever(std::integral_constant<LeverArm, kAnyLever>{});
         });
       }
     });
@@ -100,14 +113,16 @@ ForceKernel<ExecSpace> force_kernel(const Scene& scene, SimulationState<ExecSpac
   };
   on_precision(scene.run.precision, [&](auto precision) {
     constexpr Precision P = value_of<decltype(precision)>;
-    if (scene.dimension == 2) with_effects<2, P>(scene.contact, choose);
-    else with_effects<3, P>(scene.contact, choose);
+    if (scene.dimension == 2)
+      with_effects<2, P>(scene.contact, choose);
+    else
+      with_effects<3, P>(scene.contact, choose);
   });
   return kernel;
 }
 
 // One overload pair per enabled execution space, each defined in a generated translation unit.
-#define BAGNOLD_DECLARE_FORCE_KERNELS(SPACE)                                                  \
+#define BAGNOLD_DECLARE_FORCE_KERNELS(SPACE)                                                 \
   ForceKernel<SPACE> linear_force_kernel(const Scene& scene, SimulationState<SPACE>& state); \
   ForceKernel<SPACE> hertz_force_kernel(const Scene& scene, SimulationState<SPACE>& state);
 #ifdef KOKKOS_ENABLE_SERIAL
@@ -141,12 +156,15 @@ StepKernels<ExecSpace> select_kernels(const Scene& scene, SimulationState<ExecSp
           k.correct = [s] { Gear(s->particles, s->dt, s->inertia_factor).correct(s->space, s->particles.n_owned); };
         } else {
           using Verlet = VelocityVerlet<Dim, Rot, M, P>;
-          k.half_kick = [s] { Verlet(s->particles, s->dt, s->inertia_factor).half_kick(s->space, s->particles.n_owned); };
+          k.half_kick = [s] {
+            Verlet(s->particles, s->dt, s->inertia_factor).half_kick(s->space, s->particles.n_owned);
+          };
           k.drift = [s] {
             return Verlet(s->particles, s->dt, s->inertia_factor, s->skin_shift).drift(s->space, s->particles.n_owned);
           };
           k.kick_kick_drift = [s] {
-            return Verlet(s->particles, s->dt, s->inertia_factor, s->skin_shift).kick_kick_drift(s->space, s->particles.n_owned);
+            return Verlet(s->particles, s->dt, s->inertia_factor, s->skin_shift)
+                .kick_kick_drift(s->space, s->particles.n_owned);
           };
         }
       });
@@ -158,8 +176,10 @@ StepKernels<ExecSpace> select_kernels(const Scene& scene, SimulationState<ExecSp
       compact_neighbor_rows(s->space, s->particles, longest, s->list);
     };
   };
-  if (scene.dimension == 2) with_dimension(std::integral_constant<int, 2>{});
-  else with_dimension(std::integral_constant<int, 3>{});
+  if (scene.dimension == 2)
+    with_dimension(std::integral_constant<int, 2>{});
+  else
+    with_dimension(std::integral_constant<int, 3>{});
   k.forces = scene.contact.model == ContactModel::L ? dispatch::linear_force_kernel(scene, state)
                                                     : dispatch::hertz_force_kernel(scene, state);
   return k;

@@ -18,11 +18,11 @@ namespace bagnold {
 
 // What one rebuild's plan moved, for the communication-volume model (perf/scaling).
 struct HaloCounts {
-  long ghosts_local = 0;   // ghosts copied on this rank (periodic images of its own grains)
-  long ghosts_remote = 0;  // ghosts received from other ranks
-  long messages = 0;       // point-to-point messages per step
-  long migrated = 0;       // grains that arrived at the last rebuild
-  long migrated_total = 0; // ... and at every rebuild so far
+  long ghosts_local = 0;    // ghosts copied on this rank (periodic images of its own grains)
+  long ghosts_remote = 0;   // ghosts received from other ranks
+  long messages = 0;        // point-to-point messages per step
+  long migrated = 0;        // grains that arrived at the last rebuild
+  long migrated_total = 0;  // ... and at every rebuild so far
 };
 
 template <class ExecSpace>
@@ -56,7 +56,8 @@ class HaloExchange {
     const DomainGrid g = grid_;
     int n_leave = 0;
     Kokkos::parallel_reduce(
-        "Halo::destinations", Kokkos::RangePolicy<ExecSpace>(space, 0, n), KOKKOS_LAMBDA(const int i, int& leave) {
+        "Halo::destinations", Kokkos::RangePolicy<ExecSpace>(space, 0, n),
+        KOKKOS_LAMBDA(const int i, int& leave) {
           dest(i) = g.owner(x(i, 0), x(i, 1));
           leave += dest(i) != me;
         },
@@ -70,7 +71,7 @@ class HaloExchange {
     std::vector<int> stay;
     stay.reserve(n - n_leave);
     for (int i = 0; i < n; ++i) (dest_h(i) == me ? stay : leaving[dest_h(i)]).push_back(i);
-    std::vector<int> order;  // leavers, by destination
+    std::vector<int> order;    // leavers, by destination
     std::vector<int> hist_at;  // each leaver's first history entry in the packed history
     int n_hist = 0;
     for (const auto& l : leaving)
@@ -216,8 +217,10 @@ class HaloExchange {
   void update(const ExecSpace& space, Particles<M>& p) {
     for (size_t k = 0; k < swaps_.size(); ++k) {
       const Swap& s = swaps_[k];
-      if (s.local()) copy_swap(space, p, index_plan_, s.send_first, s.n_send, s.recv_first, s.shift, false);
-      else send_and_receive(space, p, s, static_cast<int>(k), false);
+      if (s.local())
+        copy_swap(space, p, index_plan_, s.send_first, s.n_send, s.recv_first, s.shift, false);
+      else
+        send_and_receive(space, p, s, static_cast<int>(k), false);
     }
   }
 
@@ -243,7 +246,8 @@ class HaloExchange {
     const auto partner_gid = snap.partner_gid;
     const auto shear = snap.shear;
     Kokkos::parallel_for(
-        "Halo::unpack_history", Kokkos::RangePolicy<ExecSpace>(space, 0, slots - old_slots), KOKKOS_LAMBDA(const int e) {
+        "Halo::unpack_history", Kokkos::RangePolicy<ExecSpace>(space, 0, slots - old_slots),
+        KOKKOS_LAMBDA(const int e) {
           partner_gid(old_slots + e) = static_cast<GlobalId>(e_d(4 * e));
           for (int d = 0; d < 3; ++d) shear(old_slots + e, d) = e_d(4 * e + 1 + d);
         });
@@ -277,14 +281,16 @@ class HaloExchange {
     h = Kokkos::create_mirror_view(v);
   }
   static Kokkos::View<int*, M> to_device(const std::vector<int>& values, Kokkos::View<int*, M>& keep) {
-    if (keep.extent(0) < values.size()) keep = Kokkos::View<int*, M>("Halo::index", values.size() + values.size() / 4 + 16);
+    if (keep.extent(0) < values.size())
+      keep = Kokkos::View<int*, M>("Halo::index", values.size() + values.size() / 4 + 16);
     auto h = Kokkos::create_mirror_view(keep);
     std::copy(values.begin(), values.end(), h.data());
     Kokkos::deep_copy(keep, h);
     return keep;
   }
   static void copy_to(const Kokkos::View<double*, M>& d, const std::vector<double>& values) {
-    Kokkos::View<const double*, Kokkos::HostSpace, Kokkos::MemoryTraits<Kokkos::Unmanaged>> h(values.data(), values.size());
+    Kokkos::View<const double*, Kokkos::HostSpace, Kokkos::MemoryTraits<Kokkos::Unmanaged>> h(values.data(),
+                                                                                              values.size());
     Kokkos::deep_copy(d, h);
   }
 

@@ -49,7 +49,8 @@ void advise_huge_pages(const void* ptr, const std::uint64_t size) {
 #endif
 }
 
-void on_allocate(const Kokkos_Profiling_SpaceHandle space, const char* label, const void* ptr, const std::uint64_t size) {
+void on_allocate(const Kokkos_Profiling_SpaceHandle space, const char* label, const void* ptr,
+                 const std::uint64_t size) {
   if (std::strcmp(space.name, "Host") == 0) advise_huge_pages(ptr, size);
   std::lock_guard<std::mutex> lock(labels_mutex);
   live[ptr] = {label ? label : "", static_cast<std::int64_t>(size)};

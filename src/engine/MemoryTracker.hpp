@@ -15,7 +15,7 @@ void start_tracking();
 bool tracking();
 std::int64_t current_bytes();
 std::int64_t peak_bytes();
-void reset_peak();           // the peak from now on starts at the current holding
+void reset_peak();  // the peak from now on starts at the current holding
 // What was held at the peak, summed by View label, largest first.
 std::vector<std::pair<std::string, std::int64_t>> peak_by_label();
 

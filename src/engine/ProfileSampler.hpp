@@ -61,8 +61,10 @@ class ProfileSampler {
     if (r.get<double>("profiles.sums").size() != sums_.size())
       throw CheckpointError(r.path() + ": its profile bins differ from the scene's");
     Kokkos::View<double*, memory_space> f = flat();
-    if (comm.is_root()) get_view(r, "profiles.sums", f);
-    else Kokkos::deep_copy(f, 0.0);
+    if (comm.is_root())
+      get_view(r, "profiles.sums", f);
+    else
+      Kokkos::deep_copy(f, 0.0);
     samples_ = r.get_value<long>("profiles.samples");
     window_start_ = r.get_value<double>("profiles.window_start");
     started_ = r.get_value<bool>("profiles.started");

@@ -39,8 +39,8 @@ struct ThermoRow {
   double ke_rot = 0;
   long contacts = 0;
   double theta_degrees = 0;
-  long moving = 0;      // grains that are not frozen
-  double mean_z = 0;    // their mean height
+  long moving = 0;          // grains that are not frozen
+  double mean_z = 0;        // their mean height
   long grain_contacts = 0;  // contacts summed over moving grains (a moving pair counts twice)
   double coordination() const { return moving > 0 ? double(grain_contacts) / moving : 0.0; }
 };
@@ -77,7 +77,9 @@ class Simulation {
   }
   // Host-side work timed as the sampling phase (profiles, output).
   template <class F>
-  void sampling(F&& f) { phase(Phase::Sampling, f); }
+  void sampling(F&& f) {
+    phase(Phase::Sampling, f);
+  }
 
   // Every grain's state by global id (gathered on the root, whose writer is the one to commit),
   // its position at the last neighbor build and its contact history, with step, time and angle.
@@ -94,7 +96,7 @@ class Simulation {
   double theta_degrees() const { return theta_degrees_; }
   void set_theta(double degrees);
 
-  ThermoRow thermo() const;      // also checks that no value has become NaN or infinite
+  ThermoRow thermo() const;  // also checks that no value has become NaN or infinite
   // The deepest contact overlap as a fraction of the smaller diameter, and the scene's warning level.
   double max_overlap() const;
   double overlap_warning() const { return overlap_warning_; }
@@ -138,10 +140,14 @@ class Simulation {
   auto phase(Phase p, F&& f) {
     const auto t0 = std::chrono::steady_clock::now();
     struct Stop {
-      PhaseTimers& timers; Phase p; std::chrono::steady_clock::time_point t0; ExecSpace space;
+      PhaseTimers& timers;
+      Phase p;
+      std::chrono::steady_clock::time_point t0;
+      ExecSpace space;
       ~Stop() {
         space.fence();
-        timers.seconds[static_cast<int>(p)] += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        timers.seconds[static_cast<int>(p)] +=
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       }
     } stop{timers_, p, t0, state_.space};
     return f();
@@ -174,8 +180,8 @@ class Simulation {
   bool kick_left_ = false;  // the last step left its closing half-kick (step's leave_kick)
   long rebuild_every_ = 0;
   SkinCheck skin_check_ = SkinCheck::MeanFlow;
-  SkinFrame frame_;          // the skin check's frame for the present list (kernels/SkinFrame.hpp)
-  long built_at_step_ = 0;   // the step whose positions the present list was built from
+  SkinFrame frame_;         // the skin check's frame for the present list (kernels/SkinFrame.hpp)
+  long built_at_step_ = 0;  // the step whose positions the present list was built from
   double overlap_warning_ = 0.05;
   double t_col_ = 0;
   double lightest_moving_mass_ = INFINITY;

@@ -19,13 +19,16 @@ namespace detail {
 // reader already refuses "nan" and "inf" with their line).
 inline void check_finite_start(const Scene& scene, const HostParticles& initial) {
   for (size_t i = 0; i < initial.size(); ++i) {
-    bool finite = std::isfinite(initial.radius[i]) && initial.radius[i] > 0 && std::isfinite(initial.mass[i]) && initial.mass[i] > 0;
+    bool finite = std::isfinite(initial.radius[i]) && initial.radius[i] > 0 && std::isfinite(initial.mass[i]) &&
+                  initial.mass[i] > 0;
     for (int d = 0; d < 3; ++d)
-      finite = finite && std::isfinite(initial.x[i][d]) && std::isfinite(initial.v[i][d]) && std::isfinite(initial.omega[i][d]);
+      finite = finite && std::isfinite(initial.x[i][d]) && std::isfinite(initial.v[i][d]) &&
+               std::isfinite(initial.omega[i][d]);
     if (!finite) {
       std::ostringstream why;
       why << "grain " << initial.gid[i];
-      if (initial.source_line[i] > 0) why << " (" << scene.particles.lammps_data << ":" << initial.source_line[i] << ")";
+      if (initial.source_line[i] > 0)
+        why << " (" << scene.particles.lammps_data << ":" << initial.source_line[i] << ")";
       why << " starts with a position, velocity, spin, radius or mass that is not a finite positive number";
       scene.fail(scene.built ? "pile" : "particles.lammps_data", why.str());
     }
@@ -54,7 +57,8 @@ Simulation<ExecSpace>::Simulation(const Scene& given, const HostParticles& initi
   s.space = space;
   constexpr bool host_backend = Kokkos::SpaceAccessibility<Kokkos::HostSpace, memory_space>::accessible;
   if (scene.run.neighbor_list == NeighborListKind::Half && !host_backend)
-    scene.fail("run.neighbor_list", "a half list needs a host backend (Serial or OpenMP); use \"full\" or \"auto\" on this one");
+    scene.fail("run.neighbor_list",
+               "a half list needs a host backend (Serial or OpenMP); use \"full\" or \"auto\" on this one");
   s.list.half = scene.run.neighbor_list == NeighborListKind::Half ||
                 (scene.run.neighbor_list == NeighborListKind::Auto && host_backend);
   s.box = initial.box;
@@ -102,7 +106,9 @@ std::vector<std::uint8_t> Simulation<ExecSpace>::frozen_flags(const Scene& given
     bool any = false;
     for (size_t i = 0; i < n; ++i)
       if (initial.type[i] == t) frozen[i] = 1, any = true;
-    if (!any && !given.built) given.fail("particles.frozen_types", "type " + std::to_string(t) + " matches no particle in " + given.particles.lammps_data);
+    if (!any && !given.built)
+      given.fail("particles.frozen_types",
+                 "type " + std::to_string(t) + " matches no particle in " + given.particles.lammps_data);
   }
   return frozen;
 }
@@ -161,7 +167,8 @@ int Simulation<ExecSpace>::upload_owned_grains(const Scene& scene, const HostPar
   std::vector<size_t> mine;
   for (size_t i = 0; i < n; ++i) {
     for (int d = 0; d < 3; ++d)
-      start[i][d] = as_position(initial.x[i][d] + (frozen[i] || scene.particles.position_jitter == 0 ? 0.0 : jitter(rng)));
+      start[i][d] =
+          as_position(initial.x[i][d] + (frozen[i] || scene.particles.position_jitter == 0 ? 0.0 : jitter(rng)));
     if (grid.owner(wrapped(s.box, 0, start[i][0]), wrapped(s.box, 1, start[i][1])) == comm_.rank()) mine.push_back(i);
   }
   const int n_mine = static_cast<int>(mine.size());
@@ -213,21 +220,26 @@ void Simulation<ExecSpace>::step(const StressSink<memory_space>* stress, bool le
   double moved2 = -1;  // the drift's skin check; Gear's prediction leaves it to needs_rebuild
   state_.skin_shift = frame_.shift((step_ + 1 - built_at_step_) * state_.dt);  // the mean flow's part of a displacement
   if (gear_) {
-    phase(Phase::Predict, kernels_.predict);   // x, v, a, a' (w, w', w'') by their Taylor series
+    phase(Phase::Predict, kernels_.predict);  // x, v, a, a' (w, w', w'') by their Taylor series
   } else if (kick_left_) {
     moved2 = phase(Phase::KickKickDrift, kernels_.kick_kick_drift);  // the last step's half-kick, then the two below
     kick_left_ = false;
   } else {
-    phase(Phase::HalfKick, kernels_.half_kick);            // v += dt/2 F/m, w += dt/2 T/I
-    moved2 = phase(Phase::Drift, kernels_.drift);          // x += dt v, and how far since the last build
+    phase(Phase::HalfKick, kernels_.half_kick);    // v += dt/2 F/m, w += dt/2 T/I
+    moved2 = phase(Phase::Drift, kernels_.drift);  // x += dt v, and how far since the last build
   }
   const bool rebuild = phase(Phase::Neighbors, [&] { return needs_rebuild(moved2); });
   phase(Phase::Ghosts, [&] { rebuild ? rebuild_ghosts() : update_ghosts(); });
-  phase(Phase::Neighbors, [&] { if (rebuild) rebuild_neighbors(step_ + 1); });
+  phase(Phase::Neighbors, [&] {
+    if (rebuild) rebuild_neighbors(step_ + 1);
+  });
   phase(Phase::Forces, [&] { kernels_.forces(true, stress); });  // F, T and u_t at the new positions
-  if (gear_) phase(Phase::Correct, kernels_.correct);            // every value by a'' - a''_predicted
-  else if (leave_kick) kick_left_ = true;                        // done with the next step's drift
-  else phase(Phase::HalfKick, kernels_.half_kick);               // v += dt/2 F/m, w += dt/2 T/I
+  if (gear_)
+    phase(Phase::Correct, kernels_.correct);  // every value by a'' - a''_predicted
+  else if (leave_kick)
+    kick_left_ = true;  // done with the next step's drift
+  else
+    phase(Phase::HalfKick, kernels_.half_kick);  // v += dt/2 F/m, w += dt/2 T/I
   ++step_;
   time_ += state_.dt;
 }
@@ -242,8 +254,9 @@ void Simulation<ExecSpace>::finish_kick() {
 template <class ExecSpace>
 void Simulation<ExecSpace>::require_finished_kick(const char* reader) const {
   if (kick_left_)
-    throw std::logic_error(std::string("Simulation::") + reader +
-                           ": the last step left its closing half-kick (velocities lag half a step); call finish_kick first");
+    throw std::logic_error(
+        std::string("Simulation::") + reader +
+        ": the last step left its closing half-kick (velocities lag half a step); call finish_kick first");
 }
 
 // LAMMPS's check: some grain moved more than half the skin since the last build. In the frame of
@@ -256,8 +269,8 @@ void Simulation<ExecSpace>::require_finished_kick(const char* reader) const {
 template <class ExecSpace>
 bool Simulation<ExecSpace>::needs_rebuild(double local_moved2) const {
   const double half = 0.5 * state_.skin;
-  const double moved2 = comm_.max(local_moved2 >= 0 ? local_moved2
-                                                    : max_displacement_squared(state_.space, state_.particles, state_.skin_shift));
+  const double moved2 = comm_.max(
+      local_moved2 >= 0 ? local_moved2 : max_displacement_squared(state_.space, state_.particles, state_.skin_shift));
   const double runaway = 1e3 * std::max({state_.box.length(0), state_.box.length(1), state_.box.length(2)});
   if (!(moved2 < runaway * runaway)) {
     stop_if_not_finite();
@@ -269,8 +282,8 @@ bool Simulation<ExecSpace>::needs_rebuild(double local_moved2) const {
   }
   if (rebuild_every_ > 0) return (step_ + 1) % rebuild_every_ == 0;
   if (!frame_.in_use) return moved2 > half * half;
-  const double t = (step_ + 1 - built_at_step_) * state_.dt;  // since the build
-  const double peculiar = std::max(std::sqrt(moved2), t * frame_.frozen_speed);  // (a frozen grain's: it stays put)
+  const double t = (step_ + 1 - built_at_step_) * state_.dt;                        // since the build
+  const double peculiar = std::max(std::sqrt(moved2), t * frame_.frozen_speed);     // (a frozen grain's: it stays put)
   const double skin_left = state_.skin - t * frame_.shear_rate * state_.ghost_cut;  // the skin less the shear's part
   return 2.0 * peculiar > skin_left || peculiar + t * frame_.top_speed > state_.ghost_cut;
 }
@@ -355,7 +368,7 @@ void Simulation<ExecSpace>::rebuild_neighbors(const long positions_step) {
   s.list.slab_start = s.sort_scratch.slab_start;  // the slabs of the order the list was built in
   s.list.n_slabs = s.sort_scratch.n_slabs;
   restore_history(s.space, s.particles, s.list, s.history);
-  s.history = HistorySnapshot<memory_space>();  // taken again at the next rebuild
+  s.history = HistorySnapshot<memory_space>();                // taken again at the next rebuild
   const auto owned = std::make_pair(0, s.particles.n_owned);  // the owned count changes as grains change rank
   Kokkos::deep_copy(s.space, Kokkos::subview(s.particles.x_at_build, owned, Kokkos::ALL),
                     Kokkos::subview(s.particles.x, owned, Kokkos::ALL));
@@ -385,7 +398,13 @@ ThermoRow Simulation<ExecSpace>::thermo() const {
   long integer[4] = {moving.count, contacts.twice, contacts.per_grain_sum, wall};
   comm_.sum_in_place(real, 3);
   comm_.sum_in_place(integer, 4);
-  ThermoRow row{step_, time_, real[0], real[1], integer[1] / 2 + integer[3], theta_degrees_, integer[0],
+  ThermoRow row{step_,
+                time_,
+                real[0],
+                real[1],
+                integer[1] / 2 + integer[3],
+                theta_degrees_,
+                integer[0],
                 integer[0] > 0 ? real[2] / integer[0] : 0.0};
   row.grain_contacts = integer[2] + integer[3];
   return row;
@@ -499,9 +518,9 @@ void Simulation<ExecSpace>::write_checkpoint(CheckpointWriter& w) const {
   w.put_value("sim.ranks", comm_.size());
   w.put_value("list.builds", s.list.builds);
   const SkinFrame& f = frame_;
-  w.put("list.skin_frame", std::vector<double>{double(built_at_step_), double(f.in_use), f.at_zero.x, f.at_zero.y,
-                                               f.at_zero.z, f.shear.x, f.shear.y, f.shear.z, f.shear_rate, f.frozen_speed,
-                                               f.top_speed});
+  w.put("list.skin_frame",
+        std::vector<double>{double(built_at_step_), double(f.in_use), f.at_zero.x, f.at_zero.y, f.at_zero.z, f.shear.x,
+                            f.shear.y, f.shear.z, f.shear_rate, f.frozen_speed, f.top_speed});
   std::vector<GlobalId> sorted_ids;
   for (size_t k : order) sorted_ids.push_back(ids[k]);
   w.put("grain.gid_order", sorted_ids);
@@ -509,7 +528,8 @@ void Simulation<ExecSpace>::write_checkpoint(CheckpointWriter& w) const {
     const int width = fields[f].second;
     std::vector<double> column;
     column.reserve(merged[f].size());
-    for (size_t k : order) column.insert(column.end(), merged[f].begin() + k * width, merged[f].begin() + (k + 1) * width);
+    for (size_t k : order)
+      column.insert(column.end(), merged[f].begin() + k * width, merged[f].begin() + (k + 1) * width);
     w.put("grain." + fields[f].first, column);
   }
   std::vector<int> sorted_lengths;
@@ -530,7 +550,8 @@ HostParticles Simulation<ExecSpace>::particles_in_checkpoint(const CheckpointRea
   h.box = r.get_value<Box>("sim.box");
   const auto ids = r.get<GlobalId>("grain.gid_order");
   const auto x = r.get<double>("grain.x_at_build"), v = r.get<double>("grain.v"), w = r.get<double>("grain.omega");
-  const auto radius = r.get<double>("grain.radius"), mass = r.get<double>("grain.mass"), type = r.get<double>("grain.type");
+  const auto radius = r.get<double>("grain.radius"), mass = r.get<double>("grain.mass"),
+             type = r.get<double>("grain.type");
   const auto frozen = r.get<double>("grain.frozen"), image = r.get<double>("grain.image");
   const size_t n = ids.size();
   if (x.size() != 3 * n || radius.size() != n || image.size() != 3 * n)
@@ -551,7 +572,8 @@ void Simulation<ExecSpace>::read_checkpoint(const CheckpointReader& r, bool warm
   Particles<memory_space>& p = s.particles;
   const long grains = r.get_value<long>("sim.grains");
   if (grains != total_grains_)
-    throw CheckpointError(r.path() + ": holds " + std::to_string(grains) + " grains, the scene " + std::to_string(total_grains_));
+    throw CheckpointError(r.path() + ": holds " + std::to_string(grains) + " grains, the scene " +
+                          std::to_string(total_grains_));
   const long their_step = r.get_value<long>("sim.step");
   if (!warm) {  // a warm start keeps its own clock (step 0, t = 0) and its scene's angle
     step_ = their_step;
@@ -566,7 +588,8 @@ void Simulation<ExecSpace>::read_checkpoint(const CheckpointReader& r, bool warm
     const auto f = r.get<double>("list.skin_frame");
     bool finite = f.size() == 11;
     for (double value : f) finite = finite && std::isfinite(value);
-    if (!finite) throw CheckpointError(r.path() + ": record 'list.skin_frame' has the wrong size or a value that is not finite");
+    if (!finite)
+      throw CheckpointError(r.path() + ": record 'list.skin_frame' has the wrong size or a value that is not finite");
     built_at_step_ = static_cast<long>(f[0]) - their_step + step_;
     frame_.in_use = f[1] != 0;
     frame_.at_zero = {f[2], f[3], f[4]};
@@ -588,7 +611,8 @@ void Simulation<ExecSpace>::read_checkpoint(const CheckpointReader& r, bool warm
     auto h = Kokkos::create_mirror_view(view);
     Kokkos::deep_copy(h, view);
     const int width = std::remove_reference_t<decltype(view)>::rank == 1 ? 1 : static_cast<int>(h.extent(1));
-    if (column.size() != ids.size() * width) throw CheckpointError(r.path() + ": record 'grain." + name + "' has the wrong size");
+    if (column.size() != ids.size() * width)
+      throw CheckpointError(r.path() + ": record 'grain." + name + "' has the wrong size");
     using T = typename std::remove_reference_t<decltype(view)>::non_const_value_type;
     for (int i = 0; i < n; ++i)
       for (int c = 0; c < width; ++c) detail::entry(h, i, c) = static_cast<T>(column[record[i] * width + c]);
@@ -601,7 +625,8 @@ void Simulation<ExecSpace>::read_checkpoint(const CheckpointReader& r, bool warm
   const auto entries = r.get<double>("history.entries");
   std::vector<size_t> first(ids.size() + 1, 0);
   for (size_t k = 0; k < ids.size(); ++k) first[k + 1] = first[k] + lengths.at(k);
-  if (entries.size() != 4 * first.back()) throw CheckpointError(r.path() + ": record 'history.entries' has the wrong size");
+  if (entries.size() != 4 * first.back())
+    throw CheckpointError(r.path() + ": record 'history.entries' has the wrong size");
   HistorySnapshot<memory_space>& snap = s.history;
   std::vector<int> offsets(n + 1, 0);
   for (int i = 0; i < n; ++i) offsets[i + 1] = offsets[i] + lengths[record[i]];

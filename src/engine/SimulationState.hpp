@@ -43,10 +43,10 @@ using ForceKernel = std::function<void(bool advance_history, const StressSink<ty
 // The kernels of one time step, chosen once from the scene (compile-time effects inside).
 template <class ExecSpace>
 struct StepKernels {
-  std::function<void()> half_kick;  // velocity-Verlet
-  std::function<double()> drift;    // returns the skin check's largest squared displacement
+  std::function<void()> half_kick;          // velocity-Verlet
+  std::function<double()> drift;            // returns the skin check's largest squared displacement
   std::function<double()> kick_kick_drift;  // the last step's closing half-kick, half_kick and drift in one pass
-  std::function<void()> start;      // Gear predictor-corrector
+  std::function<void()> start;              // Gear predictor-corrector
   std::function<void()> predict;
   std::function<void()> correct;
   std::function<void()> bin_and_build_list;

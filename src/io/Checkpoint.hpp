@@ -82,9 +82,13 @@ class CheckpointSave {
   void operator()(const std::string& name, const std::string& text) { w_.put_string(name, text); }
   void operator()(const std::string& name, const std::vector<std::string>& texts) { w_.put_strings(name, texts); }
   template <class T>
-  void operator()(const std::string& name, const std::vector<T>& values) { w_.put(name, values); }
+  void operator()(const std::string& name, const std::vector<T>& values) {
+    w_.put(name, values);
+  }
   template <class T>
-  void operator()(const std::string& name, const T& value) { w_.put_value(name, value); }
+  void operator()(const std::string& name, const T& value) {
+    w_.put_value(name, value);
+  }
 
  private:
   CheckpointWriter& w_;
@@ -96,9 +100,13 @@ class CheckpointLoad {
   void operator()(const std::string& name, std::string& text) { text = r_.get_string(name); }
   void operator()(const std::string& name, std::vector<std::string>& texts) { texts = r_.get_strings(name); }
   template <class T>
-  void operator()(const std::string& name, std::vector<T>& values) { values = r_.get<T>(name); }
+  void operator()(const std::string& name, std::vector<T>& values) {
+    values = r_.get<T>(name);
+  }
   template <class T>
-  void operator()(const std::string& name, T& value) { value = r_.get_value<T>(name); }
+  void operator()(const std::string& name, T& value) {
+    value = r_.get_value<T>(name);
+  }
 
  private:
   const CheckpointReader& r_;

@@ -107,14 +107,16 @@ void remove(hid_t parent, const std::string& name) {
 
 void write_attr(hid_t object, const std::string& name, double value) {
   Handle space = scalar_space();
-  Handle a(check(H5Acreate2(object, name.c_str(), H5T_IEEE_F64LE, space, H5P_DEFAULT, H5P_DEFAULT), "create attribute " + name));
+  Handle a(check(H5Acreate2(object, name.c_str(), H5T_IEEE_F64LE, space, H5P_DEFAULT, H5P_DEFAULT),
+                 "create attribute " + name));
   check_status(H5Awrite(a, H5T_NATIVE_DOUBLE, &value), "write attribute " + name);
 }
 
 void write_attr(hid_t object, const std::string& name, long value) {
   Handle space = scalar_space();
   const std::int64_t v = value;
-  Handle a(check(H5Acreate2(object, name.c_str(), H5T_STD_I64LE, space, H5P_DEFAULT, H5P_DEFAULT), "create attribute " + name));
+  Handle a(check(H5Acreate2(object, name.c_str(), H5T_STD_I64LE, space, H5P_DEFAULT, H5P_DEFAULT),
+                 "create attribute " + name));
   check_status(H5Awrite(a, H5T_NATIVE_INT64, &v), "write attribute " + name);
 }
 
@@ -165,7 +167,8 @@ void write(hid_t parent, const std::string& name, const std::vector<std::int32_t
 void write_string(hid_t parent, const std::string& name, const std::string& text) {
   Handle space = scalar_space();
   Handle type = string_type(text.size() + 1);
-  Handle set(check(H5Dcreate2(parent, name.c_str(), type, space, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), "create dataset " + name));
+  Handle set(check(H5Dcreate2(parent, name.c_str(), type, space, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
+                   "create dataset " + name));
   check_status(H5Dwrite(set, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, text.c_str()), "write dataset " + name);
 }
 

@@ -41,7 +41,7 @@ class Handle {
 };
 
 // Files
-Handle create_file(const std::string& path);     // truncates
+Handle create_file(const std::string& path);  // truncates
 Handle open_file(const std::string& path, bool writable);
 
 // Groups and links
@@ -62,8 +62,10 @@ bool has_attr(hid_t object, const std::string& name);
 
 // Datasets: data in C order with the given shape (empty shape: 1-D of data.size())
 void write(hid_t parent, const std::string& name, const std::vector<double>& data, std::vector<hsize_t> shape = {});
-void write(hid_t parent, const std::string& name, const std::vector<std::int64_t>& data, std::vector<hsize_t> shape = {});
-void write(hid_t parent, const std::string& name, const std::vector<std::int32_t>& data, std::vector<hsize_t> shape = {});
+void write(hid_t parent, const std::string& name, const std::vector<std::int64_t>& data,
+           std::vector<hsize_t> shape = {});
+void write(hid_t parent, const std::string& name, const std::vector<std::int32_t>& data,
+           std::vector<hsize_t> shape = {});
 void write_string(hid_t parent, const std::string& name, const std::string& text);
 
 struct Doubles {

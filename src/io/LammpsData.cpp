@@ -68,7 +68,10 @@ HostParticles read_lammps_data(const std::string& path) {
     const std::string t = strip_comment(line);
     if (t.empty()) continue;
     const auto w = split_words(t);
-    if (w.size() == 2 && w[1] == "atoms") { n_atoms = to_long(in, w[0]); continue; }
+    if (w.size() == 2 && w[1] == "atoms") {
+      n_atoms = to_long(in, w[0]);
+      continue;
+    }
     if (w.size() == 3 && w[1] == "atom" && w[2] == "types") continue;
     if (w.size() == 4 && (w[2] == "xlo" || w[2] == "ylo" || w[2] == "zlo")) {
       const int d = w[2][0] - 'x';
@@ -79,7 +82,10 @@ HostParticles read_lammps_data(const std::string& path) {
       continue;
     }
     if (w.size() == 6 && w[3] == "xy") in.fail("triclinic boxes are not supported");
-    if (w[0] == "Atoms" || w[0] == "Velocities") { section = w[0]; break; }
+    if (w[0] == "Atoms" || w[0] == "Velocities") {
+      section = w[0];
+      break;
+    }
     in.fail("unrecognised header line '" + t + "'");
   }
   if (n_atoms < 0) in.fail("the header has no 'N atoms' line");
@@ -101,11 +107,15 @@ HostParticles read_lammps_data(const std::string& path) {
       const std::string t = strip_comment(line);
       if (t.empty()) continue;
       const auto w = split_words(t);
-      if (w.size() == 1 && (w[0] == "Velocities" || w[0] == "Atoms")) { section = w[0]; break; }
+      if (w.size() == 1 && (w[0] == "Velocities" || w[0] == "Atoms")) {
+        section = w[0];
+        break;
+      }
       if (w.size() == 1) in.fail("unsupported section '" + w[0] + "'");
       if (current == "Atoms") {
         if (w.size() != 7 && w.size() != 10)
-          in.fail("an atom_style sphere line has 7 or 10 columns (id type diameter density x y z [ix iy iz]), found " + std::to_string(w.size()));
+          in.fail("an atom_style sphere line has 7 or 10 columns (id type diameter density x y z [ix iy iz]), found " +
+                  std::to_string(w.size()));
         const GlobalId id = to_long(in, w[0]);
         if (id < 1) in.fail("atom ids start at 1");
         if (index_of.count(id)) in.fail("atom id " + std::to_string(id) + " appears twice");
@@ -118,7 +128,8 @@ HostParticles read_lammps_data(const std::string& path) {
               {to_double(in, w[4]), to_double(in, w[5]), to_double(in, w[6])});
         p.source_line.back() = in.number();
         if (w.size() == 10)
-          p.image.back() = {static_cast<int>(to_long(in, w[7])), static_cast<int>(to_long(in, w[8])), static_cast<int>(to_long(in, w[9]))};
+          p.image.back() = {static_cast<int>(to_long(in, w[7])), static_cast<int>(to_long(in, w[8])),
+                            static_cast<int>(to_long(in, w[9]))};
       } else {
         if (w.size() != 7) in.fail("a Velocities line for atom_style sphere has 7 columns (id vx vy vz wx wy wz)");
         const GlobalId id = to_long(in, w[0]);
@@ -132,7 +143,8 @@ HostParticles read_lammps_data(const std::string& path) {
     if (current == "Atoms" && seen != n_atoms)
       in.fail("the header says " + std::to_string(n_atoms) + " atoms, the Atoms section has " + std::to_string(seen));
     if (current == "Velocities" && seen != n_atoms)
-      in.fail("the Velocities section has " + std::to_string(seen) + " lines for " + std::to_string(n_atoms) + " atoms");
+      in.fail("the Velocities section has " + std::to_string(seen) + " lines for " + std::to_string(n_atoms) +
+              " atoms");
   }
   if (p.x.empty() && n_atoms > 0) in.fail("no Atoms section");
   return p;
@@ -155,9 +167,9 @@ void write_lammps_dump(const std::string& path, long step, const HostParticles& 
   for (int d = 0; d < 3; ++d) std::fprintf(f, "%.16e %.16e\n", p.box.lo[d], p.box.hi[d]);
   std::fprintf(f, "ITEM: ATOMS id type x y z vx vy vz omegax omegay omegaz\n");
   for (size_t k : order)
-    std::fprintf(f, "%lld %d %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g\n",
-                 static_cast<long long>(p.gid[k]), p.type[k], p.x[k][0], p.x[k][1], p.x[k][2], p.v[k][0],
-                 p.v[k][1], p.v[k][2], p.omega[k][0], p.omega[k][1], p.omega[k][2]);
+    std::fprintf(f, "%lld %d %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g\n", static_cast<long long>(p.gid[k]),
+                 p.type[k], p.x[k][0], p.x[k][1], p.x[k][2], p.v[k][0], p.v[k][1], p.v[k][2], p.omega[k][0],
+                 p.omega[k][1], p.omega[k][2]);
   file.commit();
 }
 
@@ -172,14 +184,14 @@ void write_lammps_data(const std::string& path, const std::string& title, const 
   std::fprintf(f, "\nAtoms # sphere\n\n");
   for (size_t k : order) {
     const double r = p.radius[k];
-    std::fprintf(f, "%lld %d %.17g %.17g %.17g %.17g %.17g %d %d %d\n", static_cast<long long>(p.gid[k]), p.type[k], 2 * r,
-                 p.mass[k] / (4.0 * M_PI / 3.0 * r * r * r), p.x[k][0], p.x[k][1], p.x[k][2], p.image[k][0], p.image[k][1],
-                 p.image[k][2]);
+    std::fprintf(f, "%lld %d %.17g %.17g %.17g %.17g %.17g %d %d %d\n", static_cast<long long>(p.gid[k]), p.type[k],
+                 2 * r, p.mass[k] / (4.0 * M_PI / 3.0 * r * r * r), p.x[k][0], p.x[k][1], p.x[k][2], p.image[k][0],
+                 p.image[k][1], p.image[k][2]);
   }
   std::fprintf(f, "\nVelocities\n\n");
   for (size_t k : order)
-    std::fprintf(f, "%lld %.17g %.17g %.17g %.17g %.17g %.17g\n", static_cast<long long>(p.gid[k]), p.v[k][0], p.v[k][1],
-                 p.v[k][2], p.omega[k][0], p.omega[k][1], p.omega[k][2]);
+    std::fprintf(f, "%lld %.17g %.17g %.17g %.17g %.17g %.17g\n", static_cast<long long>(p.gid[k]), p.v[k][0],
+                 p.v[k][1], p.v[k][2], p.omega[k][0], p.omega[k][1], p.omega[k][2]);
   file.commit();
 }
 

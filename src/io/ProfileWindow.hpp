@@ -18,12 +18,40 @@ struct ProfileWindow {
   size_t n_bins() const { return z.size(); }
   // Every per-bin field, in the order checkpoints store them.
   std::vector<std::vector<double>*> fields() {
-    return {&z, &phi, &rho, &number, &vx, &vy, &vz, &shear_rate, &T_x, &T_y, &T_z, &T, &coordination,
-            &stress_contact, &stress_kinetic, &stress};
+    return {&z,
+            &phi,
+            &rho,
+            &number,
+            &vx,
+            &vy,
+            &vz,
+            &shear_rate,
+            &T_x,
+            &T_y,
+            &T_z,
+            &T,
+            &coordination,
+            &stress_contact,
+            &stress_kinetic,
+            &stress};
   }
   std::vector<const std::vector<double>*> fields() const {
-    return {&z, &phi, &rho, &number, &vx, &vy, &vz, &shear_rate, &T_x, &T_y, &T_z, &T, &coordination,
-            &stress_contact, &stress_kinetic, &stress};
+    return {&z,
+            &phi,
+            &rho,
+            &number,
+            &vx,
+            &vy,
+            &vz,
+            &shear_rate,
+            &T_x,
+            &T_y,
+            &T_z,
+            &T,
+            &coordination,
+            &stress_contact,
+            &stress_kinetic,
+            &stress};
   }
 };
 

@@ -22,10 +22,18 @@ void write_profile_window(hid_t parent, const std::string& name, const ProfileWi
   h5::write_attr(g, "t_end", w.t_end);
   h5::write_attr(g, "samples", w.samples);
   h5::write_attr(g, "theta", w.theta);
-  const std::vector<std::pair<const char*, const std::vector<double>*>> fields = {
-      {"phi", &w.phi}, {"rho", &w.rho}, {"number", &w.number}, {"vx", &w.vx}, {"vy", &w.vy}, {"vz", &w.vz},
-      {"shear_rate", &w.shear_rate}, {"T_x", &w.T_x}, {"T_y", &w.T_y}, {"T_z", &w.T_z}, {"T", &w.T},
-      {"coordination", &w.coordination}};
+  const std::vector<std::pair<const char*, const std::vector<double>*>> fields = {{"phi", &w.phi},
+                                                                                  {"rho", &w.rho},
+                                                                                  {"number", &w.number},
+                                                                                  {"vx", &w.vx},
+                                                                                  {"vy", &w.vy},
+                                                                                  {"vz", &w.vz},
+                                                                                  {"shear_rate", &w.shear_rate},
+                                                                                  {"T_x", &w.T_x},
+                                                                                  {"T_y", &w.T_y},
+                                                                                  {"T_z", &w.T_z},
+                                                                                  {"T", &w.T},
+                                                                                  {"coordination", &w.coordination}};
   for (const auto& [field, values] : fields) h5::write(g, field, *values);
   const std::vector<hsize_t> tensor = {w.n_bins(), 3, 3};
   h5::write(g, "stress_kinetic", w.stress_kinetic, tensor);
@@ -38,7 +46,8 @@ void write_profile_window(hid_t parent, const std::string& name, const ProfileWi
 }  // namespace
 
 RunFile::RunFile(std::string dir)
-    : dir_(std::move(dir)), h5_((std::filesystem::path(dir_) / "run.h5").string()),
+    : dir_(std::move(dir)),
+      h5_((std::filesystem::path(dir_) / "run.h5").string()),
       xmf_((std::filesystem::path(dir_) / "run.xmf").string()) {}
 
 void RunFile::write(const RunInfo& info, const TimeSeries& series, const ProfileMeta* profiles,
@@ -102,7 +111,8 @@ void RunFile::write(const RunInfo& info, const TimeSeries& series, const Profile
           throw h5::Error(h5_ + ": cannot copy its snapshots");
     }
     if (snapshot) {
-      h5::Handle snaps = h5::exists(file, "snapshots") ? h5::open_group(file, "snapshots") : h5::create_group(file, "snapshots");
+      h5::Handle snaps =
+          h5::exists(file, "snapshots") ? h5::open_group(file, "snapshots") : h5::create_group(file, "snapshots");
       const std::string name = snapshot_name(snapshot->step);
       if (h5::exists(snaps, name)) h5::remove(snaps, name);
       h5::Handle s = h5::create_group(snaps, name);
@@ -144,7 +154,8 @@ void RunFile::drop_snapshots_after(long step) {
 void RunFile::write_xmf(const std::string& h5_tmp) const {
   AtomicFile f(xmf_);
   std::FILE* o = f.handle();
-  std::fprintf(o, "<?xml version=\"1.0\" ?>\n<!DOCTYPE Xdmf SYSTEM \"Xdmf.dtd\" []>\n<Xdmf Version=\"2.0\">\n <Domain>\n");
+  std::fprintf(o,
+               "<?xml version=\"1.0\" ?>\n<!DOCTYPE Xdmf SYSTEM \"Xdmf.dtd\" []>\n<Xdmf Version=\"2.0\">\n <Domain>\n");
   std::fprintf(o, "  <Grid Name=\"grains\" GridType=\"Collection\" CollectionType=\"Temporal\">\n");
   h5::Handle file = h5::open_file(h5_tmp, false);
   if (h5::exists(file, "snapshots")) {
@@ -156,19 +167,33 @@ void RunFile::write_xmf(const std::string& h5_tmp) const {
       std::fprintf(o, "   <Grid Name=\"%s\" GridType=\"Uniform\">\n    <Time Value=\"%.10g\"/>\n", name.c_str(),
                    h5::read_attr_double(s, "time"));
       std::fprintf(o, "    <Topology TopologyType=\"Polyvertex\" NumberOfElements=\"%ld\"/>\n", n);
-      std::fprintf(o, "    <Geometry GeometryType=\"XYZ\">\n     <DataItem Dimensions=\"%ld 3\" NumberType=\"Float\" "
-                      "Precision=\"8\" Format=\"HDF\">%sx</DataItem>\n    </Geometry>\n", n, at.c_str());
-      const struct { const char* name; const char* kind; const char* number; int precision; int width; } attrs[] = {
-          {"id", "Scalar", "Int", 8, 1}, {"type", "Scalar", "Int", 4, 1}, {"radius", "Scalar", "Float", 8, 1},
-          {"v", "Vector", "Float", 8, 3}, {"omega", "Vector", "Float", 8, 3}};
+      std::fprintf(o,
+                   "    <Geometry GeometryType=\"XYZ\">\n     <DataItem Dimensions=\"%ld 3\" NumberType=\"Float\" "
+                   "Precision=\"8\" Format=\"HDF\">%sx</DataItem>\n    </Geometry>\n",
+                   n, at.c_str());
+      const struct {
+        const char* name;
+        const char* kind;
+        const char* number;
+        int precision;
+        int width;
+      } attrs[] = {{"id", "Scalar", "Int", 8, 1},
+                   {"type", "Scalar", "Int", 4, 1},
+                   {"radius", "Scalar", "Float", 8, 1},
+                   {"v", "Vector", "Float", 8, 3},
+                   {"omega", "Vector", "Float", 8, 3}};
       for (const auto& a : attrs) {
         std::fprintf(o, "    <Attribute Name=\"%s\" AttributeType=\"%s\" Center=\"Node\">\n", a.name, a.kind);
         if (a.width == 1)
-          std::fprintf(o, "     <DataItem Dimensions=\"%ld\" NumberType=\"%s\" Precision=\"%d\" Format=\"HDF\">%s%s</DataItem>\n",
-                       n, a.number, a.precision, at.c_str(), a.name);
+          std::fprintf(
+              o,
+              "     <DataItem Dimensions=\"%ld\" NumberType=\"%s\" Precision=\"%d\" Format=\"HDF\">%s%s</DataItem>\n",
+              n, a.number, a.precision, at.c_str(), a.name);
         else
-          std::fprintf(o, "     <DataItem Dimensions=\"%ld 3\" NumberType=\"%s\" Precision=\"%d\" Format=\"HDF\">%s%s</DataItem>\n",
-                       n, a.number, a.precision, at.c_str(), a.name);
+          std::fprintf(
+              o,
+              "     <DataItem Dimensions=\"%ld 3\" NumberType=\"%s\" Precision=\"%d\" Format=\"HDF\">%s%s</DataItem>\n",
+              n, a.number, a.precision, at.c_str(), a.name);
         std::fprintf(o, "    </Attribute>\n");
       }
       std::fprintf(o, "   </Grid>\n");

@@ -16,7 +16,7 @@ struct RunInfo {
   int dimension = 3;
   double g = 1, area = 1, grain_diameter = 1, grain_density = 1, base_top = 0, pile_H = 0;
   long moving_grains = 0;
-  long ranks = 1;                      // MPI ranks of the run, and their blocks in x and y
+  long ranks = 1;  // MPI ranks of the run, and their blocks in x and y
   std::string decomposition = "1 x 1";
 };
 

@@ -19,7 +19,10 @@ struct DueOutputs {
 class OutputSchedule {
  public:
   OutputSchedule(long steps, long thermo_every, long dump_every, long snapshot_every, long checkpoint_every)
-      : steps_(steps), thermo_every_(thermo_every), dump_every_(dump_every), snapshot_every_(snapshot_every),
+      : steps_(steps),
+        thermo_every_(thermo_every),
+        dump_every_(dump_every),
+        snapshot_every_(snapshot_every),
         checkpoint_every_(checkpoint_every) {}
 
   // The fixed intervals; the Run adds sampling, stopping and signals, which depend on the flow.

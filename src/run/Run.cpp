@@ -52,7 +52,8 @@ double base_top(const HostParticles& p, const Scene& scene) {
   double top = 0;
   bool any = false;
   for (size_t i = 0; i < p.size(); ++i)
-    if (is_frozen_type(scene, p.type[i])) top = any ? std::max(top, p.x[i][2] + p.radius[i]) : p.x[i][2] + p.radius[i], any = true;
+    if (is_frozen_type(scene, p.type[i]))
+      top = any ? std::max(top, p.x[i][2] + p.radius[i]) : p.x[i][2] + p.radius[i], any = true;
   return top;
 }
 
@@ -76,7 +77,8 @@ class StopSignals {
   }
 
  private:
-  struct sigaction old_int_ {}, old_term_ {};
+  struct sigaction old_int_ {
+  }, old_term_{};
 };
 
 // The resolved scene without what a restart may change: steps, the output settings, the rank
@@ -223,11 +225,13 @@ Run<ExecSpace>::Run(const Scene& scene, const RunOptions& options, const char* b
       backend_(backend),
       comm_(options.comm),
       root_(options.comm.is_root()),
-      restart_(options.restart_dir.empty() ? nullptr
-                                           : std::make_unique<CheckpointReader>(
-                                                 (std::filesystem::path(options.restart_dir) / "checkpoint.bin").string())),
-      warm_(restart_ || scene.particles.warm_start.empty() ? nullptr
-                                                           : std::make_unique<CheckpointReader>(scene.particles.warm_start)),
+      restart_(options.restart_dir.empty()
+                   ? nullptr
+                   : std::make_unique<CheckpointReader>(
+                         (std::filesystem::path(options.restart_dir) / "checkpoint.bin").string())),
+      warm_(restart_ || scene.particles.warm_start.empty()
+                ? nullptr
+                : std::make_unique<CheckpointReader>(scene.particles.warm_start)),
       initial_(starting_state()),
       first_(at_starting_angle(scene, restart_ != nullptr || warm_ != nullptr)),
       schedule_(scene.run.steps, scene.run.thermo_every, scene.output.dump_every, scene.output.snapshot_every,
@@ -253,8 +257,10 @@ Run<ExecSpace>::Run(const Scene& scene, const RunOptions& options, const char* b
   prepare_output_folder();
   describe_run();
   make_profile_sampler();
-  if (restart_) resume();
-  else start_fresh();
+  if (restart_)
+    resume();
+  else
+    start_fresh();
 }
 
 template <class ExecSpace>
@@ -370,8 +376,8 @@ template <class ExecSpace>
 void Run<ExecSpace>::start_fresh() {
   if (root_) thermo_ = std::make_unique<ThermoFile>((out_ / "thermo.csv").string(), std::vector<std::string>{});
   if (warm_ && root_)
-    std::printf("  warm start from %s: its grains, velocities and contact history at t = %.10g\n", warm_->path().c_str(),
-                warm_->get_value<double>("sim.time"));
+    std::printf("  warm start from %s: its grains, velocities and contact history at t = %.10g\n",
+                warm_->path().c_str(), warm_->get_value<double>("sim.time"));
   add_csv_line("step,time,ke_trans,ke_rot,contacts,theta,height,regime,coordination,msd_y,msd_z\n");
   record(progress_.row);
   const ProfileSettings& ps = scene_.profiles;
@@ -398,7 +404,8 @@ void Run<ExecSpace>::resume() {
     msd_.t0 = q.at(0), msd_.z_lo = q.at(1), msd_.z_hi = q.at(2);
   }
   if (root_) run_file_->drop_snapshots_after(progress_.done);
-  if (root_) std::printf("  restarted from %s at step %ld (t = %.10g)\n", r.path().c_str(), progress_.done, sim_->time());
+  if (root_)
+    std::printf("  restarted from %s at step %ld (t = %.10g)\n", r.path().c_str(), progress_.done, sim_->time());
 }
 
 template <class ExecSpace>
@@ -408,17 +415,19 @@ void Run<ExecSpace>::print_banner() const {
   const char* precisions[] = {"double", "mixed", "float"};
   const DomainGrid& grid = sim_->decomposition();
   const Box& box = sim_->box();
-  std::printf("bagnold: %s, %dD, %ld grains, up to %ld steps of dt = %g = t_col/%.4g (%s, %s precision, %s list) on %s "
-              "(%d threads) x %d ranks (%s blocks of %.4g x %.4g d)\n",
-              scene_.name.c_str(), scene_.dimension, sim_->total_grains(), scene_.run.steps, sim_->dt(),
-              sim_->collision_time() / sim_->dt(), integrators[static_cast<int>(scene_.run.integrator)],
-              precisions[static_cast<int>(scene_.run.precision)], sim_->half_list() ? "half" : "full", backend_,
-              ExecSpace::concurrency(), comm_.size(), decomposition_.c_str(), box.length(0) / grid.ranks[0],
-              box.length(1) / grid.ranks[1]);
+  std::printf(
+      "bagnold: %s, %dD, %ld grains, up to %ld steps of dt = %g = t_col/%.4g (%s, %s precision, %s list) on %s "
+      "(%d threads) x %d ranks (%s blocks of %.4g x %.4g d)\n",
+      scene_.name.c_str(), scene_.dimension, sim_->total_grains(), scene_.run.steps, sim_->dt(),
+      sim_->collision_time() / sim_->dt(), integrators[static_cast<int>(scene_.run.integrator)],
+      precisions[static_cast<int>(scene_.run.precision)], sim_->half_list() ? "half" : "full", backend_,
+      ExecSpace::concurrency(), comm_.size(), decomposition_.c_str(), box.length(0) / grid.ranks[0],
+      box.length(1) / grid.ranks[1]);
   if (initial_.built)
-    std::printf("  base: %s, %ld grains, top at z = %.4g, centres spread over %.4g d, areal fraction %.4g, coverage %.4g\n",
-                initial_.base.kind.c_str(), initial_.base.grains, initial_.base.top, initial_.base.thickness,
-                initial_.base.areal_fraction, initial_.base.coverage);
+    std::printf(
+        "  base: %s, %ld grains, top at z = %.4g, centres spread over %.4g d, areal fraction %.4g, coverage %.4g\n",
+        initial_.base.kind.c_str(), initial_.base.grains, initial_.base.top, initial_.base.thickness,
+        initial_.base.areal_fraction, initial_.base.coverage);
   std::fflush(stdout);
 }
 
@@ -438,7 +447,8 @@ int Run<ExecSpace>::execute() {
       if (due.dump) write_dump(k);
       if (due.snapshot) write_snapshot();
       if (due.checkpoint) write_run_file(nullptr), write_checkpoint();
-      const bool stop = sim_->time() >= progress_.stop_at - 0.5 * sim_->dt();  // a thermo row may have brought it forward
+      const bool stop =
+          sim_->time() >= progress_.stop_at - 0.5 * sim_->dt();  // a thermo row may have brought it forward
       show_progress(k, stop);
       if (stop) {
         if (!due.thermo) record(progress_.row = sim_->thermo());
@@ -447,8 +457,8 @@ int Run<ExecSpace>::execute() {
       // mpirun passes a signal to every rank, not necessarily at the same step: they agree at the
       // next thermo row (one more global synchronisation per step would slow every step)
       const int signal = comm_.size() == 1 ? g_stop_signal
-                         : due.thermo     ? static_cast<int>(comm_.max(static_cast<long>(g_stop_signal)))
-                                          : 0;
+                         : due.thermo      ? static_cast<int>(comm_.max(static_cast<long>(g_stop_signal)))
+                                           : 0;
       if (signal != 0) return stop_on_signal(signal, k);
     }
   } catch (const NumericalError& e) {
@@ -457,8 +467,8 @@ int Run<ExecSpace>::execute() {
       // the failing state, for inspection; checkpoint.bin still holds the last good one
       write_checkpoint("emergency-checkpoint.bin");
       throw NumericalError(std::string(e.what()) + "\n  the failing state is in " +
-                           (out_ / "emergency-checkpoint.bin").string() + "; the last good checkpoint (if one was due) is " +
-                           (out_ / "checkpoint.bin").string());
+                           (out_ / "emergency-checkpoint.bin").string() +
+                           "; the last good checkpoint (if one was due) is " + (out_ / "checkpoint.bin").string());
     }
     throw;
   }
@@ -469,8 +479,8 @@ int Run<ExecSpace>::execute() {
   if (!root_) return 0;
   s.write((out_ / "summary.txt").string());
   std::printf("%s", s.text().c_str());
-  std::printf("results in %s/ (thermo.csv, run.h5, run.xmf, summary.txt, config.resolved.toml%s%s)\n", out_.string().c_str(),
-              scene_.output.dump_final ? ", final.dump, final.data" : "",
+  std::printf("results in %s/ (thermo.csv, run.h5, run.xmf, summary.txt, config.resolved.toml%s%s)\n",
+              out_.string().c_str(), scene_.output.dump_final ? ", final.dump, final.data" : "",
               scene_.output.checkpoints() ? ", checkpoint.bin" : "");
   if (sampler_) std::printf("profile windows: %zu (bagnold analyze %s)\n", windows_.size(), out_.string().c_str());
   return 0;
@@ -514,7 +524,8 @@ void Run<ExecSpace>::write_thermo_row() {
   if (!progress_.settled && tilt_.finished() && flow_reached()) {
     progress_.settled = true;
     progress_.stop_at = sim_->time() + scene_.steady.sample_time;
-    progress_.ended = std::string("stop_when: ") + regime_name(monitor_.regime()) + " at t = " + number_text(sim_->time()) +
+    progress_.ended = std::string("stop_when: ") + regime_name(monitor_.regime()) +
+                      " at t = " + number_text(sim_->time()) +
                       ", then sample_time = " + number_text(scene_.steady.sample_time);
     if (ps.start == ProfileSettings::Start::Steady) start_sampling();
   }
@@ -528,7 +539,8 @@ bool Run<ExecSpace>::flow_reached() const {
   const FlowRegime r = monitor_.regime();
   // steady without a break for a whole window after the first one that found no trend: one
   // window at the edge of the trend test's confidence is not enough to stop a run on
-  const bool steady = r == FlowRegime::Steady && sim_->time() - monitor_.steady_since() >= 2 * scene_.steady.window * (1 - 1e-9);
+  const bool steady =
+      r == FlowRegime::Steady && sim_->time() - monitor_.steady_since() >= 2 * scene_.steady.window * (1 - 1e-9);
   switch (scene_.steady.stop_when) {
     case StopWhen::Steady: return steady;
     case StopWhen::Stopped: return r == FlowRegime::NoFlow;
@@ -545,7 +557,8 @@ void Run<ExecSpace>::start_sampling() {
   const double height = progress_.row.mean_z - floor;  // mean height of the moving grains: about half the pile's
   sim_->set_msd_reference(length_y_, floor + 0.5 * height, floor + 1.5 * height, msd_);
   share_msd_reference(comm_, msd_);
-  series_.msd_t0 = msd_.t0, series_.msd_z_lo = msd_.z_lo, series_.msd_z_hi = msd_.z_hi, series_.msd_grains = msd_.grains;
+  series_.msd_t0 = msd_.t0, series_.msd_z_lo = msd_.z_lo, series_.msd_z_hi = msd_.z_hi,
+  series_.msd_grains = msd_.grains;
 }
 
 template <class ExecSpace>
@@ -598,7 +611,8 @@ void Run<ExecSpace>::show_progress(long k, bool last) {
   const double rate = (k - first_step_ + 1) / (now - wall_start_);
   std::fprintf(stderr, "\r  step %ld/%ld  t = %.4g  theta = %.3g  %.0f steps/s  ETA %s  KE = %.6g  %s   ", k,
                scene_.run.steps, sim_->time(), sim_->theta_degrees(), rate,
-               format_duration((scene_.run.steps - k) / rate).c_str(), progress_.row.ke_trans, regime_name(monitor_.regime()));
+               format_duration((scene_.run.steps - k) / rate).c_str(), progress_.row.ke_trans,
+               regime_name(monitor_.regime()));
   std::fflush(stderr);
 }
 
@@ -621,8 +635,8 @@ int Run<ExecSpace>::stop_on_signal(int signal, long k) {
   if (live_ && root_) std::fprintf(stderr, "\n");
   const char* name = signal == SIGINT ? "SIGINT" : "SIGTERM";
   if (root_)
-    std::fprintf(stderr, "bagnold: %s at step %ld: checkpoint written to %s; continue with: bagnold run --restart %s\n", name,
-                 k, (out_ / "checkpoint.bin").c_str(), out_.c_str());
+    std::fprintf(stderr, "bagnold: %s at step %ld: checkpoint written to %s; continue with: bagnold run --restart %s\n",
+                 name, k, (out_ / "checkpoint.bin").c_str(), out_.c_str());
   return 128 + signal;
 }
 
@@ -665,14 +679,14 @@ void Run<ExecSpace>::record(const ThermoRow& r) {
   comm_.sum_in_place(sums, 4);
   const MeanSquareDisplacement d = msd_.grains > 0 ? MsdSums{sums[0], sums[1], sums[2], sums[3]}.of(msd_.grains)
                                                    : MeanSquareDisplacement{std::nan(""), std::nan("")};
-  const std::vector<double> values = {double(r.step),    r.time,       r.ke_trans, r.ke_rot, double(r.contacts),
-                                      r.coordination(),  r.theta_degrees, r.mean_z - floor, d.y, d.z};
+  const std::vector<double> values = {double(r.step),   r.time,          r.ke_trans,       r.ke_rot, double(r.contacts),
+                                      r.coordination(), r.theta_degrees, r.mean_z - floor, d.y,      d.z};
   const auto columns = series_.columns();
   for (size_t k = 0; k < values.size(); ++k) columns[k]->push_back(values[k]);
   char line[512];
-  std::snprintf(line, sizeof line, "%ld,%.10g,%.12g,%.12g,%ld,%.10g,%.8g,%s,%.8g,%.8g,%.8g\n", r.step, r.time, r.ke_trans,
-                r.ke_rot, r.contacts, r.theta_degrees, r.mean_z - floor, regime_name(monitor_.regime()), r.coordination(),
-                d.y, d.z);
+  std::snprintf(line, sizeof line, "%ld,%.10g,%.12g,%.12g,%ld,%.10g,%.8g,%s,%.8g,%.8g,%.8g\n", r.step, r.time,
+                r.ke_trans, r.ke_rot, r.contacts, r.theta_degrees, r.mean_z - floor, regime_name(monitor_.regime()),
+                r.coordination(), d.y, d.z);
   add_csv_line(line);
 }
 

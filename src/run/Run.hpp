@@ -55,12 +55,12 @@ struct RunProgress {
   double floor = 0;  // the base's top: heights are measured from it
   std::string base_kind;
   BaseNumbers base;
-  long done = 0;            // steps done
+  long done = 0;              // steps done
   double stop_at = INFINITY;  // the time at which the run ends on its own (stop_when + sample_time)
-  bool settled = false;     // stop_when reached: the steady-state sampling has started
+  bool settled = false;       // stop_when reached: the steady-state sampling has started
   std::string ended = "run.steps reached";
   std::vector<std::string> thermo_lines;  // a restart rewrites thermo.csv whole
-  ThermoRow row;            // the last thermo row
+  ThermoRow row;                          // the last thermo row
 
   template <class Archive>
   void fields(Archive& a) {

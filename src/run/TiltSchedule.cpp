@@ -12,7 +12,8 @@ void TiltSchedule::save(CheckpointWriter& w) const {
   w.put_value("tilt.segment", static_cast<std::uint64_t>(segment_));
   w.put_value("tilt.begun", begun_);
   w.put_value("tilt.scanning_up", scanning_up_);
-  w.put("tilt.numbers", std::vector<double>{theta_, segment_start_, ramp_from_, ramp_duration_, theta_stop_, theta_flow_});
+  w.put("tilt.numbers",
+        std::vector<double>{theta_, segment_start_, ramp_from_, ramp_duration_, theta_stop_, theta_flow_});
   w.put_strings("tilt.events", events_);
 }
 
@@ -23,7 +24,8 @@ void TiltSchedule::load(const CheckpointReader& r) {
   scanning_up_ = r.get_value<bool>("tilt.scanning_up");
   const std::vector<double> n = r.get<double>("tilt.numbers");
   if (n.size() != 6) throw CheckpointError(r.path() + ": record 'tilt.numbers' has the wrong size");
-  theta_ = n[0], segment_start_ = n[1], ramp_from_ = n[2], ramp_duration_ = n[3], theta_stop_ = n[4], theta_flow_ = n[5];
+  theta_ = n[0], segment_start_ = n[1], ramp_from_ = n[2], ramp_duration_ = n[3], theta_stop_ = n[4],
+  theta_flow_ = n[5];
   events_ = r.get_strings("tilt.events");
 }
 
@@ -42,19 +44,25 @@ void TiltSchedule::begin_segment(double time, RegimeMonitor& monitor) {
   const TiltSegment& g = segments_[segment_];
   switch (g.kind) {
     case TiltSegment::Kind::Hold:
-      if (std::isfinite(g.theta) && g.theta != theta_) set(time, g.theta, monitor, "hold");
-      else monitor.restart(time);
+      if (std::isfinite(g.theta) && g.theta != theta_)
+        set(time, g.theta, monitor, "hold");
+      else
+        monitor.restart(time);
       break;
     case TiltSegment::Kind::Ramp:
-      if (std::isfinite(g.from) && g.from != theta_) set(time, g.from, monitor, "ramp start");
-      else monitor.restart(time);  // "flowing" must be seen during the ramp, not before it
+      if (std::isfinite(g.from) && g.from != theta_)
+        set(time, g.from, monitor, "ramp start");
+      else
+        monitor.restart(time);  // "flowing" must be seen during the ramp, not before it
       ramp_from_ = theta_;
       ramp_duration_ = g.rate > 0 ? std::fabs(g.theta - theta_) / g.rate : g.duration;
       break;
     case TiltSegment::Kind::Scan:
       scanning_up_ = false;
-      if (std::isfinite(g.theta) && g.theta != theta_) set(time, g.theta, monitor, "scan start");
-      else monitor.restart(time);
+      if (std::isfinite(g.theta) && g.theta != theta_)
+        set(time, g.theta, monitor, "scan start");
+      else
+        monitor.restart(time);
       break;
   }
 }
@@ -85,9 +93,12 @@ double TiltSchedule::update(double time, RegimeMonitor& monitor) {
     const TiltSegment& g = segments_[segment_];
     const double elapsed = time - segment_start_;
     if (g.kind == TiltSegment::Kind::Hold) {
-      if (waited_for(g, monitor)) next_segment(time, monitor, "reached the awaited state");
-      else if (elapsed >= g.duration) next_segment(time, monitor, g.until == TiltSegment::Until::Time ? "time" : "gave up waiting");
-      else break;
+      if (waited_for(g, monitor))
+        next_segment(time, monitor, "reached the awaited state");
+      else if (elapsed >= g.duration)
+        next_segment(time, monitor, g.until == TiltSegment::Until::Time ? "time" : "gave up waiting");
+      else
+        break;
     } else if (g.kind == TiltSegment::Kind::Ramp) {
       if (g.until == TiltSegment::Until::Flowing && monitor.flowing()) {
         set(time, theta_, monitor, "flow started");

@@ -37,7 +37,7 @@ class TiltSchedule {
   size_t segment_ = 0;
   bool begun_ = false;
   double theta_ = 0;
-  double segment_start_ = 0;     // time the current segment (or scan step) began
+  double segment_start_ = 0;  // time the current segment (or scan step) began
   double ramp_from_ = 0;
   double ramp_duration_ = 0;
   bool scanning_up_ = false;

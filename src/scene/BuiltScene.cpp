@@ -42,14 +42,19 @@ void add_grain(HostParticles& p, int type, double diameter, std::array<double, 3
 }
 
 // Sites per row that fit `spacing` apart in a periodic length: at least one.
-int sites_along(double length, double spacing) { return std::max(1, static_cast<int>(std::floor(length / spacing + 1e-9))); }
+int sites_along(double length, double spacing) {
+  return std::max(1, static_cast<int>(std::floor(length / spacing + 1e-9)));
+}
 
 // Points in a periodic plane (or line, when ly = 0) binned in cells at least `reach` wide, for
 // the distance to the nearest point within reach (beyond it: "far", 1e300).
 class PlaneBins {
  public:
   PlaneBins(double lx, double ly, double reach)
-      : lx_(lx), ly_(ly), nx_(std::max(1, static_cast<int>(lx / reach))), ny_(ly > 0 ? std::max(1, static_cast<int>(ly / reach)) : 1),
+      : lx_(lx),
+        ly_(ly),
+        nx_(std::max(1, static_cast<int>(lx / reach))),
+        ny_(ly > 0 ? std::max(1, static_cast<int>(ly / reach)) : 1),
         cells_(static_cast<size_t>(nx_) * ny_) {}
   void insert(double x, double y) { cells_[cell(x, y)].push_back({x, y}); }
   double nearest2(double x, double y) const {
@@ -137,7 +142,8 @@ HostParticles lattice_base(const Scene& scene, BaseKind kind, double diameter, S
       if (best < pass * pass) continue;
       if (best < diameter * diameter) {
         std::ostringstream why;
-        why << "the disordered monolayer has a hole near (" << bx << ", " << by << ") that a flowing grain can fall through"
+        why << "the disordered monolayer has a hole near (" << bx << ", " << by
+            << ") that a flowing grain can fall through"
             << " but a base grain cannot fill; use base grains at least as large as the flowing ones";
         scene.fail("base.diameter", why.str());
       }
@@ -230,8 +236,10 @@ double slab_areal_fraction(const Scene& scene, const HostParticles& p, double z_
     if (b <= a) continue;
     if (three_d) {
       inside += M_PI * (r * r * (b - a) - (b * b * b - a * a * a) / 3.0);  // integral of pi (r^2 - u^2) du
-    } else {  // integral of 2 sqrt(r^2 - u^2) du
-      auto F = [r](double u) { return u * std::sqrt(std::max(0.0, r * r - u * u)) + r * r * std::asin(std::clamp(u / r, -1.0, 1.0)); };
+    } else {                                                               // integral of 2 sqrt(r^2 - u^2) du
+      auto F = [r](double u) {
+        return u * std::sqrt(std::max(0.0, r * r - u * u)) + r * r * std::asin(std::clamp(u / r, -1.0, 1.0));
+      };
       inside += F(b) - F(a);
     }
   }

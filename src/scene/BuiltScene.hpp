@@ -15,13 +15,13 @@ namespace bagnold {
 struct BaseReport {
   std::string kind;
   long grains = 0;
-  double top = 0;              // highest point of a base grain: the pile starts above it
-  double thickness = 0;        // spread of the base grains' centres in z
+  double top = 0;        // highest point of a base grain: the pile starts above it
+  double thickness = 0;  // spread of the base grains' centres in z
   // Area fraction of horizontal cuts: through the centres for a monolayer; for a random packing
   // the mean over the slab the base was cut from (its volume fraction there, all grains counted).
   double areal_fraction = 0;
-  double coverage = 0;         // projected area (3D) or length (2D) of the base grains per base area (or length)
-  long settle_steps = 0;       // random packing: steps its settling run took
+  double coverage = 0;    // projected area (3D) or length (2D) of the base grains per base area (or length)
+  long settle_steps = 0;  // random packing: steps its settling run took
 };
 
 // Deterministic on every platform: raw 64-bit draws only (the standard distributions are not).
@@ -29,7 +29,7 @@ class SceneRandom {
  public:
   explicit SceneRandom(std::uint64_t seed) : engine_(seed) {}
   double uniform() { return static_cast<double>(engine_() >> 11) * 0x1.0p-53; }  // [0, 1)
-  double normal();                                                                  // Box-Muller
+  double normal();                                                               // Box-Muller
   std::uint64_t below(std::uint64_t n) { return engine_() % n; }
 
  private:

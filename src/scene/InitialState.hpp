@@ -22,9 +22,16 @@ struct HostParticles {
 
   size_t size() const { return x.size(); }
   void add(GlobalId id, int t, double r, double m, std::array<double, 3> pos) {
-    gid.push_back(id); type.push_back(t); radius.push_back(r); mass.push_back(m);
-    x.push_back(pos); v.push_back({0, 0, 0}); omega.push_back({0, 0, 0}); image.push_back({0, 0, 0});
-    frozen.push_back(0); source_line.push_back(0);
+    gid.push_back(id);
+    type.push_back(t);
+    radius.push_back(r);
+    mass.push_back(m);
+    x.push_back(pos);
+    v.push_back({0, 0, 0});
+    omega.push_back({0, 0, 0});
+    image.push_back({0, 0, 0});
+    frozen.push_back(0);
+    source_line.push_back(0);
   }
 };
 

@@ -191,8 +191,10 @@ std::string precise_text(double x) {
 
 void Scene::resolve_for_grains(double m_min) {
   if (!std::isfinite(m_min) || m_min <= 0) return;  // nothing moves: nothing collides
-  if (std::isfinite(contact.restitution)) contact.gamma_n = damping_for_restitution(contact.kn, contact.restitution, m_min);
-  if (run.steps_per_collision > 0) run.dt = collision_time(contact.kn, contact.gamma_n, m_min) / run.steps_per_collision;
+  if (std::isfinite(contact.restitution))
+    contact.gamma_n = damping_for_restitution(contact.kn, contact.restitution, m_min);
+  if (run.steps_per_collision > 0)
+    run.dt = collision_time(contact.kn, contact.gamma_n, m_min) / run.steps_per_collision;
 }
 
 namespace {
@@ -239,19 +241,26 @@ void read_particles(Scene& s, TableReader& top, TableReader& particles, const to
   const std::string data = particles.string("lammps_data", "");
   s.built = data.empty();
   if (s.built && !root.contains("pile"))
-    particles.fail("lammps_data", "a scene needs a starting state: a [pile] table (and optionally [base]) or particles.lammps_data");
+    particles.fail("lammps_data",
+                   "a scene needs a starting state: a [pile] table (and optionally [base]) or particles.lammps_data");
   if (!s.built) {
     if (s.dimension == 2)
-      top.fail("dimension", "a 2D scene builds its own grains ([pile]); LAMMPS 2D data lies in the xy-plane, bagnold's 2D in the xz-plane");
-    if (root.contains("pile")) top.fail("pile", "a scene takes its grains either from particles.lammps_data or from [pile], not both");
-    if (root.contains("base")) top.fail("base", "a scene with particles.lammps_data takes its base from the file: remove [base]");
-    const std::filesystem::path p = std::filesystem::path(data).is_absolute() ? std::filesystem::path(data) : dir / data;
+      top.fail("dimension",
+               "a 2D scene builds its own grains ([pile]); LAMMPS 2D data lies in the xy-plane, bagnold's 2D in the "
+               "xz-plane");
+    if (root.contains("pile"))
+      top.fail("pile", "a scene takes its grains either from particles.lammps_data or from [pile], not both");
+    if (root.contains("base"))
+      top.fail("base", "a scene with particles.lammps_data takes its base from the file: remove [base]");
+    const std::filesystem::path p =
+        std::filesystem::path(data).is_absolute() ? std::filesystem::path(data) : dir / data;
     if (!std::filesystem::is_regular_file(p)) particles.fail("lammps_data", "file not found: " + p.string());
     s.particles.lammps_data = p.string();
   }
   s.particles.frozen_types = particles.integers("frozen_types", s.built ? std::vector<int>{2} : std::vector<int>{});
   if (s.built && s.particles.frozen_types != std::vector<int>{2})
-    particles.fail("frozen_types", "a built scene's base grains are type 2 (frozen_types = [2]); moving grains are type 1");
+    particles.fail("frozen_types",
+                   "a built scene's base grains are type 2 (frozen_types = [2]); moving grains are type 1");
   s.particles.max_initial_overlap = particles.number_in("max_initial_overlap", 0.05, 0.0, 0.5);
   s.particles.position_jitter = particles.number_in("position_jitter", 0.0, 0.0, 0.1);
   s.particles.seed = static_cast<std::uint64_t>(particles.integer_in("seed", 1, 0, INT64_MAX));
@@ -277,12 +286,14 @@ void read_contact(Scene& s, TableReader& contact) {
   c.mu = contact.number_in("mu", 0.5, 0.0, 100.0);
   c.rotation = contact.boolean("rotation", true);
   // A convention preset sets both LAMMPS/paper differences; the two keys can still override it.
-  const std::string preset = contact.choice<std::string>("convention", "paper", {{"paper", "paper"}, {"lammps", "lammps"}});
+  const std::string preset =
+      contact.choice<std::string>("convention", "paper", {{"paper", "paper"}, {"lammps", "lammps"}});
   const bool lammps = preset == "lammps";
   c.lever_arm = contact.choice<LeverArm>("lever_arm", lammps ? LeverArm::Radius : LeverArm::HalfDistance,
                                          {{"half_distance", LeverArm::HalfDistance}, {"radius", LeverArm::Radius}});
-  c.history_update = contact.choice<HistoryUpdate>("history_update", lammps ? HistoryUpdate::Lammps : HistoryUpdate::Paper,
-                                                   {{"paper", HistoryUpdate::Paper}, {"lammps", HistoryUpdate::Lammps}});
+  c.history_update =
+      contact.choice<HistoryUpdate>("history_update", lammps ? HistoryUpdate::Lammps : HistoryUpdate::Paper,
+                                    {{"paper", HistoryUpdate::Paper}, {"lammps", HistoryUpdate::Lammps}});
   c.truncate_history = contact.boolean("truncate_history", true);
 }
 
@@ -296,22 +307,28 @@ void read_base_and_pile(Scene& s, TableReader& base, TableReader& pile) {
                                   {"flat_wall", BaseKind::FlatWall}});
   PileSettings& p = s.pile;
   p.diameter = pile.number_in("diameter", 1.0, 0.0, 1e3, true);
-  b.diameter = base.number_in("diameter", s.dimension == 2 && b.kind == BaseKind::Row ? 2.0 * p.diameter : p.diameter, 0.0, 1e3, true);
+  b.diameter = base.number_in("diameter", s.dimension == 2 && b.kind == BaseKind::Row ? 2.0 * p.diameter : p.diameter,
+                              0.0, 1e3, true);
   b.thickness = base.number_in("thickness", 1.2, 0.0, 10.0, true);
   b.coverage = base.number_in("coverage", 0.5, 0.05, s.dimension == 3 ? 0.54 : 0.74);
   b.settle_steps = base.integer_in("settle_steps", 400000, 1000, INT64_MAX / 2);
 
   p.length = pile.number_in("length", s.dimension == 3 ? 20.0 : 100.0, 1.0, 1e6);
   p.width = s.dimension == 3 ? pile.number_in("width", 10.0, 1.0, 1e6) : 1.0;
-  if (s.dimension == 2 && pile.has("width")) pile.fail("width", "a 2D pile has no width (y is not a direction of motion)");
+  if (s.dimension == 2 && pile.has("width"))
+    pile.fail("width", "a 2D pile has no width (y is not a direction of motion)");
   const bool has_height = pile.has("height"), has_grains = pile.has("grains");
-  if (has_height == has_grains) pile.fail(has_height ? "grains" : "height", "give exactly one of pile.height (H) and pile.grains (N)");
+  if (has_height == has_grains)
+    pile.fail(has_height ? "grains" : "height", "give exactly one of pile.height (H) and pile.grains (N)");
   if (has_height) p.height = pile.number_in("height", 0.0, 0.0, 1e5, true);
   if (has_grains) p.grains = pile.integer_in("grains", 0, 1, 2000000000);
-  p.lattice = pile.choice<PileLattice>("lattice", s.dimension == 3 ? PileLattice::SimpleCubic : PileLattice::Triangular,
-                                       {{"simple_cubic", PileLattice::SimpleCubic}, {"triangular", PileLattice::Triangular}});
-  if (s.dimension == 3 && p.lattice == PileLattice::Triangular) pile.fail("lattice", "the triangular lattice is for 2D piles; 3D piles use simple_cubic");
-  if (s.dimension == 2 && p.lattice == PileLattice::SimpleCubic) pile.fail("lattice", "a 2D pile uses the triangular lattice");
+  p.lattice =
+      pile.choice<PileLattice>("lattice", s.dimension == 3 ? PileLattice::SimpleCubic : PileLattice::Triangular,
+                               {{"simple_cubic", PileLattice::SimpleCubic}, {"triangular", PileLattice::Triangular}});
+  if (s.dimension == 3 && p.lattice == PileLattice::Triangular)
+    pile.fail("lattice", "the triangular lattice is for 2D piles; 3D piles use simple_cubic");
+  if (s.dimension == 2 && p.lattice == PileLattice::SimpleCubic)
+    pile.fail("lattice", "a 2D pile uses the triangular lattice");
   p.spacing = pile.number_in("spacing", 1.02, 1.0, 3.0);
   p.occupancy = pile.number_in("occupancy", s.dimension == 3 ? 0.8 : 1.0, 0.05, 1.0);
   p.velocity_spread = pile.number_in("velocity_spread", 0.0, 0.0, 100.0);
@@ -337,9 +354,11 @@ std::vector<TableReader> read_tilt(Scene& s, TableReader& top, const toml::table
       const bool ramp = r.has("ramp_to"), scan = r.has("scan");
       if (ramp && scan) r.fail("scan", "a segment is a hold, a ramp (ramp_to) or a scan, not several");
       using Until = TiltSegment::Until;
-      const std::vector<std::pair<std::string, Until>> untils = {
-          {"time", Until::Time}, {"steady", Until::Steady}, {"stopped", Until::Stopped},
-          {"flowing", Until::Flowing}, {"settled", Until::Settled}};
+      const std::vector<std::pair<std::string, Until>> untils = {{"time", Until::Time},
+                                                                 {"steady", Until::Steady},
+                                                                 {"stopped", Until::Stopped},
+                                                                 {"flowing", Until::Flowing},
+                                                                 {"settled", Until::Settled}};
       if (scan) {
         g.kind = TiltSegment::Kind::Scan;
         r.choice<std::string>("scan", "down_up", {{"down_up", "down_up"}});
@@ -355,7 +374,8 @@ std::vector<TableReader> read_tilt(Scene& s, TableReader& top, const toml::table
         g.theta = r.number_in("ramp_to", 0.0, -90.0, 90.0);
         if (r.has("from")) g.from = r.number_in("from", 0.0, -90.0, 90.0);
         const bool has_rate = r.has("rate"), has_duration = r.has("duration");
-        if (has_rate == has_duration) r.fail("ramp_to", "a ramp needs exactly one of duration and rate (degrees per time unit)");
+        if (has_rate == has_duration)
+          r.fail("ramp_to", "a ramp needs exactly one of duration and rate (degrees per time unit)");
         if (has_duration) g.duration = r.number_in("duration", 0.0, 0.0, 1e9);
         if (has_rate) g.rate = r.number_in("rate", 1.0, 0.0, 1e6, true);
         g.until = r.choice<Until>("until", Until::Time, {{"time", Until::Time}, {"flowing", Until::Flowing}});
@@ -363,7 +383,9 @@ std::vector<TableReader> read_tilt(Scene& s, TableReader& top, const toml::table
         g.kind = TiltSegment::Kind::Hold;
         g.theta = r.number_in("theta", s.theta_degrees, -90.0, 90.0);
         g.until = r.choice<Until>("until", Until::Time, untils);
-        if (!r.has("duration")) r.fail("duration", g.until == Until::Time ? "a hold needs a duration" : "a hold with `until` needs a duration: the longest it waits");
+        if (!r.has("duration"))
+          r.fail("duration", g.until == Until::Time ? "a hold needs a duration"
+                                                    : "a hold with `until` needs a duration: the longest it waits");
         g.duration = r.number_in("duration", 0.0, 0.0, 1e9, true);
       }
       g.cold_start_only = r.boolean("cold_start_only", false);
@@ -387,8 +409,9 @@ void read_steady(Scene& s, TableReader& steady) {
   st.unstable_windows = static_cast<int>(steady.integer_in("unstable_windows", 3, 1, 1000));
   st.liftoff_rise = steady.number_in("liftoff_rise", 0.5, 0.0, 100.0, true);
   using W = SteadySettings::StopWhen;
-  st.stop_when = steady.choice<W>("stop_when", W::Never,
-                                  {{"never", W::Never}, {"steady", W::Steady}, {"stopped", W::Stopped}, {"settled", W::Settled}});
+  st.stop_when =
+      steady.choice<W>("stop_when", W::Never,
+                       {{"never", W::Never}, {"steady", W::Steady}, {"stopped", W::Stopped}, {"settled", W::Settled}});
   st.sample_time = steady.number_in("sample_time", 0.0, 0.0, 1e9);
 }
 
@@ -406,7 +429,6 @@ void check_tilt_durations(const Scene& s, std::vector<TableReader>& segments) {
       segments[k].fail("duration", why.str());
     }
   }
-
 }
 
 void read_run(Scene& s, TableReader& run) {
@@ -414,12 +436,15 @@ void read_run(Scene& s, TableReader& run) {
     run.fail("steps_per_collision", "give either dt or steps_per_collision, not both");
   s.run.dt = run.number_in("dt", 1e-4, 0.0, 1.0, true);
   if (run.has("steps_per_collision")) s.run.steps_per_collision = run.number_in("steps_per_collision", 50.0, 1.0, 1e6);
-  s.run.integrator = run.choice<Integrator>("integrator", Integrator::Verlet, {{"verlet", Integrator::Verlet}, {"gear", Integrator::Gear}});
-  s.run.precision = run.choice<Precision>("precision", Precision::Double,
-                                          {{"double", Precision::Double}, {"mixed", Precision::Mixed}, {"float", Precision::Float}});
+  s.run.integrator = run.choice<Integrator>("integrator", Integrator::Verlet,
+                                            {{"verlet", Integrator::Verlet}, {"gear", Integrator::Gear}});
+  s.run.precision =
+      run.choice<Precision>("precision", Precision::Double,
+                            {{"double", Precision::Double}, {"mixed", Precision::Mixed}, {"float", Precision::Float}});
   s.run.rebuild_every = run.integer_in("rebuild_every", 0, 0, INT64_MAX / 2);
-  s.run.skin_check = run.choice<SkinCheck>("skin_check", SkinCheck::MeanFlow,
-                                            {{"mean_flow", SkinCheck::MeanFlow}, {"displacement", SkinCheck::Displacement}});
+  s.run.skin_check =
+      run.choice<SkinCheck>("skin_check", SkinCheck::MeanFlow,
+                            {{"mean_flow", SkinCheck::MeanFlow}, {"displacement", SkinCheck::Displacement}});
   s.run.neighbor_list = run.choice<NeighborListKind>(
       "neighbor_list", NeighborListKind::Auto,
       {{"auto", NeighborListKind::Auto}, {"half", NeighborListKind::Half}, {"full", NeighborListKind::Full}});
@@ -435,8 +460,8 @@ void read_run(Scene& s, TableReader& run) {
   s.run.skin = run.number_in("skin", 0.1, 0.0, 10.0, true);
   s.run.thermo_every = run.integer_in("thermo_every", 100, 1, INT64_MAX / 2);
   s.run.inertia_factor = run.choice<double>("inertia", 0.4, {{"sphere", 0.4}, {"disc", 0.5}});
-  if (s.dimension == 3 && s.run.inertia_factor != 0.4) run.fail("inertia", "discs are for 2D scenes; 3D grains are spheres");
-
+  if (s.dimension == 3 && s.run.inertia_factor != 0.4)
+    run.fail("inertia", "discs are for 2D scenes; 3D grains are spheres");
 }
 
 void read_profiles(Scene& s, TableReader& profiles) {
@@ -475,7 +500,8 @@ Scene load_scene(const std::string& path, const std::vector<std::string>& overri
   try {
     root = toml::parse_file(path);
   } catch (const toml::parse_error& e) {
-    throw SceneError(scene_error_text(path, static_cast<long>(e.source().begin.line), "", std::string(e.description())));
+    throw SceneError(
+        scene_error_text(path, static_cast<long>(e.source().begin.line), "", std::string(e.description())));
   }
   std::set<std::string> overridden;
   for (const std::string& o : overrides) overridden.insert(apply_override(path, root, o));
@@ -527,17 +553,18 @@ std::string Scene::resolved_toml() const {
   o << "name = " << q(name) << "\ndimension = " << dimension << "\n\n[particles]\n";
   o << "lammps_data = " << q(particles.lammps_data) << "\nfrozen_types = [";
   for (size_t i = 0; i < particles.frozen_types.size(); ++i) o << (i ? ", " : "") << particles.frozen_types[i];
-  o << "]\nmax_initial_overlap = " << particles.max_initial_overlap << "\nposition_jitter = " << particles.position_jitter
-    << "\nseed = " << particles.seed << "\n";
+  o << "]\nmax_initial_overlap = " << particles.max_initial_overlap
+    << "\nposition_jitter = " << particles.position_jitter << "\nseed = " << particles.seed << "\n";
   if (!particles.warm_start.empty()) o << "warm_start = " << q(particles.warm_start) << "\n";
   o << "\n[contact]\n";
   o << "model = " << q(contact.model == ContactModel::L ? "L" : "H") << "\nkn = " << contact.kn
     << (std::isfinite(contact.restitution) ? "\nrestitution = " : "\ngamma_n = ")
     << (std::isfinite(contact.restitution) ? contact.restitution : contact.gamma_n)
-    << (std::isfinite(contact.restitution) ? "  # gamma_n = " + precise_text(contact.gamma_n) + " for the lightest grains" : std::string())
-    << "\nkt_over_kn = " << contact.kt_over_kn
-    << "\ngamma_t_over_gamma_n = " << contact.gamma_t_over_gamma_n << "\nmu = " << contact.mu
-    << "\nrotation = " << (contact.rotation ? "true" : "false")
+    << (std::isfinite(contact.restitution)
+            ? "  # gamma_n = " + precise_text(contact.gamma_n) + " for the lightest grains"
+            : std::string())
+    << "\nkt_over_kn = " << contact.kt_over_kn << "\ngamma_t_over_gamma_n = " << contact.gamma_t_over_gamma_n
+    << "\nmu = " << contact.mu << "\nrotation = " << (contact.rotation ? "true" : "false")
     << "\nlever_arm = " << q(contact.lever_arm == LeverArm::Radius ? "radius" : "half_distance")
     << "\nhistory_update = " << q(contact.history_update == HistoryUpdate::Lammps ? "lammps" : "paper")
     << "\ntruncate_history = " << (contact.truncate_history ? "true" : "false") << "\n\n[gravity]\n";
@@ -545,13 +572,17 @@ std::string Scene::resolved_toml() const {
   if (built) {
     const char* kinds[] = {"random_packing", "row", "disordered_monolayer", "flat_wall"};
     o << "\n[base]\nkind = " << q(kinds[static_cast<int>(base.kind)]) << "\ndiameter = " << base.diameter
-      << "\nthickness = " << base.thickness << "\ncoverage = " << base.coverage << "\nsettle_steps = " << base.settle_steps
-      << "\n\n[pile]\nlength = " << pile.length << "\n";
+      << "\nthickness = " << base.thickness << "\ncoverage = " << base.coverage
+      << "\nsettle_steps = " << base.settle_steps << "\n\n[pile]\nlength = " << pile.length << "\n";
     if (dimension == 3) o << "width = " << pile.width << "\n";
-    if (pile.grains > 0) o << "grains = " << pile.grains << "\n";
-    else o << "height = " << pile.height << "\n";
-    o << "diameter = " << pile.diameter << "\nlattice = " << q(pile.lattice == PileLattice::SimpleCubic ? "simple_cubic" : "triangular")
-      << "\nspacing = " << pile.spacing << "\noccupancy = " << pile.occupancy << "\nvelocity_spread = " << pile.velocity_spread << "\n";
+    if (pile.grains > 0)
+      o << "grains = " << pile.grains << "\n";
+    else
+      o << "height = " << pile.height << "\n";
+    o << "diameter = " << pile.diameter
+      << "\nlattice = " << q(pile.lattice == PileLattice::SimpleCubic ? "simple_cubic" : "triangular")
+      << "\nspacing = " << pile.spacing << "\noccupancy = " << pile.occupancy
+      << "\nvelocity_spread = " << pile.velocity_spread << "\n";
   }
   const char* untils[] = {"time", "steady", "stopped", "flowing", "settled"};
   for (const TiltSegment& g : tilt) {
@@ -571,17 +602,20 @@ std::string Scene::resolved_toml() const {
       case TiltSegment::Kind::Scan:
         o << "scan = \"down_up\"\n";
         if (std::isfinite(g.theta)) o << "theta = " << g.theta << "\n";
-        o << "step = " << g.step << "\nduration = " << g.duration << "\nlowest = " << g.lowest << "\nhighest = " << g.highest << "\n";
+        o << "step = " << g.step << "\nduration = " << g.duration << "\nlowest = " << g.lowest
+          << "\nhighest = " << g.highest << "\n";
         break;
     }
   }
   const char* stops[] = {"never", "steady", "stopped", "settled"};
-  o << "\n[steady]\nwindow = " << steady.window << "\nblocks = " << steady.blocks << "\nsignificance = " << steady.significance
-    << "\ntolerance = " << steady.tolerance << "\nstopped_ke = " << steady.stopped_ke
-    << "\nflowing_ke = " << steady.flowing_ke << "\nunstable_windows = " << steady.unstable_windows
-    << "\nliftoff_rise = " << steady.liftoff_rise << "\nstop_when = " << q(stops[static_cast<int>(steady.stop_when)])
-    << "\nsample_time = " << steady.sample_time << "\n\n[profiles]\n";
-  o << "sample_every = " << profiles.sample_every << "\nbin_width = " << profiles.bin_width << "\nwindow = " << profiles.window
+  o << "\n[steady]\nwindow = " << steady.window << "\nblocks = " << steady.blocks
+    << "\nsignificance = " << steady.significance << "\ntolerance = " << steady.tolerance
+    << "\nstopped_ke = " << steady.stopped_ke << "\nflowing_ke = " << steady.flowing_ke
+    << "\nunstable_windows = " << steady.unstable_windows << "\nliftoff_rise = " << steady.liftoff_rise
+    << "\nstop_when = " << q(stops[static_cast<int>(steady.stop_when)]) << "\nsample_time = " << steady.sample_time
+    << "\n\n[profiles]\n";
+  o << "sample_every = " << profiles.sample_every << "\nbin_width = " << profiles.bin_width
+    << "\nwindow = " << profiles.window
     << "\nstart = " << q(profiles.start == ProfileSettings::Start::Steady ? "steady" : "time")
     << "\nstart_time = " << profiles.start_time << "\nstress = " << (profiles.stress ? "true" : "false")
     << "\nmethod = " << q(profiles.method == ProfileSettings::Method::Gaussian ? "gaussian" : "bins")
@@ -590,18 +624,23 @@ std::string Scene::resolved_toml() const {
   const char* precisions[] = {"double", "mixed", "float"};
   const char* lists[] = {"auto", "half", "full"};
   const char* checks[] = {"mean_flow", "displacement"};
-  if (run.steps_per_collision > 0) o << "steps_per_collision = " << run.steps_per_collision << "  # dt = " << precise_text(run.dt);
-  else o << "dt = " << run.dt;
+  if (run.steps_per_collision > 0)
+    o << "steps_per_collision = " << run.steps_per_collision << "  # dt = " << precise_text(run.dt);
+  else
+    o << "dt = " << run.dt;
   o << "\nintegrator = " << q(integrators[static_cast<int>(run.integrator)])
     << "\nprecision = " << q(precisions[static_cast<int>(run.precision)]) << "\nrebuild_every = " << run.rebuild_every
     << "\nskin_check = " << q(checks[static_cast<int>(run.skin_check)])
     << "\nneighbor_list = " << q(lists[static_cast<int>(run.neighbor_list)]);
-  if (!run.decomposition.empty()) o << "\ndecomposition = [" << run.decomposition[0] << ", " << run.decomposition[1] << "]";
-  o << "\noverlap_warning = " << run.overlap_warning << "\nsteps = " << run.steps << "\nskin = " << run.skin << "\nthermo_every = " << run.thermo_every
-    << "\ninertia = " << q(run.inertia_factor == 0.5 ? "disc" : "sphere") << "\n\n[output]\n";
+  if (!run.decomposition.empty())
+    o << "\ndecomposition = [" << run.decomposition[0] << ", " << run.decomposition[1] << "]";
+  o << "\noverlap_warning = " << run.overlap_warning << "\nsteps = " << run.steps << "\nskin = " << run.skin
+    << "\nthermo_every = " << run.thermo_every << "\ninertia = " << q(run.inertia_factor == 0.5 ? "disc" : "sphere")
+    << "\n\n[output]\n";
   o << "dir = " << q(output.dir) << "\ndump_every = " << output.dump_every
     << "\ndump_final = " << (output.dump_final ? "true" : "false") << "\nsnapshot_every = " << output.snapshot_every
-    << "\ncheckpoint_every = " << output.checkpoint_every << "\ncheckpoint_minutes = " << output.checkpoint_minutes << "\n";
+    << "\ncheckpoint_every = " << output.checkpoint_every << "\ncheckpoint_minutes = " << output.checkpoint_minutes
+    << "\n";
   return o.str();
 }
 

@@ -43,8 +43,8 @@ struct ContactSettings {
 };
 
 struct ParticleSettings {
-  std::string lammps_data;        // resolved path; empty: the scene builds its own base and pile
-  std::vector<int> frozen_types;  // LAMMPS types that form the frozen base
+  std::string lammps_data;            // resolved path; empty: the scene builds its own base and pile
+  std::vector<int> frozen_types;      // LAMMPS types that form the frozen base
   double max_initial_overlap = 0.05;  // of the smaller diameter
   double position_jitter = 0.0;       // uniform random shift of moving particles, in d
   std::uint64_t seed = 1;
@@ -63,25 +63,25 @@ enum class BaseKind {
 
 struct BaseSettings {
   BaseKind kind = BaseKind::RandomPacking;
-  double diameter = 1.0;        // of the base grains (the paper: d in 3D, 2d in 2D)
-  double thickness = 1.2;       // random packing: the slice's thickness, centre to centre, in d
-  double coverage = 0.5;        // disordered monolayer: projected area (3D) or length (2D) fraction
-  long settle_steps = 400000;   // random packing: the most steps its settling run may take
+  double diameter = 1.0;       // of the base grains (the paper: d in 3D, 2d in 2D)
+  double thickness = 1.2;      // random packing: the slice's thickness, centre to centre, in d
+  double coverage = 0.5;       // disordered monolayer: projected area (3D) or length (2D) fraction
+  long settle_steps = 400000;  // random packing: the most steps its settling run may take
 };
 
 enum class PileLattice { SimpleCubic, Triangular };
 
 // The initial pile of a built scene: a lattice above the base, H = N d^2 / A (3D) or N d / L (2D).
 struct PileSettings {
-  double length = 20.0;         // L_x, in d
-  double width = 10.0;          // L_y (3D only), in d
-  double height = 0.0;          // H; or
-  long grains = 0;              // N (exactly one of the two is given)
-  double diameter = 1.0;        // of the flowing grains; their mass is 1 when the diameter is 1
+  double length = 20.0;   // L_x, in d
+  double width = 10.0;    // L_y (3D only), in d
+  double height = 0.0;    // H; or
+  long grains = 0;        // N (exactly one of the two is given)
+  double diameter = 1.0;  // of the flowing grains; their mass is 1 when the diameter is 1
   PileLattice lattice = PileLattice::SimpleCubic;
-  double spacing = 1.02;        // smallest lattice spacing, in grain diameters
-  double occupancy = 0.8;       // simple cubic: fraction of lattice sites filled at random
-  double velocity_spread = 0.0; // standard deviation of each random initial velocity component
+  double spacing = 1.02;            // smallest lattice spacing, in grain diameters
+  double occupancy = 0.8;           // simple cubic: fraction of lattice sites filled at random
+  double velocity_spread = 0.0;     // standard deviation of each random initial velocity component
   long count(int dimension) const;  // N, from height when grains is 0
 };
 
@@ -104,28 +104,29 @@ struct RunSettings {
   // MPI ranks in x and y ([] = chosen from the box shape); their product must be the rank count
   std::vector<int> decomposition;
   NeighborListKind neighbor_list = NeighborListKind::Auto;
-  long rebuild_every = 0;          // 0: rebuild when the skin check says so (skin_check); N: every N steps, unchecked
+  long rebuild_every = 0;  // 0: rebuild when the skin check says so (skin_check); N: every N steps, unchecked
   SkinCheck skin_check = SkinCheck::MeanFlow;
-  double overlap_warning = 0.05;   // warn when a contact overlaps by more than this fraction of the smaller diameter
+  double overlap_warning = 0.05;  // warn when a contact overlaps by more than this fraction of the smaller diameter
   long steps = 1000;
   double skin = 0.1;
   long thermo_every = 100;
-  double inertia_factor = 0.4;  // I = factor m R^2: 2/5 for spheres (the paper's projected spheres in 2D), 1/2 for discs
+  double inertia_factor =
+      0.4;  // I = factor m R^2: 2/5 for spheres (the paper's projected spheres in 2D), 1/2 for discs
 };
 
 // One segment of the tilt history theta(t).
 struct TiltSegment {
   enum class Kind { Hold, Ramp, Scan } kind = Kind::Hold;
-  double theta = 0;        // hold: the angle (default gravity.theta); ramp: the target; scan: the start
+  double theta = 0;            // hold: the angle (default gravity.theta); ramp: the target; scan: the start
   double from = std::nan("");  // ramp: the starting angle (NaN: wherever theta stands)
-  double duration = 0;     // hold: how long (or the longest wait with `until`); ramp: how long
-  double rate = 0;         // ramp: degrees per time unit, instead of a duration
+  double duration = 0;         // hold: how long (or the longest wait with `until`); ramp: how long
+  double rate = 0;             // ramp: degrees per time unit, instead of a duration
   enum class Until { Time, Steady, Stopped, Flowing, Settled } until = Until::Time;
   // scan: lower theta by `step` every `duration` until the pile stops (theta_stop), then raise it
   // by `step` every `duration` until it flows again (theta_flow); theta bounds the scan.
   double step = 0.5;
   double lowest = 0, highest = 90;
-  long line = 0;           // where the segment stood in the scene file
+  long line = 0;  // where the segment stood in the scene file
   // preparation of a built state (a lattice disordered at 30 degrees): left out of a warm start,
   // which begins from a state already prepared
   bool cold_start_only = false;
@@ -133,30 +134,30 @@ struct TiltSegment {
 
 // Steady-state and regime detection from the kinetic-energy time series (docs/regimes.md).
 struct SteadySettings {
-  double window = 50.0;          // time units of the judgement window
-  int blocks = 10;               // blocks of the window whose means the trend is fitted through
-  double significance = 3.0;     // a trend counts when |slope| > significance x its standard error
-  double tolerance = 0.05;       // largest change over a window that the trend may make, / mean
-  double stopped_ke = 1e-5;      // KE per moving grain (m g d) below which the pile is at rest
-  double flowing_ke = 1e-3;      // KE per moving grain above which the pile counts as flowing
-  int unstable_windows = 3;      // consecutive windows of growth above tolerance: accelerating
-  double liftoff_rise = 0.5;     // centre of mass risen by this fraction of its height: lifting off
+  double window = 50.0;       // time units of the judgement window
+  int blocks = 10;            // blocks of the window whose means the trend is fitted through
+  double significance = 3.0;  // a trend counts when |slope| > significance x its standard error
+  double tolerance = 0.05;    // largest change over a window that the trend may make, / mean
+  double stopped_ke = 1e-5;   // KE per moving grain (m g d) below which the pile is at rest
+  double flowing_ke = 1e-3;   // KE per moving grain above which the pile counts as flowing
+  int unstable_windows = 3;   // consecutive windows of growth above tolerance: accelerating
+  double liftoff_rise = 0.5;  // centre of mass risen by this fraction of its height: lifting off
   enum class StopWhen { Never, Steady, Stopped, Settled } stop_when = StopWhen::Never;
-  double sample_time = 0.0;      // with stop_when steady/settled: keep running this long afterwards
+  double sample_time = 0.0;  // with stop_when steady/settled: keep running this long afterwards
 };
 
 // Depth profiles (docs/output-format.md): sampled on the device every sample_every steps from
 // the start, averaged over windows of `window` time units.
 struct ProfileSettings {
-  long sample_every = 0;         // steps between samples; 0: no profiles
-  double bin_width = 0.5;        // in d
-  double window = 10.0;          // time units per averaging window
+  long sample_every = 0;   // steps between samples; 0: no profiles
+  double bin_width = 0.5;  // in d
+  double window = 10.0;    // time units per averaging window
   enum class Start { Time, Steady } start = Start::Time;
-  double start_time = 0.0;       // start = "time": the first sample's earliest time
-  bool stress = true;            // sample the contact stress (the virial) as well
+  double start_time = 0.0;  // start = "time": the first sample's earliest time
+  bool stress = true;       // sample the contact stress (the virial) as well
   enum class Method { Bins, Gaussian } method = Method::Bins;
-  double gaussian_width = 0.5;   // method = "gaussian": the kernel's standard deviation, in d
-  double z_max = 0.0;            // top of the profiles above the base; 0: 2.5 H + 5 d
+  double gaussian_width = 0.5;  // method = "gaussian": the kernel's standard deviation, in d
+  double z_max = 0.0;           // top of the profiles above the base; 0: 2.5 H + 5 d
   bool enabled() const { return sample_every > 0; }
 };
 
