@@ -11,11 +11,8 @@ namespace bagnold {
 
 template <int Dim, bool Rotation, class MemorySpace, Precision P = Precision::Double>
 struct VelocityVerlet : IntegratorViews<MemorySpace, P> {
-  using Views = IntegratorViews<MemorySpace, P>;
-  using typename Views::R, typename Views::X;
-  using Views::x, Views::v, Views::omega, Views::force, Views::torque, Views::radius, Views::mass, Views::frozen,
-      Views::dt;
-  struct HalfKick {};
+  BAGNOLD_INTEGRATOR_VIEWS(MemorySpace, P);
+  struct HalfKick {};  // the phases' tags
   struct Drift {};
   struct KickKickDrift {};
 

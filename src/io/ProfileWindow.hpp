@@ -2,6 +2,7 @@
 // One averaging window of depth profiles, computed on the host from the device's per-bin sums
 // (kernels/Profiles.hpp) when the window ends. Definitions: docs/output-format.md.
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "kernels/ProfileFields.hpp"
@@ -17,24 +18,6 @@ struct ProfileWindow {
   std::vector<double> stress_contact, stress_kinetic, stress;  // n_bins x 3 x 3, [bin][a][b]
   size_t n_bins() const { return z.size(); }
   // Every per-bin field, in the order checkpoints store them.
-  std::vector<std::vector<double>*> fields() {
-    return {&z,
-            &phi,
-            &rho,
-            &number,
-            &vx,
-            &vy,
-            &vz,
-            &shear_rate,
-            &T_x,
-            &T_y,
-            &T_z,
-            &T,
-            &coordination,
-            &stress_contact,
-            &stress_kinetic,
-            &stress};
-  }
   std::vector<const std::vector<double>*> fields() const {
     return {&z,
             &phi,
@@ -52,6 +35,12 @@ struct ProfileWindow {
             &stress_contact,
             &stress_kinetic,
             &stress};
+  }
+  std::vector<std::vector<double>*> fields() {
+    std::vector<std::vector<double>*> mutable_fields;
+    for (const std::vector<double>* f : std::as_const(*this).fields())
+      mutable_fields.push_back(const_cast<std::vector<double>*>(f));
+    return mutable_fields;
   }
 };
 

@@ -450,6 +450,7 @@ int Run<ExecSpace>::execute() {
       const bool stop =
           sim_->time() >= progress_.stop_at - 0.5 * sim_->dt();  // a thermo row may have brought it forward
       show_progress(k, stop);
+      if (due.thermo) print_estimate(k);
       if (stop) {
         if (!due.thermo) record(progress_.row = sim_->thermo());
         break;
@@ -624,6 +625,22 @@ bool Run<ExecSpace>::checkpoint_clock_due() const {
   long due = now_seconds() - last_checkpoint_ >= 60.0 * scene_.output.checkpoint_minutes;
   if (comm_.size() > 1) due = comm_.max(root_ ? due : 0L);
   return due != 0;
+}
+
+// Once the run has stepped for 10 s: its wall time at the rate so far (a pile that flows faster
+// or slower later changes it; runs that end on their own end sooner).
+template <class ExecSpace>
+void Run<ExecSpace>::print_estimate(long k) {
+  if (estimate_printed_ || !root_) return;
+  const double elapsed = now_seconds() - wall_start_;
+  if (elapsed < 10.0 || k >= scene_.run.steps) return;
+  estimate_printed_ = true;
+  const double rate = (k - first_step_ + 1) / elapsed;
+  std::printf(
+      "  estimated: %.3g atom-steps in all, about %s more at %.3g atom-steps/s (the rate of the first %ld steps)\n",
+      double(scene_.run.steps) * sim_->total_grains(), format_duration((scene_.run.steps - k) / rate).c_str(),
+      rate * sim_->total_grains(), k - first_step_ + 1);
+  std::fflush(stdout);
 }
 
 // A checkpoint at a step boundary; thermo.csv and run.h5 as they stand; no summary.txt.

@@ -107,6 +107,7 @@ class Run {
   void write_run_file(const Snapshot* snapshot);
   void write_checkpoint(const char* name = "checkpoint.bin");
   void show_progress(long k, bool last);
+  void print_estimate(long k);
   int stop_on_signal(int signal, long k);
   bool checkpoint_clock_due() const;
   void finish();
@@ -149,6 +150,7 @@ class Run {
   double max_overlap_ = 0;
   long overlap_warnings_ = 0;
   bool live_ = false;  // the one-line progress display
+  bool estimate_printed_ = false;
   double wall_start_ = 0, last_display_ = 0, last_checkpoint_ = 0;
 };
 
