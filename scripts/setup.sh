@@ -45,10 +45,22 @@ if [ ! -f "$KOKKOS_SRC/CMakeLists.txt" ]; then
   mkdir -p "$DEPS/src/apt"
   if ! ls "$DEPS"/src/apt/trilinos_*.orig.tar.* >/dev/null 2>&1; then
     if ! apt-cache showsrc trilinos >/dev/null 2>&1 || [ -z "$(apt-cache showsrc trilinos 2>/dev/null)" ]; then
-      log "adding a deb-src entry for bookworm"
+      # deb-src twins of the machine's own binary sources (deb822 stanzas and one-line entries)
+      log "adding deb-src entries for the machine's configured apt sources"
       SUDO=""; [ "$(id -u)" = 0 ] || SUDO=sudo
-      printf 'Types: deb-src\nURIs: http://deb.debian.org/debian\nSuites: bookworm\nComponents: main\nSigned-By: /usr/share/keyrings/debian-archive-keyring.gpg\n' \
-        | $SUDO tee /etc/apt/sources.list.d/bagnold-deb-src.sources >/dev/null
+      src_entries="$(for f in /etc/apt/sources.list.d/*.sources; do
+                       [ -e "$f" ] && [ "$(basename "$f")" != bagnold-deb-src.sources ] &&
+                         awk 'BEGIN { RS = ""; ORS = "\n\n" } /(^|\n)Types:([^\n]* )?deb( |\n|$)/ {
+                                sub(/Types:[^\n]*/, "Types: deb-src"); print }' "$f" || true
+                     done)"
+      list_entries="$(grep -hE '^deb[[:space:]]' /etc/apt/sources.list /etc/apt/sources.list.d/*.list 2>/dev/null |
+                      sed 's/^deb[[:space:]]/deb-src /' || true)"
+      if [ -z "$src_entries" ] && [ -z "$list_entries" ]; then
+        echo "setup.sh: no apt source is configured to take a deb-src entry from (see /etc/apt/sources.list.d)" >&2
+        exit 1
+      fi
+      [ -n "$src_entries" ] && printf '%s\n' "$src_entries" | $SUDO tee /etc/apt/sources.list.d/bagnold-deb-src.sources >/dev/null
+      [ -n "$list_entries" ] && printf '%s\n' "$list_entries" | $SUDO tee /etc/apt/sources.list.d/bagnold-deb-src.list >/dev/null
       $SUDO apt-get update -q
     fi
     log "downloading Debian's trilinos source package (about 166 MB)"

@@ -3,7 +3,7 @@
 # CUDA build's binaries, the shared libraries they load (the GPU machine is a different, bare
 # image: no HDF5, Open MPI, toml++ or curl there), and the CPU runs its correctness check compares
 # with. They are staged in build-cuda/bundle/ and travel as gpu-bundle/bundle.tar.xz (git-ignored;
-# about a quarter of their size, under the device tool's 64 MiB). Then prints the call to make.
+# about a quarter of their size, so that checkout and bundle stay under 64 MiB). Then prints what to run on the GPU machine.
 #
 #   perf/gpu/pack.sh          builds (scripts/setup.sh --cuda) if needed, then packs
 #

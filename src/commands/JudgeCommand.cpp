@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "analysis/FlowRegime.hpp"
+#include "run/Summary.hpp"
 
 namespace bagnold {
 
@@ -18,14 +19,6 @@ std::vector<std::string> split(const std::string& line) {
   std::string cell;
   while (std::getline(in, cell, ',')) cells.push_back(cell);
   return cells;
-}
-
-long moving_grains(const std::string& summary) {
-  std::ifstream in(summary);
-  std::string line;
-  while (std::getline(in, line))
-    if (line.rfind("moving_grains: ", 0) == 0) return std::stol(line.substr(15));
-  return 0;
 }
 
 }  // namespace
@@ -49,7 +42,8 @@ int judge_command(const JudgeOptions& o) {
     std::fprintf(stderr, "bagnold judge: %s: cannot read it\n", thermo.c_str());
     return 2;
   }
-  const long grains = o.grains > 0 ? o.grains : moving_grains(summary);
+  const std::string listed = summary.empty() ? "" : read_summary(summary)["moving_grains"];
+  const long grains = o.grains > 0 ? o.grains : listed.empty() ? 0 : std::stol(listed);
   if (grains <= 0) {
     std::fprintf(stderr,
                  "bagnold judge: no summary.txt with moving_grains for %s (a run in progress?): give --grains N\n",

@@ -26,6 +26,7 @@
 
 #include "base/AtomicFile.hpp"
 #include "io/Checkpoint.hpp"
+#include "run/Summary.hpp"
 #include "scene/Scene.hpp"
 
 namespace bagnold {
@@ -161,18 +162,6 @@ std::vector<Case> make_grid(const std::vector<VariedKey>& keys, const fs::path& 
   return grid;
 }
 
-// The `key: value` lines of a run's summary.txt.
-std::map<std::string, std::string> read_summary(const fs::path& path) {
-  std::map<std::string, std::string> values;
-  std::ifstream in(path);
-  std::string line;
-  while (std::getline(in, line)) {
-    const size_t colon = line.find(':');
-    if (colon != std::string::npos) values[trim(line.substr(0, colon))] = trim(line.substr(colon + 1));
-  }
-  return values;
-}
-
 std::string lookup(const std::map<std::string, std::string>& m, const std::string& key) {
   const auto it = m.find(key);
   return it == m.end() ? "" : it->second;
@@ -276,6 +265,14 @@ pid_t spawn(const char* program, const std::vector<std::string>& args, int log_f
   ssize_t ignored = write(STDERR_FILENO, msg, sizeof msg - 1);
   (void)ignored;
   _exit(127);
+}
+
+// The exit status of a child, waiting through interruptions; -1 if there is none.
+int wait_for(pid_t pid) {
+  int status = -1;
+  while (pid > 0 && waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+  }
+  return pid > 0 ? status : -1;
 }
 
 std::string shell_quote(const std::string& s) {
@@ -393,7 +390,7 @@ PhasePoints phase_points(const PhaseAxes& axes, const std::vector<Case>& grid) {
     if (!axes.x.coordinate(c.values[axes.x_key], px) ||
         !axes.y.coordinate(axes.y_key < 0 ? "" : c.values[axes.y_key], py))
       continue;
-    const auto summary = read_summary(c.dir / "summary.txt");
+    const auto summary = read_summary((c.dir / "summary.txt").string());
     const std::string regime = lookup(summary, "regime");
     const bool known = regime == "steady" || regime == "no_flow" || regime == "unstable";
     points.add(px, py, known ? regime : "transient", c.name);
@@ -490,9 +487,7 @@ void plot_phase_diagram(const fs::path& out_dir, const std::vector<VariedKey>& k
   std::fflush(nullptr);
   const pid_t pid = spawn(gnuplot.c_str(), {gnuplot, "-e", "out='phase-diagram.png.tmp'", "phase-diagram.gp"}, -1,
                           child_mask, false, work_dir.c_str());
-  int status = 0;
-  while (pid > 0 && waitpid(pid, &status, 0) < 0 && errno == EINTR) {
-  }
+  const int status = wait_for(pid);
   std::error_code ec;
   if (pid > 0 && WIFEXITED(status) && WEXITSTATUS(status) == 0 &&
       fs::file_size(out_dir / "phase-diagram.png.tmp", ec) > 0) {
@@ -511,20 +506,13 @@ void write_cases_csv(const fs::path& out_dir, const std::vector<VariedKey>& keys
   for (const char* column : from_summary) csv += std::string(column) + ",";
   csv += "status,dir\n";
   for (const Case& c : grid) {
-    const auto summary =
-        c.status == Case::Status::done ? read_summary(c.dir / "summary.txt") : std::map<std::string, std::string>{};
+    const auto summary = c.status == Case::Status::done ? read_summary((c.dir / "summary.txt").string())
+                                                        : std::map<std::string, std::string>{};
     for (const std::string& v : c.values) csv += csv_cell(display_value(v)) + ",";
     for (const char* column : from_summary) csv += csv_cell(lookup(summary, column)) + ",";
     csv += std::string(c.status == Case::Status::done ? "done" : "failed") + "," + csv_cell("cases/" + c.name) + "\n";
   }
   write_text_atomically(out_dir / "cases.csv", csv);
-}
-
-std::string format_hms(double seconds) {
-  const long s = static_cast<long>(seconds + 0.5);
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%ld:%02ld:%02ld", s / 3600, (s / 60) % 60, s % 60);
-  return buf;
 }
 
 double seconds_since(std::chrono::steady_clock::time_point t) {
@@ -632,9 +620,7 @@ double timed_child(const std::vector<std::string>& args, const std::string& log)
   const auto t0 = std::chrono::steady_clock::now();
   const pid_t pid = spawn(exec_path(args), args, log_fd, none, false, nullptr);
   if (log_fd >= 0) close(log_fd);
-  int status = 0;
-  while (pid > 0 && waitpid(pid, &status, 0) < 0 && errno == EINTR) {
-  }
+  const int status = wait_for(pid);
   const bool ok = pid > 0 && WIFEXITED(status) && WEXITSTATUS(status) == 0;
   return ok ? std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() : -1.0;
 }
@@ -652,7 +638,7 @@ Calibration calibrate(const std::string& exe, const SweepOptions& o, const Case&
                              "output.checkpoint_every=" + std::to_string(half), "--set", "output.dump_final=false"});
   const double total = timed_child(first, log);
   double wall = 0, grains = 0;
-  auto summary = read_summary(dir / "summary.txt");
+  auto summary = read_summary((dir / "summary.txt").string());
   if (total < 0 || !parse_number(lookup(summary, "wall_seconds"), wall) ||
       !parse_number(lookup(summary, "grains"), grains))
     return cal;
@@ -661,7 +647,8 @@ Calibration calibrate(const std::string& exe, const SweepOptions& o, const Case&
   const std::vector<std::string> second = {exe,         "run",   "--restart", dir.string(),         "--no-progress",
                                            "--threads", threads, "--steps",   std::to_string(steps)};
   double done = 0;
-  summary = timed_child(second, log) < 0 ? std::map<std::string, std::string>{} : read_summary(dir / "summary.txt");
+  summary = timed_child(second, log) < 0 ? std::map<std::string, std::string>{}
+                                         : read_summary((dir / "summary.txt").string());
   if (!parse_number(lookup(summary, "wall_seconds"), wall) || !parse_number(lookup(summary, "steps"), done) ||
       wall <= 0)
     return cal;
@@ -699,7 +686,7 @@ void Sweep::estimate_cost() {
     seconds[i] = cal.setup_seconds + steps / cal.steps_per_second;
     atom_steps += double(steps) * cal.grains;
     std::printf("  %-32s %8ld grains  %10ld steps  %9.3g atom-steps  %s\n", c.name.c_str(), cal.grains, steps,
-                double(steps) * cal.grains, format_hms(seconds[i]).c_str());
+                double(steps) * cal.grains, format_duration(seconds[i]).c_str());
   }
   std::error_code ec;
   fs::remove_all(tmp, ec);
@@ -715,7 +702,7 @@ void Sweep::estimate_cost() {
   std::printf(
       "  total: %.3g atom-steps, about %s of wall time with %d case%s at a time (runs that end on their own "
       "end sooner)\n",
-      atom_steps, format_hms(total).c_str(), jobs, jobs == 1 ? "" : "s");
+      atom_steps, format_duration(total).c_str(), jobs, jobs == 1 ? "" : "s");
   std::fflush(stdout);
 }
 

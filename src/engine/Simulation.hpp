@@ -117,7 +117,6 @@ class Simulation {
   bool half_list() const { return state_.list.half; }
   long neighbor_slots() const { return state_.list.n_slots; }
   const HaloCounts& halo_counts() const { return state_.halo.counts(); }  // at the last rebuild
-  GlobalId max_gid() const { return state_.max_gid; }
 
   // Depth profiles (src/engine/ProfileSampler.hpp) read the device state in place, timed as sampling.
   template <class Sampler>

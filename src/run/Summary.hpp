@@ -2,6 +2,7 @@
 // summary.txt: `key: value` lines in the order they are added, written last and atomically (a
 // folder with summary.txt holds a finished run).
 #include <cstdio>
+#include <map>
 #include <string>
 
 namespace bagnold {
@@ -22,5 +23,11 @@ class Summary {
  private:
   std::string text_;
 };
+
+// The `key: value` lines of a summary.txt (the last value of a repeated key); empty if unreadable.
+std::map<std::string, std::string> read_summary(const std::string& path);
+
+// h:mm:ss, or "--:--" for a time that is not finite or negative.
+std::string format_duration(double seconds);
 
 }  // namespace bagnold
