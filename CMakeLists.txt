@@ -17,6 +17,7 @@ option(BAGNOLD_NATIVE_ARCH "Compile host code with -march=native" ON)
 find_package(Kokkos 3.4 REQUIRED)
 find_package(tomlplusplus REQUIRED)
 find_package(CLI11 REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
 find_package(ZLIB REQUIRED)
 enable_language(C)  # FindHDF5 test-compiles a C file
 find_package(HDF5 REQUIRED COMPONENTS C)
@@ -57,7 +58,13 @@ endforeach()
 # (tests/test_layers.sh checks that no file includes a folder above its own). The host-only
 # folders have no Kokkos, and in a CUDA build are compiled by the host compiler (nvcc cannot
 # digest toml++); engine and run are Kokkos code.
-add_library(bagnold_base STATIC src/base/Comm.cpp)
+set(BAGNOLD_VERSION_CPP ${CMAKE_BINARY_DIR}/generated/base/Version.cpp)
+add_custom_target(bagnold_version_file
+  COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${CMAKE_SOURCE_DIR} -DOUT=${BAGNOLD_VERSION_CPP}
+          -DVERSION=${PROJECT_VERSION} -P ${CMAKE_SOURCE_DIR}/cmake/WriteVersion.cmake
+  BYPRODUCTS ${BAGNOLD_VERSION_CPP} COMMENT "bagnold version and commit")
+add_library(bagnold_base STATIC src/base/Comm.cpp ${BAGNOLD_VERSION_CPP})
+add_dependencies(bagnold_base bagnold_version_file)
 target_include_directories(bagnold_base PUBLIC ${CMAKE_SOURCE_DIR}/src ${CMAKE_SOURCE_DIR})
 target_link_libraries(bagnold_base PUBLIC MPI::MPI_C)
 
@@ -76,13 +83,13 @@ target_link_libraries(bagnold_analysis PUBLIC bagnold_io Eigen3::Eigen)
 add_library(bagnold_engine STATIC src/engine/MemoryTracker.cpp src/engine/Phases.cpp ${BAGNOLD_GENERATED})
 target_link_libraries(bagnold_engine PUBLIC bagnold_analysis Kokkos::kokkos)
 
-add_library(bagnold_run STATIC src/run/Driver.cpp src/run/Run.cpp src/run/Summary.cpp src/run/TiltSchedule.cpp)
-target_link_libraries(bagnold_run PUBLIC bagnold_engine)
+add_library(bagnold_run STATIC src/run/BackendChoice.cpp src/run/Driver.cpp src/run/Run.cpp src/run/Summary.cpp src/run/TiltSchedule.cpp)
+target_link_libraries(bagnold_run PUBLIC bagnold_engine PRIVATE nlohmann_json::nlohmann_json)
 
 add_library(bagnold_commands STATIC src/commands/SweepCommand.cpp src/commands/AnalyzeCommand.cpp
                                      src/commands/CompareCommand.cpp src/commands/LammpsCompare.cpp
                                      src/commands/JudgeCommand.cpp)
-target_link_libraries(bagnold_commands PUBLIC bagnold_run PRIVATE tomlplusplus::tomlplusplus)
+target_link_libraries(bagnold_commands PUBLIC bagnold_run PRIVATE tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json)
 
 set(BAGNOLD_HOST_ONLY bagnold_base bagnold_scene bagnold_io bagnold_analysis bagnold_commands)
 set(BAGNOLD_LIBRARIES ${BAGNOLD_HOST_ONLY} bagnold_engine bagnold_run)

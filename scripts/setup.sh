@@ -4,7 +4,12 @@
 # Idempotent: a second call only checks that everything is up to date.
 #
 #   scripts/setup.sh            OpenMP + Serial build in build/
-#   scripts/setup.sh --cuda     also the CUDA variant (compile and link only) in build-cuda/
+#   scripts/setup.sh --tests    also what only the tests use (h5py and matplotlib for the Python example)
+#   scripts/setup.sh --cuda     also the CUDA variant (compile and link only) in build-cuda/; nvcc from
+#                               $CUDA_HOME/bin, else PATH, else /usr/local/cuda/bin; the GPU
+#                               architecture from $BAGNOLD_CUDA_ARCH (a Kokkos_ARCH_* name, default
+#                               AMPERE80: Kokkos 3.4 knows no Hopper, and an H100 or H200 runs the
+#                               compute_80 PTX that this build also carries)
 set -euo pipefail
 
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -12,26 +17,42 @@ DEPS="$ROOT/.deps"
 KOKKOS_VERSION=3.4.01
 JOBS="${JOBS:-$(nproc)}"
 WANT_CUDA=0
+WANT_TESTS=0
 for arg in "$@"; do
   case "$arg" in
     --cuda) WANT_CUDA=1 ;;
-    *) echo "setup.sh: unknown argument '$arg' (known: --cuda)" >&2; exit 2 ;;
+    --tests) WANT_TESTS=1 ;;
+    *) echo "setup.sh: unknown argument '$arg' (known: --cuda, --tests)" >&2; exit 2 ;;
   esac
 done
 
 log() { printf '[setup] %s\n' "$*"; }
+# need_root WHAT: SUDO is empty as root, else sudo; without either, a clear stop
+need_root() {
+  SUDO=""
+  [ "$(id -u)" = 0 ] && return
+  command -v sudo > /dev/null || {
+    echo "setup.sh: $1 needs root, and this machine has no sudo: run scripts/setup.sh as root once" \
+         "(or have an administrator do so); later runs need no root" >&2
+    exit 1
+  }
+  SUDO=sudo
+}
 
 # ---------------------------------------------------------------- Debian packages
+# dpkg-dev and xz-utils unpack trilinos's source package; lammps, hdf5-tools and clang-format serve
+# the tests and benchmarks
 PACKAGES=(build-essential cmake dpkg-dev xz-utils libopenmpi-dev openmpi-bin libhdf5-dev
           libeigen3-dev libgtest-dev libbenchmark-dev libtomlplusplus-dev libcli11-dev
-          libfmt-dev zlib1g-dev lammps python3 gnuplot-nox hdf5-tools clang-format)
+          nlohmann-json3-dev zlib1g-dev lammps python3 gnuplot-nox hdf5-tools clang-format)
+((WANT_TESTS)) && PACKAGES+=(python3-h5py python3-matplotlib)
 missing=()
 for p in "${PACKAGES[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
 done
 if ((${#missing[@]})); then
   log "installing Debian packages: ${missing[*]}"
-  SUDO=""; [ "$(id -u)" = 0 ] || SUDO=sudo
+  need_root "installing Debian packages (${missing[*]})"
   $SUDO apt-get update -q
   DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -q --no-install-recommends "${missing[@]}"
 else
@@ -47,7 +68,7 @@ if [ ! -f "$KOKKOS_SRC/CMakeLists.txt" ]; then
     if ! apt-cache showsrc trilinos >/dev/null 2>&1 || [ -z "$(apt-cache showsrc trilinos 2>/dev/null)" ]; then
       # deb-src twins of the machine's own binary sources (deb822 stanzas and one-line entries)
       log "adding deb-src entries for the machine's configured apt sources"
-      SUDO=""; [ "$(id -u)" = 0 ] || SUDO=sudo
+      need_root "adding deb-src entries to /etc/apt/sources.list.d"
       src_entries="$(for f in /etc/apt/sources.list.d/*.sources; do
                        [ -e "$f" ] && [ "$(basename "$f")" != bagnold-deb-src.sources ] &&
                          awk 'BEGIN { RS = ""; ORS = "\n\n" } /(^|\n)Types:([^\n]* )?deb( |\n|$)/ {
@@ -119,12 +140,17 @@ configure_and_build() {
 configure_and_build "$ROOT/build" -DKokkos_ROOT="$DEPS/openmp"
 
 if ((WANT_CUDA)); then
-  NVCC=/usr/local/cuda/bin/nvcc
-  [ -x "$NVCC" ] || { echo "setup.sh: --cuda needs nvcc at $NVCC" >&2; exit 1; }
+  NVCC=""
+  for candidate in "${CUDA_HOME:+$CUDA_HOME/bin/nvcc}" "$(command -v nvcc || true)" /usr/local/cuda/bin/nvcc; do
+    [ -n "$candidate" ] && [ -x "$candidate" ] && { NVCC="$candidate"; break; }
+  done
+  [ -n "$NVCC" ] || { echo "setup.sh: --cuda needs nvcc: set CUDA_HOME, put nvcc on PATH, or install CUDA in /usr/local/cuda" >&2; exit 1; }
   export PATH="$(dirname "$NVCC"):$PATH"
-  # sm_80 machine code plus compute_80 PTX (Kokkos 3.4 knows no Hopper arch; the PTX runs on sm_90).
-  build_kokkos cuda -DKokkos_ENABLE_SERIAL=ON -DKokkos_ENABLE_CUDA=ON -DKokkos_ENABLE_CUDA_LAMBDA=ON \
-      -DKokkos_ARCH_AMPERE80=ON -DCMAKE_CXX_COMPILER="$DEPS/src/kokkos-cuda/bin/nvcc_wrapper"
+  ARCH="${BAGNOLD_CUDA_ARCH:-AMPERE80}"
+  log "CUDA: $NVCC, Kokkos_ARCH_$ARCH"
+  # AMPERE80: sm_80 machine code plus compute_80 PTX, which the driver compiles for sm_90
+  build_kokkos "cuda" -DKokkos_ENABLE_SERIAL=ON -DKokkos_ENABLE_CUDA=ON -DKokkos_ENABLE_CUDA_LAMBDA=ON \
+      "-DKokkos_ARCH_$ARCH=ON" -DCMAKE_CXX_COMPILER="$DEPS/src/kokkos-cuda/bin/nvcc_wrapper"
   configure_and_build "$ROOT/build-cuda" -DKokkos_ROOT="$DEPS/cuda" -DCMAKE_CXX_EXTENSIONS=OFF \
       -DCMAKE_CXX_COMPILER="$DEPS/cuda/bin/nvcc_wrapper" -DBAGNOLD_ENABLE_TESTS=ON
 fi

@@ -2,7 +2,10 @@
 //  - a synthetic run written by RunFile reads back through the HDF5 layer value for value, in
 //    the layout docs/output-format.md gives, with its snapshots kept across rewrites and the XDMF
 //    sidecar naming each one; h5dump (when installed) accepts the file;
-//  - a checkpoint's records round-trip bit for bit; a truncated or foreign file is refused.
+//  - a checkpoint's records round-trip bit for bit; a truncated or foreign file is refused;
+//  - final.dump has a radius column and reads back value for value;
+//  - the backend pick counts a run's grains as its full read would (reference: read_lammps_data
+//    and the built pile), and takes Serial exactly where run/BackendChoice.hpp says.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -17,7 +20,10 @@
 #include "io/Hdf5.hpp"
 #include "scene/InitialState.hpp"
 #include "io/RunFile.hpp"
+#include "commands/LammpsCompare.hpp"
 #include "io/LammpsData.hpp"
+#include "run/BackendChoice.hpp"
+#include "scene/Scene.hpp"
 
 namespace bagnold::test {
 
@@ -179,6 +185,71 @@ TEST(RunFiles, FinalDataRoundTrips) {
     EXPECT_EQ(q.image[i], p.image[k]);
   }
   EXPECT_EQ(q.gid[0], 2);
+}
+
+// final.dump as OVITO and `bagnold compare` read it: a radius column beside LAMMPS's own, and
+// every value back to the bit through the dump reader, which takes columns by name.
+TEST(RunFiles, DumpCarriesRadiiAndReadsBack) {
+  HostParticles p;
+  p.box.lo[0] = 0, p.box.hi[0] = 10, p.box.lo[1] = 0, p.box.hi[1] = 5, p.box.lo[2] = 0, p.box.hi[2] = 20;
+  p.add(3, 1, 0.5, 1.0, {1.25, -1.0 / 3.0, 4.0});
+  p.v.back() = {0.1, -2.0 / 7.0, 3e-9};
+  p.omega.back() = {-1.0, 0.5, 1.0 / 9.0};
+  p.add(1, 2, 1.0, 8.0, {9.5, 2.5, 0.5});  // a base grain of twice the diameter
+  const std::string path =
+      (std::filesystem::temp_directory_path() / ("bagnold-dump-" + std::to_string(::getpid()) + ".dump")).string();
+  write_lammps_dump(path, 42, p);
+  std::ifstream in(path);
+  std::string line, header, first;
+  while (std::getline(in, line) && line.rfind("ITEM: ATOMS", 0) != 0) {
+  }
+  header = line;
+  std::getline(in, first);
+  EXPECT_EQ(header, "ITEM: ATOMS id type radius x y z vx vy vz omegax omegay omegaz");
+  EXPECT_EQ(first.substr(0, 6), "1 2 1 ");  // sorted by id; radius 1
+  const DumpFrame frame = read_lammps_dump(path);
+  std::filesystem::remove(path);
+  EXPECT_EQ(frame.step, 42);
+  ASSERT_EQ(frame.atoms.size(), 2u);
+  const auto& a = frame.atoms.at(3);
+  for (int d = 0; d < 3; ++d) {
+    EXPECT_EQ(a[d], p.x[0][d]);
+    EXPECT_EQ(a[3 + d], p.v[0][d]);
+    EXPECT_EQ(a[6 + d], p.omega[0][d]);
+  }
+}
+
+// The pick's cheap count against the full read: the LAMMPS data header against every atom read,
+// a built pile against the scene's own count, a checkpoint against its grain records.
+TEST(BackendChoice, CountsTheGrainsARunStartsWith) {
+  const std::string source = BAGNOLD_SOURCE_DIR;
+  Scene bench = load_scene(source + "/inputs/lammps-bench-chute.toml");
+  EXPECT_EQ(grains_at_start(bench, ""), static_cast<long>(read_lammps_data(bench.particles.lammps_data).size()));
+  Scene quick = load_scene(source + "/inputs/L3-quick.toml");
+  EXPECT_EQ(grains_at_start(quick, ""), quick.pile.count(3));
+  EXPECT_GT(grains_at_start(quick, ""), 1000);
+  Scene warm = load_scene(source + "/inputs/L3-quick.toml",
+                          {"particles.warm_start=\"" + source + "/inputs/states/L3-quick-24.ckpt.gz\""});
+  EXPECT_EQ(grains_at_start(warm, ""),
+            static_cast<long>(CheckpointReader(warm.particles.warm_start).get<GlobalId>("grain.gid_order").size()));
+}
+
+// Serial for one thread whatever was named; with nothing named, Serial below the threshold and
+// OpenMP from it (per rank); a named backend or thread count above one is kept.
+TEST(BackendChoice, SerialForOneThreadOrASmallPileWhenNothingIsNamed) {
+  Scene s = load_scene(std::string(BAGNOLD_SOURCE_DIR) + "/inputs/L3-quick.toml");
+  const long n = grains_at_start(s, "");
+  ASSERT_LT(n, kThreadsPayFromGrains * 4);
+  EXPECT_TRUE(choose_host_backend(s, "", false, false, 1, 1).serial);
+  EXPECT_TRUE(choose_host_backend(s, "", true, true, 1, 1).serial);
+  const bool small = n < kThreadsPayFromGrains;
+  EXPECT_EQ(choose_host_backend(s, "", false, false, 2, 1).serial, small);
+  EXPECT_FALSE(choose_host_backend(s, "", true, false, 2, 1).serial);
+  EXPECT_FALSE(choose_host_backend(s, "", false, true, 2, 1).serial);
+  EXPECT_TRUE(choose_host_backend(s, "", false, false, 2, 1 + n / kThreadsPayFromGrains).serial);  // per rank
+  s.pile.grains = 2 * kThreadsPayFromGrains;
+  EXPECT_FALSE(choose_host_backend(s, "", false, false, 2, 1).serial);
+  EXPECT_FALSE(choose_host_backend(s, "", false, false, 2, 1).why.empty());
 }
 
 }  // namespace bagnold::test

@@ -3,11 +3,12 @@
 # identity (2N steps against N + restart + N, compared byte for byte in final.dump, thermo.csv and
 # run.h5), SIGTERM writes a checkpoint and the restart continues the same run, a restart with a
 # different scene is refused, a warm start carries a state on bit for bit and skips the
-# preparation, thermo.csv grows while the run goes, and `bagnold analyze` makes every plot from
-# the real data.
+# preparation, thermo.csv grows while the run goes, `bagnold analyze` makes every plot from the
+# real data, and the host backend is picked as run/BackendChoice.hpp says.
 # Usage: test_run_outputs.sh BAGNOLD_BINARY SOURCE_DIR
 set -u
 BIN=$1
+SRC=$2
 WORK=$(mktemp -d)
 trap 'rm -rf "$WORK"' EXIT
 export OMP_NUM_THREADS=${OMP_NUM_THREADS:-2}
@@ -131,10 +132,61 @@ for p in "$WORK"/a/analysis/*.png; do
   [ -s "$p" ] && pngs=$((pngs + 1)) || fail "empty plot $p"
 done
 [ $pngs -ge 6 ] && pass "$pngs plots" || fail "only $pngs plots"
+# run-summary.json holds summary.txt's entries: numbers as numbers, "nan" as null, a repeated key
+# as a list; and the version and commit that `bagnold --version` prints
+python3 - "$WORK/a" "$("$BIN" --version)" > "$WORK/json.log" 2>&1 <<'PY' && pass "run-summary.json matches summary.txt and --version" || fail "run-summary.json: $(cat "$WORK/json.log")"
+import json, math, sys
+run, version = sys.argv[1], sys.argv[2]
+j = json.load(open(run + "/run-summary.json"))
+seen = {}
+for line in open(run + "/summary.txt"):
+    key, _, text = line.rstrip("\n").partition(": ")
+    seen.setdefault(key, []).append(text)
+assert list(j) == list(seen), "keys differ: %s / %s" % (list(j), list(seen))
+for key, texts in seen.items():
+    values = j[key] if isinstance(j[key], list) else [j[key]]
+    assert len(values) == len(texts), key
+    for v, t in zip(values, texts):
+        if v is None:
+            assert t == "nan", (key, t)
+        elif isinstance(v, (int, float)):
+            assert not isinstance(v, bool) and math.isclose(v, float(t), rel_tol=1e-15), (key, v, t)
+        else:
+            assert v == t, (key, v, t)
+assert isinstance(j["grains"], int) and isinstance(j["wall_seconds"], float)
+assert version == "bagnold %s (commit %s)" % (j["version"], j["commit"]), (version, j["version"], j["commit"])
+assert open(run + "/config.resolved.toml").readline().strip() == "# written by " + version
+PY
+h5dump -a /bagnold_commit "$WORK/a/run.h5" 2>/dev/null | grep -q "$(sed -n 's/^commit: //p' "$WORK/a/summary.txt")" &&
+  pass "run.h5 records the commit" || fail "run.h5 lacks the commit attribute"
+
+# the Python example (h5py + matplotlib) opens the real run.h5 and draws its profiles
+python3 "$SRC/examples/python/plot_profiles.py" "$WORK/a" --out "$WORK/py-profiles.png" > "$WORK/py.log" 2>&1 &&
+  [ -s "$WORK/py-profiles.png" ] && grep -q "windows; bulk phi" "$WORK/py.log" && ! grep -q nan "$WORK/py.log" &&
+  pass "examples/python/plot_profiles.py: $(cat "$WORK/py.log")" || fail "examples/python/plot_profiles.py: $(cat "$WORK/py.log")"
 echo "garbage" > "$WORK/b/run.h5"
 "$BIN" analyze "$WORK/b" > /dev/null 2> "$WORK/stderr"
 rc=$?
 [ $rc -eq 2 ] && grep -q "run.h5" "$WORK/stderr" && pass "broken run.h5: exit 2 naming the file" || fail "broken run.h5: rc $rc"
+
+# the backend pick: with nothing named, this small pile runs on Serial and says why; one thread
+# runs on Serial even where OpenMP is named; a thread count above one is kept, on OpenMP
+pick() { "$BIN" run "$WORK/scene.toml" --steps 10 --out "$WORK/pick" --no-progress "$@" > /dev/null 2>&1; }
+summary_key() { sed -n "s/^$1: //p" "$WORK/pick/summary.txt"; }
+if pick --backend serial && pick --backend openmp --threads 2 && [ "$(summary_key backend)" = "OpenMP (2 threads)" ]; then
+  [ -z "$(summary_key backend_pick)" ] && pass "backend pick: OpenMP with 2 threads named is kept" ||
+    fail "backend pick: OpenMP with 2 threads: $(summary_key backend_pick)"
+  pick --backend openmp --threads 1
+  [ "$(summary_key backend)" = "Serial (1 threads)" ] && summary_key backend_pick | grep -q "one thread" &&
+    pass "backend pick: OpenMP with one thread runs on Serial and says so" ||
+    fail "backend pick: OpenMP with one thread: $(summary_key backend), $(summary_key backend_pick)"
+  ( unset OMP_NUM_THREADS; pick )
+  [ "$(summary_key backend)" = "Serial (1 threads)" ] && [ -n "$(summary_key backend_pick)" ] &&
+    pass "backend pick: nothing named, $(summary_key grains) grains: $(summary_key backend_pick)" ||
+    fail "backend pick: nothing named: $(summary_key backend), '$(summary_key backend_pick)'"
+else
+  echo "skip: backend pick (this build lacks the Serial or the OpenMP backend)"
+fi
 
 [ $fails -eq 0 ] && echo "all run-output checks passed" || echo "$fails run-output checks failed"
 exit $((fails > 0))

@@ -9,6 +9,8 @@
 #include <sstream>
 #include <utility>
 
+#include <nlohmann/json.hpp>
+
 #include "base/AtomicFile.hpp"
 #include "analysis/Gnuplot.hpp"
 #include "io/Hdf5.hpp"
@@ -185,119 +187,61 @@ RunData load_run(const std::string& run_dir) {
 
 namespace {
 
-// ------------------------------------------------------------------ JSON, by hand
+// ------------------------------------------------------------------ JSON (nlohmann-json)
 
-std::string number(double v) {
-  if (!std::isfinite(v)) return "null";
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.10g", v);
-  return buf;
-}
+using Json = nlohmann::ordered_json;  // members in the order written
 
-std::string quoted(const std::string& s) {
-  std::string out = "\"";
-  for (char c : s) {
-    if (c == '"' || c == '\\')
-      out += '\\', out += c;
-    else if (c == '\n')
-      out += "\\n";
-    else if (static_cast<unsigned char>(c) < 0x20) {
-      char buf[8];
-      std::snprintf(buf, sizeof buf, "\\u%04x", c);
-      out += buf;
-    } else
-      out += c;
-  }
-  return out + "\"";
-}
+Json number(double v) { return std::isfinite(v) ? Json(v) : Json(nullptr); }
+Json value(const Value& v) { return Json{{"value", number(v.value)}, {"error", number(v.error)}}; }
 
-// An object whose members are JSON texts, printed with two-space indentation.
-class JsonObject {
- public:
-  JsonObject& raw(const std::string& key, std::string json) {
-    members_.emplace_back(key, std::move(json));
-    return *this;
-  }
-  JsonObject& num(const std::string& key, double v) { return raw(key, number(v)); }
-  JsonObject& str(const std::string& key, const std::string& v) { return raw(key, quoted(v)); }
-  JsonObject& flag(const std::string& key, bool v) { return raw(key, v ? "true" : "false"); }
-  JsonObject& value(const std::string& key, const Value& v) {
-    return raw(key, "{\"value\": " + number(v.value) + ", \"error\": " + number(v.error) + "}");
-  }
-  JsonObject& object(const std::string& key, const JsonObject& o) { return raw(key, o.text(1)); }
-  JsonObject& strings(const std::string& key, const std::vector<std::string>& items) {
-    std::string t = "[";
-    for (std::size_t i = 0; i < items.size(); ++i) t += (i ? ", " : "") + quoted(items[i]);
-    return raw(key, t + "]");
-  }
-  // Nested texts are indented once more per level.
-  std::string text(int level = 0) const {
-    const std::string pad(2 * (level + 1), ' ');
-    std::string t = "{\n";
-    for (std::size_t i = 0; i < members_.size(); ++i) {
-      std::string v = members_[i].second;
-      for (std::size_t p = 0; (p = v.find('\n', p)) != std::string::npos; p += 1 + 2 * level)
-        v.insert(p + 1, 2 * level, ' ');
-      t += pad + quoted(members_[i].first) + ": " + v + (i + 1 < members_.size() ? ",\n" : "\n");
-    }
-    return t + std::string(2 * level, ' ') + "}";
-  }
-
- private:
-  std::vector<std::pair<std::string, std::string>> members_;
-};
-
-std::string json_array(const std::vector<std::string>& json_items) {
-  std::string t = "[";
-  for (std::size_t i = 0; i < json_items.size(); ++i) t += (i ? ",\n  " : "\n  ") + json_items[i];
-  return t + (json_items.empty() ? "]" : "\n]");
-}
-
-JsonObject run_json(const RunAnalysis& a, const std::string& run_dir) {
-  JsonObject j;
-  j.str("run", a.name).str("run_dir", run_dir).num("dimension", a.dimension).num("theta_deg", a.theta_deg);
-  j.num("tan_theta", a.tan_theta).num("pile_H", a.pile_H);
-  std::vector<std::string> windows;
-  for (int k : a.windows_used) windows.push_back(std::to_string(k));
-  std::string w = "[";
-  for (std::size_t i = 0; i < windows.size(); ++i) w += (i ? ", " : "") + windows[i];
-  j.raw("windows_used", w + "]");
-  j.num("surface_height", a.surface_height);
-  j.object("bulk", JsonObject()
-                       .num("lo", a.bulk_lo)
-                       .num("hi", a.bulk_hi)
-                       .flag("from_options", a.bulk_from_options)
-                       .num("bins", a.bulk_bins));
-  j.value("phi_bulk", a.phi_bulk).value("rho_bulk", a.rho_bulk).value("v_rms", a.v_rms);
+Json run_json(const RunAnalysis& a, const std::string& run_dir) {
+  Json j;
+  j["run"] = a.name;
+  j["run_dir"] = run_dir;
+  j["dimension"] = a.dimension;
+  j["theta_deg"] = number(a.theta_deg);
+  j["tan_theta"] = number(a.tan_theta);
+  j["pile_H"] = number(a.pile_H);
+  j["windows_used"] = a.windows_used;
+  j["surface_height"] = number(a.surface_height);
+  j["bulk"] = {{"lo", number(a.bulk_lo)},
+               {"hi", number(a.bulk_hi)},
+               {"from_options", a.bulk_from_options},
+               {"bins", number(a.bulk_bins)}};
+  j["phi_bulk"] = value(a.phi_bulk);
+  j["rho_bulk"] = value(a.rho_bulk);
+  j["v_rms"] = value(a.v_rms);
   const bool stress = !a.sigma_zz.mean.empty();
-  j.flag("stress_available", stress);
+  j["stress_available"] = stress;
   if (stress) {
-    j.value("h", a.h);
-    j.object("sigma_zz_fit", JsonObject()
-                                 .value("intercept", {a.sigma_zz_fit.a, a.sigma_zz_fit.sigma_a})
-                                 .value("slope", {a.sigma_zz_fit.b, a.sigma_zz_fit.sigma_b})
-                                 .num("expected_slope", a.expected_slope)
-                                 .value("slope_ratio", a.slope_ratio)
-                                 .num("reduced_chi2", a.sigma_zz_fit.reduced_chi2()));
-    j.object("cauchy", JsonObject().num("max_rel_dev", a.cauchy_max_rel_dev).num("rms_rel_dev", a.cauchy_rms_rel_dev));
-    j.value("shear_ratio", a.shear_ratio);
-    j.value("A_bag_rheology", a.A_bagnold).value("A_bag_velocity", a.A_velocity);
-    j.object("velocity_fit", JsonObject()
-                                 .value("v0", {a.velocity_fit.a, a.velocity_fit.sigma_a})
-                                 .value("c", {a.velocity_fit.b, a.velocity_fit.sigma_b}));
-    j.value("chi", a.chi).value("syy_over_szz", a.syy_over_szz).value("syy_over_sxx", a.syy_over_sxx);
-    j.object("stress_angle", JsonObject()
-                                 .value("surface_deg", a.stress_angle_surface_deg)
-                                 .value("bulk_deg", a.stress_angle_bulk_deg)
-                                 .value("delta", a.stress_angle_delta)
-                                 .num("fluid_limit_deg", a.stress_angle_fluid_deg)
-                                 .flag("delta_at_scan_edge", a.stress_angle_fit.delta_at_scan_edge));
-    j.object(
-        "kinetic_share",
-        JsonObject().value("xz", a.kinetic_share_xz).value("zz", a.kinetic_share_zz).value("xx", a.kinetic_share_xx));
+    j["h"] = value(a.h);
+    j["sigma_zz_fit"] = {{"intercept", value({a.sigma_zz_fit.a, a.sigma_zz_fit.sigma_a})},
+                         {"slope", value({a.sigma_zz_fit.b, a.sigma_zz_fit.sigma_b})},
+                         {"expected_slope", number(a.expected_slope)},
+                         {"slope_ratio", value(a.slope_ratio)},
+                         {"reduced_chi2", number(a.sigma_zz_fit.reduced_chi2())}};
+    j["cauchy"] = {{"max_rel_dev", number(a.cauchy_max_rel_dev)}, {"rms_rel_dev", number(a.cauchy_rms_rel_dev)}};
+    j["shear_ratio"] = value(a.shear_ratio);
+    j["A_bag_rheology"] = value(a.A_bagnold);
+    j["A_bag_velocity"] = value(a.A_velocity);
+    j["velocity_fit"] = {{"v0", value({a.velocity_fit.a, a.velocity_fit.sigma_a})},
+                         {"c", value({a.velocity_fit.b, a.velocity_fit.sigma_b})}};
+    j["chi"] = value(a.chi);
+    j["syy_over_szz"] = value(a.syy_over_szz);
+    j["syy_over_sxx"] = value(a.syy_over_sxx);
+    j["stress_angle"] = {{"surface_deg", value(a.stress_angle_surface_deg)},
+                         {"bulk_deg", value(a.stress_angle_bulk_deg)},
+                         {"delta", value(a.stress_angle_delta)},
+                         {"fluid_limit_deg", number(a.stress_angle_fluid_deg)},
+                         {"delta_at_scan_edge", a.stress_angle_fit.delta_at_scan_edge}};
+    j["kinetic_share"] = {
+        {"xz", value(a.kinetic_share_xz)}, {"zz", value(a.kinetic_share_zz)}, {"xx", value(a.kinetic_share_xx)}};
   }
-  j.value("D_z", a.D_z).value("D_y", a.D_y).num("msd_fit_from", a.msd_fit_from);
-  j.strings("notes", a.notes).strings("unavailable", a.unavailable);
+  j["D_z"] = value(a.D_z);
+  j["D_y"] = value(a.D_y);
+  j["msd_fit_from"] = number(a.msd_fit_from);
+  j["notes"] = a.notes;
+  j["unavailable"] = a.unavailable;
   return j;
 }
 
@@ -525,7 +469,7 @@ void write_run_outputs(const RunAnalysis& a, const RunData& run, const std::stri
   write_atomically(dir / "timeseries.dat", series_table(run.series));
   const std::vector<Plot> list = run_plots(a, run.series);
   const int drawn = draw(dir, list, plots);
-  write_atomically(dir / "summary.json", run_json(a, run_dir).text() + "\n");
+  write_atomically(dir / "summary.json", run_json(a, run_dir).dump(2) + "\n");
   write_atomically(dir / "summary.md", run_markdown(a));
   std::printf("%s: %s/summary.{json,md}, %d of %zu plots\n", a.name.c_str(), dir.string().c_str(), drawn, list.size());
 }
@@ -554,35 +498,33 @@ MultiResult analyze_multi(const std::vector<RunAnalysis>& runs, const AnalyzeOpt
   return m;
 }
 
-std::string multi_json(const MultiResult& m, const std::vector<std::string>& run_jsons) {
-  JsonObject j;
-  j.raw("runs", json_array(run_jsons));
-  std::vector<std::string> groups;
+std::string multi_json(const MultiResult& m, const std::vector<Json>& run_jsons) {
+  Json j;
+  j["runs"] = run_jsons;
+  Json groups = Json::array();
   for (const auto& g : m.scaling) {
     std::vector<std::string> names;
     for (int r : g.runs) names.push_back(m.points[static_cast<std::size_t>(r)].name);
-    groups.push_back(JsonObject()
-                         .num("theta_deg", g.theta_deg)
-                         .value("alpha", {g.fit.alpha, g.fit.sigma_alpha})
-                         .num("prefactor", g.fit.c)
-                         .strings("runs", names)
-                         .text(1));
+    groups.push_back({{"theta_deg", number(g.theta_deg)},
+                      {"alpha", value({g.fit.alpha, g.fit.sigma_alpha})},
+                      {"prefactor", number(g.fit.c)},
+                      {"runs", names}});
   }
-  j.raw("velocity_scaling", json_array(groups));
+  j["velocity_scaling"] = groups;
   if (m.have_packing) {
     const auto& p = m.packing;
-    j.object("packing_vs_tilt", JsonObject()
-                                    .value("intercept", {p.line.a, p.line.sigma_a})
-                                    .value("slope_per_deg", {p.line.b, p.line.sigma_b})
-                                    .num("phi_max", p.phi_max)
-                                    .value("theta_r_deg", p.theta_r)
-                                    .num("theta_r_given_deg", p.theta_r_given)
-                                    .value("phi_at_theta_r_given", p.phi_at_theta_r_given));
+    j["packing_vs_tilt"] = {{"intercept", value({p.line.a, p.line.sigma_a})},
+                            {"slope_per_deg", value({p.line.b, p.line.sigma_b})},
+                            {"phi_max", number(p.phi_max)},
+                            {"theta_r_deg", value(p.theta_r)},
+                            {"theta_r_given_deg", number(p.theta_r_given)},
+                            {"phi_at_theta_r_given", value(p.phi_at_theta_r_given)}};
   } else {
-    j.raw("packing_vs_tilt", "null").str("packing_vs_tilt_unavailable", m.packing_unavailable);
+    j["packing_vs_tilt"] = nullptr;
+    j["packing_vs_tilt_unavailable"] = m.packing_unavailable;
   }
-  j.str("paper_alpha", "1.52 +- 0.05");
-  return j.text() + "\n";
+  j["paper_alpha"] = "1.52 +- 0.05";
+  return j.dump(2) + "\n";
 }
 
 std::string multi_markdown(const MultiResult& m) {
@@ -650,8 +592,7 @@ std::string runs_table(const MultiResult& m) {
   return t;
 }
 
-void write_multi_outputs(const MultiResult& m, const std::vector<std::string>& run_jsons, const fs::path& dir,
-                         bool plots) {
+void write_multi_outputs(const MultiResult& m, const std::vector<Json>& run_jsons, const fs::path& dir, bool plots) {
   fs::create_directories(dir);
   write_atomically(dir / "runs.dat", runs_table(m));
   const std::vector<Plot> list = multi_plots(m);
@@ -691,10 +632,10 @@ int analyze_command(const AnalyzeOptions& options) {
   }
 
   try {
-    std::vector<std::string> run_jsons;
+    std::vector<Json> run_jsons;
     for (std::size_t k = 0; k < runs.size(); ++k) {
       write_run_outputs(results[k], runs[k], options.run_dirs[k], options.plots);
-      run_jsons.push_back(run_json(results[k], options.run_dirs[k]).text(1));
+      run_jsons.push_back(run_json(results[k], options.run_dirs[k]));
     }
     if (runs.size() > 1) {
       const fs::path out = options.out_dir.empty() ? fs::path("analysis-multi") : fs::path(options.out_dir);

@@ -2,6 +2,8 @@
 
 #include "base/TextLines.hpp"
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <fstream>
 #include <sstream>
@@ -95,14 +97,26 @@ DumpFrame read_lammps_dump(const std::string& path) {
       frame.box.hi[d] = std::stod(w.at(1));
       frame.box.periodic[d] = flags.size() > static_cast<size_t>(3 + d) && flags[3 + d] == "pp";
     }
-    expect("ITEM: ATOMS id type x y z vx vy vz omegax omegay omegaz");
+    expect("ITEM: ATOMS");
+    // columns by name, as LAMMPS allows them in any order (bagnold's dumps add radius)
+    const auto names = split_words(lines[i - 1]);
+    const char* wanted[] = {"id", "x", "y", "z", "vx", "vy", "vz", "omegax", "omegay", "omegaz"};
+    std::array<size_t, 10> column{};
+    for (int c = 0; c < 10; ++c) {
+      const auto at = std::find(names.begin() + 2, names.end(), wanted[c]);
+      if (at == names.end())
+        throw std::runtime_error(path + ":" + std::to_string(i) + ": the ATOMS line has no column '" + wanted[c] + "'");
+      column[c] = static_cast<size_t>(at - names.begin() - 2);
+    }
     for (long k = 0; k < n; ++k, ++i) {
       if (i >= lines.size()) throw std::runtime_error(path + ": fewer atoms than announced");
       const auto w = split_words(lines[i]);
-      if (w.size() != 11) throw std::runtime_error(path + ":" + std::to_string(i + 1) + ": expected 11 columns");
+      if (w.size() != names.size() - 2)
+        throw std::runtime_error(path + ":" + std::to_string(i + 1) + ": expected " + std::to_string(names.size() - 2) +
+                                 " columns");
       std::array<double, 9> a{};
-      for (int c = 0; c < 9; ++c) a[c] = std::stod(w[2 + c]);
-      frame.atoms[std::stol(w[0])] = a;
+      for (int c = 0; c < 9; ++c) a[c] = std::stod(w[column[1 + c]]);
+      frame.atoms[std::stol(w[column[0]])] = a;
     }
   }
   return frame;

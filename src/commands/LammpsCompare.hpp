@@ -20,8 +20,8 @@ struct DumpFrame {
   Box box;
   std::unordered_map<GlobalId, std::array<double, 9>> atoms;  // x, v, omega
 };
-// The last frame of a LAMMPS text dump with columns id type x y z vx vy vz omegax omegay omegaz
-// (plain or .gz).
+// The last frame of a LAMMPS text dump with columns id x y z vx vy vz omegax omegay omegaz among
+// its columns, in any order (plain or .gz).
 DumpFrame read_lammps_dump(const std::string& path);
 
 struct StateDifference {

@@ -9,6 +9,7 @@
 #include <malloc.h>
 #endif
 
+#include "base/Version.hpp"
 #include "commands/AnalyzeCommand.hpp"
 #include "base/Comm.hpp"
 #include "commands/CompareCommand.hpp"
@@ -40,7 +41,9 @@ void add_run(CLI::App& app, RunCommand& r) {
   run->add_option("--out", options.out_dir, "output folder (overrides output.dir)");
   run->add_option("--thermo-every", options.thermo_every, "thermo.csv row interval (overrides run.thermo_every)")
       ->check(CLI::PositiveNumber);
-  run->add_option("--backend", options.backend, "serial, openmp, cuda or default")
+  run->add_option("--backend", options.backend,
+                  "serial, openmp or cuda (default: cuda in a CUDA build; on the host, Serial for one thread or a "
+                  "small pile, else OpenMP: summary.txt's backend_pick says why)")
       ->check(CLI::IsMember({"default", "serial", "openmp", "cuda"}));
   run->add_option("--threads", r.threads, "host threads (default: OMP_NUM_THREADS or all cores)")
       ->check(CLI::PositiveNumber);
@@ -190,6 +193,7 @@ int main(int argc, char** argv) {
   mallopt(M_TRIM_THRESHOLD, INT_MAX);
 #endif
   CLI::App app{"bagnold: discrete-element simulation of dense granular chute flow (Silbert et al. 2001)"};
+  app.set_version_flag("--version", bagnold::version_line());
   app.require_subcommand(1);
   RunCommand run;
   add_run(app, run);
@@ -218,6 +222,7 @@ int main(int argc, char** argv) {
   if (*swp) return bagnold::sweep_command(sweep, argv[0]);  // the parent never starts Kokkos: its cases do
   bagnold::RunOptions& options = run.options;
   options.progress = !run.quiet;
+  options.threads_named = run.threads > 0 || std::getenv("OMP_NUM_THREADS") != nullptr;
   if (!options.restart_dir.empty() && run.app->count("scene") == 0)
     options.scene_path = options.restart_dir + "/config.resolved.toml";
   // Threads stay unbound unless the user binds them (libgomp's own default); saying so up front

@@ -165,11 +165,11 @@ void write_lammps_dump(const std::string& path, long step, const HostParticles& 
   std::FILE* f = file.handle();
   std::fprintf(f, "ITEM: TIMESTEP\n%ld\nITEM: NUMBER OF ATOMS\n%zu\nITEM: BOX BOUNDS pp pp fs\n", step, p.size());
   for (int d = 0; d < 3; ++d) std::fprintf(f, "%.16e %.16e\n", p.box.lo[d], p.box.hi[d]);
-  std::fprintf(f, "ITEM: ATOMS id type x y z vx vy vz omegax omegay omegaz\n");
+  std::fprintf(f, "ITEM: ATOMS id type radius x y z vx vy vz omegax omegay omegaz\n");  // OVITO sizes grains by radius
   for (size_t k : order)
-    std::fprintf(f, "%lld %d %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g\n", static_cast<long long>(p.gid[k]),
-                 p.type[k], p.x[k][0], p.x[k][1], p.x[k][2], p.v[k][0], p.v[k][1], p.v[k][2], p.omega[k][0],
-                 p.omega[k][1], p.omega[k][2]);
+    std::fprintf(f, "%lld %d %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g\n",
+                 static_cast<long long>(p.gid[k]), p.type[k], p.radius[k], p.x[k][0], p.x[k][1], p.x[k][2], p.v[k][0],
+                 p.v[k][1], p.v[k][2], p.omega[k][0], p.omega[k][1], p.omega[k][2]);
   file.commit();
 }
 

@@ -16,7 +16,7 @@ HostParticles read_lammps_data(const std::string& path);
 // starts another run where this one ended (a warm start with other settings).
 void write_lammps_data(const std::string& path, const std::string& title, const HostParticles& p);
 
-// LAMMPS-style text dump, sorted by id: "id type x y z vx vy vz omegax omegay omegaz".
+// LAMMPS-style text dump, sorted by id: "id type radius x y z vx vy vz omegax omegay omegaz".
 void write_lammps_dump(const std::string& path, long step, const HostParticles& p);
 
 }  // namespace bagnold

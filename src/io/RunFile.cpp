@@ -4,6 +4,7 @@
 #include <filesystem>
 
 #include "base/AtomicFile.hpp"
+#include "base/Version.hpp"
 #include "io/Hdf5.hpp"
 
 namespace bagnold {
@@ -57,6 +58,8 @@ void RunFile::write(const RunInfo& info, const TimeSeries& series, const Profile
     h5::Handle file = h5::create_file(tmp);
     h5::write_attr(file, "format", std::string("bagnold-run"));
     h5::write_attr(file, "format_version", 1L);
+    h5::write_attr(file, "bagnold_version", std::string(kVersion));
+    h5::write_attr(file, "bagnold_commit", std::string(kCommit));
 
     h5::Handle scene = h5::create_group(file, "scene");
     h5::write_string(scene, "resolved_toml", info.resolved_toml);

@@ -3,6 +3,7 @@
 #include <filesystem>
 #include <iostream>
 
+#include "run/BackendChoice.hpp"
 #include "run/Run.hpp"
 
 namespace bagnold {
@@ -30,7 +31,16 @@ int run_scene(const RunOptions& options) {
     if (b == "cuda" || b == "default") return Run<Kokkos::Cuda>(scene, options, "Cuda").execute();
 #endif
 #ifdef KOKKOS_ENABLE_OPENMP
-    if (b == "openmp" || b == "default") return Run<Kokkos::OpenMP>(scene, options, "OpenMP").execute();
+    if (b == "openmp" || b == "default") {
+      RunOptions chosen = options;
+      const BackendChoice choice = choose_host_backend(scene, options.restart_dir, b == "openmp", options.threads_named,
+                                                       Kokkos::OpenMP::concurrency(), options.comm.size());
+      chosen.backend_pick = choice.why;
+#ifdef KOKKOS_ENABLE_SERIAL
+      if (choice.serial) return Run<Kokkos::Serial>(scene, chosen, "Serial").execute();
+#endif
+      return Run<Kokkos::OpenMP>(scene, chosen, "OpenMP").execute();
+    }
 #endif
 #ifdef KOKKOS_ENABLE_SERIAL
     if (b == "serial" || b == "default") return Run<Kokkos::Serial>(scene, options, "Serial").execute();

@@ -14,7 +14,9 @@ struct RunOptions {
   std::string out_dir;                 // override output.dir when not empty
   long thermo_every = -1;              // override run.thermo_every when > 0
   bool progress = true;                // one-line live display, only on a terminal
-  std::string backend = "default";     // "serial", "openmp", "cuda" or "default"
+  std::string backend = "default";     // "serial", "openmp", "cuda" or "default" (none named)
+  bool threads_named = false;          // --threads or OMP_NUM_THREADS given
+  std::string backend_pick;            // why the backend was picked (run/BackendChoice.hpp); empty: as asked
   double position_jitter = -1;         // override particles.position_jitter when >= 0
   std::vector<std::string> overrides;  // "table.key=value", applied to the scene file
   std::string restart_dir;             // continue the run whose checkpoint.bin is in this folder

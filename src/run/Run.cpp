@@ -12,6 +12,7 @@
 #include <stdexcept>
 
 #include "base/AtomicFile.hpp"
+#include "base/Version.hpp"
 #include "engine/BuildInitialState.hpp"
 #include "engine/CheckpointViews.hpp"
 #include "engine/MemoryTracker.hpp"
@@ -307,6 +308,7 @@ void Run<ExecSpace>::prepare_output_folder() {
   resolved_toml_ = resolved.resolved_toml();
   if (root_) {
     AtomicFile f((out_ / "config.resolved.toml").string());
+    std::fprintf(f.handle(), "# written by %s\n", version_line().c_str());
     std::fputs(resolved_toml_.c_str(), f.handle());
     f.commit();
   }
@@ -415,6 +417,7 @@ void Run<ExecSpace>::print_banner() const {
       precisions[static_cast<int>(scene_.run.precision)], sim_->half_list() ? "half" : "full", backend_,
       ExecSpace::concurrency(), comm_.size(), decomposition_.c_str(), box.length(0) / grid.ranks[0],
       box.length(1) / grid.ranks[1]);
+  if (!options_.backend_pick.empty()) std::printf("  backend: %s\n", options_.backend_pick.c_str());
   if (initial_.built)
     std::printf(
         "  base: %s, %ld grains, top at z = %.4g, centres spread over %.4g d, areal fraction %.4g, coverage %.4g\n",
@@ -470,7 +473,7 @@ int Run<ExecSpace>::execute() {
   finish();
   const Summary s = summary(wall);
   if (!root_) return 0;
-  s.write((out_ / "summary.txt").string());
+  s.write(out_.string());
   std::printf("%s", s.text().c_str());
   std::printf("results in %s/ (thermo.csv, run.h5, run.xmf, summary.txt, config.resolved.toml%s%s)\n",
               out_.string().c_str(), scene_.output.dump_final ? ", final.dump, final.data" : "",
@@ -731,7 +734,10 @@ Summary Run<ExecSpace>::summary(double wall) const {
   const long steps_here = progress_.done - first_step_ + 1;
   Summary s;
   s.add("scene", scene_.path);
+  s.add("version", kVersion);
+  s.add("commit", kCommit);
   s.add("backend", std::string(backend_) + " (" + std::to_string(ExecSpace::concurrency()) + " threads)");
+  if (!options_.backend_pick.empty()) s.add("backend_pick", options_.backend_pick);
   s.add("grains", n);
   s.add("steps", steps_here);
   s.add("wall_seconds", "%.3f", wall);

@@ -3,15 +3,44 @@
 #include <cmath>
 #include <fstream>
 
+#include <nlohmann/json.hpp>
+
 #include "base/AtomicFile.hpp"
 
 namespace bagnold {
 
 void Summary::add(const std::string& key, const char* format, double value) {
-  if (!std::isfinite(value)) return add(key, "nan");
+  if (!std::isfinite(value)) {
+    entries_.push_back({key, "nan", Kind::Real});
+    return;
+  }
   char buf[64];
   std::snprintf(buf, sizeof buf, format, value);
-  add(key, std::string(buf));
+  entries_.push_back({key, buf, Kind::Real});
+}
+
+std::string Summary::text() const {
+  std::string t;
+  for (const Entry& e : entries_) t += e.key + ": " + e.value + "\n";
+  return t;
+}
+
+std::string Summary::json() const {
+  nlohmann::ordered_json j = nlohmann::ordered_json::object();
+  for (const Entry& e : entries_) {
+    nlohmann::ordered_json v = e.value;
+    if (e.kind == Kind::Integer) v = std::stol(e.value);
+    if (e.kind == Kind::Real)
+      v = e.value == "nan" ? nlohmann::ordered_json(nullptr) : nlohmann::ordered_json(std::stod(e.value));
+    const bool listed = e.key == "tilt_event";  // one or more per run: always a list
+    if (!j.contains(e.key))
+      j[e.key] = listed ? nlohmann::ordered_json::array({v}) : v;
+    else {  // a repeated key: its values in order
+      if (!j[e.key].is_array()) j[e.key] = nlohmann::ordered_json::array({j[e.key]});
+      j[e.key].push_back(v);
+    }
+  }
+  return j.dump(2) + "\n";
 }
 
 std::map<std::string, std::string> read_summary(const std::string& path) {
@@ -37,9 +66,12 @@ std::string format_duration(double seconds) {
   return buf;
 }
 
-void Summary::write(const std::string& path) const {
-  AtomicFile f(path);
-  std::fputs(text_.c_str(), f.handle());
+void Summary::write(const std::string& dir) const {
+  AtomicFile json_file(dir + "/run-summary.json");
+  std::fputs(json().c_str(), json_file.handle());
+  json_file.commit();
+  AtomicFile f(dir + "/summary.txt");
+  std::fputs(text().c_str(), f.handle());
   f.commit();
 }
 
