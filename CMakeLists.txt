@@ -65,7 +65,8 @@ add_custom_target(bagnold_version_file
   BYPRODUCTS ${BAGNOLD_VERSION_CPP} COMMENT "bagnold version and commit")
 add_library(bagnold_base STATIC src/base/Comm.cpp ${BAGNOLD_VERSION_CPP})
 add_dependencies(bagnold_base bagnold_version_file)
-target_include_directories(bagnold_base PUBLIC ${CMAKE_SOURCE_DIR}/src ${CMAKE_SOURCE_DIR})
+target_include_directories(bagnold_base PUBLIC $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}/src> $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}>
+                                               $<INSTALL_INTERFACE:include/bagnold>)
 target_link_libraries(bagnold_base PUBLIC MPI::MPI_C)
 
 add_library(bagnold_scene STATIC src/scene/Scene.cpp src/scene/BuiltScene.cpp)
@@ -97,6 +98,8 @@ if(Kokkos_ENABLE_CUDA)
   foreach(target IN LISTS BAGNOLD_HOST_ONLY)
     target_compile_options(${target} PRIVATE --host-only)
   endforeach()
+  # host-side files of the run library: plain C++ (nlohmann-json needs no nvcc)
+  set_source_files_properties(src/run/Summary.cpp src/run/BackendChoice.cpp PROPERTIES COMPILE_OPTIONS --host-only)
 endif()
 foreach(target IN LISTS BAGNOLD_LIBRARIES)
   target_compile_options(${target} PRIVATE $<$<AND:$<CXX_COMPILER_ID:GNU>,$<NOT:$<BOOL:${Kokkos_ENABLE_CUDA}>>>:-Wall -Wextra>)
@@ -108,6 +111,28 @@ target_link_libraries(bagnold_core INTERFACE bagnold_commands)
 add_executable(bagnold src/commands/main.cpp)
 target_link_libraries(bagnold PRIVATE bagnold_core CLI11::CLI11)
 target_compile_definitions(bagnold PRIVATE BAGNOLD_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+
+# ---------------------------------------------------------------- install and export
+# PREFIX/bin/bagnold; PREFIX/lib: the libraries; PREFIX/include/bagnold: the headers, as the
+# sources include them ("run/Driver.hpp", "kernels/Vec3.hpp"); PREFIX/share/bagnold: the scenes
+# (inputs/) and LAMMPS's reference output (reference/); PREFIX/lib/cmake/bagnold: the package,
+# so that find_package(bagnold) gives bagnold::core (every library) and bagnold::bagnold.
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+set_target_properties(bagnold_core PROPERTIES EXPORT_NAME core)
+install(TARGETS bagnold EXPORT bagnoldTargets RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(TARGETS ${BAGNOLD_LIBRARIES} bagnold_core EXPORT bagnoldTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(DIRECTORY src/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/bagnold FILES_MATCHING PATTERN "*.hpp" PATTERN "*.inl")
+install(DIRECTORY kernels DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/bagnold FILES_MATCHING PATTERN "*.hpp")
+install(DIRECTORY inputs DESTINATION ${CMAKE_INSTALL_DATADIR}/bagnold)
+install(DIRECTORY tests/data/ DESTINATION ${CMAKE_INSTALL_DATADIR}/bagnold/reference)
+set(BAGNOLD_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/bagnold)
+install(EXPORT bagnoldTargets NAMESPACE bagnold:: DESTINATION ${BAGNOLD_CMAKE_DIR})
+configure_package_config_file(cmake/bagnoldConfig.cmake.in ${CMAKE_BINARY_DIR}/bagnoldConfig.cmake
+                              INSTALL_DESTINATION ${BAGNOLD_CMAKE_DIR} PATH_VARS CMAKE_INSTALL_DATADIR)
+write_basic_package_version_file(${CMAKE_BINARY_DIR}/bagnoldConfigVersion.cmake COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_BINARY_DIR}/bagnoldConfig.cmake ${CMAKE_BINARY_DIR}/bagnoldConfigVersion.cmake
+        DESTINATION ${BAGNOLD_CMAKE_DIR})
 
 if(BAGNOLD_ENABLE_TESTS)
   enable_testing()

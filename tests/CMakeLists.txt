@@ -16,7 +16,7 @@ add_executable(bagnold_tests
   test_profiles.cpp
   test_run_files.cpp
   test_hard_cases.cpp)
-target_link_libraries(bagnold_tests PRIVATE bagnold_core GTest::GTest)
+target_link_libraries(bagnold_tests PRIVATE bagnold_core GTest::GTest nlohmann_json::nlohmann_json)
 target_compile_definitions(bagnold_tests PRIVATE
   BAGNOLD_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
   BAGNOLD_EXECUTABLE="$<TARGET_FILE:bagnold>")
@@ -79,6 +79,11 @@ add_test(NAME test_registration COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/chec
          $<TARGET_FILE:bagnold_tests> ${CMAKE_CURRENT_BINARY_DIR}/ctest_filters.txt)
 set_tests_properties(test_registration PROPERTIES ENVIRONMENT "${BAGNOLD_TEST_ENV};OMP_NUM_THREADS=1")
 # The source tree's layering (src/ folders include only lower ones; kernels/ free of MPI and I/O).
+# Installed and used from outside: the prefix's binary and data, a find_package(bagnold) consumer.
+if(NOT Kokkos_ENABLE_CUDA)
+  add_test(NAME install COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_install.sh ${CMAKE_BINARY_DIR} ${CMAKE_SOURCE_DIR}
+                                     ${Kokkos_DIR} ${CMAKE_CXX_COMPILER})
+endif()
 add_test(NAME layers COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_layers.sh ${CMAKE_SOURCE_DIR})
 # The C++ sources as .clang-format has them.
 add_test(NAME format COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_format.sh ${CMAKE_SOURCE_DIR})

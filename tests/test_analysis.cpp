@@ -13,6 +13,8 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 #include "analysis/Analysis.hpp"
 #include "commands/AnalyzeCommand.hpp"
 #include "analysis/Fits.hpp"
@@ -532,13 +534,16 @@ TEST(Analysis, AnalyzeCommandWritesSummariesAndPlots) {
                           "bagnold.png", "stress_angle.png", "ke.png", "msd.png"})
       expect_nonempty(a / f);
     const std::string json = read_text(a / "summary.json");
-    EXPECT_NE(json.find("\"A_bag_rheology\": {\"value\": "), std::string::npos);
+    const auto parsed = nlohmann::json::parse(json);  // a valid JSON document
+    EXPECT_TRUE(parsed.at("A_bag_rheology").at("value").is_number());
+    EXPECT_TRUE(parsed.at("phi_bulk").at("error").is_number());
     EXPECT_EQ(json.find("nan"), std::string::npos) << "NaN must be written as null";
     EXPECT_EQ(json.find("inf"), std::string::npos);
   }
   for (const char* f : {"summary.json", "summary.md", "alpha.png", "phi_theta.png"})
     expect_nonempty(root / "multi" / f);
-  EXPECT_NE(read_text(root / "multi" / "summary.json").find("\"theta_r_deg\""), std::string::npos);
+  EXPECT_TRUE(
+      nlohmann::json::parse(read_text(root / "multi" / "summary.json")).at("packing_vs_tilt").contains("theta_r_deg"));
 
   AnalyzeOptions single;
   single.run_dirs = {bare.string()};

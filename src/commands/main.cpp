@@ -5,6 +5,7 @@
 #include <climits>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #ifdef __GLIBC__
 #include <malloc.h>
 #endif
@@ -21,7 +22,26 @@
 #ifndef BAGNOLD_SOURCE_DIR
 #define BAGNOLD_SOURCE_DIR "."
 #endif
-#define BAGNOLD_DEFAULT_SCENE BAGNOLD_SOURCE_DIR "/inputs/default.toml"
+
+namespace {
+
+// Where the scenes and the LAMMPS reference data are: PREFIX/share/bagnold/{inputs,reference}
+// beside an installed binary (PREFIX/bin/bagnold), else the source folder it was built from.
+struct DataDirs {
+  std::string inputs, reference;
+};
+DataDirs data_dirs() {
+  std::error_code ec;
+  const std::filesystem::path exe = std::filesystem::read_symlink("/proc/self/exe", ec);
+  if (!ec) {
+    const std::filesystem::path share = exe.parent_path().parent_path() / "share" / "bagnold";
+    if (std::filesystem::is_regular_file(share / "inputs" / "default.toml", ec))
+      return {(share / "inputs").string(), (share / "reference").string()};
+  }
+  return {BAGNOLD_SOURCE_DIR "/inputs", BAGNOLD_SOURCE_DIR "/tests/data"};
+}
+
+}  // namespace
 
 namespace {
 
@@ -34,7 +54,7 @@ struct RunCommand {
 
 void add_run(CLI::App& app, RunCommand& r) {
   bagnold::RunOptions& options = r.options;
-  options.scene_path = BAGNOLD_DEFAULT_SCENE;
+  options.scene_path = data_dirs().inputs + "/default.toml";
   CLI::App* run = r.app = app.add_subcommand("run", "run a scene (default: the built-in default scene)");
   run->add_option("scene", options.scene_path, "scene file (TOML)")->capture_default_str();
   run->add_option("--steps", options.steps, "number of steps (overrides run.steps)")->check(CLI::NonNegativeNumber);
@@ -69,7 +89,7 @@ CLI::App* add_compare(CLI::App& app, bagnold::CompareOptions& compare) {
   cmp->add_option("run", compare.run_dir, "bagnold output folder (thermo.csv, final.dump)")
       ->required()
       ->check(CLI::ExistingDirectory);
-  const std::string ref = std::string(BAGNOLD_SOURCE_DIR) + "/tests/data/lammps-bench-chute/";
+  const std::string ref = data_dirs().reference + "/lammps-bench-chute/";
   compare.lammps_log = ref + "log.chute.ref";
   compare.lammps_dump = ref + "dump.step1000.gz";
   cmp->add_option("--log", compare.lammps_log, "LAMMPS log with a thermo table")->capture_default_str();
