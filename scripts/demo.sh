@@ -1,9 +1,16 @@
 #!/usr/bin/env bash
-# Set up (idempotent) and run the built-in default scene: Model L3 chute flow, 32 000 grains,
-# 50 000 steps on all cores. Results land in out/default/.
+# Set up (idempotent), run the built-in default scene (a steady Model L3 chute flow from a
+# shipped state, 20 time units with profiles) and draw its profiles: velocity, packing fraction,
+# shear rate, stress and the Mohr angle against height, as PNGs in out/default/analysis/.
+# Extra arguments go to `bagnold run` (another scene, --set KEY=VALUE, --out DIR, ...).
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-"$ROOT/scripts/setup.sh"
+"$ROOT/scripts/setup.sh" --only-bagnold
 cd "$ROOT"
 export OMP_PROC_BIND="${OMP_PROC_BIND:-false}"
-exec "$ROOT/build/bagnold" run "$@"
+log="$(mktemp)"
+trap 'rm -f "$log"' EXIT
+"$ROOT/build/bagnold" run "$@" | tee "$log"
+out="$(sed -n 's|^results in \(.*\)/ (.*|\1|p' "$log" | tail -n 1)"
+"$ROOT/build/bagnold" analyze "$out"
+echo "profiles: $out/analysis/vx.png, phi.png, stress.png (all: ls $out/analysis/*.png)"

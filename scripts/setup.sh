@@ -4,6 +4,7 @@
 # Idempotent: a second call only checks that everything is up to date.
 #
 #   scripts/setup.sh            OpenMP + Serial build in build/
+#   scripts/setup.sh --only-bagnold   only the bagnold program (no tests, no benchmarks): the demo's set-up
 #   scripts/setup.sh --tests    also what only the tests use (h5py and matplotlib for the Python example)
 #   scripts/setup.sh --cuda     also the CUDA variant (compile and link only) in build-cuda/; nvcc from
 #                               $CUDA_HOME/bin, else PATH, else /usr/local/cuda/bin; the GPU
@@ -18,11 +19,13 @@ KOKKOS_VERSION=3.4.01
 JOBS="${JOBS:-$(nproc)}"
 WANT_CUDA=0
 WANT_TESTS=0
+TARGET=()
 for arg in "$@"; do
   case "$arg" in
     --cuda) WANT_CUDA=1 ;;
     --tests) WANT_TESTS=1 ;;
-    *) echo "setup.sh: unknown argument '$arg' (known: --cuda, --tests)" >&2; exit 2 ;;
+    --only-bagnold) TARGET=(--target bagnold) ;;
+    *) echo "setup.sh: unknown argument '$arg' (known: --cuda, --tests, --only-bagnold)" >&2; exit 2 ;;
   esac
 done
 
@@ -133,7 +136,7 @@ configure_and_build() {
   fi
   log "building bagnold in $(basename "$dir")"
   local status=0
-  cmake --build "$dir" -j "$JOBS" > "$dir/build.log" 2>&1 || status=$?
+  cmake --build "$dir" -j "$JOBS" "${TARGET[@]}" > "$dir/build.log" 2>&1 || status=$?
   grep -E 'error:|warning:' "$dir/build.log" | head -n 40 || true
   if [ "$status" != 0 ]; then echo "setup.sh: build failed in $dir (see $dir/build.log)" >&2; exit "$status"; fi
 }

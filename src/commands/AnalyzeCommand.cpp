@@ -374,12 +374,6 @@ struct Plot {
   std::string body;  // everything after the terminal lines
 };
 
-std::string bulk_marks(const RunAnalysis& a) {
-  return "set arrow from first " + cell(a.bulk_lo) + ", graph 0 to first " + cell(a.bulk_lo) +
-         ", graph 1 nohead dt 2 lc rgb \"gray50\"\n" + "set arrow from first " + cell(a.bulk_hi) +
-         ", graph 0 to first " + cell(a.bulk_hi) + ", graph 1 nohead dt 2 lc rgb \"gray50\"\n";
-}
-
 std::string header(const RunAnalysis& a, const std::string& title, const std::string& x, const std::string& y) {
   char buf[128];
   std::snprintf(buf, sizeof buf, " (%s, theta = %.4g deg)", a.name.c_str(), a.theta_deg);
@@ -387,51 +381,73 @@ std::string header(const RunAnalysis& a, const std::string& title, const std::st
          "\"\nset grid\nset key top right\n";
 }
 
+// A depth profile as the paper draws one: height on the vertical axis, from the lowest bin to a
+// little above the surface, the bulk's edges as dashed horizontal lines.
+std::string profile_header(const RunAnalysis& a, const std::string& title, const std::string& x,
+                           const std::string& key) {
+  const double lo = a.height.empty() ? 0.0 : std::floor(a.height.front());
+  const double top =
+      std::isfinite(a.surface_height) ? a.surface_height + 2.0 : (a.height.empty() ? 1.0 : a.height.back());
+  std::string t = header(a, title, x, "height above the base, z (d)") + "set key " + key + "\nset yrange [" + cell(lo) +
+                  ":" + cell(top) + "]\n";
+  for (double z : {a.bulk_lo, a.bulk_hi})
+    t += "set arrow from graph 0, first " + cell(z) + " to graph 1, first " + cell(z) +
+         " nohead dt 2 lc rgb \"gray50\"\n";
+  return t;
+}
+
+// f(z), a fit's curve, drawn against height for 0 <= z <= h (a plot element after the first)
+std::string curve_of_height(const std::string& f_of_z, double h, const std::string& title) {
+  return "[z=0:" + cell(h) + "] '+' using (" + f_of_z + "):(z) with lines title \"" + title + "\"";
+}
+
 std::vector<Plot> run_plots(const RunAnalysis& a, const analysis::TimeSeries& s) {
   std::vector<Plot> plots;
-  const std::string z_label = "z - base_top (d)";
-  plots.push_back({"phi", header(a, "packing fraction", z_label, "phi") + bulk_marks(a) +
-                              "plot 'profiles.dat' using 1:2:3 with yerrorbars pt 7 ps 0.6 title \"phi\", " +
-                              cell(a.phi_bulk.value) + " with lines dt 3 title \"bulk phi\"\n"});
-  std::string vx = header(a, "flow velocity", z_label, "v_x (sqrt(g d))") + bulk_marks(a) +
-                   "plot 'profiles.dat' using 1:6:7 with yerrorbars pt 7 ps 0.6 title \"v_x\"";
-  if (std::isfinite(a.A_velocity.value)) {
-    vx += ", (x < " + cell(a.h.value) + " ? " + cell(a.velocity_fit.a) + " + " + cell(a.velocity_fit.b) + " * (1 - ((" +
-          cell(a.h.value) + " - x) / " + cell(a.h.value) + ")**1.5) : NaN) with lines title \"Bagnold profile fit\"";
-  }
+  const std::string stress_unit = a.dimension == 3 ? "m g / d^2" : "m g / d";
+  plots.push_back({"phi", profile_header(a, "packing fraction", "packing fraction phi", "bottom left") +
+                              "plot 'profiles.dat' using 2:1:3 with xerrorbars pt 7 ps 0.6 title \"phi\", " +
+                              curve_of_height(cell(a.phi_bulk.value) + " + 0*z", a.bulk_hi, "bulk phi") + "\n"});
+  std::string vx = profile_header(a, "flow velocity", "v_x (sqrt(g d))", "top left") +
+                   "plot 'profiles.dat' using 6:1:7 with xerrorbars pt 7 ps 0.6 title \"v_x\"";
+  if (std::isfinite(a.A_velocity.value))
+    vx += ", " + curve_of_height(cell(a.velocity_fit.a) + " + " + cell(a.velocity_fit.b) + " * (1 - ((" +
+                                     cell(a.h.value) + " - z) / " + cell(a.h.value) + ")**1.5)",
+                                 a.h.value, "Bagnold profile fit");
   plots.push_back({"vx", vx + "\n"});
   plots.push_back(
-      {"shear_rate", header(a, "shear rate", z_label, "d v_x / dz (sqrt(g/d))") + bulk_marks(a) +
-                         "plot 'profiles.dat' using 1:8:9 with yerrorbars pt 7 ps 0.6 title \"shear rate\"\n"});
+      {"shear_rate", profile_header(a, "shear rate", "shear rate d v_x / dz (sqrt(g/d))", "top right") +
+                         "plot 'profiles.dat' using 8:1:9 with xerrorbars pt 7 ps 0.6 title \"shear rate\"\n"});
   if (!a.sigma_zz.mean.empty()) {
-    std::string st = header(a, "stress", z_label, "stress") + bulk_marks(a) +
-                     "plot 'profiles.dat' using 1:15:16 with yerrorbars pt 7 ps 0.5 title \"sigma_zz\", "
-                     "'' using 1:11:12 with yerrorbars pt 5 ps 0.5 title \"sigma_xx\", ";
-    if (a.dimension == 3) st += "'' using 1:13:14 with yerrorbars pt 9 ps 0.5 title \"sigma_yy\", ";
+    std::string st = profile_header(a, "stress", "stress (" + stress_unit + ")", "top right") +
+                     "plot 'profiles.dat' using 15:1:16 with xerrorbars pt 7 ps 0.5 title \"sigma_zz\", "
+                     "'' using 11:1:12 with xerrorbars pt 5 ps 0.5 title \"sigma_xx\", ";
+    if (a.dimension == 3) st += "'' using 13:1:14 with xerrorbars pt 9 ps 0.5 title \"sigma_yy\", ";
     st +=
-        "'' using 1:17:18 with yerrorbars pt 11 ps 0.5 title \"sigma_xz (sym.)\", "
-        "'' using 1:19 with lines lw 2 title \"Cauchy: g cos(theta) int rho\"";
+        "'' using 17:1:18 with xerrorbars pt 11 ps 0.5 title \"sigma_xz (sym.)\", "
+        "'' using 19:1 with lines lw 2 title \"Cauchy: g cos(theta) int rho\"";
     if (std::isfinite(a.h.value))
-      st += ", (x < " + cell(a.h.value) + " ? " + cell(a.sigma_zz_fit.a) + " + " + cell(a.sigma_zz_fit.b) +
-            " * x : NaN) with lines dt 2 title \"bulk fit, h = " + with_error(a.h) + "\"";
+      st += ", " + curve_of_height(cell(a.sigma_zz_fit.a) + " + " + cell(a.sigma_zz_fit.b) + " * z", a.h.value,
+                                   "bulk fit, h = " + with_error(a.h));
     plots.push_back({"stress", st + "\n"});
     if (std::isfinite(a.A_bagnold.value)) {
       const double inv_a2 = 1.0 / (a.A_bagnold.value * a.A_bagnold.value);
       plots.push_back(
-          {"bagnold", header(a, "Bagnold rheology", "shear rate^2 (g/d)", "sigma_xz") +
+          {"bagnold", header(a, "Bagnold rheology", "shear rate^2 (g/d)", "sigma_xz (" + stress_unit + ")") +
                           "plot 'profiles.dat' using ($8**2):17 with points pt 6 ps 0.6 title \"all bins\", "
                           "'' using ($10 > 0 ? $8**2 : NaN):17 with points pt 7 ps 0.8 title \"bulk\", " +
                           cell(inv_a2) + " * x with lines title \"sigma_xz = gamma_dot^2 / A^2, A = " +
                           with_error(a.A_bagnold) + "\"\n"});
     }
-    std::string angle = header(a, "Mohr stress angle", z_label, "2 phi (deg)") + bulk_marks(a) +
-                        "plot 'profiles.dat' using 1:20:21 with yerrorbars pt 7 ps 0.6 title \"2 phi\", " +
-                        cell(a.stress_angle_fluid_deg) + " with lines dt 3 title \"asin(tan theta)\"";
+    std::string angle =
+        profile_header(a, "Mohr stress angle", "2 phi (deg)", "bottom right") +
+        "plot 'profiles.dat' using 20:1:21 with xerrorbars pt 7 ps 0.6 title \"2 phi\", " +
+        curve_of_height(cell(a.stress_angle_fluid_deg) + " + 0*z",
+                        std::isfinite(a.surface_height) ? a.surface_height : a.bulk_hi, "asin(tan theta)");
     if (std::isfinite(a.stress_angle_delta.value)) {
       const auto& f = a.stress_angle_fit;
-      angle += ", (x <= " + cell(a.h.value) + " ? " + cell(f.y_inf) + " + (" + cell(f.y0) + " - " + cell(f.y_inf) +
-               ") * exp(-(" + cell(a.h.value) + " - x) / " + cell(f.delta) +
-               ") : NaN) with lines title \"fit, delta = " + with_error(a.stress_angle_delta) + "\"";
+      angle += ", " + curve_of_height(cell(f.y_inf) + " + (" + cell(f.y0) + " - " + cell(f.y_inf) + ") * exp(-(" +
+                                          cell(a.h.value) + " - z) / " + cell(f.delta) + ")",
+                                      a.h.value, "fit, delta = " + with_error(a.stress_angle_delta));
     }
     plots.push_back({"stress_angle", angle + "\n"});
   }
