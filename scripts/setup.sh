@@ -5,7 +5,8 @@
 #
 #   scripts/setup.sh            OpenMP + Serial build in build/
 #   scripts/setup.sh --only-bagnold   only the bagnold program (no tests, no benchmarks): the demo's set-up
-#   scripts/setup.sh --tests    also what only the tests use (h5py and matplotlib for the Python example)
+#   scripts/setup.sh --tests    also what only the tests use (h5py and matplotlib for the Python example,
+#                               ParaView for its XDMF reader)
 #   scripts/setup.sh --cuda     also the CUDA variant (compile and link only) in build-cuda/; nvcc from
 #                               $CUDA_HOME/bin, else PATH, else /usr/local/cuda/bin; the GPU
 #                               architecture from $BAGNOLD_CUDA_ARCH (a Kokkos_ARCH_* name, default
@@ -48,7 +49,7 @@ need_root() {
 PACKAGES=(build-essential cmake dpkg-dev xz-utils libopenmpi-dev openmpi-bin libhdf5-dev
           libeigen3-dev libgtest-dev libbenchmark-dev libtomlplusplus-dev libcli11-dev
           nlohmann-json3-dev zlib1g-dev lammps python3 gnuplot-nox hdf5-tools clang-format)
-((WANT_TESTS)) && PACKAGES+=(python3-h5py python3-matplotlib)
+((WANT_TESTS)) && PACKAGES+=(python3-h5py python3-matplotlib paraview python3-paraview)  # ParaView: pvbatch reads run.xmf
 missing=()
 for p in "${PACKAGES[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

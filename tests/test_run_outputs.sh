@@ -4,7 +4,8 @@
 # run.h5), SIGTERM writes a checkpoint and the restart continues the same run, a restart with a
 # different scene is refused, a warm start carries a state on bit for bit and skips the
 # preparation, thermo.csv grows while the run goes, `bagnold analyze` makes every plot from the
-# real data, and the host backend is picked as run/BackendChoice.hpp says.
+# real data, ParaView's XDMF reader and the Python example open the run's files, and the host
+# backend is picked as run/BackendChoice.hpp says.
 # Usage: test_run_outputs.sh BAGNOLD_BINARY SOURCE_DIR
 set -u
 BIN=$1
@@ -61,6 +62,25 @@ if command -v h5dump > /dev/null; then
 fi
 grep -q "run.h5:/snapshots/step_0000004000/x" "$WORK/a/run.xmf" && pass "run.xmf lists the snapshots" || fail "run.xmf lacks a snapshot"
 [ ! -e "$WORK/a/run.h5.tmp" ] || fail "run.h5.tmp left behind"
+# ParaView's own XDMF reader (pvbatch) opens run.xmf: the snapshot times (steps 1000 to 4000 of
+# dt = 1e-4), every grain, the fields, and the last snapshot's velocities as final.dump has them
+if command -v pvbatch > /dev/null; then
+  pvbatch --force-offscreen-rendering "$SRC/tests/xdmf_check.py" "$WORK/a/run.xmf" > "$WORK/pv.log" 2>&1
+  grains=$(sed -n 's/^grains: //p' "$WORK/a/summary.txt")
+  vmax=$(awk 'NR > 9 { for (c = 7; c <= 9; ++c) { a = $c < 0 ? -$c : $c; if (a > m) m = a } } END { printf "%.10g", m }' "$WORK/a/final.dump")
+  [ "$(sed -n 's/^TIMES //p' "$WORK/pv.log")" = "0.1 0.2 0.3 0.4" ] && pass "ParaView: run.xmf has the 4 snapshot times" ||
+    fail "ParaView: times '$(sed -n 's/^TIMES //p' "$WORK/pv.log")' ($(tail -n 3 "$WORK/pv.log"))"
+  [ "$(sed -n 's/^POINTS //p' "$WORK/pv.log")" = "$grains" ] && pass "ParaView: $grains points, as summary.txt's grains" ||
+    fail "ParaView: $(sed -n 's/^POINTS //p' "$WORK/pv.log") points for $grains grains"
+  arrays=$(sed -n 's/^ARRAYS //p' "$WORK/pv.log")
+  for a in id:1 type:1 radius:1 v:3 omega:3; do
+    [[ " $arrays " == *" $a "* ]] || fail "ParaView: no point array $a in '$arrays'"
+  done
+  [ "$(sed -n 's/^VELOCITY_MAX_ABS //p' "$WORK/pv.log")" = "$vmax" ] && pass "ParaView: the last snapshot's max |v| = final.dump's ($vmax)" ||
+    fail "ParaView: max |v| $(sed -n 's/^VELOCITY_MAX_ABS //p' "$WORK/pv.log"), final.dump $vmax"
+else
+  fail "pvbatch is not installed (scripts/setup.sh --tests installs paraview and python3-paraview)"
+fi
 
 # a restart with a different scene is refused, naming the difference, and writes nothing
 before=$(stat -c %Y "$WORK/b/thermo.csv")
