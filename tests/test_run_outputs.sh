@@ -189,6 +189,12 @@ echo "garbage" > "$WORK/b/run.h5"
 rc=$?
 [ $rc -eq 2 ] && grep -q "run.h5" "$WORK/stderr" && pass "broken run.h5: exit 2 naming the file" || fail "broken run.h5: rc $rc"
 
+# a usage error: exit 2 and one short line naming the option
+"$BIN" run "$WORK/scene.toml" --steps -5 > /dev/null 2> "$WORK/stderr"
+rc=$?
+[ $rc -eq 2 ] && grep -q -- "--steps" "$WORK/stderr" && [ "$(wc -c < "$WORK/stderr")" -lt 200 ] &&
+  pass "--steps -5: exit 2, '$(head -n 1 "$WORK/stderr")'" || fail "--steps -5: exit $rc, $(wc -c < "$WORK/stderr") bytes"
+
 # the backend pick: with nothing named, this small pile runs on Serial and says why; one thread
 # runs on Serial even where OpenMP is named; a thread count above one is kept, on OpenMP
 pick() { "$BIN" run "$WORK/scene.toml" --steps 10 --out "$WORK/pick" --no-progress "$@" > /dev/null 2>&1; }

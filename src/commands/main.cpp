@@ -27,6 +27,24 @@ namespace {
 
 // Where the scenes and the LAMMPS reference data are: PREFIX/share/bagnold/{inputs,reference}
 // beside an installed binary (PREFIX/bin/bagnold), else the source folder it was built from.
+// CLI11's own NonNegativeNumber and PositiveNumber print their bound as a 309-digit number.
+CLI::Validator at_least_zero() {
+  return CLI::Validator(
+      [](std::string& text) -> std::string {
+        double v = 0;
+        return CLI::detail::lexical_cast(text, v) && v >= 0 ? "" : "must be a number >= 0 (got " + text + ")";
+      },
+      "NUMBER >= 0", "at_least_zero");
+}
+CLI::Validator above_zero() {
+  return CLI::Validator(
+      [](std::string& text) -> std::string {
+        double v = 0;
+        return CLI::detail::lexical_cast(text, v) && v > 0 ? "" : "must be a number > 0 (got " + text + ")";
+      },
+      "NUMBER > 0", "above_zero");
+}
+
 struct DataDirs {
   std::string inputs, reference;
 };
@@ -57,16 +75,15 @@ void add_run(CLI::App& app, RunCommand& r) {
   options.scene_path = data_dirs().inputs + "/default.toml";
   CLI::App* run = r.app = app.add_subcommand("run", "run a scene (default: the built-in default scene)");
   run->add_option("scene", options.scene_path, "scene file (TOML)")->capture_default_str();
-  run->add_option("--steps", options.steps, "number of steps (overrides run.steps)")->check(CLI::NonNegativeNumber);
+  run->add_option("--steps", options.steps, "number of steps (overrides run.steps)")->check(at_least_zero());
   run->add_option("--out", options.out_dir, "output folder (overrides output.dir)");
   run->add_option("--thermo-every", options.thermo_every, "thermo.csv row interval (overrides run.thermo_every)")
-      ->check(CLI::PositiveNumber);
+      ->check(above_zero());
   run->add_option("--backend", options.backend,
                   "serial, openmp or cuda (default: cuda in a CUDA build; on the host, Serial for one thread or a "
                   "small pile, else OpenMP: summary.txt's backend_pick says why)")
       ->check(CLI::IsMember({"default", "serial", "openmp", "cuda"}));
-  run->add_option("--threads", r.threads, "host threads (default: OMP_NUM_THREADS or all cores)")
-      ->check(CLI::PositiveNumber);
+  run->add_option("--threads", r.threads, "host threads (default: OMP_NUM_THREADS or all cores)")->check(above_zero());
   run->add_option("--set", options.overrides, "override a scene key: --set gravity.theta=22 (repeatable)")
       ->allow_extra_args(false);
   run->add_option("--restart", options.restart_dir,
@@ -115,7 +132,7 @@ CLI::App* add_sweep(CLI::App& app, bagnold::SweepOptions& sweep) {
   swp->add_option("--threads-per-case", sweep.threads_per_case, "host threads of each case")
       ->check(CLI::Range(1, 4096))
       ->capture_default_str();
-  swp->add_option("--steps", sweep.steps, "steps of each case (overrides run.steps)")->check(CLI::NonNegativeNumber);
+  swp->add_option("--steps", sweep.steps, "steps of each case (overrides run.steps)")->check(at_least_zero());
   swp->add_option("--chain", sweep.chain,
                   "warm-start each case from the checkpoint of its neighbour along this varied key (the case before "
                   "it in the key's order, the first from the scene): --chain gravity.theta");
@@ -164,15 +181,15 @@ void add_judge(CLI::App& app, JudgeCommand& j) {
       ->check(CLI::ExistingFile);
   jdg->add_option("--summary", j.options.summary, "summary.txt to read moving_grains from (default: the run's)")
       ->check(CLI::ExistingFile);
-  jdg->add_option("--window", j.window, "steady.window")->check(CLI::PositiveNumber);
+  jdg->add_option("--window", j.window, "steady.window")->check(above_zero());
   jdg->add_option("--blocks", j.blocks, "steady.blocks")->check(CLI::Range(3, 1000));
-  jdg->add_option("--significance", j.significance, "steady.significance")->check(CLI::PositiveNumber);
-  jdg->add_option("--tolerance", j.tolerance, "steady.tolerance")->check(CLI::PositiveNumber);
-  jdg->add_option("--stopped-ke", j.stopped_ke, "steady.stopped_ke")->check(CLI::PositiveNumber);
+  jdg->add_option("--significance", j.significance, "steady.significance")->check(above_zero());
+  jdg->add_option("--tolerance", j.tolerance, "steady.tolerance")->check(above_zero());
+  jdg->add_option("--stopped-ke", j.stopped_ke, "steady.stopped_ke")->check(above_zero());
   jdg->add_option("--unstable-windows", j.unstable_windows, "steady.unstable_windows")->check(CLI::Range(1, 1000));
-  jdg->add_option("--liftoff-rise", j.liftoff_rise, "steady.liftoff_rise")->check(CLI::PositiveNumber);
+  jdg->add_option("--liftoff-rise", j.liftoff_rise, "steady.liftoff_rise")->check(above_zero());
   jdg->add_option("--grains", j.options.grains, "moving grains (default: summary.txt's moving_grains)")
-      ->check(CLI::PositiveNumber);
+      ->check(above_zero());
   jdg->add_flag("--timeline", j.options.timeline, "print every change of regime");
 }
 
