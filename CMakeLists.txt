@@ -13,6 +13,9 @@ option(BAGNOLD_ENABLE_PERF "Build the benchmarks in perf/" ON)
 # Host code tuned for the machine that builds it (AVX-512/FMA here): bagnold is built where it
 # runs. Turn off for a binary that must run on an older CPU.
 option(BAGNOLD_NATIVE_ARCH "Compile host code with -march=native" ON)
+# run.precision "mixed" and "float" besides double: three times the force kernels, so the longest
+# part of a first build. The tests' set-up (scripts/setup.sh --tests) turns it on.
+option(BAGNOLD_ALL_PRECISIONS "Compile the mixed and float precision modes" OFF)
 
 find_package(Kokkos 3.4 REQUIRED)
 find_package(tomlplusplus REQUIRED)
@@ -68,6 +71,7 @@ add_dependencies(bagnold_base bagnold_version_file)
 target_include_directories(bagnold_base PUBLIC $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}/src> $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}>
                                                $<INSTALL_INTERFACE:include/bagnold>)
 target_link_libraries(bagnold_base PUBLIC MPI::MPI_C)
+target_compile_definitions(bagnold_base PUBLIC BAGNOLD_ALL_PRECISIONS=$<BOOL:${BAGNOLD_ALL_PRECISIONS}>)
 
 add_library(bagnold_scene STATIC src/scene/Scene.cpp src/scene/BuiltScene.cpp)
 target_link_libraries(bagnold_scene PUBLIC bagnold_base PRIVATE tomlplusplus::tomlplusplus)

@@ -18,6 +18,13 @@ namespace bagnold {
 
 enum class Precision { Double, Mixed, Float };
 
+// Whether this build dispatches the mixed and float modes (CMake's BAGNOLD_ALL_PRECISIONS; the
+// tests' set-up turns it on). Off, the dispatch compiles double alone: a third of the force kernels.
+#ifndef BAGNOLD_ALL_PRECISIONS
+#define BAGNOLD_ALL_PRECISIONS 1
+#endif
+inline constexpr bool kAllPrecisions = BAGNOLD_ALL_PRECISIONS != 0;
+
 template <Precision P>
 struct PrecisionTraits {
   using Real = std::conditional_t<P == Precision::Double, double, float>;     // forces, velocities, u_t

@@ -135,6 +135,11 @@ configure_and_build() {
   if [ ! -f "$dir/CMakeCache.txt" ]; then
     cmake -S "$ROOT" -B "$dir" -DCMAKE_BUILD_TYPE=Release "$@" > /dev/null
   fi
+  # the tests cover every precision mode; a build set up for the demo alone keeps double
+  if ((WANT_TESTS)) && ! grep -q '^BAGNOLD_ALL_PRECISIONS:BOOL=ON' "$dir/CMakeCache.txt"; then
+    log "turning on the mixed and float precision modes in $(basename "$dir") (the tests cover them)"
+    cmake -B "$dir" -DBAGNOLD_ALL_PRECISIONS=ON > /dev/null
+  fi
   log "building bagnold in $(basename "$dir")"
   local status=0
   cmake --build "$dir" -j "$JOBS" "${TARGET[@]}" > "$dir/build.log" 2>&1 || status=$?

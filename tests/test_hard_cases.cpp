@@ -247,6 +247,7 @@ TYPED_TEST(HardCases, GrazingFrictionalImpactsNeverGainEnergy) {
 }
 
 TYPED_TEST(HardCases, MixedPrecisionKeepsALongBoxAccurate) {
+  if constexpr (!kAllPrecisions) GTEST_SKIP() << kPrecisionNotBuilt;
   // A head-on pair at x = 990 in a box 1000 d long: float resolves positions there to 6e-5 d, a
   // few per cent of the overlap; mixed forms x_i - x_j in double first.
   Scene scene = plain_scene(2e5, 50.0, 0.0);
@@ -341,6 +342,7 @@ TYPED_TEST(HardCases, NonFiniteStateStopsAtItsStepNamingTheGrain) {
 // Serial: with its |del|^2 4 ulps larger, the first step ends in NaN. One ulp, as from another
 // order of the multiply-adds, cannot make |del| exceed R_i + R_j: the square root halves it.)
 TYPED_TEST(HardCases, HertzPairsWithinUlpsOfTouchingStayFinite) {
+  if constexpr (!kAllPrecisions) GTEST_SKIP() << kPrecisionNotBuilt;
   for (const Precision precision : {Precision::Double, Precision::Mixed, Precision::Float}) {
     SCOPED_TRACE(precision == Precision::Double ? "double" : precision == Precision::Mixed ? "mixed" : "float");
     Scene scene = plain_scene(2e5, 0.0, 0.5);

@@ -234,6 +234,18 @@ TEST(BackendChoice, CountsTheGrainsARunStartsWith) {
             static_cast<long>(CheckpointReader(warm.particles.warm_start).get<GlobalId>("grain.gid_order").size()));
 }
 
+// A preparation segment that a warm start leaves out is not held to the steady window: a warm
+// start may judge over a longer window than the cold preparation waits (reference: the rule in
+// check_tilt_durations, which a cold start still obeys).
+TEST(BackendChoice, WarmStartIgnoresTheDurationsOfSegmentsItLeavesOut) {
+  const std::string source = BAGNOLD_SOURCE_DIR;
+  const std::vector<std::string> long_window = {"steady.window=100.0"};
+  EXPECT_THROW(load_scene(source + "/inputs/L2-quick.toml", long_window), SceneError);
+  std::vector<std::string> warm = long_window;
+  warm.push_back("particles.warm_start=\"" + source + "/inputs/states/L2-quick-22.ckpt.gz\"");
+  EXPECT_NO_THROW(load_scene(source + "/inputs/L2-quick.toml", warm));
+}
+
 // Serial for one thread whatever was named; with nothing named, Serial below the threshold and
 // OpenMP from it (per rank); a named backend or thread count above one is kept.
 TEST(BackendChoice, SerialForOneThreadOrASmallPileWhenNothingIsNamed) {

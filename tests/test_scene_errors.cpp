@@ -9,6 +9,8 @@
 #include <fstream>
 #include <string>
 
+#include "kernels/Precision.hpp"
+
 namespace {
 
 namespace fs = std::filesystem;
@@ -82,6 +84,19 @@ TEST_F(SceneErrors, ValidSceneRuns) {
   EXPECT_TRUE(fs::exists(dir_ / "out" / "config.resolved.toml"));
 }
 
+// mixed and float run where they are built, and are a clear error where they are not
+TEST_F(SceneErrors, PrecisionModesRunWhereBuilt) {
+  for (const char* mode : {"mixed", "float"}) {
+    const std::string text = scene("", std::string("precision = \"") + mode + "\"\n");
+    if (bagnold::kAllPrecisions) {
+      const Outcome r = run_bagnold(write("scene.toml", text).string());
+      EXPECT_EQ(r.exit_code, 0) << mode << ": " << r.output;
+      fs::remove_all(dir_ / "out");
+    } else {
+      expect_error(text, {"scene.toml:12:", "key 'run.precision'", "BAGNOLD_ALL_PRECISIONS=ON"});
+    }
+  }
+}
 TEST_F(SceneErrors, TomlSyntax) { expect_error(scene("kn = = 3\n"), {"scene.toml:8:"}); }
 TEST_F(SceneErrors, UnknownKey) {
   expect_error(scene("kn_typo = 3\n"), {"scene.toml:8:", "key 'contact.kn_typo'", "unknown key"});

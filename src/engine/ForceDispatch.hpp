@@ -42,12 +42,13 @@ void on_update(HistoryUpdate u, F&& f) {
 
 template <class F>
 void on_precision(Precision p, F&& f) {
-  if (p == Precision::Float)
-    f(std::integral_constant<Precision, Precision::Float>{});
-  else if (p == Precision::Mixed)
-    f(std::integral_constant<Precision, Precision::Mixed>{});
-  else
-    f(std::integral_constant<Precision, Precision::Double>{});
+  if constexpr (kAllPrecisions) {
+    if (p == Precision::Float) return f(std::integral_constant<Precision, Precision::Float>{});
+    if (p == Precision::Mixed) return f(std::integral_constant<Precision, Precision::Mixed>{});
+  } else if (p != Precision::Double) {
+    throw SceneError(kPrecisionNotBuilt);
+  }
+  f(std::integral_constant<Precision, Precision::Double>{});
 }
 
 // Calls run(Effects<...>{}) for the scene's effects.

@@ -419,6 +419,7 @@ void read_steady(Scene& s, TableReader& steady) {
 void check_tilt_durations(const Scene& s, std::vector<TableReader>& segments) {
   for (size_t k = 0; k < s.tilt.size(); ++k) {
     const TiltSegment& g = s.tilt[k];
+    if (g.cold_start_only && !s.particles.warm_start.empty()) continue;  // a warm start leaves it out
     const bool waits = g.kind == TiltSegment::Kind::Scan ||
                        (g.kind == TiltSegment::Kind::Hold && g.until != TiltSegment::Until::Time &&
                         g.until != TiltSegment::Until::Flowing);
@@ -441,6 +442,7 @@ void read_run(Scene& s, TableReader& run) {
   s.run.precision =
       run.choice<Precision>("precision", Precision::Double,
                             {{"double", Precision::Double}, {"mixed", Precision::Mixed}, {"float", Precision::Float}});
+  if (!kAllPrecisions && s.run.precision != Precision::Double) run.fail("precision", kPrecisionNotBuilt);
   s.run.rebuild_every = run.integer_in("rebuild_every", 0, 0, INT64_MAX / 2);
   s.run.skin_check =
       run.choice<SkinCheck>("skin_check", SkinCheck::MeanFlow,

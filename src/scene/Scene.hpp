@@ -17,6 +17,11 @@ struct SceneError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+// run.precision = "mixed" or "float" in a build without them (kernels/Precision.hpp)
+inline constexpr const char* kPrecisionNotBuilt =
+    "run.precision \"mixed\" and \"float\" are compiled only with the CMake option BAGNOLD_ALL_PRECISIONS=ON "
+    "(scripts/setup.sh --tests turns it on; this build has double alone)";
+
 enum class ContactModel { L, H };  // Silbert's Model L (linear) and Model H (Hertz)
 
 struct ContactSettings {
