@@ -84,6 +84,8 @@ if(NOT Kokkos_ENABLE_CUDA)
   add_test(NAME install COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_install.sh ${CMAKE_BINARY_DIR} ${CMAKE_SOURCE_DIR}
                                      ${Kokkos_DIR} ${CMAKE_CXX_COMPILER})
 endif()
+# docs/results.md is what scripts/results_table.py makes of the stored artifacts
+add_test(NAME results_table COMMAND python3 ${CMAKE_SOURCE_DIR}/scripts/results_table.py --check)
 add_test(NAME layers COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_layers.sh ${CMAKE_SOURCE_DIR})
 # The C++ sources as .clang-format has them.
 add_test(NAME format COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_format.sh ${CMAKE_SOURCE_DIR})

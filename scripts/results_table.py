@@ -1,0 +1,199 @@
+#!/usr/bin/env python3
+"""Rebuilds docs/results.md, the table of the paper's quantitative claims against bagnold's own
+runs, from the artifacts stored under docs/results/ (each campaign folder: one sub-folder per run
+with `bagnold analyze`'s summary.json, summary.txt and `bagnold judge`'s verdicts). Nothing in the
+table is typed in by hand but the paper's values and the claims still unmeasured.
+
+    scripts/results_table.py [--check]
+
+--check rebuilds the table in memory and exits 1 if docs/results.md differs (a stale table)."""
+import argparse
+import json
+import math
+import os
+import re
+import sys
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+RESULTS = os.path.join(ROOT, "docs", "results")
+
+
+def summary_txt(path):
+    values = {}
+    for line in open(path):
+        key, _, value = line.rstrip("\n").partition(": ")
+        values.setdefault(key, value)
+    return values
+
+
+def steady_evidence(run_dir):
+    """The judge verdict over the longest window stored for the run."""
+    best = None
+    for name in os.listdir(run_dir):
+        m = re.match(r"judge(?:-window(\d+))?\.txt$", name)
+        if not m:
+            continue
+        text = open(os.path.join(run_dir, name)).read()
+        window = re.search(r"with window (\d+(?:\.\d+)?)", text)
+        end = re.search(r"^end \(t = [^)]*\): (\w+)", text, re.M)
+        since = re.search(r"^steady since: (\S+)", text, re.M)
+        if window and end:
+            w = float(window.group(1))
+            if best is None or w > best[0]:
+                best = (w, end.group(1), since.group(1) if since else "nan")
+    if best is None:
+        return "no judgement stored"
+    w, verdict, since = best
+    return "%s with W = %g%s" % (verdict, w, "" if since == "nan" else " since t = %s" % since)
+
+
+def load_campaign(name):
+    """Every run of a campaign folder: its analysis, summary and steadiness. Runs whose summary.txt
+    predates the commit line take the commit the campaign's README names."""
+    folder = os.path.join(RESULTS, name)
+    readme = open(os.path.join(folder, "README.md")).read()
+    made_by = re.search(r"run from\s+commit ([0-9a-f]{7,40})", readme)
+    runs = []
+    for sub in sorted(os.listdir(folder)):
+        d = os.path.join(folder, sub)
+        if not os.path.isfile(os.path.join(d, "summary.json")):
+            continue
+        a = json.load(open(os.path.join(d, "summary.json")))
+        s = summary_txt(os.path.join(d, "summary.txt"))
+        if "commit" not in s and made_by:
+            s["commit"] = made_by.group(1)
+        runs.append({"name": sub, "dir": os.path.relpath(d, ROOT), "analysis": a, "summary": s,
+                     "steady": steady_evidence(d)})
+    return runs
+
+
+def fit_power_law(points):
+    """ln y = ln c + alpha ln x, weighted by the errors of ln y; alpha and its standard error."""
+    sw = sx = sy = sxx = sxy = 0.0
+    for x, y, e in points:
+        lx, ly = math.log(x), math.log(y)
+        w = 1.0 / max((e / y) ** 2, 1e-12)
+        sw += w
+        sx += w * lx
+        sy += w * ly
+        sxx += w * lx * lx
+        sxy += w * lx * ly
+    det = sw * sxx - sx * sx
+    alpha = (sw * sxy - sx * sy) / det
+    # errors from the scatter about the line (the stored errors, from windows shorter than the
+    # slow swings, are too small; docs/results/H3-alpha/README.md)
+    c = (sy - alpha * sx) / sw
+    resid = [math.log(y) - c - alpha * math.log(x) for x, y, _ in points]
+    n = len(points)
+    lxs = [math.log(x) for x, _, _ in points]
+    mean = sum(lxs) / n
+    sigma2 = sum(r * r for r in resid) / max(n - 2, 1)
+    err = math.sqrt(sigma2 / sum((l - mean) ** 2 for l in lxs))
+    return alpha, err
+
+
+def value(v, digits=3):
+    if v is None or v.get("value") is None:
+        return "n/a"
+    if v.get("error") is None:
+        return "%.*g" % (digits, v["value"])
+    return "%.*g ± %.1g" % (digits, v["value"], v["error"])
+
+
+def run_cell(r):
+    s = r["summary"]
+    return "`%s` (%s, H = %s, N = %s, %s steps, commit %s): %s" % (
+        r["dir"], os.path.basename(s.get("scene", "?")), r["analysis"]["pile_H"], s.get("moving_grains", "?"),
+        s.get("steps_done", "?"), s.get("commit", "?"), r["steady"])
+
+
+def rows_h3_alpha(runs):
+    rows = []
+    points = [(r["analysis"]["pile_H"], r["analysis"]["v_rms"]["value"], r["analysis"]["v_rms"]["error"])
+              for r in runs if r["analysis"]["v_rms"]["value"]]
+    runs_text = "; ".join("H = %g: %s" % (r["analysis"]["pile_H"], r["steady"]) for r in runs)
+    if len(points) >= 3:
+        alpha, err = fit_power_law(points)
+        heights = ", ".join("%g" % p[0] for p in points)
+        verdict = "agrees" if abs(alpha - 1.52) <= 2 * math.hypot(err, 0.05) else "differs"
+        rows.append(("α of ⟨v²⟩^½ ∝ H^α, Model H3 at 24° (Fig. 19b)", "1.52 ± 0.05",
+                     "%.2f ± %.2f (H = %s; error from the scatter about the line)" % (alpha, err, heights),
+                     "docs/results/H3-alpha/ (10 × 10 base; 900 time units each): " + runs_text,
+                     verdict + (", within 2σ" if verdict == "agrees" else ", by more than 2σ")))
+    tallest = max(runs, key=lambda r: r["analysis"]["pile_H"])
+    a = tallest["analysis"]
+    where = run_cell(tallest)
+    tan = a["tan_theta"]
+    sr = a["shear_ratio"]
+    rows.append(("σ_xz/σ_zz = tan θ in the bulk (Fig. 13), H3 at 24°", "tan 24° = %.4f" % tan, value(sr, 4), where,
+                 "agrees" if abs(sr["value"] - tan) <= max(3 * sr["error"], 0.01 * tan) else "differs"))
+    c = a["cauchy"]
+    rows.append(("σ_zz(z) = g cos θ ∫_z ρ dz′, the weight of the grains above (Fig. 13)", "equal",
+                 "rms %.2g %%, max %.2g %% off in the bulk" % (100 * c["rms_rel_dev"], 100 * c["max_rel_dev"]), where,
+                 "agrees" if c["max_rel_dev"] < 0.01 else "differs"))
+    syy, sxx = a["syy_over_szz"], a["syy_over_sxx"]
+    lo, hi = 1 - syy["value"], 1 - sxx["value"]
+    rows.append(("σ_yy below σ_zz and σ_xx by 15–20 % (3D)", "15–20 %",
+                 "%.1f %% below σ_zz, %.1f %% below σ_xx" % (100 * lo, 100 * hi), where,
+                 "agrees" if 0.13 <= min(lo, hi) and max(lo, hi) <= 0.22 else "differs"))
+    chi = a["chi"]
+    rows.append(("χ = (σ_zz − σ_xx)/σ_zz small, neither monotonic in θ nor of one sign (Fig. 16)",
+                 "small (no value in the text)", value(chi, 2), where,
+                 "small at this angle (|χ| = %.2g); the θ dependence not measured" % abs(chi["value"])))
+    k = a["kinetic_share"]
+    rows.append(("kinetic share of the stress about 1 %", "about 1 %",
+                 "σ_zz: %s %%, σ_xz: %s %%" % (value({"value": 100 * k["zz"]["value"], "error": 100 * k["zz"]["error"]}, 2),
+                                              value({"value": 100 * k["xz"]["value"], "error": 100 * k["xz"]["error"]}, 2)),
+                 where, "agrees" if k["zz"]["value"] < 0.03 else "differs"))
+    ar, av = a["A_bag_rheology"], a["A_bag_velocity"]
+    rows.append(("Bagnold rheology γ̇ = A √σ_xz in the bulk, one A for profile and rheology (Figs. 4, 17)",
+                 "one A at each θ", "A from σ_xz(γ̇): %s; from the v_x(z) fit: %s" % (value(ar, 3), value(av, 3)), where,
+                 "agrees" if abs(ar["value"] - av["value"]) <= 0.03 * ar["value"] else "differs by %.0f %%" % (
+                     100 * abs(ar["value"] - av["value"]) / ar["value"])))
+    return rows
+
+
+UNMEASURED = [
+    ("Bagnold profiles and γ̇ = A √σ_xz at H = 40 for θ = 20, 22, 24° in Model L3; A_Bag(θ) → 0 at θ_r (Figs. 4, 17, 18)",
+     "A → 0 at θ_r", "not yet run"),
+    ("φ(θ) in the bulk, linear; φ_max = 0.590(5) and θ_r ≈ 19.4° from flow arrest at large H (Model L3)",
+     "φ_max = 0.590(5), θ_r ≈ 19.4°", "not yet run"),
+    ("Mohr angle 2φ(z) and the surface layer's width δ (Figs. 14, 15)", "δ grows slightly towards θ_r",
+     "measured per run by `bagnold analyze` (stress_angle); not yet compared at several θ"),
+    ("Fig. 2 in 3D: θ_stop(H) and the unstable boundary for H = 10–40", "phase diagram", "not yet run"),
+]
+
+
+def build():
+    lines = ["# The paper's results from bagnold's own runs", "",
+             "Generated by `scripts/results_table.py` from the artifacts under `docs/results/`; do not edit by hand.",
+             "Paper: Silbert et al., Phys. Rev. E 64, 051302 (2001). Each run names its folder (resolved scene,",
+             "summary.txt, thermo.csv.gz, `bagnold analyze`'s summary.json, `bagnold judge`'s verdicts), its",
+             "scene, height, moving grains, steps and commit, and its steady-state evidence by the trend test",
+             "(docs/regimes.md) over the longest window judged. Errors are block errors over the profile windows",
+             "unless stated; they do not include the slow swings that outlast a window.", "",
+             "| claim | paper | bagnold ± error | runs | verdict |", "| --- | --- | --- | --- | --- |"]
+    for row in rows_h3_alpha(load_campaign("H3-alpha")):
+        lines.append("| " + " | ".join(row) + " |")
+    for claim, paper, status in UNMEASURED:
+        lines.append("| %s | %s | — | — | %s |" % (claim, paper, status))
+    return "\n".join(lines) + "\n"
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--check", action="store_true")
+    args = ap.parse_args()
+    text = build()
+    path = os.path.join(ROOT, "docs", "results.md")
+    if args.check:
+        same = os.path.exists(path) and open(path).read() == text
+        print("docs/results.md is %s" % ("up to date" if same else "stale: run scripts/results_table.py"))
+        return 0 if same else 1
+    open(path, "w").write(text)
+    print("wrote %s" % os.path.relpath(path, ROOT))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
