@@ -138,7 +138,7 @@ configure_and_build() {
   # the tests cover every precision mode; a build set up for the demo alone keeps double
   if ((WANT_TESTS)) && ! grep -q '^BAGNOLD_ALL_PRECISIONS:BOOL=ON' "$dir/CMakeCache.txt"; then
     log "turning on the mixed and float precision modes in $(basename "$dir") (the tests cover them)"
-    cmake -B "$dir" -DBAGNOLD_ALL_PRECISIONS=ON > /dev/null
+    cmake -S "$ROOT" -B "$dir" -DBAGNOLD_ALL_PRECISIONS=ON > /dev/null
   fi
   log "building bagnold in $(basename "$dir")"
   local status=0

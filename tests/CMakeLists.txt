@@ -115,6 +115,8 @@ set_tests_properties(run_outputs PROPERTIES ENVIRONMENT "${BAGNOLD_TEST_ENV}")
 # perf/accuracy_cost on its reduced grid: every knob and effect still runs and gives a finite error.
 if(BAGNOLD_ENABLE_PERF)
 add_dependencies(bagnold_tests accuracy_probe)
-add_test(NAME accuracy_cost_quick COMMAND python3 ${CMAKE_SOURCE_DIR}/perf/accuracy_cost --quick --out ${CMAKE_BINARY_DIR}/accuracy-cost-quick --build ${CMAKE_BINARY_DIR})
-set_tests_properties(accuracy_cost_quick PROPERTIES ENVIRONMENT "${BAGNOLD_TEST_ENV}")
+if(BAGNOLD_ALL_PRECISIONS)  # its grid has the precision modes
+  add_test(NAME accuracy_cost_quick COMMAND python3 ${CMAKE_SOURCE_DIR}/perf/accuracy_cost --quick --out ${CMAKE_BINARY_DIR}/accuracy-cost-quick --build ${CMAKE_BINARY_DIR})
+  set_tests_properties(accuracy_cost_quick PROPERTIES ENVIRONMENT "${BAGNOLD_TEST_ENV}")
+endif()
 endif()

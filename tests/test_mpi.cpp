@@ -9,6 +9,7 @@
 #include <map>
 #include <tuple>
 
+#include "base/MessageChunks.hpp"
 #include "io/Checkpoint.hpp"
 #include "engine/Decomposition.hpp"
 #include "engine/ParticleMessages.hpp"
@@ -237,6 +238,33 @@ TEST(Decomposition, ChosenFromTheBoxShape) {
   scene.dimension = 2;
   scene.run.decomposition.clear();
   EXPECT_EQ(choose_decomposition(scene, box, 4, 1.1), (std::array<int, 2>{4, 1}));
+}
+
+// Comm's gather and broadcast in small messages against the whole concatenation built on every rank
+// (reference: each rank's bytes are known everywhere): chunks of 1, 7 and 4096 bytes, ranks of
+// unequal and empty shares, so that every message boundary falls inside, at and past a share.
+TEST(MpiMessages, GatherAndBroadcastInChunksKeepEveryByte) {
+  const Comm comm = world();
+  auto share_of = [](int r) {
+    std::vector<char> b(static_cast<size_t>(r == 1 ? 0 : 13 * r + 5));
+    for (size_t i = 0; i < b.size(); ++i) b[i] = static_cast<char>((31 * r + 7 * i) & 0x7f);
+    return b;
+  };
+  std::vector<char> whole;
+  for (int r = 0; r < comm.size(); ++r) {
+    const std::vector<char> b = share_of(r);
+    whole.insert(whole.end(), b.begin(), b.end());
+  }
+  for (size_t chunk : {size_t(1), size_t(7), size_t(4096)}) {
+    const std::vector<char> all = gather_in_chunks(comm, share_of(comm.rank()), chunk);
+    if (comm.is_root())
+      EXPECT_EQ(all, whole) << "chunk " << chunk;
+    else
+      EXPECT_TRUE(all.empty());
+    std::vector<char> sent = comm.is_root() ? whole : std::vector<char>();
+    broadcast_in_chunks(comm, sent, 0, chunk);
+    EXPECT_EQ(sent, whole) << "chunk " << chunk;
+  }
 }
 
 }  // namespace bagnold::test

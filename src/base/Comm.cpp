@@ -1,10 +1,12 @@
 #include "base/Comm.hpp"
+#include "base/MessageChunks.hpp"
 
 // the C API only: the deprecated C++ bindings would need libmpi_cxx
 #define OMPI_SKIP_MPICXX 1
 #define MPICH_SKIP_MPICXX 1
 #include <mpi.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <cstring>
 #include <stdexcept>
@@ -103,25 +105,50 @@ std::vector<std::vector<char>> Comm::all_to_all(const std::vector<std::vector<ch
   return in;
 }
 
-std::vector<char> Comm::gather(const std::vector<char>& bytes) const {
-  if (!mpi_) return bytes;
-  int n = static_cast<int>(bytes.size());
-  std::vector<int> counts(size_), at(size_);
-  check(MPI_Gather(&n, 1, MPI_INT, counts.data(), 1, MPI_INT, 0, MPI_COMM_WORLD), "Gather");
-  int total = 0;
-  for (int r = 0; r < size_; ++r) at[r] = total, total += counts[r];
-  std::vector<char> all(is_root() ? total : 0);
-  check(MPI_Gatherv(bytes.data(), n, MPI_BYTE, all.data(), counts.data(), at.data(), MPI_BYTE, 0, MPI_COMM_WORLD),
-        "Gatherv");
+std::vector<char> gather_in_chunks(const Comm& comm, const std::vector<char>& bytes, size_t chunk) {
+  if (comm.size() == 1) return bytes;
+  const long n = static_cast<long>(bytes.size());
+  std::vector<long> counts(comm.size());
+  check(MPI_Gather(&n, 1, MPI_LONG, counts.data(), 1, MPI_LONG, 0, MPI_COMM_WORLD), "Gather");
+  const int tag = 7201;
+  if (!comm.is_root()) {
+    for (long at = 0; at < n; at += static_cast<long>(chunk))
+      check(MPI_Send(bytes.data() + at, static_cast<int>(std::min<long>(static_cast<long>(chunk), n - at)), MPI_BYTE, 0,
+                     tag, MPI_COMM_WORLD),
+            "Send");
+    return {};
+  }
+  size_t total = 0;
+  for (long c : counts) total += static_cast<size_t>(c);
+  std::vector<char> all(total);
+  if (!bytes.empty()) std::memcpy(all.data(), bytes.data(), bytes.size());
+  size_t at = bytes.size();
+  for (int r = 1; r < comm.size(); ++r)  // in rank order; each rank's chunks arrive in the order sent
+    for (long off = 0; off < counts[r]; off += static_cast<long>(chunk)) {
+      const int m = static_cast<int>(std::min<long>(static_cast<long>(chunk), counts[r] - off));
+      check(MPI_Recv(all.data() + at, m, MPI_BYTE, r, tag, MPI_COMM_WORLD, MPI_STATUS_IGNORE), "Recv");
+      at += static_cast<size_t>(m);
+    }
   return all;
 }
 
-void Comm::broadcast(std::vector<char>& bytes, int root) const {
-  if (!mpi_) return;
+void broadcast_in_chunks(const Comm& comm, std::vector<char>& bytes, int root, size_t chunk) {
+  if (comm.size() == 1) return;
   long n = static_cast<long>(bytes.size());
   check(MPI_Bcast(&n, 1, MPI_LONG, root, MPI_COMM_WORLD), "Bcast");
-  bytes.resize(n);
-  if (n > 0) check(MPI_Bcast(bytes.data(), static_cast<int>(n), MPI_BYTE, root, MPI_COMM_WORLD), "Bcast");
+  bytes.resize(static_cast<size_t>(n));
+  for (long at = 0; at < n; at += static_cast<long>(chunk))
+    check(MPI_Bcast(bytes.data() + at, static_cast<int>(std::min<long>(static_cast<long>(chunk), n - at)), MPI_BYTE,
+                    root, MPI_COMM_WORLD),
+          "Bcast");
+}
+
+std::vector<char> Comm::gather(const std::vector<char>& bytes) const {
+  return gather_in_chunks(*this, bytes, kMessageChunk);
+}
+
+void Comm::broadcast(std::vector<char>& bytes, int root) const {
+  broadcast_in_chunks(*this, bytes, root, kMessageChunk);
 }
 
 void Comm::broadcast(std::string& text, int root) const {
