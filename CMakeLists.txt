@@ -17,6 +17,7 @@ option(BAGNOLD_NATIVE_ARCH "Compile host code with -march=native" ON)
 # part of a first build. The tests' set-up (scripts/setup.sh --tests) turns it on.
 option(BAGNOLD_ALL_PRECISIONS "Compile the mixed and float precision modes" OFF)
 
+include(GNUInstallDirs)
 find_package(Kokkos 3.4 REQUIRED)
 find_package(tomlplusplus REQUIRED)
 find_package(CLI11 REQUIRED)
@@ -69,7 +70,7 @@ add_custom_target(bagnold_version_file
 add_library(bagnold_base STATIC src/base/Comm.cpp ${BAGNOLD_VERSION_CPP})
 add_dependencies(bagnold_base bagnold_version_file)
 target_include_directories(bagnold_base PUBLIC $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}/src> $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}>
-                                               $<INSTALL_INTERFACE:include/bagnold>)
+                                               $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/bagnold>)
 target_link_libraries(bagnold_base PUBLIC MPI::MPI_C)
 target_compile_definitions(bagnold_base PUBLIC BAGNOLD_ALL_PRECISIONS=$<BOOL:${BAGNOLD_ALL_PRECISIONS}>)
 
@@ -121,7 +122,6 @@ target_compile_definitions(bagnold PRIVATE BAGNOLD_SOURCE_DIR="${CMAKE_SOURCE_DI
 # sources include them ("run/Driver.hpp", "kernels/Vec3.hpp"); PREFIX/share/bagnold: the scenes
 # (inputs/) and LAMMPS's reference output (reference/); PREFIX/lib/cmake/bagnold: the package,
 # so that find_package(bagnold) gives bagnold::core (every library) and bagnold::bagnold.
-include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
 set_target_properties(bagnold_core PROPERTIES EXPORT_NAME core)
 install(TARGETS bagnold EXPORT bagnoldTargets RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

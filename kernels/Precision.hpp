@@ -20,8 +20,8 @@ enum class Precision { Double, Mixed, Float };
 
 // Whether this build dispatches the mixed and float modes (CMake's BAGNOLD_ALL_PRECISIONS; the
 // tests' set-up turns it on). Off, the dispatch compiles double alone: a third of the force kernels.
-#ifndef BAGNOLD_ALL_PRECISIONS
-#define BAGNOLD_ALL_PRECISIONS 1
+#ifndef BAGNOLD_ALL_PRECISIONS  // set by CMake on bagnold_base for everything that links it
+#define BAGNOLD_ALL_PRECISIONS 0
 #endif
 inline constexpr bool kAllPrecisions = BAGNOLD_ALL_PRECISIONS != 0;
 

@@ -20,7 +20,7 @@ RESULTS = os.path.join(ROOT, "docs", "results")
 
 def summary_txt(path):
     values = {}
-    for line in open(path):
+    for line in open(path, encoding="utf-8"):
         key, _, value = line.rstrip("\n").partition(": ")
         values.setdefault(key, value)
     return values
@@ -33,7 +33,7 @@ def steady_evidence(run_dir):
         m = re.match(r"judge(?:-window(\d+))?\.txt$", name)
         if not m:
             continue
-        text = open(os.path.join(run_dir, name)).read()
+        text = open(os.path.join(run_dir, name), encoding="utf-8").read()
         window = re.search(r"with window (\d+(?:\.\d+)?)", text)
         end = re.search(r"^end \(t = [^)]*\): (\w+)", text, re.M)
         since = re.search(r"^steady since: (\S+)", text, re.M)
@@ -51,14 +51,14 @@ def load_campaign(name):
     """Every run of a campaign folder: its analysis, summary and steadiness. Runs whose summary.txt
     predates the commit line take the commit the campaign's README names."""
     folder = os.path.join(RESULTS, name)
-    readme = open(os.path.join(folder, "README.md")).read()
+    readme = open(os.path.join(folder, "README.md"), encoding="utf-8").read()
     made_by = re.search(r"run from\s+commit ([0-9a-f]{7,40})", readme)
     runs = []
     for sub in sorted(os.listdir(folder)):
         d = os.path.join(folder, sub)
         if not os.path.isfile(os.path.join(d, "summary.json")):
             continue
-        a = json.load(open(os.path.join(d, "summary.json")))
+        a = json.load(open(os.path.join(d, "summary.json"), encoding="utf-8"))
         s = summary_txt(os.path.join(d, "summary.txt"))
         if "commit" not in s and made_by:
             s["commit"] = made_by.group(1)
@@ -68,42 +68,35 @@ def load_campaign(name):
 
 
 def fit_power_law(points):
-    """ln y = ln c + alpha ln x, weighted by the errors of ln y; alpha and its standard error."""
-    sw = sx = sy = sxx = sxy = 0.0
-    for x, y, e in points:
-        lx, ly = math.log(x), math.log(y)
-        w = 1.0 / max((e / y) ** 2, 1e-12)
-        sw += w
-        sx += w * lx
-        sy += w * ly
-        sxx += w * lx * lx
-        sxy += w * lx * ly
-    det = sw * sxx - sx * sx
-    alpha = (sw * sxy - sx * sy) / det
-    # errors from the scatter about the line (the stored errors, from windows shorter than the
-    # slow swings, are too small; docs/results/H3-alpha/README.md)
-    c = (sy - alpha * sx) / sw
-    resid = [math.log(y) - c - alpha * math.log(x) for x, y, _ in points]
+    """Least squares of ln y = ln c + alpha ln x, unweighted: the stored errors, from windows
+    shorter than the slow swings of the kinetic energy, are too small to weight by
+    (docs/results/H3-alpha/README.md), so alpha's standard error comes from the scatter about the
+    line, with n - 2 degrees of freedom."""
+    xs = [math.log(x) for x, _, _ in points]
+    ys = [math.log(y) for _, y, _ in points]
     n = len(points)
-    lxs = [math.log(x) for x, _, _ in points]
-    mean = sum(lxs) / n
-    sigma2 = sum(r * r for r in resid) / max(n - 2, 1)
-    err = math.sqrt(sigma2 / sum((l - mean) ** 2 for l in lxs))
-    return alpha, err
+    mx, my = sum(xs) / n, sum(ys) / n
+    sxx = sum((x - mx) ** 2 for x in xs)
+    alpha = sum((x - mx) * (y - my) for x, y in zip(xs, ys)) / sxx
+    resid = [y - my - alpha * (x - mx) for x, y in zip(xs, ys)]
+    err = math.sqrt(sum(r * r for r in resid) / max(n - 2, 1) / sxx)
+    return alpha, err, n - 2
 
 
 def value(v, digits=3):
+    """A value with its error, the value rounded to the error's first significant digit."""
     if v is None or v.get("value") is None:
         return "n/a"
-    if v.get("error") is None:
+    if not v.get("error"):
         return "%.*g" % (digits, v["value"])
-    return "%.*g ± %.1g" % (digits, v["value"], v["error"])
+    decimals = max(0, -int(math.floor(math.log10(abs(v["error"])))))
+    return "%.*f ± %.1g" % (decimals, v["value"], v["error"])
 
 
 def run_cell(r):
     s = r["summary"]
     return "`%s` (%s, H = %s, N = %s, %s steps, commit %s): %s" % (
-        r["dir"], os.path.basename(s.get("scene", "?")), r["analysis"]["pile_H"], s.get("moving_grains", "?"),
+        r["dir"], os.path.basename(s.get("scene", "?")), "%g" % r["analysis"]["pile_H"], s.get("moving_grains", "?"),
         s.get("steps_done", "?"), s.get("commit", "?"), r["steady"])
 
 
@@ -113,13 +106,14 @@ def rows_h3_alpha(runs):
               for r in runs if r["analysis"]["v_rms"]["value"]]
     runs_text = "; ".join("H = %g: %s" % (r["analysis"]["pile_H"], r["steady"]) for r in runs)
     if len(points) >= 3:
-        alpha, err = fit_power_law(points)
+        alpha, err, dof = fit_power_law(points)
         heights = ", ".join("%g" % p[0] for p in points)
-        verdict = "agrees" if abs(alpha - 1.52) <= 2 * math.hypot(err, 0.05) else "differs"
+        off = abs(alpha - 1.52) / math.hypot(err, 0.05)
+        verdict = ("agrees, %.1f combined σ off" if off <= 2 else "differs, %.1f combined σ off") % off
         rows.append(("α of ⟨v²⟩^½ ∝ H^α, Model H3 at 24° (Fig. 19b)", "1.52 ± 0.05",
-                     "%.2f ± %.2f (H = %s; error from the scatter about the line)" % (alpha, err, heights),
-                     "docs/results/H3-alpha/ (10 × 10 base; 900 time units each): " + runs_text,
-                     verdict + (", within 2σ" if verdict == "agrees" else ", by more than 2σ")))
+                     "%.2f ± %.2f (H = %s; error from the scatter about the line, %d degree%s of freedom)" % (
+                         alpha, err, heights, dof, "" if dof == 1 else "s"),
+                     "docs/results/H3-alpha/ (10 × 10 base; 900 time units each): " + runs_text, verdict))
     tallest = max(runs, key=lambda r: r["analysis"]["pile_H"])
     a = tallest["analysis"]
     where = run_cell(tallest)
@@ -187,10 +181,10 @@ def main():
     text = build()
     path = os.path.join(ROOT, "docs", "results.md")
     if args.check:
-        same = os.path.exists(path) and open(path).read() == text
+        same = os.path.exists(path) and open(path, encoding="utf-8").read() == text
         print("docs/results.md is %s" % ("up to date" if same else "stale: run scripts/results_table.py"))
         return 0 if same else 1
-    open(path, "w").write(text)
+    open(path, "w", encoding="utf-8").write(text)
     print("wrote %s" % os.path.relpath(path, ROOT))
     return 0
 

@@ -64,7 +64,7 @@ else
 fi
 
 # ---------------------------------------------------------------- Kokkos source
-# Debian ships Kokkos only as part of trilinos; we take packages/kokkos out of its source tarball.
+# Debian ships Kokkos only as part of trilinos: packages/kokkos comes out of its source tarball.
 KOKKOS_SRC="$DEPS/src/kokkos-$KOKKOS_VERSION"
 if [ ! -f "$KOKKOS_SRC/CMakeLists.txt" ]; then
   mkdir -p "$DEPS/src/apt"
@@ -136,7 +136,7 @@ configure_and_build() {
     cmake -S "$ROOT" -B "$dir" -DCMAKE_BUILD_TYPE=Release "$@" > /dev/null
   fi
   # the tests cover every precision mode; a build set up for the demo alone keeps double
-  if ((WANT_TESTS)) && ! grep -q '^BAGNOLD_ALL_PRECISIONS:BOOL=ON' "$dir/CMakeCache.txt"; then
+  if ((WANT_TESTS)) && ! grep -qiE '^BAGNOLD_ALL_PRECISIONS:BOOL=(ON|1|TRUE|YES|Y)$' "$dir/CMakeCache.txt"; then
     log "turning on the mixed and float precision modes in $(basename "$dir") (the tests cover them)"
     cmake -S "$ROOT" -B "$dir" -DBAGNOLD_ALL_PRECISIONS=ON > /dev/null
   fi

@@ -82,7 +82,7 @@ set_tests_properties(test_registration PROPERTIES ENVIRONMENT "${BAGNOLD_TEST_EN
 # Installed and used from outside: the prefix's binary and data, a find_package(bagnold) consumer.
 if(NOT Kokkos_ENABLE_CUDA)
   add_test(NAME install COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_install.sh ${CMAKE_BINARY_DIR} ${CMAKE_SOURCE_DIR}
-                                     ${Kokkos_DIR} ${CMAKE_CXX_COMPILER})
+                                     ${Kokkos_DIR} ${CMAKE_CXX_COMPILER} ${CMAKE_COMMAND})
 endif()
 # docs/results.md is what scripts/results_table.py makes of the stored artifacts
 add_test(NAME results_table COMMAND python3 ${CMAKE_SOURCE_DIR}/scripts/results_table.py --check)

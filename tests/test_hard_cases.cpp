@@ -342,8 +342,8 @@ TYPED_TEST(HardCases, NonFiniteStateStopsAtItsStepNamingTheGrain) {
 // Serial: with its |del|^2 4 ulps larger, the first step ends in NaN. One ulp, as from another
 // order of the multiply-adds, cannot make |del| exceed R_i + R_j: the square root halves it.)
 TYPED_TEST(HardCases, HertzPairsWithinUlpsOfTouchingStayFinite) {
-  if constexpr (!kAllPrecisions) GTEST_SKIP() << kPrecisionNotBuilt;
   for (const Precision precision : {Precision::Double, Precision::Mixed, Precision::Float}) {
+    if (!kAllPrecisions && precision != Precision::Double) continue;  // not compiled in this build
     SCOPED_TRACE(precision == Precision::Double ? "double" : precision == Precision::Mixed ? "mixed" : "float");
     Scene scene = plain_scene(2e5, 0.0, 0.5);
     scene.contact.model = ContactModel::H;

@@ -5,7 +5,7 @@
 //  - a checkpoint's records round-trip bit for bit; a truncated or foreign file is refused;
 //  - final.dump has a radius column and reads back value for value;
 //  - the backend pick counts a run's grains as its full read would (reference: read_lammps_data
-//    and the built pile), and takes Serial exactly where run/BackendChoice.hpp says.
+//    and the checkpoint's records), and takes Serial exactly where run/BackendChoice.hpp says.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -219,15 +219,12 @@ TEST(RunFiles, DumpCarriesRadiiAndReadsBack) {
   }
 }
 
-// The pick's cheap count against the full read: the LAMMPS data header against every atom read,
-// a built pile against the scene's own count, a checkpoint against its grain records.
+// The pick's count without building: the LAMMPS data header against every atom read, a
+// checkpoint's count against its grain records.
 TEST(BackendChoice, CountsTheGrainsARunStartsWith) {
   const std::string source = BAGNOLD_SOURCE_DIR;
   Scene bench = load_scene(source + "/inputs/lammps-bench-chute.toml");
   EXPECT_EQ(grains_at_start(bench, ""), static_cast<long>(read_lammps_data(bench.particles.lammps_data).size()));
-  Scene quick = load_scene(source + "/inputs/L3-quick.toml");
-  EXPECT_EQ(grains_at_start(quick, ""), quick.pile.count(3));
-  EXPECT_GT(grains_at_start(quick, ""), 1000);
   Scene warm = load_scene(source + "/inputs/L3-quick.toml",
                           {"particles.warm_start=\"" + source + "/inputs/states/L3-quick-24.ckpt.gz\""});
   EXPECT_EQ(grains_at_start(warm, ""),
@@ -237,7 +234,7 @@ TEST(BackendChoice, CountsTheGrainsARunStartsWith) {
 // A preparation segment that a warm start leaves out is not held to the steady window: a warm
 // start may judge over a longer window than the cold preparation waits (reference: the rule in
 // check_tilt_durations, which a cold start still obeys).
-TEST(BackendChoice, WarmStartIgnoresTheDurationsOfSegmentsItLeavesOut) {
+TEST(WarmStarts, IgnoreTheDurationsOfSegmentsTheyLeaveOut) {
   const std::string source = BAGNOLD_SOURCE_DIR;
   const std::vector<std::string> long_window = {"steady.window=100.0"};
   EXPECT_THROW(load_scene(source + "/inputs/L2-quick.toml", long_window), SceneError);
@@ -246,22 +243,30 @@ TEST(BackendChoice, WarmStartIgnoresTheDurationsOfSegmentsItLeavesOut) {
   EXPECT_NO_THROW(load_scene(source + "/inputs/L2-quick.toml", warm));
 }
 
-// Serial for one thread whatever was named; with nothing named, Serial below the threshold and
-// OpenMP from it (per rank); a named backend or thread count above one is kept.
+// A named backend is kept; one thread otherwise runs on Serial; with nothing named, Serial below
+// the threshold and OpenMP from it; the count is asked for only when it decides.
 TEST(BackendChoice, SerialForOneThreadOrASmallPileWhenNothingIsNamed) {
-  Scene s = load_scene(std::string(BAGNOLD_SOURCE_DIR) + "/inputs/L3-quick.toml");
-  const long n = grains_at_start(s, "");
-  ASSERT_LT(n, kThreadsPayFromGrains * 4);
-  EXPECT_TRUE(choose_host_backend(s, "", false, false, 1, 1).serial);
-  EXPECT_TRUE(choose_host_backend(s, "", true, true, 1, 1).serial);
-  const bool small = n < kThreadsPayFromGrains;
-  EXPECT_EQ(choose_host_backend(s, "", false, false, 2, 1).serial, small);
-  EXPECT_FALSE(choose_host_backend(s, "", true, false, 2, 1).serial);
-  EXPECT_FALSE(choose_host_backend(s, "", false, true, 2, 1).serial);
-  EXPECT_TRUE(choose_host_backend(s, "", false, false, 2, 1 + n / kThreadsPayFromGrains).serial);  // per rank
-  s.pile.grains = 2 * kThreadsPayFromGrains;
-  EXPECT_FALSE(choose_host_backend(s, "", false, false, 2, 1).serial);
-  EXPECT_FALSE(choose_host_backend(s, "", false, false, 2, 1).why.empty());
+  int asked = 0;
+  auto grains = [&](long n) {
+    return [&asked, n] {
+      ++asked;
+      return n;
+    };
+  };
+  const long small = kThreadsPayFromGrains - 1, large = kThreadsPayFromGrains;
+  EXPECT_FALSE(choose_host_backend(true, false, 1, grains(small)).serial);  // --backend openmp --threads 1
+  EXPECT_TRUE(choose_host_backend(true, true, 2, grains(small)).why.empty());
+  EXPECT_TRUE(choose_host_backend(false, true, 1, grains(large)).serial);  // --threads 1
+  EXPECT_TRUE(choose_host_backend(false, false, 1, grains(large)).serial);
+  EXPECT_FALSE(choose_host_backend(false, true, 2, grains(small)).serial);  // --threads 2
+  EXPECT_EQ(asked, 0);
+  const BackendChoice below = choose_host_backend(false, false, 2, grains(small));
+  const BackendChoice from = choose_host_backend(false, false, 2, grains(large));
+  EXPECT_EQ(asked, 2);
+  EXPECT_TRUE(below.serial);
+  EXPECT_FALSE(from.serial);
+  EXPECT_NE(below.why.find(std::to_string(small) + " grains per rank"), std::string::npos) << below.why;
+  EXPECT_NE(from.why.find("OpenMP on 2 threads"), std::string::npos) << from.why;
 }
 
 }  // namespace bagnold::test

@@ -195,23 +195,28 @@ rc=$?
 [ $rc -eq 2 ] && grep -q -- "--steps" "$WORK/stderr" && [ "$(wc -c < "$WORK/stderr")" -lt 200 ] &&
   pass "--steps -5: exit 2, '$(head -n 1 "$WORK/stderr")'" || fail "--steps -5: exit $rc, $(wc -c < "$WORK/stderr") bytes"
 
-# the backend pick: with nothing named, this small pile runs on Serial and says why; one thread
-# runs on Serial even where OpenMP is named; a thread count above one is kept, on OpenMP
-pick() { "$BIN" run "$WORK/scene.toml" --steps 10 --out "$WORK/pick" --no-progress "$@" > /dev/null 2>&1; }
-summary_key() { sed -n "s/^$1: //p" "$WORK/pick/summary.txt"; }
-if pick --backend serial && pick --backend openmp --threads 2 && [ "$(summary_key backend)" = "OpenMP (2 threads)" ]; then
-  [ -z "$(summary_key backend_pick)" ] && pass "backend pick: OpenMP with 2 threads named is kept" ||
-    fail "backend pick: OpenMP with 2 threads: $(summary_key backend_pick)"
-  pick --backend openmp --threads 1
-  [ "$(summary_key backend)" = "Serial (1 threads)" ] && summary_key backend_pick | grep -q "one thread" &&
-    pass "backend pick: OpenMP with one thread runs on Serial and says so" ||
-    fail "backend pick: OpenMP with one thread: $(summary_key backend), $(summary_key backend_pick)"
-  ( unset OMP_NUM_THREADS; pick )
-  [ "$(summary_key backend)" = "Serial (1 threads)" ] && [ -n "$(summary_key backend_pick)" ] &&
-    pass "backend pick: nothing named, $(summary_key grains) grains: $(summary_key backend_pick)" ||
-    fail "backend pick: nothing named: $(summary_key backend), '$(summary_key backend_pick)'"
+# the backend pick: a named backend is kept (OpenMP with one thread too); one thread with no
+# backend named runs on Serial; with nothing named this small pile runs on Serial and says why
+pick() {
+  rm -rf "$WORK/pick"
+  "$BIN" run "$WORK/scene.toml" --steps 10 --out "$WORK/pick" --no-progress "$@" > "$WORK/pick.log" 2>&1
+}
+summary_key() { sed -n "s/^$1: //p" "$WORK/pick/summary.txt" 2>/dev/null; }
+if pick --backend serial && pick --backend openmp --threads 1; then
+  [ "$(summary_key backend)" = "OpenMP (1 threads)" ] && [ -z "$(summary_key backend_pick)" ] &&
+    pass "backend pick: OpenMP with one thread, named, is kept" ||
+    fail "backend pick: --backend openmp --threads 1 ran $(summary_key backend), '$(summary_key backend_pick)'"
+  pick --threads 1 && [ "$(summary_key backend)" = "Serial (1 threads)" ] &&
+    summary_key backend_pick | grep -q "one thread" && pass "backend pick: --threads 1 runs on Serial and says so" ||
+    fail "backend pick: --threads 1: $(summary_key backend), '$(summary_key backend_pick)' ($(tail -n 2 "$WORK/pick.log"))"
+  if [ "$(nproc)" -ge 2 ]; then
+    ( unset OMP_NUM_THREADS; pick ) && [ "$(summary_key backend)" = "Serial (1 threads)" ] &&
+      summary_key backend_pick | grep -q "grains per rank, below" &&
+      pass "backend pick: nothing named, $(summary_key grains) grains: $(summary_key backend_pick)" ||
+      fail "backend pick: nothing named: $(summary_key backend), '$(summary_key backend_pick)' ($(tail -n 2 "$WORK/pick.log"))"
+  fi
 else
-  echo "skip: backend pick (this build lacks the Serial or the OpenMP backend)"
+  fail "backend pick: this build cannot run on both Serial and OpenMP ($(tail -n 2 "$WORK/pick.log"))"
 fi
 
 [ $fails -eq 0 ] && echo "all run-output checks passed" || echo "$fails run-output checks failed"

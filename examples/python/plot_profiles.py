@@ -41,10 +41,12 @@ def read_windows(path, last):
             fields[key] = np.mean([profiles[n][key][:] for n in names], axis=0)
         if "stress" in profiles[names[0]]:
             stress = np.mean([profiles[n]["stress"][:] for n in names], axis=0)  # (bins, 3, 3)
-            fields["szz"], fields["sxz"] = stress[:, 2, 2], stress[:, 0, 2]
+            fields["szz"] = stress[:, 2, 2]
+            fields["sxz"] = 0.5 * (stress[:, 0, 2] + stress[:, 2, 0])  # symmetric part, as bagnold analyze
         theta = profiles[names[-1]].attrs["theta"]
         name = scene.attrs["name"]
-        return z, fields, theta, len(names), name.decode() if isinstance(name, bytes) else str(name)
+        return (z, fields, theta, len(names), name.decode() if isinstance(name, bytes) else str(name),
+                int(scene.attrs["dimension"]))
 
 
 def main():
@@ -53,11 +55,14 @@ def main():
     ap.add_argument("--out", help="PNG to write (default RUN_DIR/profiles.png)")
     ap.add_argument("--windows", type=int, default=0, help="average the last K windows (default: all)")
     args = ap.parse_args()
-    z, f, theta, n, name = read_windows(os.path.join(args.run_dir, "run.h5"), args.windows)
+    z, f, theta, n, name, dims = read_windows(os.path.join(args.run_dir, "run.h5"), args.windows)
     inside = f["number"] > 0.05 * f["number"].max()  # the bins the pile fills
+    if not inside.any():
+        sys.exit("plot_profiles.py: no bin holds grains in %s" % args.run_dir)
     top = z[inside].max() + 1.0 if inside.any() else z.max()
-    panels = [("vx", "$v_x$"), ("phi", r"$\phi$")] + ([("szz", r"$\sigma_{zz}$"), ("sxz", r"$-\sigma_{xz}$")]
-                                                       if "szz" in f else [])
+    unit = "m g / d^2" if dims == 3 else "m g / d"
+    panels = [("vx", r"$v_x$ ($\sqrt{g d}$)"), ("phi", r"packing fraction $\phi$")] + (
+        [("szz", r"$\sigma_{zz}$ (%s)" % unit), ("sxz", r"$-\sigma_{xz}$ (%s)" % unit)] if "szz" in f else [])
     fig, axes = plt.subplots(1, len(panels), figsize=(3.2 * len(panels), 4.2), sharey=True)
     for ax, (key, label) in zip(axes, panels):
         values = -f[key] if key == "sxz" else f[key]

@@ -34,19 +34,4 @@ long grains_at_start(const Scene& scene, const std::string& restart_dir) {
   return scene.pile.count(scene.dimension);
 }
 
-BackendChoice choose_host_backend(const Scene& scene, const std::string& restart_dir, bool backend_named,
-                                  bool threads_named, int threads, int ranks) {
-  if (threads == 1)
-    return {true, std::string(backend_named ? "OpenMP asked with " : "") +
-                      "one thread: Serial, the same kernels without a parallel region around each"};
-  if (backend_named || threads_named) return {};
-  const long per_rank = grains_at_start(scene, restart_dir) / ranks;
-  if (per_rank < kThreadsPayFromGrains)
-    return {true, "about " + std::to_string(per_rank) + " grains per rank, below " +
-                      std::to_string(kThreadsPayFromGrains) + ", where " + std::to_string(threads) +
-                      " threads save less than their parallel regions cost: Serial (perf/results/size_scan.md)"};
-  return {false, "about " + std::to_string(per_rank) + " grains per rank, at least " +
-                     std::to_string(kThreadsPayFromGrains) + ": OpenMP on " + std::to_string(threads) + " threads"};
-}
-
 }  // namespace bagnold

@@ -33,10 +33,14 @@ int run_scene(const RunOptions& options) {
 #ifdef KOKKOS_ENABLE_OPENMP
     if (b == "openmp" || b == "default") {
       RunOptions chosen = options;
-      const BackendChoice choice = choose_host_backend(scene, options.restart_dir, b == "openmp", options.threads_named,
-                                                       Kokkos::OpenMP::concurrency(), options.comm.size());
-      chosen.backend_pick = choice.why;
+      const Comm& comm = options.comm;
+      const BackendChoice choice =
+          choose_host_backend(b == "openmp", options.threads_named, Kokkos::OpenMP::concurrency(), [&] {
+            // read on the root alone: a checkpoint's count costs reading the whole file
+            return comm.max(comm.is_root() ? grains_at_start(scene, options.restart_dir) : 0L) / comm.size();
+          });
 #ifdef KOKKOS_ENABLE_SERIAL
+      chosen.backend_pick = choice.why;
       if (choice.serial) return Run<Kokkos::Serial>(scene, chosen, "Serial").execute();
 #endif
       return Run<Kokkos::OpenMP>(scene, chosen, "OpenMP").execute();

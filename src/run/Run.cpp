@@ -302,6 +302,7 @@ void Run<ExecSpace>::prepare_output_folder() {
   if (root_) {
     std::filesystem::create_directories(out_);
     std::filesystem::remove(out_ / "summary.txt");  // a folder holds a finished run only when summary.txt is there
+    std::filesystem::remove(out_ / "run-summary.json");
   }
   Scene resolved = scene_;  // dt and gamma_n as the Simulation derived them from the grains
   resolved.resolve_for_grains(sim_->lightest_moving_mass());

@@ -40,7 +40,8 @@ std::string Summary::json() const {
       j[e.key].push_back(v);
     }
   }
-  return j.dump(2) + "\n";
+  return j.dump(2, ' ', false, nlohmann::ordered_json::error_handler_t::replace) +
+         "\n";  // a path in Latin-1 is no reason to lose the summary
 }
 
 std::map<std::string, std::string> read_summary(const std::string& path) {
