@@ -105,16 +105,24 @@ def rows_h3_alpha(runs):
     points = [(r["analysis"]["pile_H"], r["analysis"]["v_rms"]["value"], r["analysis"]["v_rms"]["error"])
               for r in runs if r["analysis"]["v_rms"]["value"]]
     runs_text = "; ".join("H = %g: %s" % (r["analysis"]["pile_H"], r["steady"]) for r in runs)
+    unsteady = ["%g" % r["analysis"]["pile_H"] for r in runs if not r["steady"].startswith("steady")]
     if len(points) >= 3:
         alpha, err, dof = fit_power_law(points)
         heights = ", ".join("%g" % p[0] for p in points)
         off = abs(alpha - 1.52) / math.hypot(err, 0.05)
         verdict = ("agrees, %.1f combined σ off" if off <= 2 else "differs, %.1f combined σ off") % off
+        if unsteady:  # a fit through a pile still changing is no measurement yet
+            steady_points = [p for p in points if "%g" % p[0] not in unsteady]
+            verdict = "not a measurement yet: H = %s not steady" % ", ".join(unsteady)
+            if len(steady_points) >= 3:
+                a2, e2, _ = fit_power_law(steady_points)
+                verdict += "; the steady heights alone give %.2f ± %.2f" % (a2, e2)
         rows.append(("α of ⟨v²⟩^½ ∝ H^α, Model H3 at 24° (Fig. 19b)", "1.52 ± 0.05",
                      "%.2f ± %.2f (H = %s; error from the scatter about the line, %d degree%s of freedom)" % (
                          alpha, err, heights, dof, "" if dof == 1 else "s"),
                      "docs/results/H3-alpha/ (10 × 10 base; 900 time units each): " + runs_text, verdict))
-    tallest = max(runs, key=lambda r: r["analysis"]["pile_H"])
+    steady = [r for r in runs if r["steady"].startswith("steady")] or runs
+    tallest = max(steady, key=lambda r: r["analysis"]["pile_H"])  # the rheology of the tallest steady pile
     a = tallest["analysis"]
     where = run_cell(tallest)
     tan = a["tan_theta"]
