@@ -4,7 +4,8 @@
 # Idempotent: a second call only checks that everything is up to date.
 #
 #   scripts/setup.sh            OpenMP + Serial build in build/
-#   scripts/setup.sh --only-bagnold   only the bagnold program (no tests, no benchmarks): the demo's set-up
+#   scripts/setup.sh --only-bagnold   the bagnold program alone, and only the packages it needs
+#                               (no tests or benchmarks): the demo's set-up
 #   scripts/setup.sh --tests    also what only the tests use (h5py and matplotlib for the Python example,
 #                               ParaView for its XDMF reader)
 #   scripts/setup.sh --cuda     also the CUDA variant (compile and link only) in build-cuda/; nvcc from
@@ -20,12 +21,12 @@ KOKKOS_VERSION=3.4.01
 JOBS="${JOBS:-$(nproc)}"
 WANT_CUDA=0
 WANT_TESTS=0
-TARGET=()
+ONLY_BAGNOLD=0
 for arg in "$@"; do
   case "$arg" in
     --cuda) WANT_CUDA=1 ;;
     --tests) WANT_TESTS=1 ;;
-    --only-bagnold) TARGET=(--target bagnold) ;;
+    --only-bagnold) ONLY_BAGNOLD=1 ;;
     *) echo "setup.sh: unknown argument '$arg' (known: --cuda, --tests, --only-bagnold)" >&2; exit 2 ;;
   esac
 done
@@ -44,11 +45,11 @@ need_root() {
 }
 
 # ---------------------------------------------------------------- Debian packages
-# dpkg-dev and xz-utils unpack trilinos's source package; lammps, hdf5-tools and clang-format serve
-# the tests and benchmarks
+# what bagnold and `bagnold analyze` need (dpkg-dev and xz-utils unpack trilinos's source package),
+# then what the tests and benchmarks add
 PACKAGES=(build-essential cmake dpkg-dev xz-utils libopenmpi-dev openmpi-bin libhdf5-dev
-          libeigen3-dev libgtest-dev libbenchmark-dev libtomlplusplus-dev libcli11-dev
-          nlohmann-json3-dev zlib1g-dev lammps python3 gnuplot-nox hdf5-tools clang-format)
+          libeigen3-dev libtomlplusplus-dev libcli11-dev nlohmann-json3-dev zlib1g-dev gnuplot-nox)
+((ONLY_BAGNOLD)) || PACKAGES+=(libgtest-dev libbenchmark-dev lammps python3 hdf5-tools clang-format)
 ((WANT_TESTS)) && PACKAGES+=(python3-h5py python3-matplotlib paraview python3-paraview)  # ParaView: pvbatch reads run.xmf
 missing=()
 for p in "${PACKAGES[@]}"; do
@@ -132,8 +133,15 @@ build_kokkos openmp -DKokkos_ENABLE_SERIAL=ON -DKokkos_ENABLE_OPENMP=ON
 # ---------------------------------------------------------------- bagnold
 configure_and_build() {
   local dir="$1"; shift
+  local only=() target=()
+  ((ONLY_BAGNOLD)) && only=(-DBAGNOLD_ENABLE_TESTS=OFF -DBAGNOLD_ENABLE_PERF=OFF) target=(--target bagnold)
   if [ ! -f "$dir/CMakeCache.txt" ]; then
-    cmake -S "$ROOT" -B "$dir" -DCMAKE_BUILD_TYPE=Release "$@" > /dev/null
+    cmake -S "$ROOT" -B "$dir" -DCMAKE_BUILD_TYPE=Release "$@" "${only[@]}" > /dev/null
+  fi
+  # a build first set up for the demo alone gets its tests and benchmarks when asked for everything
+  if ! ((ONLY_BAGNOLD)) && grep -qE '^BAGNOLD_ENABLE_(TESTS|PERF):BOOL=OFF$' "$dir/CMakeCache.txt"; then
+    log "turning on the tests and benchmarks in $(basename "$dir")"
+    cmake -S "$ROOT" -B "$dir" -DBAGNOLD_ENABLE_TESTS=ON -DBAGNOLD_ENABLE_PERF=ON > /dev/null
   fi
   # the tests cover every precision mode; a build set up for the demo alone keeps double
   if ((WANT_TESTS)) && ! grep -qiE '^BAGNOLD_ALL_PRECISIONS:BOOL=(ON|1|TRUE|YES|Y)$' "$dir/CMakeCache.txt"; then
@@ -142,7 +150,7 @@ configure_and_build() {
   fi
   log "building bagnold in $(basename "$dir")"
   local status=0
-  cmake --build "$dir" -j "$JOBS" "${TARGET[@]}" > "$dir/build.log" 2>&1 || status=$?
+  cmake --build "$dir" -j "$JOBS" "${target[@]}" > "$dir/build.log" 2>&1 || status=$?
   grep -E 'error:|warning:' "$dir/build.log" | head -n 40 || true
   if [ "$status" != 0 ]; then echo "setup.sh: build failed in $dir (see $dir/build.log)" >&2; exit "$status"; fi
 }
