@@ -104,7 +104,8 @@ def rows_h3_alpha(runs):
     rows = []
     points = [(r["analysis"]["pile_H"], r["analysis"]["v_rms"]["value"], r["analysis"]["v_rms"]["error"])
               for r in runs if r["analysis"]["v_rms"]["value"]]
-    runs_text = "; ".join("H = %g: %s" % (r["analysis"]["pile_H"], r["steady"]) for r in runs)
+    runs_text = "; ".join("H = %g (to t = %.0f): %s" % (r["analysis"]["pile_H"], float(r["summary"].get("final_time", "nan")),
+                                                       r["steady"]) for r in runs)
     unsteady = ["%g" % r["analysis"]["pile_H"] for r in runs if not r["steady"].startswith("steady")]
     if len(points) >= 3:
         alpha, err, dof = fit_power_law(points)
@@ -120,7 +121,7 @@ def rows_h3_alpha(runs):
         rows.append(("α of ⟨v²⟩^½ ∝ H^α, Model H3 at 24° (Fig. 19b)", "1.52 ± 0.05",
                      "%.2f ± %.2f (H = %s; error from the scatter about the line, %d degree%s of freedom)" % (
                          alpha, err, heights, dof, "" if dof == 1 else "s"),
-                     "docs/results/H3-alpha/ (10 × 10 base; 900 time units each): " + runs_text, verdict))
+                     "docs/results/H3-alpha/ (10 × 10 base): " + runs_text, verdict))
     steady = [r for r in runs if r["steady"].startswith("steady")] or runs
     tallest = max(steady, key=lambda r: r["analysis"]["pile_H"])  # the rheology of the tallest steady pile
     a = tallest["analysis"]
