@@ -133,20 +133,20 @@ build_kokkos openmp -DKokkos_ENABLE_SERIAL=ON -DKokkos_ENABLE_OPENMP=ON
 # ---------------------------------------------------------------- bagnold
 configure_and_build() {
   local dir="$1"; shift
-  local only=() target=()
-  ((ONLY_BAGNOLD)) && only=(-DBAGNOLD_ENABLE_TESTS=OFF -DBAGNOLD_ENABLE_PERF=OFF) target=(--target bagnold)
-  if [ ! -f "$dir/CMakeCache.txt" ]; then
-    cmake -S "$ROOT" -B "$dir" -DCMAKE_BUILD_TYPE=Release "$@" "${only[@]}" > /dev/null
-  fi
-  # a build first set up for the demo alone gets its tests and benchmarks when asked for everything
-  if ! ((ONLY_BAGNOLD)) && grep -qE '^BAGNOLD_ENABLE_(TESTS|PERF):BOOL=OFF$' "$dir/CMakeCache.txt"; then
-    log "turning on the tests and benchmarks in $(basename "$dir")"
-    cmake -S "$ROOT" -B "$dir" -DBAGNOLD_ENABLE_TESTS=ON -DBAGNOLD_ENABLE_PERF=ON > /dev/null
+  local cache="$dir/CMakeCache.txt" options=() target=()
+  if ((ONLY_BAGNOLD)); then
+    target=(--target bagnold)
+    [ -f "$cache" ] || options+=(-DBAGNOLD_ENABLE_TESTS=OFF -DBAGNOLD_ENABLE_PERF=OFF)
+  elif grep -qE '^BAGNOLD_ENABLE_(TESTS|PERF):BOOL=OFF$' "$cache" 2>/dev/null; then
+    options+=(-DBAGNOLD_ENABLE_TESTS=ON -DBAGNOLD_ENABLE_PERF=ON)  # a build first set up for the demo alone
   fi
   # the tests cover every precision mode; a build set up for the demo alone keeps double
-  if ((WANT_TESTS)) && ! grep -qiE '^BAGNOLD_ALL_PRECISIONS:BOOL=(ON|1|TRUE|YES|Y)$' "$dir/CMakeCache.txt"; then
-    log "turning on the mixed and float precision modes in $(basename "$dir") (the tests cover them)"
-    cmake -S "$ROOT" -B "$dir" -DBAGNOLD_ALL_PRECISIONS=ON > /dev/null
+  if ((WANT_TESTS)) && ! grep -qiE '^BAGNOLD_ALL_PRECISIONS:BOOL=(ON|1|TRUE|YES|Y)$' "$cache" 2>/dev/null; then
+    options+=(-DBAGNOLD_ALL_PRECISIONS=ON)
+  fi
+  if [ ! -f "$cache" ] || ((${#options[@]})); then
+    [ -f "$cache" ] && log "reconfiguring $(basename "$dir"): ${options[*]}"
+    cmake -S "$ROOT" -B "$dir" -DCMAKE_BUILD_TYPE=Release "$@" "${options[@]}" > /dev/null
   fi
   log "building bagnold in $(basename "$dir")"
   local status=0

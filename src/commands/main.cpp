@@ -25,26 +25,23 @@
 
 namespace {
 
+// A number above zero, or from zero on (with_zero), named in a few words when it is not (CLI11's
+// own NonNegativeNumber and PositiveNumber print their bound as a 309-digit number).
+CLI::Validator positive(bool with_zero) {
+  const std::string bound = with_zero ? ">= 0" : "> 0";
+  return CLI::Validator(
+      [with_zero, bound](std::string& text) -> std::string {
+        double v = 0;
+        const bool ok = CLI::detail::lexical_cast(text, v) && (with_zero ? v >= 0 : v > 0);
+        return ok ? "" : "must be a number " + bound + " (got " + text + ")";
+      },
+      "NUMBER " + bound, with_zero ? "at_least_zero" : "above_zero");
+}
+CLI::Validator at_least_zero() { return positive(true); }
+CLI::Validator above_zero() { return positive(false); }
+
 // Where the scenes and the LAMMPS reference data are: PREFIX/share/bagnold/{inputs,reference}
 // beside an installed binary (PREFIX/bin/bagnold), else the source folder it was built from.
-// CLI11's own NonNegativeNumber and PositiveNumber print their bound as a 309-digit number.
-CLI::Validator at_least_zero() {
-  return CLI::Validator(
-      [](std::string& text) -> std::string {
-        double v = 0;
-        return CLI::detail::lexical_cast(text, v) && v >= 0 ? "" : "must be a number >= 0 (got " + text + ")";
-      },
-      "NUMBER >= 0", "at_least_zero");
-}
-CLI::Validator above_zero() {
-  return CLI::Validator(
-      [](std::string& text) -> std::string {
-        double v = 0;
-        return CLI::detail::lexical_cast(text, v) && v > 0 ? "" : "must be a number > 0 (got " + text + ")";
-      },
-      "NUMBER > 0", "above_zero");
-}
-
 struct DataDirs {
   std::string inputs, reference;
 };

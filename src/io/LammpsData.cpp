@@ -53,7 +53,24 @@ long to_long(const LineReader& in, const std::string& w) {
   return x;
 }
 
+// The header line "N atoms".
+bool is_atom_count(const std::vector<std::string>& w) { return w.size() == 2 && w[1] == "atoms"; }
+
 }  // namespace
+
+long lammps_data_atom_count(const std::string& path) {
+  LineReader in(path);
+  std::string line;
+  in.next(line);  // the first line is a title
+  while (in.next(line)) {
+    const std::string t = strip_comment(line);
+    if (t.empty()) continue;
+    const auto w = split_words(t);
+    if (is_atom_count(w)) return to_long(in, w[0]);
+    if (w[0] == "Atoms" || w[0] == "Velocities") break;  // the sections: the header is over
+  }
+  return 0;  // read_lammps_data names what is missing
+}
 
 HostParticles read_lammps_data(const std::string& path) {
   LineReader in(path);
@@ -68,7 +85,7 @@ HostParticles read_lammps_data(const std::string& path) {
     const std::string t = strip_comment(line);
     if (t.empty()) continue;
     const auto w = split_words(t);
-    if (w.size() == 2 && w[1] == "atoms") {
+    if (is_atom_count(w)) {
       n_atoms = to_long(in, w[0]);
       continue;
     }

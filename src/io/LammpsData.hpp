@@ -11,6 +11,10 @@ namespace bagnold {
 // Masses follow LAMMPS: m = 4/3 pi R^3 density. Throws SceneError naming the file and line.
 HostParticles read_lammps_data(const std::string& path);
 
+// The atom count of a LAMMPS data file's header, without reading its sections (0 if the header
+// has none: read_lammps_data then says what is wrong).
+long lammps_data_atom_count(const std::string& path);
+
 // LAMMPS data file that read_lammps_data (and LAMMPS's read_data with atom_style sphere) reads
 // back: atoms sorted by id with image flags, and a Velocities section. A run's final.data
 // starts another run where this one ended (a warm start with other settings).
