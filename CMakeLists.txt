@@ -83,7 +83,7 @@ target_include_directories(bagnold_io SYSTEM PUBLIC ${HDF5_INCLUDE_DIRS})
 target_link_libraries(bagnold_io PUBLIC bagnold_scene ZLIB::ZLIB ${HDF5_C_LIBRARIES})
 
 add_library(bagnold_analysis STATIC src/analysis/Fits.cpp src/analysis/Analysis.cpp src/analysis/FlowRegime.cpp
-                                     src/analysis/Gnuplot.cpp)
+                                     src/analysis/EnergyBalance.cpp src/analysis/Gnuplot.cpp)
 target_link_libraries(bagnold_analysis PUBLIC bagnold_io Eigen3::Eigen)
 
 add_library(bagnold_engine STATIC src/engine/MemoryTracker.cpp src/engine/Phases.cpp ${BAGNOLD_GENERATED})

@@ -8,11 +8,12 @@
 namespace bagnold {
 
 // F_i = m_i g + sum_j F_ij and tau_i = sum_j tau_ij for every owned particle; frozen ones get zero.
-// A StressSink (on sampling steps of a scene that asks for stress) also receives each contact's
-// branch vector and force: half of it from each row of a pair that two rows hold, all of it
-// otherwise. The default NoStress costs nothing. A half list needs a host backend (Simulation
+// A ContactSink (on sampling steps of a scene that asks for stress, and on every step of one with
+// the energy budget) also receives each contact's branch vector, force and energy terms: half of
+// them from each row of a pair that two rows hold, all of them otherwise. The default NoSink costs
+// nothing. A half list needs a host backend (Simulation
 // refuses it elsewhere).
-template <class Fx, class Law, class ExecSpace, class MemorySpace, class Sink = NoStress>
+template <class Fx, class Law, class ExecSpace, class MemorySpace, class Sink = NoSink>
 void compute_contact_forces(const ExecSpace& space, const Law& law, const Particles<MemorySpace>& p,
                             const NeighborList<MemorySpace>& list, Vec3 gravity, double dt, bool advance_history,
                             const Sink& sink = Sink{}) {

@@ -8,6 +8,7 @@
 // A new model is a struct with the same force() (say, with a cohesive term in its normal part),
 // named in engine/ForceDispatch.hpp; ARCHITECTURE.md lists the steps.
 #include "Effects.hpp"
+#include "EnergyBudget.hpp"
 #include "Pack.hpp"
 #include "Vec3.hpp"
 
@@ -23,6 +24,7 @@ struct SpringDashpotParameters {
 
 // Model L: f(delta/d) = 1.
 struct LinearStiffness {
+  static constexpr double energy_fraction = 0.5;  // the spring's energy: 1/2 k_n delta^2
   template <class R>
   static KOKKOS_FORCEINLINE_FUNCTION R scale(R /*overlap*/, R /*d_eff*/) {
     return R(1);
@@ -32,6 +34,7 @@ struct LinearStiffness {
 // Model H: f(delta/d) = sqrt(delta/d), with d the harmonic mean of the two diameters (equal to d
 // for a monodisperse pile, and the Hertz reduced radius 4 R_i R_j/(R_i+R_j) in general).
 struct HertzStiffness {
+  static constexpr double energy_fraction = 0.4;  // integral of k_n x sqrt(x/d) dx: 2/5 f k_n delta^2
   template <class R>
   static KOKKOS_FORCEINLINE_FUNCTION R scale(R overlap, R d_eff) {
     return square_root(overlap / d_eff);
@@ -47,6 +50,12 @@ struct SpringDashpot {
   template <class R>
   KOKKOS_FORCEINLINE_FUNCTION R scale(R overlap, R d_eff) const {
     return Stiffness::scale(overlap, d_eff);
+  }
+
+  // The normal spring's elastic energy at this overlap (f = scale(overlap)).
+  template <class R>
+  KOKKOS_FORCEINLINE_FUNCTION R normal_energy(R f, R overlap) const {
+    return R(Stiffness::energy_fraction) * f * R(p.kn) * overlap * overlap;
   }
 
   // Normal force along n (positive pushes i away from j), in the arithmetic R of the run's precision.
@@ -108,11 +117,13 @@ struct SpringDashpot {
   // torque the same contact puts on j (a half list adds it there; dead code otherwise).
   // del = x_i - x_j, vij = v_i - v_j; meff per the paper (a moving grain's mass against a frozen
   // one). d_eff is the diameter in the Hertz factor: 4 R_i R_j/(R_i + R_j) for two grains, 4 R_i
-  // against a flat wall (rj = 0 there).
-  template <class Fx, bool SelectCap, class R>
+  // against a flat wall (rj = 0 there). With Book, the step's energy terms go to *work
+  // (EnergyBudget.hpp; its overlap_before given).
+  template <class Fx, bool SelectCap, bool Book = false, class R>
   KOKKOS_FORCEINLINE_FUNCTION void force(Vec3T<R> del, R rsq, R ri, R rj, R d_eff, Vec3T<R> vij, Vec3T<R> wi,
                                          Vec3T<R> wj, R meff, R dt, bool advance, Vec3T<R>& u, Vec3T<R>& f_i,
-                                         Vec3T<R>& torque_i, Vec3T<R>& torque_j) const {
+                                         Vec3T<R>& torque_i, Vec3T<R>& torque_j,
+                                         ContactWork<R>* work = nullptr) const {
     const R r = square_root(rsq);
     const R rinv = R(1) / r;
     const Vec3T<R> n = del * rinv;
@@ -123,6 +134,14 @@ struct SpringDashpot {
     f_i = fn * n;
     torque_i = Vec3T<R>{0, 0, 0};
     torque_j = Vec3T<R>{0, 0, 0};
+    R f_before = R(0);
+    if constexpr (Book) {
+      const R ob = work->overlap_before;
+      f_before = ob > R(0) ? scale(ob, d_eff) : R(0);
+      work->term[budget::NormalDamping] = f * R(p.gamma_n) * meff * vn * vn * dt;
+      work->term[budget::ElasticBefore] = ob > R(0) ? normal_energy(f_before, ob) : R(0);
+      work->term[budget::ElasticAfter] = normal_energy(f, overlap);
+    }
     if constexpr (!Fx::tangential) return;
     // The paper's r_ij/2, generalised to unequal grains as each centre's share of r_ij up to the
     // contact point (exactly r/2 for equal ones; R_i to within the overlap in general).
@@ -130,8 +149,10 @@ struct SpringDashpot {
     const R arm_j = (Fx::lever == LeverArm::Radius) ? rj : r * (rj / (ri + rj));
     Vec3T<R> vt = vij - vn * n;
     if constexpr (Fx::rotation) vt -= cross(arm_i * wi + arm_j * wj, n);
+    [[maybe_unused]] const Vec3T<R> u_before = u;
     if constexpr (Fx::friction)
       if (advance) advance_history<Fx>(u, vt, vij, n, rinv, dt);
+    [[maybe_unused]] const Vec3T<R> u_advanced = u;
     Vec3T<R> ft = tangential<Fx>(f, u, vt, meff);
     coulomb_cap<Fx, SelectCap>(fn, vt, meff, ft, u);
     f_i += ft;
@@ -140,6 +161,34 @@ struct SpringDashpot {
       torque_i = -arm_i * n_x_ft;
       torque_j = -arm_j * n_x_ft;
     }
+    if constexpr (Book) {
+      // (with truncation the capped force is -f k_t u_t - f gamma_t m_eff v_t, the dashpot's part in full)
+      if constexpr (Fx::tangential_damping)
+        work->term[budget::TangentialDamping] = f * R(p.gamma_t) * meff * norm2(vt) * dt;
+      if constexpr (Fx::friction) {
+        const R kt = R(p.kt);
+        const Vec3T<R> u_slipped = u_before + dt * vt;
+        const R turn = R(0.5) * kt * f * (norm2(u_advanced) - norm2(u_slipped));
+        // the spring's work on the slip, by the trapezoid rule as velocity-Verlet's kicks take it
+        const R spring_work = R(0.5) * kt * dot(f_before * u_before + f * u, vt) * dt;
+        work->term[budget::Hertz] = R(0.5) * kt * norm2(u_before) * (f - f_before);
+        work->term[budget::Turn] = turn;
+        work->term[budget::Friction] = spring_work - (R(0.5) * kt * f * (norm2(u) - norm2(u_before)) - turn);
+        work->term[budget::ElasticBefore] += R(0.5) * kt * f_before * norm2(u_before);
+        work->term[budget::ElasticAfter] += R(0.5) * kt * f * norm2(u);
+      }
+    }
+  }
+
+  // The energy a contact held at the end of the last step, lost as it opens (its u_t is reset):
+  // its overlap then was overlap_before.
+  template <class Fx, class R>
+  KOKKOS_FORCEINLINE_FUNCTION R opened_energy(R overlap_before, R d_eff, Vec3T<R> u) const {
+    if (!(overlap_before > R(0))) return R(0);
+    const R f = scale(overlap_before, d_eff);
+    R e = normal_energy(f, overlap_before);
+    if constexpr (Fx::friction) e += R(0.5) * R(p.kt) * f * norm2(u);
+    return e;
   }
 };
 
@@ -148,12 +197,14 @@ using HertzSpringDashpot = SpringDashpot<HertzStiffness>;    // Model H
 
 // One contact through the scene's law, in the run's arithmetic R = Fx::Real (kernels/Precision.hpp)
 // or a pack of lanes: what every contact loop calls.
-template <class Fx, bool SelectCap = false, class Law, class R = typename Fx::Real>
+// With Book, also the step's energy terms (work->overlap_before given).
+template <class Fx, bool SelectCap = false, bool Book = false, class Law, class R = typename Fx::Real>
 KOKKOS_FORCEINLINE_FUNCTION void contact_force(const Law& law, Vec3T<R> del, R rsq, R ri, R rj, R d_eff, Vec3T<R> vij,
                                                Vec3T<R> wi, Vec3T<R> wj, R meff, R dt, bool advance_history,
-                                               Vec3T<R>& u, Vec3T<R>& force, Vec3T<R>& torque, Vec3T<R>& torque_j) {
-  law.template force<Fx, SelectCap>(del, rsq, ri, rj, d_eff, vij, wi, wj, meff, dt, advance_history, u, force, torque,
-                                    torque_j);
+                                               Vec3T<R>& u, Vec3T<R>& force, Vec3T<R>& torque, Vec3T<R>& torque_j,
+                                               ContactWork<R>* work = nullptr) {
+  law.template force<Fx, SelectCap, Book>(del, rsq, ri, rj, d_eff, vij, wi, wj, meff, dt, advance_history, u, force,
+                                          torque, torque_j, work);
 }
 
 }  // namespace bagnold

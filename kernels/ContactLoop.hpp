@@ -6,11 +6,11 @@
 #include <cstdint>
 
 #include "ContactLaws.hpp"
+#include "ContactSink.hpp"
 #include "Effects.hpp"
 #include "NeighborList.hpp"
 #include "Pack.hpp"
 #include "Particles.hpp"
-#include "Profiles.hpp"
 #include "Vec3.hpp"
 
 namespace bagnold {
@@ -85,21 +85,62 @@ struct ContactLoop {
     return frozen_j || reaction ? 1.0 : 0.5;
   }
 
-  KOKKOS_FORCEINLINE_FUNCTION bool pair(const Law& law_, const double dt_, int s, int j, Vec3 xi, Vec3T<R> vi,
+  KOKKOS_FORCEINLINE_FUNCTION bool pair(const Law& law_, const double dt_, int i, int s, int j, Vec3 xi, Vec3T<R> vi,
                                         Vec3T<R> wi, R ri, R mi, Vec3T<R> del, R rsq, Vec3T<R>& fij, Vec3T<R>& tij,
                                         Vec3T<R>& tji) const {
     const bool frozen_j = frozen(j);
     const R rj = R(radius(j));
     const R mj = R(mass(j));
     const R meff = effective_mass(mi, mj, frozen_j);
+    const Vec3T<R> vij = vi - convert<R>(load(v, j));
     Vec3T<R> u = Fx::friction ? convert<R>(load(shear, s)) : Vec3T<R>{0, 0, 0};
-    contact_force<Fx>(law_, del, rsq, ri, rj, R(4) * ri * rj / (ri + rj), vi - convert<R>(load(v, j)), wi,
-                      Fx::rotation ? convert<R>(load(omega, j)) : Vec3T<R>{0, 0, 0}, meff, R(dt_), advance_history, u,
-                      fij, tij, tji);
+    ContactWork<R> work;  // (booked with a sink only)
+    if constexpr (Sink::active) work.overlap_before = overlap_before(del, vij, ri, rj, dt_);
+    contact_force<Fx, false, Sink::active>(law_, del, rsq, ri, rj, R(4) * ri * rj / (ri + rj), vij, wi,
+                                           Fx::rotation ? convert<R>(load(omega, j)) : Vec3T<R>{0, 0, 0}, meff, R(dt_),
+                                           advance_history, u, fij, tij, tji, &work);
     if (Fx::friction) store(shear, s, u);  // (the caller marks the slot touching)
     const bool reaction = adds_reaction(j, frozen_j);
-    if (Sink::active) sink.contact(xi, convert<double>(del), convert<double>(fij), stress_share(frozen_j, reaction));
+    if constexpr (Sink::active) {
+      const double share = stress_share(frozen_j, reaction);
+      sink.contact(xi, convert<double>(del), convert<double>(fij), share);
+      if (sink.budget) sink.book(i, j, reaction, share, work);
+    }
     return reaction;
+  }
+
+  // The overlap at the step's start: the drift moved the pair apart by dt (v_i - v_j) exactly.
+  static KOKKOS_FORCEINLINE_FUNCTION R overlap_before(Vec3T<R> del, Vec3T<R> vij, R ri, R rj, double dt_) {
+    const Vec3T<R> d = del - R(dt_) * vij;
+    return ri + rj - square_root(norm2(d));
+  }
+
+  // The budget's booking of a contact whose force a pack of lanes computed (host/HalfListSweep.hpp):
+  // the same law, lane by lane, with u_t as the step found it.
+  KOKKOS_INLINE_FUNCTION void book_contact(const Law& law_, const double dt_, int i, int j, Vec3T<R> del, Vec3T<R> vij,
+                                           Vec3T<R> wi, Vec3T<R> wj, R ri, R rj, R meff, Vec3T<R> u, bool frozen_j,
+                                           bool reaction) const {
+    ContactWork<R> work;
+    work.overlap_before = overlap_before(del, vij, ri, rj, dt_);
+    Vec3T<R> f, ti, tj;
+    contact_force<Fx, false, true>(law_, del, squared_distance(del.x, del.y, del.z), ri, rj, R(4) * ri * rj / (ri + rj),
+                                   vij, wi, wj, meff, R(dt_), advance_history, u, f, ti, tj, &work);
+    sink.book(i, j, reaction, stress_share(frozen_j, reaction), work);
+  }
+
+  // The budget's booking of a contact that opened this step (slot s, its u_t not yet reset).
+  KOKKOS_INLINE_FUNCTION void book_opened(int i, int j, int s) const {
+    const bool frozen_j = frozen(j);
+    const R ri = R(radius(i)), rj = R(radius(j));
+    const Vec3T<R> del = branch<Fx>(load(x, i), load(x, j));
+    const Vec3T<R> vij = convert<R>(load(v, i)) - convert<R>(load(v, j));
+    ContactWork<R> work;
+    const R e = law.template opened_energy<Fx>(overlap_before(del, vij, ri, rj, dt), R(4) * ri * rj / (ri + rj),
+                                               convert<R>(load(shear, s)));
+    work.term[budget::Opened] = e;
+    work.term[budget::ElasticBefore] = e;
+    const bool reaction = adds_reaction(j, frozen_j);
+    sink.book(i, j, reaction, stress_share(frozen_j, reaction), work);
   }
 
   KOKKOS_INLINE_FUNCTION void row(const int i) const {
@@ -127,13 +168,15 @@ struct ContactLoop {
       const R radsum = ri + rj;
       if (rsq >= radsum * radsum) {
         if (Fx::friction && touching(s) == Touching::yes) {  // contact just opened
+          if constexpr (Sink::active)
+            if (sink.budget) book_opened(i, j, s);
           store(shear, s, Vec3{0.0, 0.0, 0.0});
           touching(s) = Touching::no;
         }
         continue;
       }
       Vec3T<R> fij, tij, tji;
-      const bool reaction = pair(law, dt, s, j, xi, vi, wi, ri, mi, del, rsq, fij, tij, tji);
+      const bool reaction = pair(law, dt, i, s, j, xi, vi, wi, ri, mi, del, rsq, fij, tij, tji);
       if (Fx::friction) touching(s) = Touching::yes;  // (rows_in_two_passes marks every slot in its first pass)
       fi += convert<Sum>(fij);
       ti += convert<Sum>(tij);
@@ -177,7 +220,7 @@ ContactLoop<Fx, Law, MemorySpace, Sink> contact_loop(const Law& law, const Parti
 // A flat frictional wall at z = wall_z under every owned grain: the same contact law and effects
 // against a partner that never moves, with the lever arm R_i (the paper's r_ij/2 is R only for
 // two equal grains) and u_t kept per grain. Runs after compute_contact_forces and adds to it.
-template <class Fx, class Law, class ExecSpace, class MemorySpace, class Sink = NoStress>
+template <class Fx, class Law, class ExecSpace, class MemorySpace, class Sink = NoSink>
 void add_wall_forces(const ExecSpace& space, const Law& law, const Particles<MemorySpace>& p, double wall_z, double dt,
                      bool advance_history, const Sink& sink = Sink{}) {
   using WallFx = Effects<Fx::dim, Fx::friction, Fx::rotation, Fx::tangential_damping, LeverArm::Radius, Fx::update,
@@ -199,17 +242,32 @@ void add_wall_forces(const ExecSpace& space, const Law& law, const Particles<Mem
         // a grain that got below the wall is still pushed up, along +z
         const R above = R(typename Fx::Position(x(i, 2)) - typename Fx::Position(wall_z));
         const R dz = above > R(1e-9) * ri ? above : R(1e-9) * ri;
+        // (the budget's overlap at the step's start: the drift moved the grain by dt v_z)
+        [[maybe_unused]] const R overlap_before = ri - (above - R(dt) * R(v(i, 2)));
         if (dz >= ri) {
+          if constexpr (Sink::active && WallFx::friction)
+            if (sink.budget && (load(shear, i).x != 0.0 || load(shear, i).y != 0.0 || load(shear, i).z != 0.0)) {
+              ContactWork<R> opened;  // (a wall contact is open when its u_t is zero)
+              opened.term[budget::Opened] = opened.term[budget::ElasticBefore] =
+                  law.template opened_energy<WallFx>(overlap_before, R(4) * ri, convert<R>(load(shear, i)));
+              sink.book(i, i, false, 1.0, opened);
+            }
           if (WallFx::friction) store(shear, i, Vec3{0.0, 0.0, 0.0});  // contact open
           return;
         }
         Vec3T<R> u = WallFx::friction ? convert<R>(load(shear, i)) : Vec3T<R>{0, 0, 0};
         Vec3T<R> f, t, t_wall;
-        contact_force<WallFx>(law, Vec3T<R>{0, 0, dz}, dz * dz, ri, R(0), R(4) * ri, convert<R>(load(v, i)),
-                              WallFx::rotation ? convert<R>(load(omega, i)) : Vec3T<R>{0, 0, 0}, Vec3T<R>{0, 0, 0},
-                              R(mass(i)), R(dt), advance_history, u, f, t, t_wall);
+        ContactWork<R> work;
+        work.overlap_before = overlap_before;
+        contact_force<WallFx, false, Sink::active>(
+            law, Vec3T<R>{0, 0, dz}, dz * dz, ri, R(0), R(4) * ri, convert<R>(load(v, i)),
+            WallFx::rotation ? convert<R>(load(omega, i)) : Vec3T<R>{0, 0, 0}, Vec3T<R>{0, 0, 0}, R(mass(i)), R(dt),
+            advance_history, u, f, t, t_wall, &work);
         if (WallFx::friction) store(shear, i, u);
-        if (Sink::active) sink.contact(load(x, i), Vec3{0.0, 0.0, double(dz)}, convert<double>(f), 1.0);
+        if constexpr (Sink::active) {
+          sink.contact(load(x, i), Vec3{0.0, 0.0, double(dz)}, convert<double>(f), 1.0);
+          if (sink.budget) sink.book(i, i, false, 1.0, work);
+        }
         store(force, i, convert<R>(convert<R>(load(force, i)) + f));
         if (WallFx::rotation) store(torque, i, convert<R>(convert<R>(load(torque, i)) + t));
       });

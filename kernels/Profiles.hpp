@@ -82,33 +82,6 @@ struct ProfileGrid : ProfileGridShape {
 template <class MemorySpace>
 using ProfileSums = Kokkos::View<double**, Kokkos::LayoutRight, MemorySpace>;  // (n_bins, field::Count)
 
-// Contact loops call contact(); a NoStress sink compiles to nothing.
-struct NoStress {
-  static constexpr bool active = false;
-  KOKKOS_INLINE_FUNCTION void contact(Vec3, Vec3, Vec3, double) const {}
-};
-
-// Adds weight * (x_i - x_j) (x) F_ij to the bins the branch from x_j to x_i crosses.
-template <class MemorySpace>
-struct StressSink {
-  static constexpr bool active = true;
-  ProfileGrid grid;
-  ProfileSums<MemorySpace> sums;
-  KOKKOS_INLINE_FUNCTION void contact(Vec3 xi, Vec3 del, Vec3 f, double weight) const {
-    const double zi = xi.z, zj = xi.z - del.z;
-    int first, last;
-    grid.span(zi < zj ? zi : zj, zi < zj ? zj : zi, first, last);
-    const double r[3] = {del.x, del.y, del.z};
-    const double F[3] = {f.x, f.y, f.z};
-    for (int b = first; b <= last; ++b) {
-      const double w = weight * grid.segment_weight(b, zj, zi);
-      if (w == 0.0) continue;
-      for (int a = 0; a < 3; ++a)
-        for (int c = 0; c < 3; ++c) Kokkos::atomic_add(&sums(b, field::ContactStress + 3 * a + c), w * r[a] * F[c]);
-    }
-  }
-};
-
 // Grain fields of one sample: volume and mass shares of every grain, velocity moments and
 // contact counts of moving ones. Contacts are counted geometrically from the neighbor list
 // (plus a flat wall under the pile when there is one).

@@ -15,7 +15,8 @@ add_executable(bagnold_tests
   test_analysis.cpp
   test_profiles.cpp
   test_run_files.cpp
-  test_hard_cases.cpp)
+  test_hard_cases.cpp
+  test_energy_budget.cpp)
 target_link_libraries(bagnold_tests PRIVATE bagnold_core GTest::GTest nlohmann_json::nlohmann_json)
 target_compile_definitions(bagnold_tests PRIVATE
   BAGNOLD_SOURCE_DIR="${CMAKE_SOURCE_DIR}"

@@ -18,7 +18,7 @@ struct HalfListSweep : ContactLoop<Fx, Law, MemorySpace, Sink> {
   using Loop = ContactLoop<Fx, Law, MemorySpace, Sink>;
   using Loop::offsets, Loop::partners, Loop::shear, Loop::touching, Loop::law, Loop::dt, Loop::advance_history;
   using Loop::sink, Loop::n_owned, Loop::row, Loop::start_sums, Loop::adds_reaction, Loop::effective_mass;
-  using Loop::stress_share;
+  using Loop::stress_share, Loop::book_contact, Loop::book_opened;
   using Loop::x, Loop::v, Loop::omega, Loop::force, Loop::torque, Loop::radius, Loop::mass, Loop::frozen;
   using typename Loop::R;
   using typename Loop::Sum;
@@ -90,6 +90,7 @@ struct HalfListSweep : ContactLoop<Fx, Law, MemorySpace, Sink> {
     if constexpr (!Fx::rotation) wi = wj = Vec3T<P>{0, 0, 0};
     if constexpr (!Fx::friction) u = Vec3T<P>{0, 0, 0};
     Vec3T<P> fij, tij, tji;
+    [[maybe_unused]] const Vec3T<P> u_before = u;  // (for the budget's booking)
     // (|del|^2 rounded as pass 1's test rounded it: a pair it kept has an overlap of zero or more here)
     const P rsq = squared_distance(del.x, del.y, del.z);
     contact_force<Fx, true>(law_, del, rsq, ri, rj, P(4) * ri * rj / (ri + rj), vij, wi, wj, meff, P(R(dt_)),
@@ -99,9 +100,13 @@ struct HalfListSweep : ContactLoop<Fx, Law, MemorySpace, Sink> {
       if constexpr (Fx::friction) store(shear, slot[b], lane(u, b));  // (pass 1 marked the slot touching)
       const Vec3T<R> f = lane(fij, b);
       const bool reaction = adds_reaction(j, frozen_other[b]);
-      if (Sink::active)
+      if constexpr (Sink::active) {
         sink.contact(load(x, i), convert<double>(lane(del, b)), convert<double>(f),
                      stress_share(frozen_other[b], reaction));
+        if (sink.budget)
+          book_contact(law_, dt_, i, j, lane(del, b), lane(vij, b), lane(wi, b), lane(wj, b), lane(ri, b),
+                       lane(rj, b), lane(meff, b), lane(u_before, b), frozen_other[b], reaction);
+      }
       accumulate(force, i, convert<Sum>(f));
       if (Fx::rotation) accumulate(torque, i, convert<Sum>(lane(tij, b)));
       // j always takes a sum, zero where the reaction is not this row's (j frozen or a ghost):
@@ -167,6 +172,9 @@ struct HalfListSweep : ContactLoop<Fx, Law, MemorySpace, Sink> {
           touching(s) = Touching(in_contact);
         }
       }
+      if constexpr (Sink::active)
+        if (sink.budget)
+          for (int m = 0; m < n_opened; ++m) book_opened(row_of[opened[m] - s0], partners(opened[m]), opened[m]);
       for (int m = 0; m < n_opened; ++m) store(shear, opened[m], Vec3{0.0, 0.0, 0.0});
       // what pass 2 reads of each contact and pass 1 did not (u_t, v_j, w_j), asked for ahead:
       // u_t's slots lie sparse (one slot in seven is a contact) and missed the cache

@@ -411,6 +411,19 @@ double mohr_stress_angle(double sigma_xx, double sigma_zz, double sigma_xz) {
   return psi_c - psi_a;
 }
 
+namespace {
+// The power balance over the windows used, in 10 blocks (analysis/EnergyBalance.hpp).
+void analyze_budget(RunAnalysis& a, const TimeSeries& s, const std::vector<const ProfileWindow*>& windows) {
+  if (s.budget.empty()) return;
+  try {
+    a.budget = power_balance(s.budget, windows.front()->t_start, windows.back()->t_end, 10);
+    a.has_budget = true;
+  } catch (const std::invalid_argument& e) {
+    a.unavailable.push_back(std::string("energy budget: ") + e.what());
+  }
+}
+}  // namespace
+
 RunAnalysis analyze_run(const RunData& run, const AnalysisOptions& options) {
   check_shapes(run);
   RunAnalysis a;
@@ -446,6 +459,7 @@ RunAnalysis analyze_run(const RunData& run, const AnalysisOptions& options) {
         "share): the run did not sample the stress (stress = 0)");
   }
   analyze_diffusion(a, run.series, options);
+  analyze_budget(a, run.series, windows);
   return a;
 }
 

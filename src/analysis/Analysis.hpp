@@ -13,6 +13,8 @@
 #include <string>
 #include <vector>
 
+#include "analysis/EnergyBalance.hpp"
+
 #include "analysis/Fits.hpp"
 
 namespace bagnold::analysis {
@@ -34,6 +36,7 @@ struct ProfileWindow {
 struct TimeSeries {
   std::vector<double> time, ke_trans, ke_rot, theta_deg, msd_y, msd_z;
   double msd_t0 = not_a_number;
+  std::vector<BudgetSample> budget;  // run.energy_budget's rows (empty without it)
 };
 
 struct RunData {
@@ -70,6 +73,8 @@ struct RunAnalysis {
   int dimension = 3;
   double theta_deg = not_a_number, tan_theta = not_a_number, pile_H = not_a_number;
   std::vector<int> windows_used;
+  bool has_budget = false;               // run.energy_budget: the power balance over the windows used
+  PowerBalance budget;
   std::vector<std::string> notes;        // how windows and intervals were chosen, warnings
   std::vector<std::string> unavailable;  // results that could not be computed, with the reason
 

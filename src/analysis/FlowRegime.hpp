@@ -43,6 +43,7 @@ class RegimeMonitor {
 
   FlowRegime regime() const { return regime_; }
   double steady_since() const { return steady_since_; }  // start of the current plateau; NaN if none
+  double tilt_changed_at() const { return since_; }      // the last restart: where the judgement begins
   bool stopped() const { return regime_ == FlowRegime::NoFlow; }
   bool flowing() const { return !samples_.empty() && samples_.back().ke > s_.flowing_ke; }
   bool at_rest_now() const { return !samples_.empty() && samples_.back().ke < s_.stopped_ke; }  // not yet for a window

@@ -109,6 +109,22 @@ void read_series(hid_t file, const Location& root, RunData& run) {
   s.msd_z = dataset(ts, at, "msd_z", n);
   s.msd_y = run.dimension == 3 ? dataset(ts, at, "msd_y", n) : std::vector<double>(s.time.size(), nan);
   s.msd_t0 = attr_or(ts, "msd_t0", nan);
+  if (h5::exists(ts, "closure")) {  // run.energy_budget
+    const char* names[] = {"elastic",     "work_gravity", "loss_normal_damping", "loss_tangential_damping",
+                           "loss_friction", "loss_opened", "source_hertz",        "source_turn",
+                           "closure"};
+    std::vector<std::vector<double>> c;
+    for (const char* name : names) c.push_back(dataset(ts, at, name, n));
+    for (long k = 0; k < n; ++k) {
+      BudgetSample b;
+      b.time = s.time[k];
+      b.kinetic = s.ke_trans[k] + s.ke_rot[k];
+      double* fields[] = {&b.elastic,  &b.work_gravity, &b.normal_damping, &b.tangential_damping, &b.friction,
+                          &b.opened,   &b.hertz,        &b.turn,           &b.closure};
+      for (int f = 0; f < 9; ++f) *fields[f] = c[f][k];
+      s.budget.push_back(b);
+    }
+  }
 }
 
 void read_profiles(hid_t file, const Location& root, RunData& run) {
@@ -240,6 +256,18 @@ Json run_json(const RunAnalysis& a, const std::string& run_dir) {
   j["D_z"] = value(a.D_z);
   j["D_y"] = value(a.D_y);
   j["msd_fit_from"] = number(a.msd_fit_from);
+  if (a.has_budget) {
+    const PowerBalance& b = a.budget;
+    j["energy_budget"] = {{"t_start", number(b.t_start)},
+                          {"t_end", number(b.t_end)},
+                          {"power_in", number(b.power_in)},
+                          {"power_out", number(b.power_out)},
+                          {"imbalance", value({b.imbalance, b.error})},
+                          {"friction_share", number(b.friction_share)},
+                          {"collision_share", number(b.collision_share)},
+                          {"opened_share", number(b.opened_share)},
+                          {"closure_rate", number(b.closure_rate)}};
+  }
   j["notes"] = a.notes;
   j["unavailable"] = a.unavailable;
   return j;
@@ -309,6 +337,16 @@ std::string run_markdown(const RunAnalysis& a) {
   row("D_z (msd_z = 2 D_z t)", with_error(a.D_z), "diffusive (Fig. 5), no value quoted");
   if (a.dimension == 3) row("D_y", with_error(a.D_y), "no value quoted");
   row("<v^2>^(1/2) (rho-weighted vx^2 over the pile)", with_error(a.v_rms), "~ H^1.52");
+  if (a.has_budget) {
+    const PowerBalance& b = a.budget;
+    row("energy budget: power in (gravity) / out (contacts), m g d per time unit",
+        plain(b.power_in) + " / " + plain(b.power_out) + ", in - out " + with_error({b.imbalance, b.error}),
+        "in = out in a steady flow");
+    row("losses: sliding friction / dashpots / opened contacts",
+        plain(100 * b.friction_share) + " % / " + plain(100 * b.collision_share) + " % / " +
+            plain(100 * b.opened_share) + " %",
+        "not given");
+  }
   if (!a.unavailable.empty()) {
     md += "\nUnavailable:\n\n";
     for (const std::string& u : a.unavailable) md += "- " + u + "\n";

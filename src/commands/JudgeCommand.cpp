@@ -6,6 +6,7 @@
 #include <sstream>
 #include <vector>
 
+#include "analysis/EnergyBalance.hpp"
 #include "analysis/FlowRegime.hpp"
 #include "run/Summary.hpp"
 
@@ -65,6 +66,14 @@ int judge_command(const JudgeOptions& o) {
                  thermo.c_str());
     return 2;
   }
+  // with the energy budget's columns (run.energy_budget), the power balance too
+  const char* budget_names[] = {"elastic",     "work_gravity", "loss_normal_damping", "loss_tangential_damping",
+                                "loss_friction", "loss_opened", "source_hertz",        "source_turn",
+                                "closure"};
+  int c_budget[9];
+  bool has_budget = true;
+  for (int k = 0; k < 9; ++k) has_budget = has_budget && (c_budget[k] = column(budget_names[k])) >= 0;
+  std::vector<BudgetSample> budget;
   RegimeMonitor monitor(o.steady);
   std::printf("judging %s with window %g, %d blocks, significance %g, tolerance %g%s\n", thermo.c_str(),
               o.steady.window, o.steady.blocks, o.steady.significance, o.steady.tolerance, o.overrides_note.c_str());
@@ -87,6 +96,15 @@ int judge_command(const JudgeOptions& o) {
       monitor.restart(time);
     }
     theta = th;
+    if (has_budget) {
+      BudgetSample b;
+      b.time = time;
+      b.kinetic = std::stod(c[c_ke]) + std::stod(c[c_rot]);
+      double* fields[] = {&b.elastic,  &b.work_gravity, &b.normal_damping, &b.tangential_damping, &b.friction,
+                          &b.opened,   &b.hertz,        &b.turn,           &b.closure};
+      for (int k = 0; k < 9; ++k) *fields[k] = std::stod(c[c_budget[k]]);
+      budget.push_back(b);
+    }
     monitor.add({time, (std::stod(c[c_ke]) + std::stod(c[c_rot])) / grains, std::stod(c[c_height])});
     if (o.timeline && monitor.regime() != last)
       std::printf("  t = %g: %s (%s)\n", time, regime_name(monitor.regime()), monitor.reason().c_str());
@@ -94,6 +112,18 @@ int judge_command(const JudgeOptions& o) {
   }
   std::printf("end (t = %g): %s (%s)\nsteady since: %g\n", time, regime_name(monitor.regime()),
               monitor.reason().c_str(), monitor.steady_since());
+  if (has_budget && !budget.empty()) {
+    // the co-criterion (docs/regimes.md): over the last window, power in = power out within the
+    // block error and the tolerance; at the angle the run ended at
+    const double from = std::max(time - o.steady.window, monitor.tilt_changed_at());
+    try {
+      const PowerBalance b = power_balance(budget, from, time, o.steady.blocks);
+      std::printf("energy budget: %s\nbudget balance: %s\n", b.text().c_str(),
+                  b.balanced(o.steady.significance, o.steady.tolerance) ? "balanced" : "not balanced");
+    } catch (const std::invalid_argument& e) {
+      std::printf("energy budget: %s\n", e.what());
+    }
+  }
   return 0;
 }
 

@@ -92,10 +92,11 @@ inline SpringDashpotParameters parameters(const ContactSettings& c) {
 }
 
 // The force kernel for one contact law; defined here, instantiated per (space, law). A non-null
-// sink selects the variant that also accumulates the contact stress (sampling steps only).
+// sink selects the variant that also accumulates the contact stress (sampling steps) or books the
+// energy budget (every step of a scene that asks for it).
 template <class ExecSpace, class Law>
 ForceKernel<ExecSpace> force_kernel(const Scene& scene, SimulationState<ExecSpace>& state) {
-  using Sink = StressSink<typename ExecSpace::memory_space>;
+  using Sink = ContactSink<typename ExecSpace::memory_space>;
   ForceKernel<ExecSpace> kernel;
   const Law law{parameters(scene.contact)};
   SimulationState<ExecSpace>* s = &state;  // host-side closure; device lambdas copy Views only

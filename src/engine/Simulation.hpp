@@ -9,6 +9,7 @@
 #include "io/Checkpoint.hpp"
 #include "base/Comm.hpp"
 #include "scene/InitialState.hpp"
+#include "engine/EnergyLedger.hpp"
 #include "engine/SimulationState.hpp"
 
 namespace bagnold {
@@ -42,6 +43,8 @@ struct ThermoRow {
   long moving = 0;          // grains that are not frozen
   double mean_z = 0;        // their mean height
   long grain_contacts = 0;  // contacts summed over moving grains (a moving pair counts twice)
+  bool has_budget = false;  // run.energy_budget
+  BudgetRow budget{};
   double coordination() const { return moving > 0 ? double(grain_contacts) / moving : 0.0; }
 };
 
@@ -63,13 +66,13 @@ class Simulation {
   Simulation& operator=(const Simulation&) = delete;
 
   // One time step (velocity-Verlet or Gear); with a sink, the force phase also accumulates the
-  // contact stress. Throws NumericalError, naming the grain and the step, as soon as a position
+  // contact stress; with run.energy_budget, every step books the energy terms. Throws NumericalError, naming the grain and the step, as soon as a position
   // is no longer finite (the skin check sees it every step, at no extra cost).
   // With leave_kick, velocity-Verlet's closing half-kick is left for the next
   // step to do in the same pass as its own half-kick and drift (one pass over the grains instead
   // of three; the same bits), or for finish_kick: until then velocities and spins are half a step
   // behind, and thermo, to_host and write_checkpoint refuse to run (a logic_error).
-  void step(const StressSink<memory_space>* stress = nullptr, bool leave_kick = false);
+  void step(const ContactSink<memory_space>* stress = nullptr, bool leave_kick = false);
   void finish_kick();  // the closing half-kick a step left, if any
   void run(long steps) {
     for (long n = 0; n < steps; ++n) step(nullptr, true);
@@ -159,6 +162,9 @@ class Simulation {
   void update_ghosts();
   void rebuild_neighbors(long positions_step);  // the step whose positions the list is built from
   void choose_skin_frame();
+  const ContactSink<memory_space>* sink_for_step(const ContactSink<memory_space>* stress,
+                                                 ContactSink<memory_space>& with_budget);
+  void add_step_to_budget();
   void check_initial_overlaps(const Scene& scene, const HostParticles& initial) const;
   static std::vector<std::uint8_t> frozen_flags(const Scene& scene, const HostParticles& initial);
   void check_time_step(const Scene& scene, double m_min);
@@ -184,6 +190,8 @@ class Simulation {
   double overlap_warning_ = 0.05;
   double t_col_ = 0;
   double lightest_moving_mass_ = INFINITY;
+  bool budget_on_ = false;                    // run.energy_budget
+  EnergyLedger ledger_;                       // this rank's account
 };
 
 }  // namespace bagnold

@@ -72,6 +72,7 @@ Simulation<ExecSpace>::Simulation(const Scene& given, const HostParticles& initi
   rebuild_every_ = scene.run.rebuild_every;
   skin_check_ = scene.run.skin_check;
   overlap_warning_ = scene.run.overlap_warning;
+  budget_on_ = scene.run.energy_budget;
   set_theta(scene.theta_degrees);
 
   check_time_step(scene, m_min);
@@ -216,7 +217,7 @@ int Simulation<ExecSpace>::upload_owned_grains(const Scene& scene, const HostPar
 }
 
 template <class ExecSpace>
-void Simulation<ExecSpace>::step(const StressSink<memory_space>* stress, bool leave_kick) {
+void Simulation<ExecSpace>::step(const ContactSink<memory_space>* stress, bool leave_kick) {
   double moved2 = -1;  // the drift's skin check; Gear's prediction leaves it to needs_rebuild
   state_.skin_shift = frame_.shift((step_ + 1 - built_at_step_) * state_.dt);  // the mean flow's part of a displacement
   if (gear_) {
@@ -233,7 +234,10 @@ void Simulation<ExecSpace>::step(const StressSink<memory_space>* stress, bool le
   phase(Phase::Neighbors, [&] {
     if (rebuild) rebuild_neighbors(step_ + 1);
   });
-  phase(Phase::Forces, [&] { kernels_.forces(true, stress); });  // F, T and u_t at the new positions
+  ContactSink<memory_space> with_budget;
+  const ContactSink<memory_space>* sink = sink_for_step(stress, with_budget);
+  phase(Phase::Forces, [&] { kernels_.forces(true, sink); });  // F, T and u_t at the new positions
+  if (budget_on_) phase(Phase::Sampling, [&] { add_step_to_budget(); });  // this step's energy terms
   if (gear_)
     phase(Phase::Correct, kernels_.correct);  // every value by a'' - a''_predicted
   else if (leave_kick)
@@ -242,6 +246,36 @@ void Simulation<ExecSpace>::step(const StressSink<memory_space>* stress, bool le
     phase(Phase::HalfKick, kernels_.half_kick);  // v += dt/2 F/m, w += dt/2 T/I
   ++step_;
   time_ += state_.dt;
+}
+
+// The force phase's sink: the sampler's (stress) on its steps, with the budget's booking on every
+// step of a scene that asks for it.
+template <class ExecSpace>
+const ContactSink<typename ExecSpace::memory_space>* Simulation<ExecSpace>::sink_for_step(
+    const ContactSink<memory_space>* stress, ContactSink<memory_space>& with_budget) {
+  if (!budget_on_) return stress;
+  const Particles<memory_space>& p = state_.particles;
+  BudgetTerms<memory_space>& work = state_.budget_work;
+  if (work.extent(0) < static_cast<size_t>(p.n_owned))
+    work = BudgetTerms<memory_space>("Budget::work", p.x.extent(0));
+  else
+    Kokkos::deep_copy(state_.space, work, 0.0);  // (the last step's terms, kept for the profiles until now)
+  if (!ledger_.started) {  // the kinetic energy the account starts from
+    const KineticEnergies ke = kinetic_energies(state_.space, p, state_.inertia_factor);
+    ledger_.kinetic_start = ke.translational + ke.rotational;
+  }
+  if (stress) with_budget = *stress;
+  with_budget.stress = stress != nullptr;
+  with_budget.budget = true;
+  with_budget.work = work;
+  return &with_budget;
+}
+
+template <class ExecSpace>
+void Simulation<ExecSpace>::add_step_to_budget() {
+  double step[budget::Count] = {};
+  budget_step_sums(state_.space, state_.particles, state_.budget_work, state_.gravity, state_.dt, step);
+  ledger_.add_step(step);
 }
 
 template <class ExecSpace>
@@ -407,6 +441,14 @@ ThermoRow Simulation<ExecSpace>::thermo() const {
                 integer[0],
                 integer[0] > 0 ? real[2] / integer[0] : 0.0};
   row.grain_contacts = integer[2] + integer[3];
+  if (budget_on_) {
+    std::vector<double> sums = ledger_.values();
+    comm_.sum_in_place(sums.data(), sums.size());
+    EnergyLedger all = EnergyLedger::from(sums);
+    all.started = ledger_.started;
+    row.has_budget = true;
+    row.budget = all.started ? BudgetRow::of(all, real[0] + real[1]) : BudgetRow{};
+  }
   return row;
 }
 
@@ -477,6 +519,8 @@ void Simulation<ExecSpace>::write_checkpoint(CheckpointWriter& w) const {
   append_bytes(bytes, lengths.data(), n);
   append_bytes(bytes, history.data(), history.size());
   const std::vector<char> all = comm_.gather(bytes);
+  std::vector<double> ledger = ledger_.values();  // (every rank's account, summed)
+  comm_.sum_in_place(ledger.data(), ledger.size());
   if (!comm_.is_root()) return;
   // ---- root: unpack every rank's part, then write by gid
   std::vector<GlobalId> ids;
@@ -517,6 +561,10 @@ void Simulation<ExecSpace>::write_checkpoint(CheckpointWriter& w) const {
   w.put_value("sim.grains", static_cast<long>(ids.size()));
   w.put_value("sim.ranks", comm_.size());
   w.put_value("list.builds", s.list.builds);
+  if (budget_on_) {
+    ledger.back() = ledger_.started ? 1.0 : 0.0;
+    w.put("budget.ledger", ledger);
+  }
   const SkinFrame& f = frame_;
   w.put("list.skin_frame",
         std::vector<double>{double(built_at_step_), double(f.in_use), f.at_zero.x, f.at_zero.y, f.at_zero.z, f.shear.x,
@@ -580,6 +628,15 @@ void Simulation<ExecSpace>::read_checkpoint(const CheckpointReader& r, bool warm
     time_ = r.get_value<double>("sim.time");
     set_theta(r.get_value<double>("sim.theta"));
     s.list.builds = r.get_value<int>("list.builds");
+    // the budget's account goes on (the root holds the sum; a warm start opens a new one)
+    if (budget_on_ && r.has("budget.ledger")) {
+      ledger_ = EnergyLedger::from(r.get<double>("budget.ledger"));
+      if (!comm_.is_root()) {
+        const bool started = ledger_.started;
+        ledger_ = EnergyLedger{};
+        ledger_.started = started;
+      }
+    }
   }
   // the frame the list had (the rebuild from the build positions fitted one to the present velocities)
   frame_ = SkinFrame{};

@@ -5,7 +5,7 @@
 #include "kernels/Box.hpp"
 #include "kernels/ContactHistory.hpp"
 #include "kernels/NeighborBuild.hpp"
-#include "kernels/Profiles.hpp"
+#include "kernels/ContactSink.hpp"
 #include "kernels/SkinFrame.hpp"
 #include "kernels/SpatialSort.hpp"
 #include "kernels/Vec3.hpp"
@@ -34,11 +34,14 @@ struct SimulationState {
   GlobalId max_gid = 0;
   bool flat_wall = false;  // a flat frictional wall under the pile (base.kind = "flat_wall")
   double wall_z = 0;
+  // run.energy_budget: each owned grain's share of its contacts' energy terms in the last step
+  // (empty without the budget)
+  BudgetTerms<memory_space> budget_work;
 };
 
 // Forces, torques and u_t for every owned grain; with a sink, the contact stress too.
 template <class ExecSpace>
-using ForceKernel = std::function<void(bool advance_history, const StressSink<typename ExecSpace::memory_space>* sink)>;
+using ForceKernel = std::function<void(bool advance_history, const ContactSink<typename ExecSpace::memory_space>* sink)>;
 
 // The kernels of one time step, chosen once from the scene (compile-time effects inside).
 template <class ExecSpace>

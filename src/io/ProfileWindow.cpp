@@ -53,4 +53,16 @@ ProfileWindow finish_window(const std::vector<double>& sums, const ProfileGridSh
   return w;
 }
 
+void add_dissipation(ProfileWindow& w, const std::vector<double>& dissipation, const ProfileGridShape& grid,
+                     double area, long samples) {
+  const int n = grid.n_bins;
+  const double volume = area * grid.bin_width * static_cast<double>(samples);
+  w.has_dissipation = true;
+  std::vector<double>* out[3] = {&w.dissipation_dashpots, &w.dissipation_friction, &w.dissipation_opened};
+  for (int k = 0; k < 3; ++k) {
+    out[k]->assign(n, 0.0);
+    for (int b = 0; b < n; ++b) (*out[k])[b] = dissipation[3 * b + k] / volume;
+  }
+}
+
 }  // namespace bagnold

@@ -16,6 +16,10 @@ struct ProfileWindow {
   std::vector<double> z;  // bin centres
   std::vector<double> phi, rho, number, vx, vy, vz, shear_rate, T_x, T_y, T_z, T, coordination;
   std::vector<double> stress_contact, stress_kinetic, stress;  // n_bins x 3 x 3, [bin][a][b]
+  // run.energy_budget: the dissipation rate per volume (m g d per time unit per d^3, or d^2 in 2D)
+  // by grain centre: the dashpots, sliding friction, opened contacts (kept apart from fields())
+  bool has_dissipation = false;
+  std::vector<double> dissipation_dashpots, dissipation_friction, dissipation_opened;
   size_t n_bins() const { return z.size(); }
   // Every per-bin field, in the order checkpoints store them.
   std::vector<const std::vector<double>*> fields() const {
@@ -47,5 +51,8 @@ struct ProfileWindow {
 // sums: n_bins x field::Count, row-major, summed over `samples` samples; bin volume = area * bin_width.
 ProfileWindow finish_window(const std::vector<double>& sums, const ProfileGridShape& grid, double area, long samples,
                             bool has_stress, int dimension);
+// dissipation: n_bins x 3 (kernels/ContactSink.hpp's sample_dissipation), over the same samples.
+void add_dissipation(ProfileWindow& w, const std::vector<double>& dissipation, const ProfileGridShape& grid,
+                     double area, long samples);
 
 }  // namespace bagnold

@@ -42,6 +42,11 @@ void write_profile_window(hid_t parent, const std::string& name, const ProfileWi
     h5::write(g, "stress_contact", w.stress_contact, tensor);
     h5::write(g, "stress", w.stress, tensor);
   }
+  if (w.has_dissipation) {
+    h5::write(g, "dissipation_dashpots", w.dissipation_dashpots);
+    h5::write(g, "dissipation_friction", w.dissipation_friction);
+    h5::write(g, "dissipation_opened", w.dissipation_opened);
+  }
 }
 
 }  // namespace
@@ -77,7 +82,7 @@ void RunFile::write(const RunInfo& info, const TimeSeries& series, const Profile
 
     h5::Handle ts = h5::create_group(file, "timeseries");
     TimeSeries copy = series;
-    const std::vector<std::string> names = TimeSeries::names();
+    const std::vector<std::string> names = series.names();
     const auto columns = copy.columns();
     for (size_t k = 0; k < names.size(); ++k) h5::write(ts, names[k], *columns[k]);
     h5::write_attr(ts, "msd_t0", series.msd_t0);

@@ -22,15 +22,33 @@ struct RunInfo {
 
 struct TimeSeries {
   std::vector<double> step, time, ke_trans, ke_rot, contacts, coordination, theta, height, msd_y, msd_z;
+  // run.energy_budget: the thermo rows' budget (engine/EnergyLedger.hpp's BudgetRow), as thermo.csv has it
+  bool budget = false;
+  std::vector<double> elastic, work_gravity, loss_normal_damping, loss_tangential_damping, loss_friction, loss_opened,
+      source_hertz, source_turn, closure;
   double msd_t0 = std::numeric_limits<double>::quiet_NaN();
   double msd_z_lo = 0, msd_z_hi = 0;
   long msd_grains = 0;
   size_t size() const { return step.size(); }
   std::vector<std::vector<double>*> columns() {
-    return {&step, &time, &ke_trans, &ke_rot, &contacts, &coordination, &theta, &height, &msd_y, &msd_z};
+    std::vector<std::vector<double>*> c = {&step,   &time,         &ke_trans, &ke_rot, &contacts,
+                                           &coordination, &theta, &height,   &msd_y,  &msd_z};
+    if (budget)
+      c.insert(c.end(), {&elastic, &work_gravity, &loss_normal_damping, &loss_tangential_damping, &loss_friction,
+                         &loss_opened, &source_hertz, &source_turn, &closure});
+    return c;
   }
-  static std::vector<std::string> names() {
-    return {"step", "time", "ke_trans", "ke_rot", "contacts", "coordination", "theta", "height", "msd_y", "msd_z"};
+  std::vector<std::string> names() const {
+    std::vector<std::string> n = {"step",         "time",  "ke_trans", "ke_rot", "contacts",
+                                  "coordination", "theta", "height",   "msd_y",  "msd_z"};
+    if (budget) n.insert(n.end(), budget_names().begin(), budget_names().end());
+    return n;
+  }
+  static const std::vector<std::string>& budget_names() {
+    static const std::vector<std::string> n = {"elastic",       "work_gravity", "loss_normal_damping",
+                                               "loss_tangential_damping",       "loss_friction",
+                                               "loss_opened",   "source_hertz", "source_turn", "closure"};
+    return n;
   }
   // The checkpoint's records (io/Checkpoint.hpp): one list for CheckpointSave and CheckpointLoad.
   template <class Archive>

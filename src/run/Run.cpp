@@ -125,6 +125,11 @@ void save_window(CheckpointWriter& w, size_t k, const ProfileWindow& p) {
   w.put(at + "numbers", std::vector<double>{p.t_start, p.t_end, p.theta, double(p.samples), double(p.has_stress)});
   const std::vector<const std::vector<double>*> fields = p.fields();
   for (size_t f = 0; f < fields.size(); ++f) w.put(at + std::to_string(f), *fields[f]);
+  if (p.has_dissipation) {
+    w.put(at + "dissipation_dashpots", p.dissipation_dashpots);
+    w.put(at + "dissipation_friction", p.dissipation_friction);
+    w.put(at + "dissipation_opened", p.dissipation_opened);
+  }
 }
 
 ProfileWindow load_window(const CheckpointReader& r, size_t k) {
@@ -135,6 +140,12 @@ ProfileWindow load_window(const CheckpointReader& r, size_t k) {
   p.t_start = n[0], p.t_end = n[1], p.theta = n[2], p.samples = static_cast<long>(n[3]), p.has_stress = n[4] != 0;
   const std::vector<std::vector<double>*> fields = p.fields();
   for (size_t f = 0; f < fields.size(); ++f) *fields[f] = r.get<double>(at + std::to_string(f));
+  if (r.has(at + "dissipation_dashpots")) {
+    p.has_dissipation = true;
+    p.dissipation_dashpots = r.get<double>(at + "dissipation_dashpots");
+    p.dissipation_friction = r.get<double>(at + "dissipation_friction");
+    p.dissipation_opened = r.get<double>(at + "dissipation_opened");
+  }
   return p;
 }
 
@@ -233,6 +244,7 @@ Run<ExecSpace>::Run(const Scene& scene, const RunOptions& options, const char* b
       tilt_(scene.tilt, first_.theta_degrees) {
   // validates the scene against its grains; throws before anything is written
   sim_ = std::make_unique<Simulation<ExecSpace>>(first_, initial_.particles, ExecSpace(), comm_);
+  series_.budget = scene.run.energy_budget;
   if (restart_) {
     sim_->read_checkpoint(*restart_);
     CheckpointLoad load(*restart_);
@@ -360,7 +372,7 @@ void Run<ExecSpace>::make_profile_sampler() {
   shape.n_bins = std::max(1, static_cast<int>(std::ceil((top - shape.z_lo) / ps.bin_width)));
   shape.gaussian = ps.method == ProfileSettings::Method::Gaussian;
   shape.width = ps.gaussian_width;
-  sampler_ = std::make_unique<ProfileSampler<ExecSpace>>(ps, shape, info_.area);
+  sampler_ = std::make_unique<ProfileSampler<ExecSpace>>(ps, shape, info_.area, scene_.run.energy_budget);
   meta_.grid = shape;
   meta_.sample_every = ps.sample_every;
   meta_.window = ps.window;
@@ -373,7 +385,10 @@ void Run<ExecSpace>::start_fresh() {
   if (warm_ && root_)
     std::printf("  warm start from %s: its grains, velocities and contact history at t = %.10g\n",
                 warm_->path().c_str(), warm_->get_value<double>("sim.time"));
-  add_csv_line("step,time,ke_trans,ke_rot,contacts,theta,height,regime,coordination,msd_y,msd_z\n");
+  std::string header = "step,time,ke_trans,ke_rot,contacts,theta,height,regime,coordination,msd_y,msd_z";
+  if (series_.budget)
+    for (const std::string& name : TimeSeries::budget_names()) header += "," + name;
+  add_csv_line(header + "\n");
   record(progress_.row);
   const ProfileSettings& ps = scene_.profiles;
   if (sampler_ && ps.start == ProfileSettings::Start::Time && sim_->time() >= ps.start_time) start_sampling();
@@ -692,15 +707,27 @@ void Run<ExecSpace>::record(const ThermoRow& r) {
   comm_.sum_in_place(sums, 4);
   const MeanSquareDisplacement d = msd_.grains > 0 ? MsdSums{sums[0], sums[1], sums[2], sums[3]}.of(msd_.grains)
                                                    : MeanSquareDisplacement{std::nan(""), std::nan("")};
-  const std::vector<double> values = {double(r.step),   r.time,          r.ke_trans,       r.ke_rot, double(r.contacts),
+  std::vector<double> values = {double(r.step),   r.time,          r.ke_trans,       r.ke_rot, double(r.contacts),
                                       r.coordination(), r.theta_degrees, r.mean_z - floor, d.y,      d.z};
+  std::vector<double> budget;
+  if (series_.budget) {
+    const BudgetRow& b = r.budget;
+    budget = {b.elastic,  b.work_gravity, b.normal_damping, b.tangential_damping, b.friction,
+              b.opened,   b.hertz,        b.turn,           b.closure};
+    values.insert(values.end(), budget.begin(), budget.end());
+  }
   const auto columns = series_.columns();
   for (size_t k = 0; k < values.size(); ++k) columns[k]->push_back(values[k]);
   char line[512];
-  std::snprintf(line, sizeof line, "%ld,%.10g,%.12g,%.12g,%ld,%.10g,%.8g,%s,%.8g,%.8g,%.8g\n", r.step, r.time,
+  std::snprintf(line, sizeof line, "%ld,%.10g,%.12g,%.12g,%ld,%.10g,%.8g,%s,%.8g,%.8g,%.8g", r.step, r.time,
                 r.ke_trans, r.ke_rot, r.contacts, r.theta_degrees, r.mean_z - floor, regime_name(monitor_.regime()),
                 r.coordination(), d.y, d.z);
-  add_csv_line(line);
+  std::string text = line;
+  for (double value : budget) {
+    std::snprintf(line, sizeof line, ",%.12g", value);
+    text += line;
+  }
+  add_csv_line(text + "\n");
 }
 
 template <class ExecSpace>

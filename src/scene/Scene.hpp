@@ -117,6 +117,9 @@ struct RunSettings {
   long thermo_every = 100;
   double inertia_factor =
       0.4;  // I = factor m R^2: 2/5 for spheres (the paper's projected spheres in 2D), 1/2 for discs
+  // Book every contact's energy terms each step (kernels/EnergyBudget.hpp): thermo.csv's budget
+  // columns and the dissipation profiles. Off: the force kernels carry none of it.
+  bool energy_budget = false;
 };
 
 // One segment of the tilt history theta(t).
