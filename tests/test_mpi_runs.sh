@@ -35,6 +35,23 @@ grep -q "restarted from" "$work/moved.log" || fail "the 2-rank run did not resta
 cmp "$work/one/final.dump" "$work/moved/final.dump" || fail "4 -> 2 rank restart does not continue the same run"
 cmp "$work/one/thermo.csv" "$work/moved/thermo.csv" || fail "4 -> 2 rank restart: thermo.csv differs"
 
+# the energy budget on 2 ranks, and from a 2-rank checkpoint on 1 rank, against the 1-rank run: the
+# same to rounding (the ranks sum their grains in another order), closure included
+budget=(--set run.energy_budget=true)
+OMP_NUM_THREADS=1 "$bagnold" run "$scene" --steps 600 --out "$work/e1" "${common[@]}" "${budget[@]}" > /dev/null
+"${mpi[@]}" -np 2 "$bagnold" run "$scene" --steps 600 --out "$work/e2" "${common[@]}" "${budget[@]}" > /dev/null
+"${mpi[@]}" -np 2 "$bagnold" run "$scene" --steps 300 --out "$work/em" "${common[@]}" "${budget[@]}" > /dev/null
+OMP_NUM_THREADS=1 "$bagnold" run "$scene" --restart "$work/em" --steps 600 "${common[@]}" "${budget[@]}" > /dev/null
+same_budget() {  # the last rows' budget columns within 1e-9 of the losses
+  paste -d, <(tail -n 1 "$1") <(tail -n 1 "$2") | awk -F, -v h="$(head -n 1 "$1")" '
+    BEGIN { n = split(h, name, ","); for (k = 1; k <= n; ++k) c[name[k]] = k }
+    { scale = $c["loss_normal_damping"] + $c["loss_friction"]; bad = !(scale > 0)
+      for (k = c["elastic"]; k <= n; ++k) { d = $k - $(k + n); if (d < 0) d = -d; if (d > 1e-9 * scale) bad = 1 } }
+    END { exit bad }'
+}
+same_budget "$work/e1/thermo.csv" "$work/e2/thermo.csv" || fail "the budget on 2 ranks differs from 1 rank"
+same_budget "$work/e1/thermo.csv" "$work/em/thermo.csv" || fail "the budget after a 2 -> 1 rank restart differs"
+
 # ranks x threads: 2 ranks of 2 threads each (forces do not depend on the thread count)
 mpirun --oversubscribe -x OMP_NUM_THREADS=2 -x OMP_PROC_BIND=false --bind-to none -np 2 "$bagnold" run "$scene" --steps 600 \
   --out "$work/hybrid" "${common[@]}" > /dev/null

@@ -55,6 +55,24 @@ if command -v h5diff > /dev/null; then
   h5diff -q -p 1e-12 --exclude-path /scene/resolved_toml "$WORK/a/run.h5" "$WORK/b/run.h5" &&
     pass "restart: run.h5 the same (h5diff)" || fail "restart: run.h5 differs (h5diff)"
 fi
+# the energy budget (run.energy_budget) continues across a restart bit for bit, its dissipation
+# profiles reach run.h5, and the closure stays within the integrator's error (tests/test_energy_budget.cpp)
+run --out "$WORK/ea" --set run.energy_budget=true || fail "budget run: $(cat "$WORK/stderr")"
+run --out "$WORK/eb" --steps 2000 --set run.energy_budget=true || fail "budget, first half: $(cat "$WORK/stderr")"
+"$BIN" run --restart "$WORK/eb" --steps 4000 --no-progress > /dev/null 2> "$WORK/stderr" || fail "budget restart: $(cat "$WORK/stderr")"
+cmp -s "$WORK/ea/thermo.csv" "$WORK/eb/thermo.csv" && pass "restart: the budget's thermo.csv identical" ||
+  fail "restart: the budget's thermo.csv differs"
+head -n 1 "$WORK/ea/thermo.csv" | grep -q ",loss_friction,.*,closure$" && pass "thermo.csv has the budget columns" ||
+  fail "thermo.csv lacks the budget columns"
+awk -F, 'NR == 1 { for (k = 1; k <= NF; ++k) c[$k] = k; next }
+  { lost = $c["loss_normal_damping"] + $c["loss_tangential_damping"] + $c["loss_friction"] + $c["loss_opened"];
+    cl = $c["closure"] < 0 ? -$c["closure"] : $c["closure"] }
+  END { exit !(lost > 0 && cl < 0.01 * lost) }' "$WORK/ea/thermo.csv" &&
+  pass "budget closure below 1 % of the losses" || fail "budget closure above 1 % of the losses"
+if command -v h5dump > /dev/null; then
+  h5dump -n "$WORK/ea/run.h5" | grep -q "/profiles/window_0000/dissipation_friction" &&
+    pass "run.h5 holds the dissipation profiles" || fail "run.h5 lacks the dissipation profiles"
+fi
 if command -v h5dump > /dev/null; then
   h5dump "$WORK/a/run.h5" > /dev/null 2>&1 && pass "h5dump reads run.h5" || fail "h5dump rejects run.h5"
   n=$(h5dump -n "$WORK/a/run.h5" | grep -c "group      /profiles/window_")

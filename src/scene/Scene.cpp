@@ -269,7 +269,8 @@ void read_particles(Scene& s, TableReader& top, TableReader& particles, const to
     std::filesystem::path p = std::filesystem::path(warm).is_absolute() ? std::filesystem::path(warm) : dir / warm;
     if (std::filesystem::is_directory(p)) p /= "checkpoint.bin";
     if (!std::filesystem::is_regular_file(p)) particles.fail("warm_start", "no checkpoint at " + p.string());
-    s.particles.warm_start = p.string();
+    // absolute: the resolved scene in a run folder names the same file (bagnold judge reads it there)
+    s.particles.warm_start = std::filesystem::absolute(p).lexically_normal().string();
   }
 }
 
