@@ -122,8 +122,7 @@ struct SpringDashpot {
   template <class Fx, bool SelectCap, bool Book = false, class R>
   KOKKOS_FORCEINLINE_FUNCTION void force(Vec3T<R> del, R rsq, R ri, R rj, R d_eff, Vec3T<R> vij, Vec3T<R> wi,
                                          Vec3T<R> wj, R meff, R dt, bool advance, Vec3T<R>& u, Vec3T<R>& f_i,
-                                         Vec3T<R>& torque_i, Vec3T<R>& torque_j,
-                                         ContactWork<R>* work = nullptr) const {
+                                         Vec3T<R>& torque_i, Vec3T<R>& torque_j, ContactWork<R>* work = nullptr) const {
     const R r = square_root(rsq);
     const R rinv = R(1) / r;
     const Vec3T<R> n = del * rinv;

@@ -17,7 +17,7 @@ struct NoSink {
 };
 
 template <class MemorySpace>
-using BudgetTerms = Kokkos::View<double* [budget::Count], MemorySpace>;  // (grain, term)
+using BudgetTerms = Kokkos::View<double * [budget::Count], MemorySpace>;  // (grain, term)
 
 template <class MemorySpace>
 struct ContactSink {
@@ -108,9 +108,8 @@ void sample_dissipation(const ExecSpace& space, const Particles<MemorySpace>& p,
       "Profiles::dissipation", Kokkos::RangePolicy<ExecSpace>(space, 0, p.n_owned), KOKKOS_LAMBDA(const int i) {
         if (frozen(i)) return;
         const double zc = x(i, 2);
-        const double rate[3] = {
-            per_time * (work(i, budget::NormalDamping) + work(i, budget::TangentialDamping)),
-            per_time * work(i, budget::Friction), per_time * work(i, budget::Opened)};
+        const double rate[3] = {per_time * (work(i, budget::NormalDamping) + work(i, budget::TangentialDamping)),
+                                per_time * work(i, budget::Friction), per_time * work(i, budget::Opened)};
         int first, last;
         g.span(zc, zc, first, last);
         for (int b = first; b <= last; ++b) {

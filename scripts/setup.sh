@@ -31,7 +31,7 @@ for arg in "$@"; do
   esac
 done
 
-log() { printf '[setup] %s\n' "$*"; }
+log() { printf '[setup %d:%02d] %s\n' $((SECONDS / 60)) $((SECONDS % 60)) "$*"; }  # minutes:seconds since the start
 # need_root WHAT: SUDO is empty as root, else sudo; without either, a clear stop
 need_root() {
   SUDO=""

@@ -28,9 +28,7 @@ namespace {
 double kinetic(const ThermoRow& r) { return r.ke_trans + r.ke_rot; }
 
 // The closure relative to the energy the contacts took in: what the tests bound.
-double relative_closure(const BudgetRow& b) {
-  return std::abs(b.closure) / std::max(b.losses(), 1e-300);
-}
+double relative_closure(const BudgetRow& b) { return std::abs(b.closure) / std::max(b.losses(), 1e-300); }
 
 }  // namespace
 
@@ -101,8 +99,7 @@ TYPED_TEST(EnergyBudget, SlidingBlockLosesMuFnTimesItsSlidingDistance) {
       const std::array<double, 4> next = block();
       const double ds = std::hypot(next[0] - at[0], next[1] - at[1]);
       const double speed2 = 0.5 * (at[2] * at[2] + at[3] * at[3] + next[2] * next[2] + next[3] * next[3]);
-      const double fn = on_wall ? kMass
-                                : kMass * (0.5 * (at[1] + next[1]) - 50.0) / centres - kMass * speed2 / centres;
+      const double fn = on_wall ? kMass : kMass * (0.5 * (at[1] + next[1]) - 50.0) / centres - kMass * speed2 / centres;
       reference += mu * fn * ds;
       path += ds;
       at = next;
@@ -193,8 +190,8 @@ TYPED_TEST(EnergyBudget, ChuteClosesAtSecondOrderInDtAndMutantsBreakIt) {
   // second order: halving dt quarters the error (at least a factor 3: where contacts start inside
   // their steps moves the error by some 25 % from one dt to the next)
   for (size_t k = 1; k < error.size(); ++k)
-    EXPECT_LT(error[k], error[k - 1] / 3) << "dt halved " << k << " times: " << error[0] << " " << error[1] << " "
-                                          << error[2];
+    EXPECT_LT(error[k], error[k - 1] / 3)
+        << "dt halved " << k << " times: " << error[0] << " " << error[1] << " " << error[2];
   EXPECT_LT(error[1], 0.01) << "at the paper's dt = t_col/50, 1e-4";
   // each mutant at the finest dt, against three times its honest error there
   const double bound = 3 * error[2];
@@ -214,7 +211,8 @@ TYPED_TEST(EnergyBudget, ChuteClosesAtSecondOrderInDtAndMutantsBreakIt) {
   }
   std::printf("Model H: closure / losses at dt = 2e-4, 1e-4, 5e-5: %.3g %.3g %.3g\n", hertz[0], hertz[1], hertz[2]);
   for (size_t k = 1; k < hertz.size(); ++k)
-    EXPECT_LT(hertz[k], hertz[k - 1] / 2) << hertz[0] << " " << hertz[1] << " " << hertz[2] << ": 2^(3/2) = 2.8 expected";
+    EXPECT_LT(hertz[k], hertz[k - 1] / 2)
+        << hertz[0] << " " << hertz[1] << " " << hertz[2] << ": 2^(3/2) = 2.8 expected";
   EXPECT_LT(hertz[1], 0.01);
   // a loss left out of the sum
   BudgetRow b = chute_budget<TypeParam>(ContactModel::L, 5e-5, time);

@@ -104,8 +104,8 @@ struct HalfListSweep : ContactLoop<Fx, Law, MemorySpace, Sink> {
         sink.contact(load(x, i), convert<double>(lane(del, b)), convert<double>(f),
                      stress_share(frozen_other[b], reaction));
         if (sink.budget)
-          book_contact(law_, dt_, i, j, lane(del, b), lane(vij, b), lane(wi, b), lane(wj, b), lane(ri, b),
-                       lane(rj, b), lane(meff, b), lane(u_before, b), frozen_other[b], reaction);
+          book_contact(law_, dt_, i, j, lane(del, b), lane(vij, b), lane(wi, b), lane(wj, b), lane(ri, b), lane(rj, b),
+                       lane(meff, b), lane(u_before, b), frozen_other[b], reaction);
       }
       accumulate(force, i, convert<Sum>(f));
       if (Fx::rotation) accumulate(torque, i, convert<Sum>(lane(tij, b)));

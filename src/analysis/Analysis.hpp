@@ -73,7 +73,7 @@ struct RunAnalysis {
   int dimension = 3;
   double theta_deg = not_a_number, tan_theta = not_a_number, pile_H = not_a_number;
   std::vector<int> windows_used;
-  bool has_budget = false;               // run.energy_budget: the power balance over the windows used
+  bool has_budget = false;  // run.energy_budget: the power balance over the windows used
   PowerBalance budget;
   std::vector<std::string> notes;        // how windows and intervals were chosen, warnings
   std::vector<std::string> unavailable;  // results that could not be computed, with the reason

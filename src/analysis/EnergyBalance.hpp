@@ -16,10 +16,10 @@ struct BudgetSample {
 
 struct PowerBalance {
   double t_start = 0, t_end = 0;
-  double power_in = 0;     // gravity's power, averaged over the window
-  double power_out = 0;    // the contacts' losses less the sources (Model H's stiffness change, u_t's turn)
-  double imbalance = 0;    // power_in - power_out: the rate the kinetic and elastic energy grow at
-  double error = 0;        // its standard error, from the scatter of the block means
+  double power_in = 0;         // gravity's power, averaged over the window
+  double power_out = 0;        // the contacts' losses less the sources (Model H's stiffness change, u_t's turn)
+  double imbalance = 0;        // power_in - power_out: the rate the kinetic and elastic energy grow at
+  double error = 0;            // its standard error, from the scatter of the block means
   double friction_share = 0;   // of the losses: sliding at the Coulomb cap
   double collision_share = 0;  // the normal and tangential dashpots
   double opened_share = 0;     // elastic energy lost as contacts open

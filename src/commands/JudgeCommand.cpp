@@ -67,8 +67,8 @@ int judge_command(const JudgeOptions& o) {
     return 2;
   }
   // with the energy budget's columns (run.energy_budget), the power balance too
-  const char* budget_names[] = {"elastic",     "work_gravity", "loss_normal_damping", "loss_tangential_damping",
-                                "loss_friction", "loss_opened", "source_hertz",        "source_turn",
+  const char* budget_names[] = {"elastic",       "work_gravity", "loss_normal_damping", "loss_tangential_damping",
+                                "loss_friction", "loss_opened",  "source_hertz",        "source_turn",
                                 "closure"};
   int c_budget[9];
   bool has_budget = true;
@@ -100,8 +100,8 @@ int judge_command(const JudgeOptions& o) {
       BudgetSample b;
       b.time = time;
       b.kinetic = std::stod(c[c_ke]) + std::stod(c[c_rot]);
-      double* fields[] = {&b.elastic,  &b.work_gravity, &b.normal_damping, &b.tangential_damping, &b.friction,
-                          &b.opened,   &b.hertz,        &b.turn,           &b.closure};
+      double* fields[] = {&b.elastic, &b.work_gravity, &b.normal_damping, &b.tangential_damping, &b.friction, &b.opened,
+                          &b.hertz,   &b.turn,         &b.closure};
       for (int k = 0; k < 9; ++k) *fields[k] = std::stod(c[c_budget[k]]);
       budget.push_back(b);
     }

@@ -66,12 +66,12 @@ class Simulation {
   Simulation& operator=(const Simulation&) = delete;
 
   // One time step (velocity-Verlet or Gear); with a sink, the force phase also accumulates the
-  // contact stress; with run.energy_budget, every step books the energy terms. Throws NumericalError, naming the grain and the step, as soon as a position
-  // is no longer finite (the skin check sees it every step, at no extra cost).
-  // With leave_kick, velocity-Verlet's closing half-kick is left for the next
-  // step to do in the same pass as its own half-kick and drift (one pass over the grains instead
-  // of three; the same bits), or for finish_kick: until then velocities and spins are half a step
-  // behind, and thermo, to_host and write_checkpoint refuse to run (a logic_error).
+  // contact stress; with run.energy_budget, every step books the energy terms. Throws NumericalError, naming the grain
+  // and the step, as soon as a position is no longer finite (the skin check sees it every step, at no extra cost). With
+  // leave_kick, velocity-Verlet's closing half-kick is left for the next step to do in the same pass as its own
+  // half-kick and drift (one pass over the grains instead of three; the same bits), or for finish_kick: until then
+  // velocities and spins are half a step behind, and thermo, to_host and write_checkpoint refuse to run (a
+  // logic_error).
   void step(const ContactSink<memory_space>* stress = nullptr, bool leave_kick = false);
   void finish_kick();  // the closing half-kick a step left, if any
   void run(long steps) {
@@ -190,8 +190,8 @@ class Simulation {
   double overlap_warning_ = 0.05;
   double t_col_ = 0;
   double lightest_moving_mass_ = INFINITY;
-  bool budget_on_ = false;                    // run.energy_budget
-  EnergyLedger ledger_;                       // this rank's account
+  bool budget_on_ = false;  // run.energy_budget
+  EnergyLedger ledger_;     // this rank's account
 };
 
 }  // namespace bagnold

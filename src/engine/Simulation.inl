@@ -236,7 +236,7 @@ void Simulation<ExecSpace>::step(const ContactSink<memory_space>* stress, bool l
   });
   ContactSink<memory_space> with_budget;
   const ContactSink<memory_space>* sink = sink_for_step(stress, with_budget);
-  phase(Phase::Forces, [&] { kernels_.forces(true, sink); });  // F, T and u_t at the new positions
+  phase(Phase::Forces, [&] { kernels_.forces(true, sink); });             // F, T and u_t at the new positions
   if (budget_on_) phase(Phase::Sampling, [&] { add_step_to_budget(); });  // this step's energy terms
   if (gear_)
     phase(Phase::Correct, kernels_.correct);  // every value by a'' - a''_predicted
@@ -260,7 +260,7 @@ const ContactSink<typename ExecSpace::memory_space>* Simulation<ExecSpace>::sink
     work = BudgetTerms<memory_space>("Budget::work", p.x.extent(0));
   else
     Kokkos::deep_copy(state_.space, work, 0.0);  // (the last step's terms, kept for the profiles until now)
-  if (!ledger_.started) {  // the kinetic energy the account starts from
+  if (!ledger_.started) {                        // the kinetic energy the account starts from
     const KineticEnergies ke = kinetic_energies(state_.space, p, state_.inertia_factor);
     ledger_.kinetic_start = ke.translational + ke.rotational;
   }

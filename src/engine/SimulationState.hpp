@@ -41,7 +41,8 @@ struct SimulationState {
 
 // Forces, torques and u_t for every owned grain; with a sink, the contact stress too.
 template <class ExecSpace>
-using ForceKernel = std::function<void(bool advance_history, const ContactSink<typename ExecSpace::memory_space>* sink)>;
+using ForceKernel =
+    std::function<void(bool advance_history, const ContactSink<typename ExecSpace::memory_space>* sink)>;
 
 // The kernels of one time step, chosen once from the scene (compile-time effects inside).
 template <class ExecSpace>

@@ -31,7 +31,7 @@ struct TimeSeries {
   long msd_grains = 0;
   size_t size() const { return step.size(); }
   std::vector<std::vector<double>*> columns() {
-    std::vector<std::vector<double>*> c = {&step,   &time,         &ke_trans, &ke_rot, &contacts,
+    std::vector<std::vector<double>*> c = {&step,         &time,  &ke_trans, &ke_rot, &contacts,
                                            &coordination, &theta, &height,   &msd_y,  &msd_z};
     if (budget)
       c.insert(c.end(), {&elastic, &work_gravity, &loss_normal_damping, &loss_tangential_damping, &loss_friction,
@@ -45,9 +45,10 @@ struct TimeSeries {
     return n;
   }
   static const std::vector<std::string>& budget_names() {
-    static const std::vector<std::string> n = {"elastic",       "work_gravity", "loss_normal_damping",
-                                               "loss_tangential_damping",       "loss_friction",
-                                               "loss_opened",   "source_hertz", "source_turn", "closure"};
+    static const std::vector<std::string> n = {
+        "elastic",       "work_gravity", "loss_normal_damping", "loss_tangential_damping",
+        "loss_friction", "loss_opened",  "source_hertz",        "source_turn",
+        "closure"};
     return n;
   }
   // The checkpoint's records (io/Checkpoint.hpp): one list for CheckpointSave and CheckpointLoad.

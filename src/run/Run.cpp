@@ -708,19 +708,19 @@ void Run<ExecSpace>::record(const ThermoRow& r) {
   const MeanSquareDisplacement d = msd_.grains > 0 ? MsdSums{sums[0], sums[1], sums[2], sums[3]}.of(msd_.grains)
                                                    : MeanSquareDisplacement{std::nan(""), std::nan("")};
   std::vector<double> values = {double(r.step),   r.time,          r.ke_trans,       r.ke_rot, double(r.contacts),
-                                      r.coordination(), r.theta_degrees, r.mean_z - floor, d.y,      d.z};
+                                r.coordination(), r.theta_degrees, r.mean_z - floor, d.y,      d.z};
   std::vector<double> budget;
   if (series_.budget) {
     const BudgetRow& b = r.budget;
-    budget = {b.elastic,  b.work_gravity, b.normal_damping, b.tangential_damping, b.friction,
-              b.opened,   b.hertz,        b.turn,           b.closure};
+    budget = {b.elastic, b.work_gravity, b.normal_damping, b.tangential_damping, b.friction, b.opened,
+              b.hertz,   b.turn,         b.closure};
     values.insert(values.end(), budget.begin(), budget.end());
   }
   const auto columns = series_.columns();
   for (size_t k = 0; k < values.size(); ++k) columns[k]->push_back(values[k]);
   char line[512];
-  std::snprintf(line, sizeof line, "%ld,%.10g,%.12g,%.12g,%ld,%.10g,%.8g,%s,%.8g,%.8g,%.8g", r.step, r.time,
-                r.ke_trans, r.ke_rot, r.contacts, r.theta_degrees, r.mean_z - floor, regime_name(monitor_.regime()),
+  std::snprintf(line, sizeof line, "%ld,%.10g,%.12g,%.12g,%ld,%.10g,%.8g,%s,%.8g,%.8g,%.8g", r.step, r.time, r.ke_trans,
+                r.ke_rot, r.contacts, r.theta_degrees, r.mean_z - floor, regime_name(monitor_.regime()),
                 r.coordination(), d.y, d.z);
   std::string text = line;
   for (double value : budget) {

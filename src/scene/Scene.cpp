@@ -467,7 +467,8 @@ void read_run(Scene& s, TableReader& run) {
     run.fail("inertia", "discs are for 2D scenes; 3D grains are spheres");
   s.run.energy_budget = run.boolean("energy_budget", false);
   if (s.run.energy_budget && s.run.integrator != Integrator::Verlet)
-    run.fail("energy_budget", "the energy budget books velocity-Verlet's steps (its drift velocity); use integrator = \"verlet\"");
+    run.fail("energy_budget",
+             "the energy budget books velocity-Verlet's steps (its drift velocity); use integrator = \"verlet\"");
   if (s.run.energy_budget && s.contact.friction() && !s.contact.truncate_history)
     run.fail("energy_budget",
              "with an untruncated u_t (contact.truncate_history = false) the capped tangential spring has no stored "
@@ -646,8 +647,7 @@ std::string Scene::resolved_toml() const {
     o << "\ndecomposition = [" << run.decomposition[0] << ", " << run.decomposition[1] << "]";
   o << "\noverlap_warning = " << run.overlap_warning << "\nsteps = " << run.steps << "\nskin = " << run.skin
     << "\nthermo_every = " << run.thermo_every << "\ninertia = " << q(run.inertia_factor == 0.5 ? "disc" : "sphere")
-    << "\nenergy_budget = " << (run.energy_budget ? "true" : "false")
-    << "\n\n[output]\n";
+    << "\nenergy_budget = " << (run.energy_budget ? "true" : "false") << "\n\n[output]\n";
   o << "dir = " << q(output.dir) << "\ndump_every = " << output.dump_every
     << "\ndump_final = " << (output.dump_final ? "true" : "false") << "\nsnapshot_every = " << output.snapshot_every
     << "\ncheckpoint_every = " << output.checkpoint_every << "\ncheckpoint_minutes = " << output.checkpoint_minutes
