@@ -156,6 +156,23 @@ def rows_h3_alpha(runs):
     return rows
 
 
+def rows_budget(runs):
+    """The energy budget's split (no claim of the paper: the budget is bagnold's own diagnostic)."""
+    cells, where, balanced = [], [], True
+    for r in sorted(runs, key=lambda r: -r["analysis"]["theta_deg"]):
+        judge = open(os.path.join(ROOT, r["dir"], "judge-window30.txt"), encoding="utf-8").read()
+        m = re.search(r"in - out (\S+) \+- (\S+) .*friction ([0-9.]+) %, collisions ([0-9.]+) %", judge)
+        ok = re.search(r"^budget balance: balanced$", judge, re.M) is not None
+        balanced = balanced and ok
+        cells.append("%g°: friction %s %%, dashpots %s %% (in − out %s ± %s, %s)" % (
+            r["analysis"]["theta_deg"], m.group(3), m.group(4), m.group(1), m.group(2),
+            "balanced" if ok else "not balanced"))
+        where.append(run_cell(r))
+    return [("Where the energy goes: sliding friction against the dashpots, Model L3 (bagnold's energy budget; "
+             "H = 40 at 20, 22, 24° to follow)", "not given", "; ".join(cells), "; ".join(where),
+             "power in = power out within its error in every run" if balanced else "a run is not balanced")]
+
+
 UNMEASURED = [
     ("Bagnold profiles and γ̇ = A √σ_xz at H = 40 for θ = 20, 22, 24° in Model L3; A_Bag(θ) → 0 at θ_r (Figs. 4, 17, 18)",
      "A → 0 at θ_r", "not yet run"),
@@ -176,7 +193,7 @@ def build():
              "(docs/regimes.md) over the longest window judged. Errors are block errors over the profile windows",
              "unless stated; they do not include the slow swings that outlast a window.", "",
              "| claim | paper | bagnold ± error | runs | verdict |", "| --- | --- | --- | --- | --- |"]
-    for row in rows_h3_alpha(load_campaign("H3-alpha")):
+    for row in rows_h3_alpha(load_campaign("H3-alpha")) + rows_budget(load_campaign("L3-budget")):
         lines.append("| " + " | ".join(row) + " |")
     for claim, paper, status in UNMEASURED:
         lines.append("| %s | %s | — | — | %s |" % (claim, paper, status))
