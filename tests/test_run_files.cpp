@@ -102,18 +102,57 @@ TEST(RunFiles, Hdf5ReadsBackWhatWasWritten) {
   std::ifstream xmf(dir / "run.xmf");
   std::stringstream text;
   text << xmf.rdbuf();
-  EXPECT_NE(text.str().find("run.h5:/snapshots/step_0000002000/x"), std::string::npos);
+  EXPECT_NE(text.str().find("snapshots/step_0000002000.h5:/x"), std::string::npos);
+  // each snapshot in its own file, which run.h5 links
+  EXPECT_TRUE(std::filesystem::is_regular_file(dir / "snapshots" / "step_0000001000.h5"));
+  EXPECT_TRUE(std::filesystem::is_regular_file(dir / "snapshots" / "step_0000002000.h5"));
   EXPECT_NE(text.str().find("Polyvertex"), std::string::npos);
 
   file.drop_snapshots_after(1500);  // a restart from step 1500
   h5::Handle g = h5::open_file((dir / "run.h5").string(), false);
   EXPECT_EQ(h5::children(h5::open_group(g, "snapshots")), (std::vector<std::string>{"step_0000001000"}));
+  EXPECT_FALSE(std::filesystem::exists(dir / "snapshots" / "step_0000002000.h5"));
 
   if (std::system("command -v h5dump > /dev/null 2>&1") == 0) {
     const std::string cmd = "h5dump " + (dir / "run.h5").string() + " > /dev/null 2>&1";
     EXPECT_EQ(std::system(cmd.c_str()), 0) << "h5dump rejects run.h5";
   }
   std::filesystem::remove_all(dir);
+}
+
+// A snapshot costs its own bytes: each is a file of its own, and run.h5, rewritten at every
+// snapshot, holds only links to them, so the bytes written grow linearly with the snapshot count
+// (they grew with its square when run.h5 carried every snapshot).
+TEST(RunFiles, SnapshotsCostTheirOwnBytes) {
+  const auto dir = fresh_dir("snapshot-bytes");
+  RunFile file(dir.string());
+  RunInfo info;
+  info.name = "synthetic";
+  info.resolved_toml = "name = \"synthetic\"\n";
+  TimeSeries series;
+  series.step = {0}, series.time = {0}, series.ke_trans = {1}, series.ke_rot = {0}, series.contacts = {0};
+  series.coordination = {0}, series.theta = {24}, series.height = {1}, series.msd_y = {0}, series.msd_z = {0};
+  Snapshot snap;
+  for (int i = 0; i < 2000; ++i) {
+    snap.id.push_back(i), snap.type.push_back(1), snap.radius.push_back(0.5);
+    for (int d = 0; d < 3; ++d) snap.x.push_back(i + d), snap.v.push_back(d), snap.omega.push_back(-d);
+  }
+  std::vector<std::uintmax_t> run_h5;  // run.h5's size after each snapshot: what each rewrite writes of it
+  std::uintmax_t snapshot_bytes = 0;
+  for (int k = 1; k <= 20; ++k) {
+    snap.step = 1000 * k, snap.time = 0.1 * k;
+    file.write(info, series, nullptr, {}, &snap);
+    run_h5.push_back(std::filesystem::file_size(dir / "run.h5"));
+    char name[48];
+    std::snprintf(name, sizeof name, "step_%010d.h5", 1000 * k);
+    snapshot_bytes = std::filesystem::file_size(dir / "snapshots" / name);
+  }
+  EXPECT_GT(snapshot_bytes, 2000u * 8 * 10) << "a snapshot file holds its grains";
+  // 19 more links add far less than one snapshot's bytes to run.h5
+  EXPECT_LT(run_h5.back() - run_h5.front(), snapshot_bytes / 10) << run_h5.front() << " -> " << run_h5.back();
+  h5::Handle f = h5::open_file((dir / "run.h5").string(), false);
+  h5::Handle s20 = h5::open_group(h5::open_group(f, "snapshots"), "step_0000020000");
+  EXPECT_EQ(h5::read_doubles(s20, "x").data, snap.x) << "read through run.h5's link";
 }
 
 TEST(RunFiles, MissingOrForeignHdf5FileIsAClearError) {

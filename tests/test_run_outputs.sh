@@ -78,7 +78,7 @@ if command -v h5dump > /dev/null; then
   n=$(h5dump -n "$WORK/a/run.h5" | grep -c "group      /profiles/window_")
   [ "$n" -ge 3 ] && pass "$n profile windows" || fail "expected at least 3 profile windows, found $n"
 fi
-grep -q "run.h5:/snapshots/step_0000004000/x" "$WORK/a/run.xmf" && pass "run.xmf lists the snapshots" || fail "run.xmf lacks a snapshot"
+grep -q "snapshots/step_0000004000.h5:/x" "$WORK/a/run.xmf" && pass "run.xmf lists the snapshots" || fail "run.xmf lacks a snapshot"
 [ ! -e "$WORK/a/run.h5.tmp" ] || fail "run.h5.tmp left behind"
 # ParaView's own XDMF reader (pvbatch) opens run.xmf: the snapshot times (steps 1000 to 4000 of
 # dt = 1e-4), every grain, the fields, and the last snapshot's velocities as final.dump has them

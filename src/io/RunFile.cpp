@@ -1,5 +1,7 @@
 #include "io/RunFile.hpp"
 
+#include <algorithm>
+#include <type_traits>
 #include <cstdio>
 #include <filesystem>
 
@@ -54,10 +56,12 @@ void write_profile_window(hid_t parent, const std::string& name, const ProfileWi
 RunFile::RunFile(std::string dir)
     : dir_(std::move(dir)),
       h5_((std::filesystem::path(dir_) / "run.h5").string()),
-      xmf_((std::filesystem::path(dir_) / "run.xmf").string()) {}
+      xmf_((std::filesystem::path(dir_) / "run.xmf").string()),
+      snapshots_((std::filesystem::path(dir_) / "snapshots").string()) {}
 
 void RunFile::write(const RunInfo& info, const TimeSeries& series, const ProfileMeta* profiles,
                     const std::vector<ProfileWindow>& windows, const Snapshot* snapshot) {
+  if (snapshot) write_snapshot(*snapshot);  // its own file first: run.h5 then links it
   const std::string tmp = h5_ + ".tmp";
   {
     h5::Handle file = h5::create_file(tmp);
@@ -111,67 +115,86 @@ void RunFile::write(const RunInfo& info, const TimeSeries& series, const Profile
       }
     }
 
-    // earlier snapshots from the previous file, then the new one
-    if (std::filesystem::exists(h5_)) {
-      h5::Handle old = h5::open_file(h5_, false);
-      if (h5::exists(old, "snapshots"))
-        if (H5Ocopy(old, "snapshots", file, "snapshots", H5P_DEFAULT, H5P_DEFAULT) < 0)
-          throw h5::Error(h5_ + ": cannot copy its snapshots");
-    }
-    if (snapshot) {
-      h5::Handle snaps =
-          h5::exists(file, "snapshots") ? h5::open_group(file, "snapshots") : h5::create_group(file, "snapshots");
-      const std::string name = snapshot_name(snapshot->step);
-      if (h5::exists(snaps, name)) h5::remove(snaps, name);
-      h5::Handle s = h5::create_group(snaps, name);
-      h5::write_attr(s, "step", snapshot->step);
-      h5::write_attr(s, "time", snapshot->time);
-      const hsize_t n = snapshot->id.size();
-      h5::write(s, "id", snapshot->id);
-      h5::write(s, "type", snapshot->type);
-      h5::write(s, "radius", snapshot->radius);
-      h5::write(s, "x", snapshot->x, {n, 3});
-      h5::write(s, "v", snapshot->v, {n, 3});
-      h5::write(s, "omega", snapshot->omega, {n, 3});
-    }
+    link_snapshots(file);
     H5Fflush(file, H5F_SCOPE_GLOBAL);
   }
   write_xmf(tmp);
   if (std::rename(tmp.c_str(), h5_.c_str()) != 0) throw h5::Error(h5_ + ": cannot rename " + tmp + " into place");
 }
 
+// Each snapshot in a file of its own, snapshots/step_N.h5 (under a temporary name until complete),
+// so that a snapshot costs its own bytes: run.h5 holds only links to them.
+void RunFile::write_snapshot(const Snapshot& snapshot) const {
+  std::filesystem::create_directories(snapshots_);
+  const std::string path = (std::filesystem::path(snapshots_) / (snapshot_name(snapshot.step) + ".h5")).string();
+  const std::string tmp = path + ".tmp";
+  {
+    h5::Handle s = h5::create_file(tmp);
+    h5::write_attr(s, "step", snapshot.step);
+    h5::write_attr(s, "time", snapshot.time);
+    const hsize_t n = snapshot.id.size();
+    h5::write(s, "id", snapshot.id);
+    h5::write(s, "type", snapshot.type);
+    h5::write(s, "radius", snapshot.radius);
+    h5::write(s, "x", snapshot.x, {n, 3});
+    h5::write(s, "v", snapshot.v, {n, 3});
+    h5::write(s, "omega", snapshot.omega, {n, 3});
+    H5Fflush(s, H5F_SCOPE_GLOBAL);
+  }
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) throw h5::Error(path + ": cannot rename " + tmp + " into place");
+}
+
+// The complete snapshot files, by name (= by step).
+std::vector<std::string> RunFile::snapshot_names() const {
+  std::vector<std::string> names;
+  std::error_code ec;
+  for (const auto& e : std::filesystem::directory_iterator(snapshots_, ec)) {
+    const std::string f = e.path().filename().string();
+    if (f.rfind("step_", 0) == 0 && e.path().extension() == ".h5") names.push_back(e.path().stem().string());
+  }
+  std::sort(names.begin(), names.end());
+  return names;
+}
+
+// /snapshots/step_N: an external link to snapshots/step_N.h5, found beside run.h5.
+void RunFile::link_snapshots(std::int64_t file) const {
+  static_assert(std::is_same_v<hid_t, std::int64_t>, "an HDF5 id is a 64-bit integer");
+  const std::vector<std::string> names = snapshot_names();
+  if (names.empty()) return;
+  h5::Handle snaps = h5::create_group(file, "snapshots");
+  for (const std::string& name : names)
+    if (H5Lcreate_external(("snapshots/" + name + ".h5").c_str(), "/", snaps, name.c_str(), H5P_DEFAULT, H5P_DEFAULT) <
+        0)
+      throw h5::Error(h5_ + ": cannot link snapshot " + name);
+}
+
 void RunFile::drop_snapshots_after(long step) {
   if (!std::filesystem::exists(h5_)) return;
+  for (const std::string& name : snapshot_names())
+    if (std::stol(name.substr(5)) > step) std::filesystem::remove(std::filesystem::path(snapshots_) / (name + ".h5"));
   const std::string tmp = h5_ + ".tmp";
   std::filesystem::copy_file(h5_, tmp, std::filesystem::copy_options::overwrite_existing);
   {
     h5::Handle file = h5::open_file(tmp, true);
-    if (h5::exists(file, "snapshots")) {
-      h5::Handle snaps = h5::open_group(file, "snapshots");
-      for (const std::string& name : h5::children(snaps)) {
-        h5::Handle s = h5::open_group(snaps, name);
-        if (h5::read_attr_long(s, "step") > step) h5::remove(snaps, name);
-      }
-    }
+    if (h5::exists(file, "snapshots")) h5::remove(file, "snapshots");
+    link_snapshots(file);
   }
   write_xmf(tmp);
   if (std::rename(tmp.c_str(), h5_.c_str()) != 0) throw h5::Error(h5_ + ": cannot rename " + tmp + " into place");
 }
 
-// The sidecar lists the snapshots of the file about to become run.h5.
-void RunFile::write_xmf(const std::string& h5_tmp) const {
+// The sidecar lists the snapshot files (the ones the file about to become run.h5 links).
+void RunFile::write_xmf(const std::string&) const {
   AtomicFile f(xmf_);
   std::FILE* o = f.handle();
   std::fprintf(o,
                "<?xml version=\"1.0\" ?>\n<!DOCTYPE Xdmf SYSTEM \"Xdmf.dtd\" []>\n<Xdmf Version=\"2.0\">\n <Domain>\n");
   std::fprintf(o, "  <Grid Name=\"grains\" GridType=\"Collection\" CollectionType=\"Temporal\">\n");
-  h5::Handle file = h5::open_file(h5_tmp, false);
-  if (h5::exists(file, "snapshots")) {
-    h5::Handle snaps = h5::open_group(file, "snapshots");
-    for (const std::string& name : h5::children(snaps)) {
-      h5::Handle s = h5::open_group(snaps, name);
+  {
+    for (const std::string& name : snapshot_names()) {
+      h5::Handle s = h5::open_file((std::filesystem::path(snapshots_) / (name + ".h5")).string(), false);
       const long n = static_cast<long>(h5::read_int64(s, "id").size());
-      const std::string at = "run.h5:/snapshots/" + name + "/";
+      const std::string at = "snapshots/" + name + ".h5:/";
       std::fprintf(o, "   <Grid Name=\"%s\" GridType=\"Uniform\">\n    <Time Value=\"%.10g\"/>\n", name.c_str(),
                    h5::read_attr_double(s, "time"));
       std::fprintf(o, "    <Topology TopologyType=\"Polyvertex\" NumberOfElements=\"%ld\"/>\n", n);

@@ -1,7 +1,8 @@
 #pragma once
-// run.h5 and its XDMF sidecar run.xmf (layout: docs/output-format.md). Each write() makes a new
-// complete file next to the old one (earlier snapshots copied over with H5Ocopy) and renames it
-// into place, so an interrupted run never leaves a corrupt run.h5.
+// run.h5 and its XDMF sidecar run.xmf (layout: docs/output-format.md). Each snapshot is a file of
+// its own, snapshots/step_N.h5, that run.h5 links. Each write() makes a new complete run.h5 next to
+// the old one (scene, series, profiles, links: small) and renames it into place, so an interrupted
+// run never leaves a corrupt run.h5, and a snapshot costs its own bytes once.
 #include <cstdint>
 #include <limits>
 #include <string>
@@ -90,7 +91,10 @@ class RunFile {
 
  private:
   void write_xmf(const std::string& h5_tmp) const;
-  std::string dir_, h5_, xmf_;
+  void write_snapshot(const Snapshot& snapshot) const;
+  std::vector<std::string> snapshot_names() const;
+  void link_snapshots(std::int64_t file) const;  // (an HDF5 file id)
+  std::string dir_, h5_, xmf_, snapshots_;
 };
 
 }  // namespace bagnold
