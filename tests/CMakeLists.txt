@@ -104,6 +104,8 @@ foreach(ranks 1 2 4)
 endforeach()
 add_test(NAME mpi_runs COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_mpi_runs.sh $<TARGET_FILE:bagnold> ${CMAKE_SOURCE_DIR})
 set_tests_properties(mpi_runs PROPERTIES ENVIRONMENT "${BAGNOLD_TEST_ENV};${BAGNOLD_MPI_ENV}")
+add_test(NAME output_faults COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_output_faults.sh $<TARGET_FILE:bagnold> ${CMAKE_SOURCE_DIR})
+set_tests_properties(output_faults PROPERTIES ENVIRONMENT "${BAGNOLD_TEST_ENV};${BAGNOLD_MPI_ENV}")
 add_test(NAME cluster_script COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_cluster_script.sh $<TARGET_FILE:bagnold> ${CMAKE_SOURCE_DIR})
 set_tests_properties(cluster_script PROPERTIES ENVIRONMENT "${BAGNOLD_TEST_ENV};${BAGNOLD_MPI_ENV}")
 

@@ -5,6 +5,7 @@
 #include <cstdio>
 
 #include "base/AtomicFile.hpp"
+#include "base/FaultPoint.hpp"
 
 namespace bagnold {
 
@@ -44,7 +45,13 @@ void CheckpointWriter::commit(const std::string& path) const {
   append(all, static_cast<std::uint32_t>(3));
   all.insert(all.end(), {'e', 'n', 'd'});  // a truncated file has no end record
   append(all, static_cast<std::uint64_t>(0));
-  if (std::fwrite(all.data(), 1, all.size(), f.handle()) != all.size()) throw CheckpointError(path + ": write failed");
+  // in two halves, with the output tests' fault point between them (a kill in mid-write)
+  const size_t half = all.size() / 2;
+  if (std::fwrite(all.data(), 1, half, f.handle()) != half) throw CheckpointError(path + ": write failed");
+  std::fflush(f.handle());
+  fault_point("checkpoint");
+  if (std::fwrite(all.data() + half, 1, all.size() - half, f.handle()) != all.size() - half)
+    throw CheckpointError(path + ": write failed");
   f.commit();
 }
 

@@ -6,6 +6,7 @@
 #include <filesystem>
 
 #include "base/AtomicFile.hpp"
+#include "base/FaultPoint.hpp"
 #include "base/Version.hpp"
 #include "io/Hdf5.hpp"
 
@@ -115,6 +116,8 @@ void RunFile::write(const RunInfo& info, const TimeSeries& series, const Profile
       }
     }
 
+    H5Fflush(file, H5F_SCOPE_GLOBAL);
+    fault_point("run.h5");  // (the output tests: a kill in mid-write)
     link_snapshots(file);
     H5Fflush(file, H5F_SCOPE_GLOBAL);
   }
@@ -137,6 +140,8 @@ void RunFile::write_snapshot(const Snapshot& snapshot) const {
     h5::write(s, "type", snapshot.type);
     h5::write(s, "radius", snapshot.radius);
     h5::write(s, "x", snapshot.x, {n, 3});
+    H5Fflush(s, H5F_SCOPE_GLOBAL);
+    fault_point("snapshot");  // (the output tests: a kill in mid-write)
     h5::write(s, "v", snapshot.v, {n, 3});
     h5::write(s, "omega", snapshot.omega, {n, 3});
     H5Fflush(s, H5F_SCOPE_GLOBAL);
