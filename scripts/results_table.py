@@ -175,12 +175,14 @@ def rows_budget(runs):
 
 UNMEASURED = [
     ("Bagnold profiles and γ̇ = A √σ_xz at H = 40 for θ = 20, 22, 24° in Model L3; A_Bag(θ) → 0 at θ_r (Figs. 4, 17, 18)",
-     "A → 0 at θ_r", "not yet run"),
+     "A → 0 at θ_r", "in progress (docs/results/L3-H40/): 24° not yet steady after 400 time units"),
     ("φ(θ) in the bulk, linear; φ_max = 0.590(5) and θ_r ≈ 19.4° from flow arrest at large H (Model L3)",
      "φ_max = 0.590(5), θ_r ≈ 19.4°", "not yet run"),
     ("Mohr angle 2φ(z) and the surface layer's width δ (Figs. 14, 15)", "δ grows slightly towards θ_r",
      "measured per run by `bagnold analyze` (stress_angle); not yet compared at several θ"),
-    ("Fig. 2 in 3D: θ_stop(H) and the unstable boundary for H = 10–40", "phase diagram", "not yet run"),
+    ("Fig. 2 in 3D: θ_stop(H) and the unstable boundary for H = 10–40", "phase diagram",
+     "in progress (docs/results/L3-stop/): H = 10 stops between 22° and 23°, H = 20 between 20.5° and 21°; "
+     "H = 30, 40 and the unstable boundary not yet run"),
 ]
 
 
