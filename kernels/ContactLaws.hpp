@@ -134,11 +134,12 @@ struct SpringDashpot {
     torque_i = Vec3T<R>{0, 0, 0};
     torque_j = Vec3T<R>{0, 0, 0};
     R f_before = R(0);
-    if constexpr (Book) {
-      const R ob = work->overlap_before;
-      f_before = ob > R(0) ? scale(ob, d_eff) : R(0);
+    if constexpr (Book) {  // (by selects: R may be a pack of lanes)
+      const auto touched = work->overlap_before > R(0);
+      const R ob = choose(touched, work->overlap_before, R(0));
+      f_before = choose(touched, scale(ob, d_eff), R(0));
       work->term[budget::NormalDamping] = f * R(p.gamma_n) * meff * vn * vn * dt;
-      work->term[budget::ElasticBefore] = ob > R(0) ? normal_energy(f_before, ob) : R(0);
+      work->term[budget::ElasticBefore] = normal_energy(f_before, ob);
       work->term[budget::ElasticAfter] = normal_energy(f, overlap);
     }
     if constexpr (!Fx::tangential) return;

@@ -115,19 +115,6 @@ struct ContactLoop {
     return ri + rj - square_root(norm2(d));
   }
 
-  // The budget's booking of a contact whose force a pack of lanes computed (host/HalfListSweep.hpp):
-  // the same law, lane by lane, with u_t as the step found it.
-  KOKKOS_INLINE_FUNCTION void book_contact(const Law& law_, const double dt_, int i, int j, Vec3T<R> del, Vec3T<R> vij,
-                                           Vec3T<R> wi, Vec3T<R> wj, R ri, R rj, R meff, Vec3T<R> u, bool frozen_j,
-                                           bool reaction) const {
-    ContactWork<R> work;
-    work.overlap_before = overlap_before(del, vij, ri, rj, dt_);
-    Vec3T<R> f, ti, tj;
-    contact_force<Fx, false, true>(law_, del, squared_distance(del.x, del.y, del.z), ri, rj, R(4) * ri * rj / (ri + rj),
-                                   vij, wi, wj, meff, R(dt_), advance_history, u, f, ti, tj, &work);
-    sink.book(i, j, reaction, stress_share(frozen_j, reaction), work);
-  }
-
   // The budget's booking of a contact that opened this step (slot s, its u_t not yet reset).
   KOKKOS_INLINE_FUNCTION void book_opened(int i, int j, int s) const {
     const bool frozen_j = frozen(j);

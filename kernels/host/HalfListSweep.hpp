@@ -18,7 +18,7 @@ struct HalfListSweep : ContactLoop<Fx, Law, MemorySpace, Sink> {
   using Loop = ContactLoop<Fx, Law, MemorySpace, Sink>;
   using Loop::offsets, Loop::partners, Loop::shear, Loop::touching, Loop::law, Loop::dt, Loop::advance_history;
   using Loop::sink, Loop::n_owned, Loop::row, Loop::start_sums, Loop::adds_reaction, Loop::effective_mass;
-  using Loop::stress_share, Loop::book_contact, Loop::book_opened;
+  using Loop::stress_share, Loop::book_opened;
   using Loop::x, Loop::v, Loop::omega, Loop::force, Loop::torque, Loop::radius, Loop::mass, Loop::frozen;
   using typename Loop::R;
   using typename Loop::Sum;
@@ -90,11 +90,15 @@ struct HalfListSweep : ContactLoop<Fx, Law, MemorySpace, Sink> {
     if constexpr (!Fx::rotation) wi = wj = Vec3T<P>{0, 0, 0};
     if constexpr (!Fx::friction) u = Vec3T<P>{0, 0, 0};
     Vec3T<P> fij, tij, tji;
-    [[maybe_unused]] const Vec3T<P> u_before = u;  // (for the budget's booking)
     // (|del|^2 rounded as pass 1's test rounded it: a pair it kept has an overlap of zero or more here)
     const P rsq = squared_distance(del.x, del.y, del.z);
-    contact_force<Fx, true>(law_, del, rsq, ri, rj, P(4) * ri * rj / (ri + rj), vij, wi, wj, meff, P(R(dt_)),
-                            advance_history, u, fij, tij, tji);
+    ContactWork<P> work;  // the budget's terms, lane by lane (with a sink only)
+    if constexpr (Sink::active) {
+      const Vec3T<P> d = del - P(R(dt_)) * vij;  // the pair at the step's start (the drift moved it by dt v_ij)
+      work.overlap_before = ri + rj - square_root(norm2(d));
+    }
+    contact_force<Fx, true, Sink::active>(law_, del, rsq, ri, rj, P(4) * ri * rj / (ri + rj), vij, wi, wj, meff,
+                                          P(R(dt_)), advance_history, u, fij, tij, tji, &work);
     for (int b = 0; b < used; ++b) {
       const int i = own[b], j = other[b];
       if constexpr (Fx::friction) store(shear, slot[b], lane(u, b));  // (pass 1 marked the slot touching)
@@ -103,9 +107,11 @@ struct HalfListSweep : ContactLoop<Fx, Law, MemorySpace, Sink> {
       if constexpr (Sink::active) {
         sink.contact(load(x, i), convert<double>(lane(del, b)), convert<double>(f),
                      stress_share(frozen_other[b], reaction));
-        if (sink.budget)
-          book_contact(law_, dt_, i, j, lane(del, b), lane(vij, b), lane(wi, b), lane(wj, b), lane(ri, b), lane(rj, b),
-                       lane(meff, b), lane(u_before, b), frozen_other[b], reaction);
+        if (sink.budget) {
+          ContactWork<R> w;
+          for (int t = 0; t < budget::kContactTerms; ++t) w.term[t] = lane(work.term[t], b);
+          sink.book(i, j, reaction, stress_share(frozen_other[b], reaction), w);
+        }
       }
       accumulate(force, i, convert<Sum>(f));
       if (Fx::rotation) accumulate(torque, i, convert<Sum>(lane(tij, b)));
