@@ -173,7 +173,7 @@ struct OutputSettings {
   std::string dir = "out";
   long dump_every = 0;  // 0: no periodic dumps
   bool dump_final = true;
-  long snapshot_every = 0;    // particle snapshots into run.h5 every this many steps; 0: none
+  long snapshot_every = 0;    // particle snapshots (snapshots/, linked from run.h5) every this many steps; 0: none
   long checkpoint_every = 0;  // checkpoint.bin every this many steps; 0: none by step count
   // checkpoint.bin every this many minutes of wall time, and at the end; 0: none by the clock
   // (SIGINT and SIGTERM write one either way)
