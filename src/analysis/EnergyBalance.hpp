@@ -2,6 +2,7 @@
 // The power balance of a run with the energy budget (run.energy_budget), from its thermo rows:
 // over a window, the power gravity puts in against what the contacts dissipate, block by block,
 // and how the dissipation splits between sliding friction and inelastic collisions.
+#include <array>
 #include <string>
 #include <vector>
 
@@ -12,6 +13,11 @@ struct BudgetSample {
   double time = 0, kinetic = 0, elastic = 0, work_gravity = 0;
   double normal_damping = 0, tangential_damping = 0, friction = 0, opened = 0, hertz = 0, turn = 0, closure = 0;
   double losses() const { return normal_damping + tangential_damping + friction + opened; }
+  // The budget's columns in the order of io/RunFile.hpp's TimeSeries::budget_names() (thermo.csv's
+  // and run.h5's names), for the readers of either.
+  std::array<double*, 9> columns() {
+    return {&elastic, &work_gravity, &normal_damping, &tangential_damping, &friction, &opened, &hertz, &turn, &closure};
+  }
 };
 
 struct PowerBalance {

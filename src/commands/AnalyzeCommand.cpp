@@ -14,6 +14,7 @@
 #include "base/AtomicFile.hpp"
 #include "analysis/Gnuplot.hpp"
 #include "io/Hdf5.hpp"
+#include "io/RunFile.hpp"
 
 namespace bagnold {
 
@@ -110,18 +111,14 @@ void read_series(hid_t file, const Location& root, RunData& run) {
   s.msd_y = run.dimension == 3 ? dataset(ts, at, "msd_y", n) : std::vector<double>(s.time.size(), nan);
   s.msd_t0 = attr_or(ts, "msd_t0", nan);
   if (h5::exists(ts, "closure")) {  // run.energy_budget
-    const char* names[] = {"elastic",       "work_gravity", "loss_normal_damping", "loss_tangential_damping",
-                           "loss_friction", "loss_opened",  "source_hertz",        "source_turn",
-                           "closure"};
     std::vector<std::vector<double>> c;
-    for (const char* name : names) c.push_back(dataset(ts, at, name, n));
+    for (const std::string& name : bagnold::TimeSeries::budget_names()) c.push_back(dataset(ts, at, name, n));
     for (long k = 0; k < n; ++k) {
       BudgetSample b;
       b.time = s.time[k];
       b.kinetic = s.ke_trans[k] + s.ke_rot[k];
-      double* fields[] = {&b.elastic, &b.work_gravity, &b.normal_damping, &b.tangential_damping, &b.friction, &b.opened,
-                          &b.hertz,   &b.turn,         &b.closure};
-      for (int f = 0; f < 9; ++f) *fields[f] = c[f][k];
+      const auto fields = b.columns();
+      for (size_t f = 0; f < fields.size(); ++f) *fields[f] = c[f][k];
       s.budget.push_back(b);
     }
   }

@@ -8,6 +8,7 @@
 
 #include "analysis/EnergyBalance.hpp"
 #include "analysis/FlowRegime.hpp"
+#include "io/RunFile.hpp"
 #include "run/Summary.hpp"
 
 namespace bagnold {
@@ -67,12 +68,13 @@ int judge_command(const JudgeOptions& o) {
     return 2;
   }
   // with the energy budget's columns (run.energy_budget), the power balance too
-  const char* budget_names[] = {"elastic",       "work_gravity", "loss_normal_damping", "loss_tangential_damping",
-                                "loss_friction", "loss_opened",  "source_hertz",        "source_turn",
-                                "closure"};
-  int c_budget[9];
+  const std::vector<std::string>& budget_names = TimeSeries::budget_names();
+  std::vector<int> c_budget;
   bool has_budget = true;
-  for (int k = 0; k < 9; ++k) has_budget = has_budget && (c_budget[k] = column(budget_names[k])) >= 0;
+  for (const std::string& name : budget_names) {
+    c_budget.push_back(column(name.c_str()));
+    has_budget = has_budget && c_budget.back() >= 0;
+  }
   std::vector<BudgetSample> budget;
   RegimeMonitor monitor(o.steady);
   std::printf("judging %s with window %g, %d blocks, significance %g, tolerance %g%s\n", thermo.c_str(),
@@ -100,9 +102,8 @@ int judge_command(const JudgeOptions& o) {
       BudgetSample b;
       b.time = time;
       b.kinetic = std::stod(c[c_ke]) + std::stod(c[c_rot]);
-      double* fields[] = {&b.elastic, &b.work_gravity, &b.normal_damping, &b.tangential_damping, &b.friction, &b.opened,
-                          &b.hertz,   &b.turn,         &b.closure};
-      for (int k = 0; k < 9; ++k) *fields[k] = std::stod(c[c_budget[k]]);
+      const auto fields = b.columns();
+      for (size_t k = 0; k < fields.size(); ++k) *fields[k] = std::stod(c[c_budget[k]]);
       budget.push_back(b);
     }
     monitor.add({time, (std::stod(c[c_ke]) + std::stod(c[c_rot])) / grains, std::stod(c[c_height])});

@@ -86,18 +86,16 @@ class ProfileSampler {
   }
 
  private:
-  std::vector<double> global_sums(const Comm& comm) const {
-    auto h = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), sums_);
+  // A view's values (row-major), summed over ranks.
+  template <class View>
+  static std::vector<double> summed_over_ranks(const View& view, const Comm& comm) {
+    auto h = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), view);
     std::vector<double> sums(h.data(), h.data() + h.size());
     comm.sum_in_place(sums.data(), sums.size());
     return sums;
   }
-  std::vector<double> global_dissipation(const Comm& comm) const {
-    auto h = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), dissipation_);
-    std::vector<double> sums(h.data(), h.data() + h.size());
-    comm.sum_in_place(sums.data(), sums.size());
-    return sums;
-  }
+  std::vector<double> global_sums(const Comm& comm) const { return summed_over_ranks(sums_, comm); }
+  std::vector<double> global_dissipation(const Comm& comm) const { return summed_over_ranks(dissipation_, comm); }
   Kokkos::View<double*, memory_space> flat() const {  // the sums as one row-major vector
     return Kokkos::View<double*, memory_space>(sums_.data(), sums_.size());
   }
