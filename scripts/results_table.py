@@ -2,7 +2,8 @@
 """Rebuilds docs/results.md, the table of the paper's quantitative claims against bagnold's own
 runs, from the artifacts stored under docs/results/ (each campaign folder: one sub-folder per run
 with `bagnold analyze`'s summary.json, summary.txt and `bagnold judge`'s verdicts). Nothing in the
-table is typed in by hand but the paper's values and the claims still unmeasured.
+table is typed in by hand but the paper's values and the claims still unmeasured. Also draws
+Fig. 2(b), the 3D phase diagram, from the down-scans' summaries (with matplotlib).
 
     scripts/results_table.py [--check]
 
@@ -173,16 +174,111 @@ def rows_budget(runs):
              "power in = power out within its error in every run" if balanced else "a run is not balanced")]
 
 
+def stop_scans(*campaigns):
+    """Each height's cases at fixed angles, from every run folder of the named campaigns whose
+    summary.txt names its pile height and final angle: {H: [case, ...]}, highest angle first."""
+    scans = {}
+    for name in campaigns:
+        folder = os.path.join(RESULTS, name)
+        # a binary built from a tree with uncommitted changes: the README names the commit they became
+        readme = open(os.path.join(folder, "README.md"), encoding="utf-8").read()
+        built_from = re.search(r"tree of\s+commit ([0-9a-f]{7,40})", readme)
+        for sub in sorted(os.listdir(folder)):
+            path = os.path.join(folder, sub, "summary.txt")
+            if not os.path.isfile(path):
+                continue
+            s = summary_txt(path)
+            if "pile_H" not in s or "final_theta" not in s:
+                continue
+            scans.setdefault(float(s["pile_H"]), []).append({
+                "theta": float(s["final_theta"]), "stopped": s.get("regime") == "no_flow",
+                "regime": s.get("regime", "?"), "t": float(s.get("final_time", "nan")),
+                "dir": os.path.relpath(os.path.dirname(path), ROOT),
+                "commit": built_from.group(1) if built_from and s.get("commit", "").endswith("-modified")
+                else s.get("commit", "?")})
+    for cases in scans.values():
+        cases.sort(key=lambda c: -c["theta"])
+    return scans
+
+
+def stop_bracket(cases):
+    """A down-scan's bracket on theta_stop: the highest angle at which the pile stopped and the
+    lowest angle above it at which it still flowed (either may be missing while the scan runs)."""
+    stopped = [c for c in cases if c["stopped"]]
+    first_stop = stopped[0] if stopped else None
+    flowing = [c for c in cases if not c["stopped"] and (first_stop is None or c["theta"] > first_stop["theta"])]
+    return (flowing[-1] if flowing else None), first_stop
+
+
+def rows_stop(scans):
+    cells, open_heights = [], []
+    for H in sorted(scans):
+        flowed, stopped = stop_bracket(scans[H])
+        if flowed and stopped:
+            cells.append("H = %g: between %g° (stopped at t = %.0f) and %g° (%s to t = %.0f)" % (
+                H, stopped["theta"], stopped["t"], flowed["theta"], flowed["regime"], flowed["t"]))
+        else:
+            open_heights.append("%g" % H)
+            cells.append("H = %g: %s" % (H, "flows down to %g° (%s to t = %.0f); lower angles not yet run" % (
+                flowed["theta"], flowed["regime"], flowed["t"]) if flowed else "stopped at every angle run"))
+    runs = "down-scans in θ on a 10 × 10 base, one folder per (H, θ): %s (scenes L3-stop.toml and L3-H40.toml, commit %s)" % (
+        ", ".join(sorted({os.path.dirname(c["dir"]) for cases in scans.values() for c in cases})),
+        ", ".join(sorted({c["commit"] for cases in scans.values() for c in cases})))
+    verdict = "in progress: the unstable boundary (up-scans to θ_max) not yet run"
+    if open_heights:
+        verdict += "; H = %s not yet bracketed" % ", ".join(open_heights)
+    return [("Fig. 2 in 3D: θ_stop(H), where a flowing Model L3 pile stops as θ is lowered, and the unstable "
+             "boundary, for H = 10–40 (plot: docs/results/L3-stop/fig2.png)",
+             "θ_stop falls with H toward θ_r ≈ 19.4°; unstable above about 26°", "; ".join(cells), runs, verdict)]
+
+
+def plot_phase_diagram(scans, path):
+    """Fig. 2(b) as the paper draws it: H against θ, filled circles for steady flow, open ones for
+    no flow; runs still changing when they ended are grey. The paper's θ_r and θ_max from its text
+    (Sec. II and III A) as the solid and dashed lines."""
+    try:
+        import matplotlib
+    except ImportError:
+        if sys.executable != "/usr/bin/python3" and os.path.exists("/usr/bin/python3"):
+            os.execv("/usr/bin/python3", ["/usr/bin/python3"] + sys.argv)
+        print("matplotlib not found (Debian: apt-get install python3-matplotlib): %s not drawn" % path)
+        return
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(figsize=(7, 4))
+    styles = {"steady": dict(color="k", mfc="k", label="steady flow"),
+              "transient": dict(color="0.5", mfc="0.5", label="still changing at the run's end"),
+              "no_flow": dict(color="k", mfc="none", label="no flow")}
+    shown = set()
+    for H, cases in scans.items():
+        for c in cases:
+            kind = c["regime"] if c["regime"] in styles else "transient"
+            style = dict(styles[kind])
+            label = style.pop("label")
+            ax.plot(c["theta"], H, "o", ms=7, label=None if kind in shown else label, **style)
+            shown.add(kind)
+    ax.axvline(19.4, color="k", ls="-", lw=1, label="paper: θ_r ≈ 19.4°")
+    ax.axvline(26.0, color="k", ls="--", lw=1, label="paper: unstable above 26°")
+    ax.set_xlabel("θ (degrees)")
+    ax.set_ylabel("H")
+    ax.set_xlim(17.5, 27)
+    ax.set_ylim(0, 50)
+    ax.set_title("Model L3, 10 × 10 base: down-scans in θ")
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1))  # beside the points, not on them
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    print("wrote %s" % os.path.relpath(path, ROOT))
+
+
+STOP_CAMPAIGNS = ("L3-stop", "L3-H40")  # the H = 40 runs at 24, 22, 20° head its down-scan
+
 UNMEASURED = [
     ("Bagnold profiles and γ̇ = A √σ_xz at H = 40 for θ = 20, 22, 24° in Model L3; A_Bag(θ) → 0 at θ_r (Figs. 4, 17, 18)",
-     "A → 0 at θ_r", "in progress (docs/results/L3-H40/): 24° not yet steady after 400 time units"),
+     "A → 0 at θ_r", "in progress (docs/results/L3-H40/): 24°, 22° and 20° each not yet steady after 400 time units"),
     ("φ(θ) in the bulk, linear; φ_max = 0.590(5) and θ_r ≈ 19.4° from flow arrest at large H (Model L3)",
      "φ_max = 0.590(5), θ_r ≈ 19.4°", "not yet run"),
     ("Mohr angle 2φ(z) and the surface layer's width δ (Figs. 14, 15)", "δ grows slightly towards θ_r",
      "measured per run by `bagnold analyze` (stress_angle); not yet compared at several θ"),
-    ("Fig. 2 in 3D: θ_stop(H) and the unstable boundary for H = 10–40", "phase diagram",
-     "in progress (docs/results/L3-stop/): H = 10 stops between 22° and 23°, H = 20 between 20.5° and 21°; "
-     "H = 30, 40 and the unstable boundary not yet run"),
 ]
 
 
@@ -195,7 +291,9 @@ def build():
              "(docs/regimes.md) over the longest window judged. Errors are block errors over the profile windows",
              "unless stated; they do not include the slow swings that outlast a window.", "",
              "| claim | paper | bagnold ± error | runs | verdict |", "| --- | --- | --- | --- | --- |"]
-    for row in rows_h3_alpha(load_campaign("H3-alpha")) + rows_budget(load_campaign("L3-budget")):
+    rows = rows_h3_alpha(load_campaign("H3-alpha")) + rows_budget(load_campaign("L3-budget"))
+    rows += rows_stop(stop_scans(*STOP_CAMPAIGNS))
+    for row in rows:
         lines.append("| " + " | ".join(row) + " |")
     for claim, paper, status in UNMEASURED:
         lines.append("| %s | %s | — | — | %s |" % (claim, paper, status))
@@ -214,6 +312,7 @@ def main():
         return 0 if same else 1
     open(path, "w", encoding="utf-8").write(text)
     print("wrote %s" % os.path.relpath(path, ROOT))
+    plot_phase_diagram(stop_scans(*STOP_CAMPAIGNS), os.path.join(RESULTS, "L3-stop", "fig2.png"))
     return 0
 
 
