@@ -204,6 +204,25 @@ ContactLoop<Fx, Law, MemorySpace, Sink> contact_loop(const Law& law, const Parti
 
 }  // namespace detail
 
+namespace detail {
+// The budget's elastic energy of a wall contact that opens this step (a wall contact is open when
+// its u_t is zero). A function of its own so that the lambda below first captures law and sink
+// outside an if constexpr, which nvcc's extended lambdas require.
+template <class WallFx, class Law, class Sink, class R>
+KOKKOS_INLINE_FUNCTION void book_opened_wall_contact(const Law& law, const Sink& sink, const int i,
+                                                     const R overlap_before, const R ri, const Vec3 shear) {
+  if constexpr (Sink::active) {
+    if (!sink.budget || (shear.x == 0.0 && shear.y == 0.0 && shear.z == 0.0)) return;
+    ContactWork<R> opened;
+    opened.term[budget::Opened] = opened.term[budget::ElasticBefore] =
+        law.template opened_energy<WallFx>(overlap_before, R(4) * ri, convert<R>(shear));
+    sink.book(i, i, false, 1.0, opened);
+  } else {
+    (void)law, (void)sink, (void)i, (void)overlap_before, (void)ri, (void)shear;
+  }
+}
+}  // namespace detail
+
 // A flat frictional wall at z = wall_z under every owned grain: the same contact law and effects
 // against a partner that never moves, with the lever arm R_i (the paper's r_ij/2 is R only for
 // two equal grains) and u_t kept per grain. Runs after compute_contact_forces and adds to it.
@@ -232,14 +251,10 @@ void add_wall_forces(const ExecSpace& space, const Law& law, const Particles<Mem
         // (the budget's overlap at the step's start: the drift moved the grain by dt v_z)
         [[maybe_unused]] const R overlap_before = ri - (above - R(dt) * R(v(i, 2)));
         if (dz >= ri) {
-          if constexpr (Sink::active && WallFx::friction)
-            if (sink.budget && (load(shear, i).x != 0.0 || load(shear, i).y != 0.0 || load(shear, i).z != 0.0)) {
-              ContactWork<R> opened;  // (a wall contact is open when its u_t is zero)
-              opened.term[budget::Opened] = opened.term[budget::ElasticBefore] =
-                  law.template opened_energy<WallFx>(overlap_before, R(4) * ri, convert<R>(load(shear, i)));
-              sink.book(i, i, false, 1.0, opened);
-            }
-          if (WallFx::friction) store(shear, i, Vec3{0.0, 0.0, 0.0});  // contact open
+          if (WallFx::friction) {
+            detail::book_opened_wall_contact<WallFx>(law, sink, i, overlap_before, ri, load(shear, i));
+            store(shear, i, Vec3{0.0, 0.0, 0.0});  // contact open
+          }
           return;
         }
         Vec3T<R> u = WallFx::friction ? convert<R>(load(shear, i)) : Vec3T<R>{0, 0, 0};
