@@ -227,9 +227,26 @@ def rows_stop(scans):
     verdict = "in progress: the unstable boundary (up-scans to θ_max) not yet run"
     if open_heights:
         verdict += "; H = %s not yet bracketed" % ", ".join(open_heights)
-    return [("Fig. 2 in 3D: θ_stop(H), where a flowing Model L3 pile stops as θ is lowered, and the unstable "
+    rows = [("Fig. 2 in 3D: θ_stop(H), where a flowing Model L3 pile stops as θ is lowered, and the unstable "
              "boundary, for H = 10–40 (plot: docs/results/L3-stop/fig2.png)",
              "θ_stop falls with H toward θ_r ≈ 19.4°; unstable above about 26°", "; ".join(cells), runs, verdict)]
+    # θ_r from flow arrest: the tallest pile's bracket (θ_stop(H) comes down to θ_r from above)
+    bracketed = [H for H in sorted(scans) if all(stop_bracket(scans[H]))]
+    if bracketed:
+        H = bracketed[-1]
+        flowed, stopped = stop_bracket(scans[H])
+        above = [c for c in scans[H] if not c["stopped"] and c["theta"] > flowed["theta"]]
+        caveat = "" if flowed["regime"] == "steady" else (
+            "; the %g° pile was still %s at t = %.0f, so if it stops the bracket becomes (%g°, %s]" % (
+                flowed["theta"], "slowing" if flowed["regime"] == "transient" else flowed["regime"], flowed["t"],
+                flowed["theta"], "%g°" % min(c["theta"] for c in above) if above else "?"))
+        rows.append(("θ_r from where flow stops at large H (the tallest down-scan's θ_stop), Model L3",
+                     "θ_r ≈ 19.4°", "θ_stop(H = %g) in (%g°, %g°]" % (H, stopped["theta"], flowed["theta"]),
+                     "`%s` and `%s`" % (stopped["dir"], flowed["dir"]),
+                     ("consistent: the bracket lies %.1f–%.1f° above 19.4°, as θ_stop(H) nears θ_r from above" % (
+                         stopped["theta"] - 19.4, flowed["theta"] - 19.4) if stopped["theta"] >= 19.4 - 0.3
+                      else "differs: the pile stops below the paper's θ_r") + caveat))
+    return rows
 
 
 def plot_phase_diagram(scans, path):
@@ -275,8 +292,8 @@ STOP_CAMPAIGNS = ("L3-stop", "L3-H40")  # the H = 40 runs at 24, 22, 20° head i
 UNMEASURED = [
     ("Bagnold profiles and γ̇ = A √σ_xz at H = 40 for θ = 20, 22, 24° in Model L3; A_Bag(θ) → 0 at θ_r (Figs. 4, 17, 18)",
      "A → 0 at θ_r", "in progress (docs/results/L3-H40/): 24°, 22° and 20° each not yet steady after 400 time units"),
-    ("φ(θ) in the bulk, linear; φ_max = 0.590(5) and θ_r ≈ 19.4° from flow arrest at large H (Model L3)",
-     "φ_max = 0.590(5), θ_r ≈ 19.4°", "not yet run"),
+    ("φ(θ) in the bulk, linear in θ, reaching φ_max = 0.590(5) at θ_r (Model L3)", "φ_max = 0.590(5)",
+     "needs steady H = 40 flows at several θ (docs/results/L3-H40/: not yet steady)"),
     ("Mohr angle 2φ(z) and the surface layer's width δ (Figs. 14, 15)", "δ grows slightly towards θ_r",
      "measured per run by `bagnold analyze` (stress_angle); not yet compared at several θ"),
 ]
