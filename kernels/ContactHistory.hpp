@@ -3,9 +3,11 @@
 // Before a rebuild the open contacts of the old list are kept as rows (partner gid, u_t), one row
 // per owned grain, sorted by partner gid and in full orientation: a half list's pair is also
 // entered, with -u_t, in its second grain's row, so that each grain carries its whole history
-// when it changes rank and a list of either kind can be rebuilt from it. After the rebuild, each
-// new row finds its old row through the owner's gid and merges. Periodic wraps, reordering and
-// ghost renumbering therefore leave u_t untouched.
+// when it changes rank and a list of either kind can be rebuilt from it. Each owned grain carries
+// the index of its snapshot row through the migration and the sort (Particles::history_row; the
+// rank that receives a grain appends its row); after the rebuild, each new row merges with its
+// owner's old row by partner gid. Periodic wraps, reordering and ghost renumbering therefore
+// leave u_t untouched.
 #include "NeighborList.hpp"
 #include "Particles.hpp"
 
@@ -16,7 +18,6 @@ struct HistorySnapshot {
   Kokkos::View<int*, MemorySpace> offsets;
   Kokkos::View<GlobalId*, MemorySpace> partner_gid;
   Kokkos::View<double* [3], MemorySpace> shear;
-  Kokkos::View<int*, MemorySpace> row_of_gid;     // gid -> old row, -1 where none
   Kokkos::View<int*, MemorySpace> own, mirrored;  // scratch: entries per row from its own list row and from partners'
   int n_rows = 0;  // old rows, and rows of grains that arrived from other ranks since (src/engine/HaloExchange.hpp)
 };
@@ -34,14 +35,11 @@ KOKKOS_INLINE_FUNCTION bool holds_history(const ShearView& shear, const Touching
 // Only nonzero u_t are kept: a slot that is not a contact holds zeros (ContactForces.hpp).
 template <class ExecSpace, class MemorySpace>
 void save_history(const ExecSpace& space, const Particles<MemorySpace>& p, const NeighborList<MemorySpace>& list,
-                  GlobalId max_gid, HistorySnapshot<MemorySpace>& snap) {
+                  HistorySnapshot<MemorySpace>& snap) {
   using View = Kokkos::View<int*, MemorySpace>;
   const int n_rows = list.n_rows;
   for (View* v : {&snap.offsets, &snap.own, &snap.mirrored})
     if (static_cast<int>(v->extent(0)) < n_rows + 1) *v = View("HistorySnapshot::rows", n_rows + n_rows / 8 + 1);
-  if (static_cast<GlobalId>(snap.row_of_gid.extent(0)) < max_gid + 1)
-    snap.row_of_gid = View("HistorySnapshot::row_of_gid", max_gid + 1);
-  Kokkos::deep_copy(space, snap.row_of_gid, -1);
   snap.n_rows = n_rows;
   const bool mirror = list.half;
   const int n_owned = p.n_owned;
@@ -54,7 +52,12 @@ void save_history(const ExecSpace& space, const Particles<MemorySpace>& p, const
   const auto offsets = snap.offsets;
   const auto own = snap.own;
   const auto mirrored = snap.mirrored;
-  const auto row_of_gid = snap.row_of_gid;
+  // each owned grain's row in the snapshot, carried through the migration and the sort that
+  // follow (Particles::history_row); -1 for a grain the old list did not hold
+  const auto history_row = p.history_row;
+  Kokkos::parallel_for(
+      "ContactHistory::rows", Kokkos::RangePolicy<ExecSpace>(space, 0, p.n_owned),
+      KOKKOS_LAMBDA(const int i) { history_row(i) = i < n_rows ? i : -1; });
   // One pass counts each row's own entries and, for a half list, the mirrored ones its pairs
   // give their partners (atomics); one pass fills both. (Four passes over every slot before, each
   // with a mispredicted branch at every row end: most rows hold three or four slots.)
@@ -69,7 +72,6 @@ void save_history(const ExecSpace& space, const Particles<MemorySpace>& p, const
           if (mirror && j < n_owned && !frozen(j)) Kokkos::atomic_increment(&mirrored(j));
         }
         own(i) = n;
-        row_of_gid(gid(i)) = i;
       });
   int entries = 0;
   Kokkos::parallel_scan(
@@ -153,10 +155,10 @@ void restore_history(const ExecSpace& space, const Particles<MemorySpace>& p, Ne
   const auto old_offsets = snap.offsets;
   const auto old_gid = snap.partner_gid;
   const auto old_shear = snap.shear;
-  const auto row_of_gid = snap.row_of_gid;
+  const auto history_row = p.history_row;
   Kokkos::parallel_for(
       "ContactHistory::carry_over", Kokkos::RangePolicy<ExecSpace>(space, 0, list.n_rows), KOKKOS_LAMBDA(const int i) {
-        const int old_row = row_of_gid(gid(i));
+        const int old_row = history_row(i);
         int k = old_row >= 0 ? old_offsets(old_row) : 0;
         const int k_end = old_row >= 0 ? old_offsets(old_row + 1) : 0;
         for (int s = offsets(i); s < offsets(i + 1); ++s) {

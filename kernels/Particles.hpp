@@ -18,6 +18,8 @@ struct Particles {
   Vec3View x{"Particles::x", 0}, v{"Particles::v", 0}, omega{"Particles::omega", 0};
   Vec3View force{"Particles::force", 0}, torque{"Particles::torque", 0};
   Vec3View x_at_build{"Particles::x_at_build", 0};  // owned positions at the last neighbor build (skin check)
+  // an owned grain's row in the contact-history snapshot of a rebuild (kernels/ContactHistory.hpp)
+  Kokkos::View<int*, MemorySpace> history_row{"Particles::history_row", 0};
   ScalarView radius{"Particles::radius", 0}, mass{"Particles::mass", 0};
   Kokkos::View<int*, MemorySpace> type{"Particles::type", 0};
   Kokkos::View<GlobalId*, MemorySpace> gid{"Particles::gid", 0};  // global id: the key of contact history
@@ -25,6 +27,10 @@ struct Particles {
   Kokkos::View<int* [3], MemorySpace> image { "Particles::image", 0 };  // periodic image counters of owned particles
   Vec3View wall_shear{"Particles::wall_shear", 0};  // u_t of an owned grain's contact with a flat wall
   bool flat_wall = false;                           // wall_shear is kept (scenes with a flat wall only)
+  // The mean-square displacement's reference of an owned grain (unwrapped y, z, 1 if it counts as
+  // bulk), carried with the grain from rank to rank; kept once sampling has set it.
+  Vec3View msd_reference{"Particles::msd_reference", 0};
+  bool tracks_msd = false;
   // Gear predictor-corrector only (empty under velocity-Verlet): the higher time derivatives of
   // owned grains: acceleration and its rate for translation, angular acceleration and its rate.
   Vec3View acceleration{"Particles::acceleration", 0}, jerk{"Particles::jerk", 0};
@@ -54,8 +60,10 @@ struct Particles {
 
   void reserve_owned_only(int n) {
     if (static_cast<int>(x_at_build.extent(0)) < n) Kokkos::resize(x_at_build, n);
+    if (static_cast<int>(history_row.extent(0)) < n) Kokkos::resize(history_row, n);
     if (static_cast<int>(image.extent(0)) < n) Kokkos::resize(image, n);
     if (flat_wall && static_cast<int>(wall_shear.extent(0)) < n) Kokkos::resize(wall_shear, n);
+    if (tracks_msd && static_cast<int>(msd_reference.extent(0)) < n) Kokkos::resize(msd_reference, n);
   }
   // Every array an owned grain carries when it changes rank or is written to a checkpoint (ghosts
   // need fewer: kernels/Halo.hpp). x_at_build is left out: a rebuild follows every move.
@@ -73,12 +81,20 @@ struct Particles {
     f("frozen", frozen);
     f("image", image);
     if (flat_wall) f("wall_shear", wall_shear);
+    if (tracks_msd) f("msd_reference", msd_reference);
     if (has_gear_derivatives()) {
       f("acceleration", acceleration);
       f("jerk", jerk);
       f("spin_acceleration", spin_acceleration);
       f("spin_jerk", spin_jerk);
     }
+  }
+  // What a reorder of the owned range permutes: the owned fields, and during a rebuild each
+  // grain's history row (a grain that changes rank gets a new one there, so it is not sent).
+  template <class F>
+  void for_each_reordered_field(F&& f) {
+    for_each_owned_field(f);
+    f("history_row", history_row);
   }
   bool has_gear_derivatives() const { return acceleration.extent(0) > 0; }
   void reserve_gear_derivatives(int n) {

@@ -148,44 +148,35 @@ void sample_grain_fields(const ExecSpace& space, const Particles<MemorySpace>& p
       });
 }
 
-// Reference positions for the mean-square displacement, by global id (the owned order changes
-// at every rebuild): unwrapped y, z, and whether the grain counts as bulk.
-template <class MemorySpace>
+// The mean-square displacement's reference: when it was set, the bulk slab, and how many grains
+// (of all ranks) count. Each grain's own reference travels with it (Particles::msd_reference).
 struct MsdReference {
-  Kokkos::View<double* [2], MemorySpace> yz;
-  Kokkos::View<std::uint8_t*, MemorySpace> bulk;
   double t0 = std::nan("");
   double z_lo = 0, z_hi = 0;
   long grains = 0;
 };
 
+// Sets every owned grain's reference; returns this rank's count of bulk grains.
 template <class ExecSpace, class MemorySpace>
-void set_msd_reference(const ExecSpace& space, const Particles<MemorySpace>& p, double length_y, GlobalId max_gid,
-                       double z_lo, double z_hi, double t0, MsdReference<MemorySpace>& ref) {
-  ref.yz = Kokkos::View<double* [2], MemorySpace>("Profiles::msd_yz", max_gid + 1);
-  ref.bulk = Kokkos::View<std::uint8_t*, MemorySpace>("Profiles::msd_bulk", max_gid + 1);
+long set_msd_reference(const ExecSpace& space, Particles<MemorySpace>& p, double length_y, double z_lo, double z_hi) {
+  p.tracks_msd = true;
+  p.reserve_owned_only(p.n_owned);
   const auto x = p.x;
   const auto image = p.image;
-  const auto gid = p.gid;
   const auto frozen = p.frozen;
-  const auto yz = ref.yz;
-  const auto bulk = ref.bulk;
+  const auto ref = p.msd_reference;
   long grains = 0;
   Kokkos::parallel_reduce(
       "Profiles::msd_reference", Kokkos::RangePolicy<ExecSpace>(space, 0, p.n_owned),
       KOKKOS_LAMBDA(const int i, long& n) {
-        const GlobalId g = gid(i);
-        yz(g, 0) = x(i, 1) + image(i, 1) * length_y;
-        yz(g, 1) = x(i, 2);
         const bool in = !frozen(i) && x(i, 2) >= z_lo && x(i, 2) < z_hi;
-        bulk(g) = in;
+        ref(i, 0) = x(i, 1) + image(i, 1) * length_y;
+        ref(i, 1) = x(i, 2);
+        ref(i, 2) = in ? 1.0 : 0.0;
         n += in;
       },
       grains);
-  ref.t0 = t0;
-  ref.z_lo = z_lo;
-  ref.z_hi = z_hi;
-  ref.grains = grains;
+  return grains;
 }
 
 // Mean-square displacement about the bulk grains' mean displacement (a drift of the whole pile,
@@ -204,22 +195,18 @@ struct MsdSums {
 };
 
 template <class ExecSpace, class MemorySpace>
-MsdSums msd_sums(const ExecSpace& space, const Particles<MemorySpace>& p, double length_y,
-                 const MsdReference<MemorySpace>& ref) {
-  if (ref.grains == 0) return {};
+MsdSums msd_sums(const ExecSpace& space, const Particles<MemorySpace>& p, double length_y) {
+  if (!p.tracks_msd) return {};
   const auto x = p.x;
   const auto image = p.image;
-  const auto gid = p.gid;
-  const auto yz = ref.yz;
-  const auto bulk = ref.bulk;
+  const auto ref = p.msd_reference;
   double sy = 0, sz = 0, syy = 0, szz = 0;
   Kokkos::parallel_reduce(
       "Profiles::msd", Kokkos::RangePolicy<ExecSpace>(space, 0, p.n_owned),
       KOKKOS_LAMBDA(const int i, double& ay, double& az, double& ayy, double& azz) {
-        const GlobalId g = gid(i);
-        if (!bulk(g)) return;
-        const double dy = x(i, 1) + image(i, 1) * length_y - yz(g, 0);
-        const double dz = x(i, 2) - yz(g, 1);
+        if (ref(i, 2) == 0.0) return;
+        const double dy = x(i, 1) + image(i, 1) * length_y - ref(i, 0);
+        const double dz = x(i, 2) - ref(i, 1);
         ay += dy;
         az += dz;
         ayy += dy * dy;
@@ -227,14 +214,6 @@ MsdSums msd_sums(const ExecSpace& space, const Particles<MemorySpace>& p, double
       },
       sy, sz, syy, szz);
   return {sy, sz, syy, szz};
-}
-
-// One rank's mean-square displacement (src/run/Run.cpp adds the sums of all ranks first).
-template <class ExecSpace, class MemorySpace>
-MeanSquareDisplacement mean_square_displacement(const ExecSpace& space, const Particles<MemorySpace>& p,
-                                                double length_y, const MsdReference<MemorySpace>& ref) {
-  if (ref.grains == 0) return {std::nan(""), std::nan("")};
-  return msd_sums(space, p, length_y, ref).of(ref.grains);
 }
 
 }  // namespace bagnold

@@ -107,8 +107,8 @@ void sort_owned_by_cell(const ExecSpace& space, Particles<MemorySpace>& p, const
           order(b) = v;
         }
       });
-  // every array an owned grain carries, as migration moves them (Particles::for_each_owned_field)
-  p.for_each_owned_field([&](const char*, auto& view) { detail::gather_in_order(space, view, order, n); });
+  // every array an owned grain carries, as migration moves them (Particles::for_each_reordered_field)
+  p.for_each_reordered_field([&](const char*, auto& view) { detail::gather_in_order(space, view, order, n); });
 }
 
 }  // namespace bagnold

@@ -2,7 +2,8 @@
 # `bagnold run` under mpirun as a user runs it: the LAMMPS benchmark on 1, 2 and 4 ranks gives
 # the same final.dump bit for bit and the same thermo.csv; the log, summary.txt and run.h5 record
 # the ranks and the decomposition; a checkpoint written on 4 ranks continues on 2 ranks to the
-# same final state as the uninterrupted 1-rank run (reference: that run).
+# same final state as the uninterrupted 1-rank run (reference: that run); the energy budget and
+# the mean-square displacement agree across rank counts and restarts.
 set -euo pipefail
 bagnold=$1
 source_dir=$2
@@ -51,6 +52,27 @@ same_budget() {  # the last rows' budget columns within 1e-9 of the losses
 }
 same_budget "$work/e1/thermo.csv" "$work/e2/thermo.csv" || fail "the budget on 2 ranks differs from 1 rank"
 same_budget "$work/e1/thermo.csv" "$work/em/thermo.csv" || fail "the budget after a 2 -> 1 rank restart differs"
+
+# the mean-square displacement's references travel with their grains: on 4 ranks, where grains
+# change rank, and after a 4 -> 2 rank restart, its columns match the 1-rank run's to rounding
+msd=(--set profiles.sample_every=50 --set profiles.window=0.01)
+OMP_NUM_THREADS=1 "$bagnold" run "$scene" --steps 600 --out "$work/m1" "${common[@]}" "${msd[@]}" > /dev/null
+"${mpi[@]}" -np 4 "$bagnold" run "$scene" --steps 600 --out "$work/m4" "${common[@]}" "${msd[@]}" > /dev/null
+"${mpi[@]}" -np 4 "$bagnold" run "$scene" --steps 300 --out "$work/mm" "${common[@]}" "${msd[@]}" > /dev/null
+"${mpi[@]}" -np 2 "$bagnold" run "$scene" --restart "$work/mm" --steps 600 "${common[@]}" "${msd[@]}" > /dev/null
+migrated=$(sed -n 's/^migrated_grains: //p' "$work/m4/summary.txt")
+[ "${migrated:-0}" -gt 0 ] || fail "no grain changed rank in the 4-rank run: the MSD check would not test migration"
+same_msd() {  # every row's msd_y and msd_z within 1e-9 of the 1-rank run's, and at least one measured
+  paste -d, "$1" "$2" | awk -F, -v h="$(head -n 1 "$1")" '
+    BEGIN { n = split(h, name, ","); for (k = 1; k <= n; ++k) c[name[k]] = k }
+    NR > 1 { for (k = c["msd_y"]; k <= c["msd_z"]; ++k) {
+               if ($k == "nan" && $(k + n) == "nan") continue
+               ++measured; d = $k - $(k + n); if (d < 0) d = -d; s = $k < 0 ? -$k : $k
+               if (!(d <= 1e-9 * s + 1e-15)) bad = 1 } }
+    END { exit bad || measured == 0 }'
+}
+same_msd "$work/m1/thermo.csv" "$work/m4/thermo.csv" || fail "the MSD on 4 ranks differs from 1 rank"
+same_msd "$work/m1/thermo.csv" "$work/mm/thermo.csv" || fail "the MSD after a 4 -> 2 rank restart differs"
 
 # ranks x threads: 2 ranks of 2 threads each (forces do not depend on the thread count)
 mpirun --oversubscribe -x OMP_NUM_THREADS=2 -x OMP_PROC_BIND=false --bind-to none -np 2 "$bagnold" run "$scene" --steps 600 \

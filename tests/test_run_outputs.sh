@@ -3,7 +3,8 @@
 # identity (2N steps against N + restart + N, compared byte for byte in final.dump, thermo.csv and
 # run.h5), SIGTERM writes a checkpoint and the restart continues the same run, a restart with a
 # different scene is refused, a warm start carries a state on bit for bit and skips the
-# preparation, thermo.csv grows while the run goes, `bagnold analyze` makes every plot from the
+# preparation, an older checkpoint (MSD references by gid) restarts,
+# thermo.csv grows while the run goes, `bagnold analyze` makes every plot from the
 # real data, ParaView's XDMF reader and the Python example open the run's files, and the host
 # backend is picked as run/BackendChoice.hpp says.
 # Usage: test_run_outputs.sh BAGNOLD_BINARY SOURCE_DIR
@@ -72,6 +73,21 @@ awk -F, 'NR == 1 { for (k = 1; k <= NF; ++k) c[$k] = k; next }
 if command -v h5dump > /dev/null; then
   h5dump -n "$WORK/ea/run.h5" | grep -q "/profiles/window_0000/dissipation_friction" &&
     pass "run.h5 holds the dissipation profiles" || fail "run.h5 lacks the dissipation profiles"
+fi
+# a checkpoint from before the grains carried their own MSD references (dense by gid, bagnold
+# 32168e9: tests/data/msd-by-gid-checkpoint) restarts, and the MSD goes on as that version's did
+old="$WORK/msd-by-gid"
+mkdir -p "$old"
+for f in config.resolved.toml thermo.csv; do cp "$SRC/tests/data/msd-by-gid-checkpoint/$f" "$old/"; done
+for f in checkpoint.bin run.h5; do gunzip -c "$SRC/tests/data/msd-by-gid-checkpoint/$f.gz" > "$old/$f"; done
+if OMP_NUM_THREADS=1 "$BIN" run --restart "$old" --steps 11000 --threads 1 --no-progress > /dev/null 2> "$WORK/stderr"; then
+  paste -d, <(tail -n 2 "$old/thermo.csv") "$SRC/tests/data/msd-by-gid-checkpoint/continued.csv" | awk -F, '
+    { n = NF / 2; for (k = n - 1; k <= n; ++k) { d = $k - $(k + n); if (d < 0) d = -d
+        if (!(d <= 1e-9 * ($(k + n) < 0 ? -$(k + n) : $(k + n)))) bad = 1 } }
+    END { exit bad || NR != 2 }' && pass "an MSD-by-gid checkpoint restarts with the same MSD" ||
+    fail "the MSD after restarting a by-gid checkpoint differs: $(tail -n 2 "$old/thermo.csv" | tr '\n' ' ')"
+else
+  fail "an MSD-by-gid checkpoint does not restart: $(cat "$WORK/stderr")"
 fi
 if command -v h5dump > /dev/null; then
   h5dump "$WORK/a/run.h5" > /dev/null 2>&1 && pass "h5dump reads run.h5" || fail "h5dump rejects run.h5"

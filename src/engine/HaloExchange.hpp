@@ -140,8 +140,8 @@ class HaloExchange {
     const int n_arrive = static_cast<int>(arrived_lengths.size());
     const int n_stay = static_cast<int>(stay.size());
     // owned range: the ones that stay, in their order, then the arrivals
-    auto stay_d = to_device(stay, stay_);
-    p.for_each_owned_field([&](const char*, auto& view) { detail::gather_in_order(space, view, stay_d, n_stay); });
+    auto stay_d = to_device(stay, dest_);  // (dest_ is read already: its room holds the stayers)
+    p.for_each_reordered_field([&](const char*, auto& view) { detail::gather_in_order(space, view, stay_d, n_stay); });
     const int n_new = n_stay + n_arrive;
     p.reserve(n_new);
     p.reserve_owned_only(n_new);
@@ -251,11 +251,10 @@ class HaloExchange {
           partner_gid(old_slots + e) = static_cast<GlobalId>(e_d(4 * e));
           for (int d = 0; d < 3; ++d) shear(old_slots + e, d) = e_d(4 * e + 1 + d);
         });
-    const auto row_of_gid = snap.row_of_gid;
-    const auto gid = p.gid;
+    const auto history_row = p.history_row;
     Kokkos::parallel_for(
         "Halo::arrived_rows", Kokkos::RangePolicy<ExecSpace>(space, 0, n_arrive),
-        KOKKOS_LAMBDA(const int k) { row_of_gid(gid(first + k)) = old_rows + k; });
+        KOKKOS_LAMBDA(const int k) { history_row(first + k) = old_rows + k; });
     snap.offsets = offsets;
     snap.n_rows = old_rows + n_arrive;
   }
@@ -298,7 +297,7 @@ class HaloExchange {
   Comm comm_ = Comm::self();
   std::vector<Swap> swaps_;
   Kokkos::View<int*, M> index_plan_;  // every swap's send list, concatenated
-  Kokkos::View<int*, M> dest_, stay_, index_, hist_at_;
+  Kokkos::View<int*, M> dest_, index_, hist_at_;
   Kokkos::View<double*, M> send_, recv_;
   HostBuffer send_h_, recv_h_;
   HaloCounts counts_;

@@ -126,13 +126,14 @@ class Simulation {
   void sample_profiles(Sampler& sampler) {
     phase(Phase::Sampling, [&] { sampler.sample(state_); });
   }
-  // Mean-square displacement of the grains between z_lo and z_hi since now (kernels/Profiles.hpp).
-  void set_msd_reference(double length_y, double z_lo, double z_hi, MsdReference<memory_space>& ref) const {
-    bagnold::set_msd_reference(state_.space, state_.particles, length_y, state_.max_gid, z_lo, z_hi, time_, ref);
+  // Mean-square displacement of the grains between z_lo and z_hi since now (kernels/Profiles.hpp):
+  // sets each owned grain's reference and returns this rank's count of bulk grains.
+  long set_msd_reference(double length_y, double z_lo, double z_hi) {
+    return bagnold::set_msd_reference(state_.space, state_.particles, length_y, z_lo, z_hi);
   }
-  MsdSums msd_sums(double length_y, const MsdReference<memory_space>& ref) const {
-    return bagnold::msd_sums(state_.space, state_.particles, length_y, ref);
-  }
+  MsdSums msd_sums(double length_y) const { return bagnold::msd_sums(state_.space, state_.particles, length_y); }
+  // A checkpoint written before the references travelled with the grains keeps them by gid.
+  void adopt_msd_reference_by_gid(const CheckpointReader& r);
 
   // for tests and benchmarks (its velocities lag half a step while a kick is left: finish_kick)
   SimulationState<ExecSpace>& state() { return state_; }

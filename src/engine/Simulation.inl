@@ -379,7 +379,7 @@ void Simulation<ExecSpace>::stop_if_not_finite() const {
 template <class ExecSpace>
 void Simulation<ExecSpace>::rebuild_ghosts() {
   SimulationState<ExecSpace>& s = state_;
-  save_history(s.space, s.particles, s.list, s.max_gid, s.history);
+  save_history(s.space, s.particles, s.list, s.history);
   // the old slots are done with: freed before the rebuild's scratch is allocated (peak memory)
   s.list.partners = Kokkos::View<int*, memory_space>();
   s.list.shear = Kokkos::View<double* [3], memory_space>();
@@ -498,7 +498,7 @@ void Simulation<ExecSpace>::write_checkpoint(CheckpointWriter& w) const {
   // the history in full orientation (both grains' rows), as a rebuild keeps it: any list kind and
   // any rank count can restart from it
   HistorySnapshot<memory_space> snap;
-  save_history(s.space, s.particles, s.list, s.max_gid, snap);
+  save_history(s.space, s.particles, s.list, snap);
   auto offsets = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), snap.offsets);
   auto partner_gid = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), snap.partner_gid);
   auto shear = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), snap.shear);
@@ -615,6 +615,24 @@ HostParticles Simulation<ExecSpace>::particles_in_checkpoint(const CheckpointRea
 }
 
 template <class ExecSpace>
+void Simulation<ExecSpace>::adopt_msd_reference_by_gid(const CheckpointReader& r) {
+  const auto yz = r.get<double>("msd.yz");
+  const auto bulk = r.get<std::uint8_t>("msd.bulk");
+  Particles<memory_space>& p = state_.particles;
+  p.tracks_msd = true;
+  p.reserve_owned_only(p.n_owned);
+  auto gid = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), p.gid);
+  auto ref = Kokkos::create_mirror_view(p.msd_reference);
+  for (int i = 0; i < p.n_owned; ++i) {
+    const auto g = static_cast<size_t>(gid(i));
+    if (2 * g + 1 >= yz.size() || g >= bulk.size())
+      throw CheckpointError(r.path() + ": records 'msd.yz' and 'msd.bulk' do not reach grain " + std::to_string(g));
+    ref(i, 0) = yz[2 * g], ref(i, 1) = yz[2 * g + 1], ref(i, 2) = bulk[g] ? 1.0 : 0.0;
+  }
+  Kokkos::deep_copy(p.msd_reference, ref);
+}
+
+template <class ExecSpace>
 void Simulation<ExecSpace>::read_checkpoint(const CheckpointReader& r, bool warm) {
   SimulationState<ExecSpace>& s = state_;
   Particles<memory_space>& p = s.particles;
@@ -675,6 +693,9 @@ void Simulation<ExecSpace>::read_checkpoint(const CheckpointReader& r, bool warm
       for (int c = 0; c < width; ++c) detail::entry(h, i, c) = static_cast<T>(column[record[i] * width + c]);
     Kokkos::deep_copy(view, h);
   };
+  // a restart goes on with the grains' mean-square displacement references; a warm start sets its own
+  p.tracks_msd = !warm && r.has("grain.msd_reference");
+  p.reserve_owned_only(n);
   p.for_each_owned_field([&](const char* name, auto& view) { fill(name, view); });
   fill("x_at_build", p.x_at_build);
   // the history of the rows this rank owns, as a snapshot that the rebuilt list takes it from
@@ -690,17 +711,13 @@ void Simulation<ExecSpace>::read_checkpoint(const CheckpointReader& r, bool warm
   snap.offsets = Kokkos::View<int*, memory_space>("HistorySnapshot::offsets", n + 1);
   snap.partner_gid = Kokkos::View<GlobalId*, memory_space>("HistorySnapshot::partner_gid", offsets[n]);
   snap.shear = Kokkos::View<double* [3], memory_space>("HistorySnapshot::shear", offsets[n]);
-  snap.row_of_gid = Kokkos::View<int*, memory_space>("HistorySnapshot::row_of_gid", s.max_gid + 1);
   snap.n_rows = n;
   {
     auto o = Kokkos::create_mirror_view(snap.offsets);
     auto pg = Kokkos::create_mirror_view(snap.partner_gid);
     auto sh = Kokkos::create_mirror_view(snap.shear);
-    auto row = Kokkos::create_mirror_view(snap.row_of_gid);
-    Kokkos::deep_copy(row, -1);
     for (int i = 0; i <= n; ++i) o(i) = offsets[i];
     for (int i = 0; i < n; ++i) {
-      row(gid(i)) = i;
       for (int k = 0; k < lengths[record[i]]; ++k) {
         const size_t e = 4 * (first[record[i]] + k);
         pg(offsets[i] + k) = static_cast<GlobalId>(entries[e]);
@@ -710,8 +727,11 @@ void Simulation<ExecSpace>::read_checkpoint(const CheckpointReader& r, bool warm
     Kokkos::deep_copy(snap.offsets, o);
     Kokkos::deep_copy(snap.partner_gid, pg);
     Kokkos::deep_copy(snap.shear, sh);
-    Kokkos::deep_copy(snap.row_of_gid, row);
   }
+  const auto history_row = p.history_row;  // (the snapshot's rows are the grains in their order)
+  Kokkos::parallel_for(
+      "Checkpoint::history_rows", Kokkos::RangePolicy<ExecSpace>(s.space, 0, n),
+      KOKKOS_LAMBDA(const int i) { history_row(i) = i; });
   restore_history(s.space, p, s.list, snap);
   s.history = HistorySnapshot<memory_space>();
   update_ghosts();

@@ -162,25 +162,6 @@ void broadcast_base(const Comm& comm, BaseReport& b) {
   b = numbers.report(kind);
 }
 
-// Reference positions of the mean-square displacement for every gid on every rank (each rank
-// set those of its own grains, zeros elsewhere), so that grains may change rank afterwards.
-template <class M>
-void share_msd_reference(const Comm& comm, MsdReference<M>& msd) {
-  msd.grains = comm.sum(msd.grains);
-  if (comm.size() == 1) return;
-  auto yz = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), msd.yz);
-  auto bulk = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), msd.bulk);
-  std::vector<double> values(yz.data(), yz.data() + yz.size());
-  std::vector<double> flags(bulk.extent(0));
-  for (size_t g = 0; g < flags.size(); ++g) flags[g] = bulk(g);
-  comm.sum_in_place(values.data(), values.size());
-  comm.sum_in_place(flags.data(), flags.size());
-  std::copy(values.begin(), values.end(), yz.data());
-  for (size_t g = 0; g < flags.size(); ++g) bulk(g) = flags[g] != 0;
-  Kokkos::deep_copy(msd.yz, yz);
-  Kokkos::deep_copy(msd.bulk, bulk);
-}
-
 Scene at_starting_angle(const Scene& scene, bool restart) {
   Scene first = scene;  // the first segment of a tilt history sets the starting angle
   if (!scene.tilt.empty()) {
@@ -408,10 +389,9 @@ void Run<ExecSpace>::resume() {
   if (sampler_) sampler_->load(r, comm_);
   msd_.grains = r.get_value<long>("msd.grains");
   if (msd_.grains > 0) {
-    get_view(r, "msd.yz", msd_.yz);
-    get_view(r, "msd.bulk", msd_.bulk);
     const std::vector<double> q = r.get<double>("msd.numbers");
     msd_.t0 = q.at(0), msd_.z_lo = q.at(1), msd_.z_hi = q.at(2);
+    if (r.has("msd.yz")) sim_->adopt_msd_reference_by_gid(r);
   }
   if (root_) run_file_->drop_snapshots_after(progress_.done);
   if (root_)
@@ -567,8 +547,8 @@ void Run<ExecSpace>::start_sampling() {
   sampler_->start(sim_->time());
   const double floor = progress_.floor;
   const double height = progress_.row.mean_z - floor;  // mean height of the moving grains: about half the pile's
-  sim_->set_msd_reference(length_y_, floor + 0.5 * height, floor + 1.5 * height, msd_);
-  share_msd_reference(comm_, msd_);
+  msd_.t0 = sim_->time(), msd_.z_lo = floor + 0.5 * height, msd_.z_hi = floor + 1.5 * height;
+  msd_.grains = comm_.sum(sim_->set_msd_reference(length_y_, msd_.z_lo, msd_.z_hi));
   series_.msd_t0 = msd_.t0, series_.msd_z_lo = msd_.z_lo, series_.msd_z_hi = msd_.z_hi,
   series_.msd_grains = msd_.grains;
 }
@@ -603,12 +583,8 @@ void Run<ExecSpace>::write_checkpoint(const char* name) {
   monitor_.save(w);
   tilt_.save(w);
   if (sampler_) sampler_->save(w, comm_);
-  w.put_value("msd.grains", msd_.grains);
-  if (msd_.grains > 0) {
-    put_view(w, "msd.yz", msd_.yz, static_cast<int>(msd_.yz.extent(0)));
-    put_view(w, "msd.bulk", msd_.bulk, static_cast<int>(msd_.bulk.extent(0)));
-    w.put("msd.numbers", std::vector<double>{msd_.t0, msd_.z_lo, msd_.z_hi});
-  }
+  w.put_value("msd.grains", msd_.grains);  // (each grain's reference is in grain.msd_reference)
+  if (msd_.grains > 0) w.put("msd.numbers", std::vector<double>{msd_.t0, msd_.z_lo, msd_.z_hi});
   sim_->write_checkpoint(w);  // collective: every rank's grains reach the root's writer
   if (root_) w.commit((out_ / name).string());
   last_checkpoint_ = now_seconds();
@@ -702,7 +678,7 @@ void Run<ExecSpace>::record(const ThermoRow& r) {
   const double floor = progress_.floor;
   const double per_grain = r.moving > 0 ? (r.ke_trans + r.ke_rot) / r.moving : 0.0;
   monitor_.add({r.time, per_grain, r.mean_z - floor});
-  const MsdSums mine = sim_->msd_sums(length_y_, msd_);
+  const MsdSums mine = sim_->msd_sums(length_y_);
   double sums[4] = {mine.y, mine.z, mine.yy, mine.zz};
   comm_.sum_in_place(sums, 4);
   const MeanSquareDisplacement d = msd_.grains > 0 ? MsdSums{sums[0], sums[1], sums[2], sums[3]}.of(msd_.grains)
@@ -836,6 +812,7 @@ void Run<ExecSpace>::add_neighbors_and_memory(Summary& s) const {
   if (!memory::tracking()) return;
   s.add("memory_peak_bytes", totals[0]);
   s.add("memory_bytes_per_grain", "%.1f", double(totals[0]) / n);
+  s.add("memory_peak_bytes_rank_max", comm_.max(static_cast<long>(memory::peak_bytes())));  // weak scaling's measure
   std::string labels;  // this rank's
   for (const auto& [label, bytes] : memory::peak_by_label())
     labels += (labels.empty() ? "" : ", ") + label + " " + std::to_string(bytes);

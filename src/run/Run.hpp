@@ -142,7 +142,7 @@ class Run {
   ProfileMeta meta_;
   std::vector<ProfileWindow> windows_;
   TimeSeries series_;
-  MsdReference<memory_space> msd_;
+  MsdReference msd_;
   double length_y_ = 0;  // the periodic width in y that displacements unwrap with (0 in 2D)
   std::unique_ptr<RunFile> run_file_;
   std::unique_ptr<ThermoFile> thermo_;
