@@ -812,7 +812,8 @@ void Run<ExecSpace>::add_neighbors_and_memory(Summary& s) const {
   if (!memory::tracking()) return;
   s.add("memory_peak_bytes", totals[0]);
   s.add("memory_bytes_per_grain", "%.1f", double(totals[0]) / n);
-  s.add("memory_peak_bytes_rank_max", comm_.max(static_cast<long>(memory::peak_bytes())));  // weak scaling's measure
+  // the largest rank's peak: what weak scaling must keep flat (perf/memory_scaling)
+  s.add("memory_peak_bytes_rank_max", comm_.max(static_cast<long>(memory::peak_bytes())));
   std::string labels;  // this rank's
   for (const auto& [label, bytes] : memory::peak_by_label())
     labels += (labels.empty() ? "" : ", ") + label + " " + std::to_string(bytes);
