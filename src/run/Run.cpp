@@ -14,7 +14,6 @@
 #include "base/AtomicFile.hpp"
 #include "base/Version.hpp"
 #include "engine/BuildInitialState.hpp"
-#include "engine/CheckpointViews.hpp"
 #include "engine/MemoryTracker.hpp"
 #include "engine/ParticleMessages.hpp"
 #include "io/LammpsData.hpp"
