@@ -150,7 +150,7 @@ TYPED_TEST(MpiRanks, CheckpointContinuesOnAnotherRankCount) {
   CheckpointWriter w;
   sim.write_checkpoint(w);
   const std::string path = testing::TempDir() + "/bagnold-mpi-" + std::to_string(comm.size()) + ".bin";
-  if (comm.is_root()) w.commit(path);
+  w.commit(path, comm);
   sim.run(150);
   const State many = state_of(sim);
   if (!comm.is_root()) return;

@@ -297,7 +297,7 @@ TYPED_TEST(Profiles, RestartIsBitIdentical) {
   const std::string path =
       (std::filesystem::temp_directory_path() / ("bagnold-restart-" + std::string(TypeParam::name()) + ".bin"))
           .string();
-  w.commit(path);
+  w.commit(path, Comm::self());
   Simulation<TypeParam> resumed(scene, first.to_host());
   resumed.read_checkpoint(CheckpointReader(path));
   std::filesystem::remove(path);

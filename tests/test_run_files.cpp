@@ -175,7 +175,7 @@ TEST(RunFiles, CheckpointRecordsRoundTrip) {
   w.put("values", values);
   w.put_value("count", 42L);
   w.put_strings("lines", {"a,b\n", "", "third"});
-  w.commit(path);
+  w.commit(path, Comm::self());
   const CheckpointReader r(path);
   const std::vector<double> back = r.get<double>("values");
   ASSERT_EQ(back.size(), values.size());

@@ -7,7 +7,9 @@
 #include <mpi.h>
 
 #include <algorithm>
+#include <cstdio>
 #include <cstdlib>
+#include <limits>
 #include <cstring>
 #include <stdexcept>
 
@@ -84,8 +86,28 @@ void Comm::exchange(int to, const double* send, size_t n, int from, double* recv
       "Sendrecv");
 }
 
+long Comm::sum_below(long x) const {
+  if (!mpi_) return 0;
+  long below = 0;
+  check(MPI_Exscan(&x, &below, 1, MPI_LONG, MPI_SUM, MPI_COMM_WORLD), "Exscan");
+  return rank_ == 0 ? 0 : below;  // (MPI leaves rank 0's result undefined)
+}
+
+std::vector<long> Comm::all_gather(long x) const {
+  std::vector<long> all(size_, x);
+  if (mpi_) check(MPI_Allgather(&x, 1, MPI_LONG, all.data(), 1, MPI_LONG, MPI_COMM_WORLD), "Allgather");
+  return all;
+}
+
 std::vector<std::vector<char>> Comm::all_to_all(const std::vector<std::vector<char>>& out) const {
   if (!mpi_) return {out.at(0)};
+  std::vector<long> send_long(size_), recv_long(size_);
+  for (int r = 0; r < size_; ++r) send_long[r] = static_cast<long>(out[r].size());
+  check(MPI_Alltoall(send_long.data(), 1, MPI_LONG, recv_long.data(), 1, MPI_LONG, MPI_COMM_WORLD), "Alltoall");
+  long sent = 0, received = 0;
+  for (int r = 0; r < size_; ++r) sent += send_long[r], received += recv_long[r];
+  const long limit = std::numeric_limits<int>::max();
+  if (max(std::max(sent, received)) > limit) return all_to_all_in_chunks(*this, out, kMessageChunk);
   std::vector<int> send_counts(size_), recv_counts(size_), send_at(size_), recv_at(size_);
   std::vector<char> send;
   for (int r = 0; r < size_; ++r) {
@@ -93,15 +115,39 @@ std::vector<std::vector<char>> Comm::all_to_all(const std::vector<std::vector<ch
     send_counts[r] = static_cast<int>(out[r].size());
     send.insert(send.end(), out[r].begin(), out[r].end());
   }
-  check(MPI_Alltoall(send_counts.data(), 1, MPI_INT, recv_counts.data(), 1, MPI_INT, MPI_COMM_WORLD), "Alltoall");
   int total = 0;
-  for (int r = 0; r < size_; ++r) recv_at[r] = total, total += recv_counts[r];
+  for (int r = 0; r < size_; ++r) recv_counts[r] = static_cast<int>(recv_long[r]), recv_at[r] = total, total += recv_counts[r];
   std::vector<char> recv(total);
   check(MPI_Alltoallv(send.data(), send_counts.data(), send_at.data(), MPI_BYTE, recv.data(), recv_counts.data(),
                       recv_at.data(), MPI_BYTE, MPI_COMM_WORLD),
         "Alltoallv");
   std::vector<std::vector<char>> in(size_);
   for (int r = 0; r < size_; ++r) in[r].assign(recv.begin() + recv_at[r], recv.begin() + recv_at[r] + recv_counts[r]);
+  return in;
+}
+
+std::vector<std::vector<char>> all_to_all_in_chunks(const Comm& comm, const std::vector<std::vector<char>>& out,
+                                                    size_t chunk) {
+  const int size = comm.size(), rank = comm.rank();
+  std::vector<std::vector<char>> in(size);
+  in[rank] = out.at(rank);
+  const int tag = 7203;
+  for (int shift = 1; shift < size; ++shift) {  // rank + shift receives what this rank sends it
+    const int to = (rank + shift) % size, from = (rank - shift + size) % size;
+    long n_send = static_cast<long>(out[to].size()), n_recv = 0;
+    check(MPI_Sendrecv(&n_send, 1, MPI_LONG, to, tag, &n_recv, 1, MPI_LONG, from, tag, MPI_COMM_WORLD,
+                       MPI_STATUS_IGNORE),
+          "Sendrecv");
+    in[from].resize(static_cast<size_t>(n_recv));
+    const long step = static_cast<long>(chunk);
+    for (long at = 0; at < std::max(n_send, n_recv); at += step) {
+      const int s = static_cast<int>(std::clamp<long>(n_send - at, 0, step));
+      const int r = static_cast<int>(std::clamp<long>(n_recv - at, 0, step));
+      check(MPI_Sendrecv(out[to].data() + (s > 0 ? at : 0), s, MPI_BYTE, to, tag, in[from].data() + (r > 0 ? at : 0), r,
+                         MPI_BYTE, from, tag, MPI_COMM_WORLD, MPI_STATUS_IGNORE),
+            "Sendrecv");
+    }
+  }
   return in;
 }
 
@@ -169,6 +215,56 @@ std::string Comm::first_message(const std::string& mine) const {
 
 void Comm::barrier() const {
   if (mpi_) check(MPI_Barrier(MPI_COMM_WORLD), "Barrier");
+}
+
+struct SharedFile::Handle {
+  bool mpi = false;
+  MPI_File file = MPI_FILE_NULL;
+  std::FILE* plain = nullptr;
+};
+
+SharedFile::SharedFile(const Comm& comm, const std::string& path) : handle_(new Handle), path_(path) {
+  handle_->mpi = comm.uses_mpi();
+  if (handle_->mpi) {
+    const int code = MPI_File_open(MPI_COMM_WORLD, path.c_str(), MPI_MODE_CREATE | MPI_MODE_WRONLY, MPI_INFO_NULL,
+                                   &handle_->file);
+    if (code != MPI_SUCCESS) throw std::runtime_error(path + ": cannot open for writing (MPI-IO)");
+    check(MPI_File_set_size(handle_->file, 0), "File_set_size");
+  } else {
+    handle_->plain = std::fopen(path.c_str(), "wb");
+    if (!handle_->plain) throw std::runtime_error(path + ": cannot open for writing");
+  }
+}
+
+SharedFile::~SharedFile() {
+  if (handle_->plain) std::fclose(handle_->plain);
+  if (handle_->file != MPI_FILE_NULL) MPI_File_close(&handle_->file);
+}
+
+void SharedFile::write_at(std::uint64_t offset, const void* data, size_t bytes) {
+  const char* p = static_cast<const char*>(data);
+  if (!handle_->mpi) {
+    if (std::fseek(handle_->plain, static_cast<long>(offset), SEEK_SET) != 0 ||
+        std::fwrite(p, 1, bytes, handle_->plain) != bytes)
+      throw std::runtime_error(path_ + ": write failed");
+    return;
+  }
+  for (size_t at = 0; at < bytes; at += kMessageChunk) {  // int counts: in pieces
+    const int n = static_cast<int>(std::min(kMessageChunk, bytes - at));
+    if (MPI_File_write_at(handle_->file, static_cast<MPI_Offset>(offset + at), p + at, n, MPI_BYTE,
+                          MPI_STATUS_IGNORE) != MPI_SUCCESS)
+      throw std::runtime_error(path_ + ": write failed (MPI-IO)");
+  }
+}
+
+void SharedFile::close() {
+  if (handle_->plain) {
+    const bool ok = std::fflush(handle_->plain) == 0 && !std::ferror(handle_->plain);
+    std::fclose(handle_->plain);
+    handle_->plain = nullptr;
+    if (!ok) throw std::runtime_error(path_ + ": write failed");
+  }
+  if (handle_->file != MPI_FILE_NULL) check(MPI_File_close(&handle_->file), "File_close");
 }
 
 bool MpiSession::launched_by_mpirun() {

@@ -4,6 +4,7 @@
 // device code and the CUDA compiler never see it. Every call is collective unless it says not.
 #include <cstddef>
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -30,6 +31,10 @@ class Comm {
   void sum_in_place(double* data, size_t n) const;
   void sum_in_place(long* data, size_t n) const;
   void max_in_place(double* data, size_t n) const;
+  // The sum of `x` over the ranks below this one (0 on the root).
+  long sum_below(long x) const;
+  // Every rank's `x`, in rank order, on every rank.
+  std::vector<long> all_gather(long x) const;
 
   // Point to point: send `send` to rank `to` while receiving from rank `from` (-1: nobody).
   // Received bytes replace `recv`; its size is what the sender sent.
@@ -37,6 +42,7 @@ class Comm {
   // Sends `n` doubles and receives `m` doubles (sizes known to both sides), no allocation.
   void exchange(int to, const double* send, size_t n, int from, double* recv, size_t m, int tag) const;
   // Every rank's bytes for every other rank: out[r] goes to rank r; returns what each rank sent here.
+  // Sizes are 64-bit: past MPI's int counts the bytes go pairwise, in chunks (MessageChunks.hpp).
   std::vector<std::vector<char>> all_to_all(const std::vector<std::vector<char>>& out) const;
   // The ranks' bytes, concatenated in rank order, on the root (empty elsewhere).
   std::vector<char> gather(const std::vector<char>& bytes) const;
@@ -52,6 +58,24 @@ class Comm {
   bool mpi_ = false;
   int rank_ = 0;
   int size_ = 1;
+};
+
+// One file that every rank writes a part of, at byte offsets of its own (MPI-IO; plain stdio for
+// one rank without MPI). open() and close() are collective, write_at() is not. The file is
+// truncated when opened.
+class SharedFile {
+ public:
+  SharedFile(const Comm& comm, const std::string& path);
+  ~SharedFile();  // closes, if close() was not called (an error is on its way)
+  SharedFile(const SharedFile&) = delete;
+  SharedFile& operator=(const SharedFile&) = delete;
+  void write_at(std::uint64_t offset, const void* data, size_t bytes);
+  void close();
+
+ private:
+  struct Handle;
+  std::unique_ptr<Handle> handle_;
+  std::string path_;
 };
 
 // MPI_Init/MPI_Finalize for a process that was started by mpirun (or srun); a plain start stays

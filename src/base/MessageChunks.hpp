@@ -16,5 +16,8 @@ inline constexpr size_t kMessageChunk = size_t(1) << 30;
 std::vector<char> gather_in_chunks(const Comm& comm, const std::vector<char>& bytes, size_t chunk);
 // The root's bytes on every rank.
 void broadcast_in_chunks(const Comm& comm, std::vector<char>& bytes, int root, size_t chunk);
+// Comm::all_to_all's path for large messages: one pair of ranks at a time, `chunk` bytes a message.
+std::vector<std::vector<char>> all_to_all_in_chunks(const Comm& comm, const std::vector<std::vector<char>>& out,
+                                                    size_t chunk);
 
 }  // namespace bagnold

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <sstream>
 
 #include "scene/BuiltScene.hpp"
@@ -15,8 +16,11 @@
 
 namespace bagnold {
 
+// A rank's part of the starting state (all of it with one rank).
 struct InitialState {
   HostParticles particles;
+  StartingShare share = StartingShare::Whole;  // how `particles` relates to the whole
+  CheckpointRows rows;                         // a restart's or warm start's rows, as `particles`
   bool built = false;
   BaseReport base;
   long pile_grains = 0;
@@ -94,29 +98,74 @@ HostParticles random_packing_base(const Scene& scene, SceneRandom& random, long&
 
 }  // namespace detail
 
+// This rank's part of a new scene's starting state (collective). A data file: every rank reads
+// it and keeps its share of the atoms. A built scene: the root makes the base (a random packing
+// settles there first) and keeps it; every rank adds its share of the pile. The parts, in rank
+// order, are the whole state in its order (share Part).
 template <class ExecSpace>
-InitialState build_initial_state(const Scene& scene) {
+InitialState build_initial_state(const Scene& scene, const Comm& comm = Comm::self()) {
   InitialState s;
+  s.share = comm.size() > 1 ? StartingShare::Part : StartingShare::Whole;
+  auto share = [&](long n, long& first) {
+    first = n * comm.rank() / comm.size();
+    return n * (comm.rank() + 1) / comm.size() - first;
+  };
   if (!scene.built) {
-    s.particles = read_lammps_data(scene.particles.lammps_data);
+    long first = 0;
+    const long count = share(lammps_data_atom_count(scene.particles.lammps_data), first);
+    s.particles = read_lammps_data(scene.particles.lammps_data, first, count);
     return s;
   }
   s.built = true;
   SceneRandom random(scene.particles.seed);
   HostParticles p;
-  const char* names[] = {"random_packing", "row", "disordered_monolayer", "flat_wall"};
-  long settle_steps = 0;
-  double areal_fraction = 0;
-  if (scene.base.kind == BaseKind::RandomPacking)
-    p = detail::random_packing_base<ExecSpace>(scene, random, settle_steps, areal_fraction);
-  else
-    p = lattice_base(scene, scene.base.kind, scene.base.diameter, random);
-  s.base = describe_base(scene, p, names[static_cast<int>(scene.base.kind)]);
-  if (scene.base.kind == BaseKind::FlatWall) s.base.top = 0.0;  // the wall's plane, z = 0
-  s.base.settle_steps = settle_steps;
-  if (scene.base.kind == BaseKind::RandomPacking) s.base.areal_fraction = areal_fraction;
-  p.box = scene_box(scene, -scene.base.diameter, s.base.top + scene.pile.diameter);
-  add_lattice_pile(scene, s.base.top, random, p);
+  std::string error;
+  long base_grains = 0;
+  if (comm.is_root()) {
+    try {
+      const char* names[] = {"random_packing", "row", "disordered_monolayer", "flat_wall"};
+      long settle_steps = 0;
+      double areal_fraction = 0;
+      if (scene.base.kind == BaseKind::RandomPacking)
+        p = detail::random_packing_base<ExecSpace>(scene, random, settle_steps, areal_fraction);
+      else
+        p = lattice_base(scene, scene.base.kind, scene.base.diameter, random);
+      s.base = describe_base(scene, p, names[static_cast<int>(scene.base.kind)]);
+      if (scene.base.kind == BaseKind::FlatWall) s.base.top = 0.0;  // the wall's plane, z = 0
+      s.base.settle_steps = settle_steps;
+      if (scene.base.kind == BaseKind::RandomPacking) s.base.areal_fraction = areal_fraction;
+      p.box = scene_box(scene, -scene.base.diameter, s.base.top + scene.pile.diameter);
+      for (const auto& x : p.x) p.box.hi[2] = std::max(p.box.hi[2], x[2] + scene.pile.diameter);
+      base_grains = static_cast<long>(p.size());
+    } catch (const SceneError& e) {
+      error = e.what();
+    }
+  }
+  error = comm.first_message(error);
+  if (!error.empty()) throw SceneError(error);
+  if (comm.size() > 1) {  // the base's numbers, the box and the draws so far, from the root
+    std::vector<char> bytes;
+    std::string kind = s.base.kind, state = random.state();
+    const double numbers[] = {double(s.base.grains), double(s.base.settle_steps), s.base.top, s.base.thickness,
+                              s.base.areal_fraction, s.base.coverage, double(base_grains)};
+    append_bytes(bytes, numbers, 7);
+    append_bytes(bytes, &p.box, 1);
+    comm.broadcast(bytes);
+    comm.broadcast(kind);
+    comm.broadcast(state);
+    if (!comm.is_root()) {
+      double got[7];
+      std::memcpy(got, bytes.data(), sizeof got);
+      std::memcpy(&p.box, bytes.data() + sizeof got, sizeof p.box);
+      s.base.kind = kind, s.base.grains = long(got[0]), s.base.settle_steps = long(got[1]), s.base.top = got[2];
+      s.base.thickness = got[3], s.base.areal_fraction = got[4], s.base.coverage = got[5];
+      base_grains = long(got[6]);
+      random.set_state(state);
+    }
+  }
+  long first = 0;
+  const long count = share(scene.pile.count(scene.dimension), first);
+  add_lattice_pile(scene, s.base.top, random, p, static_cast<GlobalId>(base_grains) + 1, first, count);
   s.pile_grains = scene.pile.count(scene.dimension);
   s.particles = std::move(p);
   return s;

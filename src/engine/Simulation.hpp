@@ -9,6 +9,7 @@
 #include "io/Checkpoint.hpp"
 #include "base/Comm.hpp"
 #include "scene/InitialState.hpp"
+#include "engine/CheckpointRows.hpp"
 #include "engine/EnergyLedger.hpp"
 #include "engine/SimulationState.hpp"
 
@@ -48,6 +49,11 @@ struct ThermoRow {
   double coordination() const { return moving > 0 ? double(grain_contacts) / moving : 0.0; }
 };
 
+// How the starting grains are spread over the ranks: every rank holds all of them (`Whole`), or
+// each holds a part, the parts in rank order making up the whole (`Part`: in the file's order,
+// which sets the grains' order; `PartByGid`: a checkpoint's rows, ordered by gid).
+enum class StartingShare { Whole, Part, PartByGid };
+
 template <class ExecSpace>
 class Simulation {
  public:
@@ -57,10 +63,13 @@ class Simulation {
   // box size, initial overlaps, finite values) and throws SceneError before anything is
   // written. Settings given relative to the grains (steps_per_collision, restitution) are
   // resolved here for the lightest moving grains (Scene::resolve_for_grains).
-  // With several ranks every rank passes the same `initial` (all grains) and keeps those in its
-  // block of the decomposition (run.decomposition, or chosen from the box shape); every call
-  // below is then collective, and results (thermo, to_host) are global.
-  Simulation(const Scene& scene, const HostParticles& initial, ExecSpace space = ExecSpace(), Comm comm = Comm::self());
+  // With several ranks each rank keeps the grains in its block of the decomposition
+  // (run.decomposition, or chosen from the box shape): from `initial` when every rank passes all
+  // grains (`Whole`), or from what the others send it when each passes its part (`Part`,
+  // `PartByGid`: then no rank holds more than its part and its block). Every call below is then
+  // collective, and results (thermo, to_host) are global.
+  Simulation(const Scene& scene, const HostParticles& initial, ExecSpace space = ExecSpace(), Comm comm = Comm::self(),
+             StartingShare share = StartingShare::Whole);
   // The selected kernels point at this object's state: it stays where it was built.
   Simulation(const Simulation&) = delete;
   Simulation& operator=(const Simulation&) = delete;
@@ -84,14 +93,18 @@ class Simulation {
     phase(Phase::Sampling, f);
   }
 
-  // Every grain's state by global id (gathered on the root, whose writer is the one to commit),
-  // its position at the last neighbor build and its contact history, with step, time and angle.
-  // A Simulation made from particles_in_checkpoint() continues the same run with read_checkpoint(),
-  // on any number of ranks: it rebuilds the neighbor list the run had, from the build positions.
+  // Every grain's state (each rank puts its own grains' rows in the writer, whose commit is
+  // collective), its position at the last neighbor build and its contact history, with step,
+  // time and angle. A Simulation made from particles_in_checkpoint() (every rank: Whole), or from
+  // CheckpointRows::slice(...).particles() (each rank its slice: PartByGid), continues the same
+  // run with read_checkpoint(), on any number of ranks: it rebuilds the neighbor list the run
+  // had, from the build positions.
   void write_checkpoint(CheckpointWriter& w) const;
   // warm: the grains, velocities and contact history only, for a new run from another's state
   // (a warm start): the clock starts at step 0 and the angle is this scene's.
   void read_checkpoint(const CheckpointReader& r, bool warm = false);
+  // The same from the rows this Simulation was made from (their particles() were its `initial`).
+  void read_checkpoint(const CheckpointReader& r, const CheckpointRows& rows, bool warm = false);
   static HostParticles particles_in_checkpoint(const CheckpointReader& r);
 
   long step_count() const { return step_; }
@@ -167,14 +180,15 @@ class Simulation {
                                                  ContactSink<memory_space>& with_budget);
   void add_step_to_budget();
   void check_initial_overlaps(const Scene& scene, const HostParticles& initial) const;
-  static std::vector<std::uint8_t> frozen_flags(const Scene& scene, const HostParticles& initial);
+  std::vector<std::uint8_t> frozen_flags(const Scene& scene, const HostParticles& initial, bool whole) const;
   void check_time_step(const Scene& scene, double m_min);
   void check_box_against_cutoff(const Scene& scene) const;
   int upload_owned_grains(const Scene& scene, const HostParticles& initial, const std::vector<std::uint8_t>& frozen,
-                          const DomainGrid& grid);
+                          const DomainGrid& grid, StartingShare share);
 
   Comm comm_ = Comm::self();
   long total_grains_ = 0;
+  std::vector<int> start_rank_;  // with a part: the rank each of its grains was sent to
   SimulationState<ExecSpace> state_;
   StepKernels<ExecSpace> kernels_;
   PhaseTimers timers_;

@@ -37,20 +37,32 @@ inline void check_finite_start(const Scene& scene, const HostParticles& initial)
 }  // namespace detail
 
 template <class ExecSpace>
-Simulation<ExecSpace>::Simulation(const Scene& given, const HostParticles& initial, ExecSpace space, Comm comm)
+Simulation<ExecSpace>::Simulation(const Scene& given, const HostParticles& initial, ExecSpace space, Comm comm,
+                                  StartingShare share)
     : comm_(comm) {
   SimulationState<ExecSpace>& s = state_;
-  // ---- checks that need the particles
+  const bool whole = share == StartingShare::Whole || comm_.size() == 1;
+  // ---- checks that need the particles (with parts, every rank reports the first rank's finding)
   const size_t n = initial.size();
-  const std::vector<std::uint8_t> frozen = frozen_flags(given, initial);
+  const std::vector<std::uint8_t> frozen = frozen_flags(given, initial, whole);
   double& m_min = lightest_moving_mass_;
   double r_max = 0;
   for (size_t i = 0; i < n; ++i) {
     if (!frozen[i]) m_min = std::min(m_min, initial.mass[i]);
     r_max = std::max(r_max, initial.radius[i]);
-    s.max_gid = std::max(s.max_gid, initial.gid[i]);
   }
-  detail::check_finite_start(given, initial);
+  std::string problem;
+  try {
+    detail::check_finite_start(given, initial);
+  } catch (const SceneError& e) {
+    problem = e.what();
+  }
+  if (!whole) {
+    problem = comm_.first_message(problem);
+    m_min = -comm_.max(-m_min);
+    r_max = comm_.max(r_max);
+  }
+  if (!problem.empty()) throw SceneError(problem);
   Scene scene = given;
   scene.resolve_for_grains(m_min);
 
@@ -81,9 +93,9 @@ Simulation<ExecSpace>::Simulation(const Scene& given, const HostParticles& initi
   const std::array<int, 2> ranks = choose_decomposition(scene, s.box, comm_.size(), s.ghost_cut);
   const DomainGrid grid = DomainGrid::of(s.box, ranks[0], ranks[1], comm_.rank());
   s.halo.set_grid(grid, comm_);
-  total_grains_ = static_cast<long>(n);
+  total_grains_ = whole ? static_cast<long>(n) : comm_.sum(static_cast<long>(n));
 
-  const int n_mine = upload_owned_grains(scene, initial, frozen, grid);
+  const int n_mine = upload_owned_grains(scene, initial, frozen, grid, whole ? StartingShare::Whole : share);
   Particles<memory_space>& p = s.particles;
   if (gear_) p.reserve_gear_derivatives(n_mine);
   kernels_ = select_kernels(scene, s);
@@ -100,13 +112,15 @@ Simulation<ExecSpace>::Simulation(const Scene& given, const HostParticles& initi
 
 // Which grains are frozen (the scene's frozen types); a type that matches no grain of a data file is a mistake.
 template <class ExecSpace>
-std::vector<std::uint8_t> Simulation<ExecSpace>::frozen_flags(const Scene& given, const HostParticles& initial) {
+std::vector<std::uint8_t> Simulation<ExecSpace>::frozen_flags(const Scene& given, const HostParticles& initial,
+                                                              bool whole) const {
   const size_t n = initial.size();
   std::vector<std::uint8_t> frozen(n, 0);
   for (int t : given.particles.frozen_types) {
     bool any = false;
     for (size_t i = 0; i < n; ++i)
       if (initial.type[i] == t) frozen[i] = 1, any = true;
+    if (!whole) any = comm_.any(any);
     if (!any && !given.built)
       given.fail("particles.frozen_types",
                  "type " + std::to_string(t) + " matches no particle in " + given.particles.lammps_data);
@@ -153,25 +167,72 @@ void Simulation<ExecSpace>::check_box_against_cutoff(const Scene& scene) const {
 
 // This rank's grains onto the device, as the precision's storage would hold them; returns their count.
 template <class ExecSpace>
-int Simulation<ExecSpace>::upload_owned_grains(const Scene& scene, const HostParticles& initial,
-                                               const std::vector<std::uint8_t>& frozen, const DomainGrid& grid) {
+int Simulation<ExecSpace>::upload_owned_grains(const Scene& scene, const HostParticles& given,
+                                               const std::vector<std::uint8_t>& given_frozen, const DomainGrid& grid,
+                                               StartingShare share) {
   SimulationState<ExecSpace>& s = state_;
-  const size_t n = initial.size();
+  const bool whole = share == StartingShare::Whole;
   // the starting state as the precision's storage would hold it; the jitter draws for every
-  // grain in file order, so all ranks agree on every position
+  // grain in file order (three per moving grain), so all ranks agree on every position: a part
+  // skips the draws of the parts before it
   std::mt19937_64 rng(scene.particles.seed);
   std::uniform_real_distribution<double> jitter(-scene.particles.position_jitter, scene.particles.position_jitter);
+  const bool jittered = scene.particles.position_jitter != 0;
+  if (!whole) {
+    long moving = 0;
+    for (std::uint8_t f : given_frozen) moving += f ? 0 : 1;
+    const long moving_below = comm_.sum_below(moving);
+    if (jittered) rng.discard(3 * static_cast<unsigned long long>(moving_below));
+  }
   const Precision precision = scene.run.precision;
   auto as_position = [precision](double a) { return precision == Precision::Float ? double(float(a)) : a; };
   auto as_real = [precision](double a) { return precision == Precision::Double ? a : double(float(a)); };
-  std::vector<std::array<double, 3>> start(n);
-  std::vector<size_t> mine;
-  for (size_t i = 0; i < n; ++i) {
+  std::vector<std::array<double, 3>> given_start(given.size());
+  for (size_t i = 0; i < given.size(); ++i)
     for (int d = 0; d < 3; ++d)
-      start[i][d] =
-          as_position(initial.x[i][d] + (frozen[i] || scene.particles.position_jitter == 0 ? 0.0 : jitter(rng)));
-    if (grid.owner(wrapped(s.box, 0, start[i][0]), wrapped(s.box, 1, start[i][1])) == comm_.rank()) mine.push_back(i);
+      given_start[i][d] = as_position(given.x[i][d] + (given_frozen[i] || !jittered ? 0.0 : jitter(rng)));
+  auto owner_of = [&](const std::array<double, 3>& x) {
+    return grid.owner(wrapped(s.box, 0, x[0]), wrapped(s.box, 1, x[1]));
+  };
+  // with parts, each grain goes to the rank of its block, and a rank's grains are put in the
+  // order the whole would have them in
+  HostParticles arrived;
+  std::vector<std::array<double, 3>> arrived_start;
+  std::vector<std::uint8_t> arrived_frozen;
+  if (!whole) {
+    const long first_index = comm_.sum_below(static_cast<long>(given.size()));
+    std::vector<HostParticles> out(comm_.size());
+    start_rank_.resize(given.size());
+    for (size_t i = 0; i < given.size(); ++i) {
+      const int r = start_rank_[i] = owner_of(given_start[i]);
+      const GlobalId key = share == StartingShare::PartByGid ? given.gid[i] : first_index + static_cast<long>(i);
+      HostParticles& o = out[r];
+      o.add(given.gid[i], given.type[i], given.radius[i], given.mass[i], given_start[i]);
+      o.v.back() = given.v[i], o.omega.back() = given.omega[i], o.image.back() = given.image[i];
+      o.frozen.back() = given_frozen[i];
+      o.source_line.back() = key;  // (the sort key travels in source_line)
+    }
+    std::vector<std::vector<char>> bytes(comm_.size());
+    for (int r = 0; r < comm_.size(); ++r) bytes[r] = to_bytes(out[r]), out[r] = HostParticles();
+    HostParticles unsorted;
+    for (const std::vector<char>& b : comm_.all_to_all(bytes)) append_from_bytes(unsorted, b);
+    std::vector<size_t> order(unsorted.size());
+    for (size_t k = 0; k < order.size(); ++k) order[k] = k;
+    std::sort(order.begin(), order.end(),
+              [&](size_t a, size_t b) { return unsorted.source_line[a] < unsorted.source_line[b]; });
+    for (size_t k : order) {
+      arrived.add(unsorted.gid[k], unsorted.type[k], unsorted.radius[k], unsorted.mass[k], unsorted.x[k]);
+      arrived.v.back() = unsorted.v[k], arrived.omega.back() = unsorted.omega[k], arrived.image.back() = unsorted.image[k];
+      arrived_start.push_back(unsorted.x[k]);
+      arrived_frozen.push_back(unsorted.frozen[k]);
+    }
   }
+  const HostParticles& initial = whole ? given : arrived;
+  const std::vector<std::array<double, 3>>& start = whole ? given_start : arrived_start;
+  const std::vector<std::uint8_t>& frozen = whole ? given_frozen : arrived_frozen;
+  std::vector<size_t> mine;
+  for (size_t i = 0; i < initial.size(); ++i)
+    if (!whole || owner_of(start[i]) == comm_.rank()) mine.push_back(i);
   const int n_mine = static_cast<int>(mine.size());
   Particles<memory_space>& p = s.particles;
   p.flat_wall = s.flat_wall;
@@ -469,20 +530,10 @@ std::vector<double> rows_as_doubles(const View& view, int rows) {
   return out;
 }
 
-// A checkpoint's per-grain record: the owned fields, then x_at_build.
-template <class M>
-std::vector<std::pair<std::string, int>> checkpoint_fields(Particles<M>& p) {
-  std::vector<std::pair<std::string, int>> fields;
-  p.for_each_owned_field([&](const char* name, auto& view) {
-    fields.emplace_back(name, field_width<std::remove_reference_t<decltype(view)>>());
-  });
-  fields.emplace_back("x_at_build", 3);
-  return fields;
-}
 }  // namespace detail
 
-// Each rank sends [n, gids, records, history lengths, history (partner gid, u_t)] to the root,
-// which orders everything by gid and writes one record per field: "grain.x", "grain.v", ...
+// Each rank puts its own grains' rows, one record per field ("grain.x", "grain.v", ...), their
+// gids ("grain.gid_order") and their history; the file holds the ranks' rows in rank order.
 template <class ExecSpace>
 void Simulation<ExecSpace>::write_checkpoint(CheckpointWriter& w) const {
   require_finished_kick("write_checkpoint");
@@ -490,10 +541,6 @@ void Simulation<ExecSpace>::write_checkpoint(CheckpointWriter& w) const {
   Particles<memory_space> p = s.particles;  // shallow: the field visitor is not const
   s.space.fence();
   const int n = p.n_owned;
-  const auto fields = detail::checkpoint_fields(p);
-  std::vector<std::vector<double>> columns;
-  p.for_each_owned_field([&](const char*, auto& view) { columns.push_back(detail::rows_as_doubles(view, n)); });
-  columns.push_back(detail::rows_as_doubles(p.x_at_build, n));
   auto gid = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), p.gid);
   // the history in full orientation (both grains' rows), as a rebuild keeps it: any list kind and
   // any rank count can restart from it
@@ -502,11 +549,6 @@ void Simulation<ExecSpace>::write_checkpoint(CheckpointWriter& w) const {
   auto offsets = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), snap.offsets);
   auto partner_gid = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), snap.partner_gid);
   auto shear = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), snap.shear);
-  std::vector<char> bytes;
-  const long count = n;
-  append_bytes(bytes, &count, 1);
-  append_bytes(bytes, gid.data(), n);
-  for (const auto& c : columns) append_bytes(bytes, c.data(), c.size());
   std::vector<int> lengths(n);
   std::vector<double> history;
   for (int i = 0; i < n; ++i) {
@@ -516,49 +558,14 @@ void Simulation<ExecSpace>::write_checkpoint(CheckpointWriter& w) const {
       for (int d = 0; d < 3; ++d) history.push_back(shear(k, d));
     }
   }
-  append_bytes(bytes, lengths.data(), n);
-  append_bytes(bytes, history.data(), history.size());
-  const std::vector<char> all = comm_.gather(bytes);
   std::vector<double> ledger = ledger_.values();  // (every rank's account, summed)
   comm_.sum_in_place(ledger.data(), ledger.size());
-  if (!comm_.is_root()) return;
-  // ---- root: unpack every rank's part, then write by gid
-  std::vector<GlobalId> ids;
-  std::vector<std::vector<double>> merged(fields.size());
-  std::vector<int> all_lengths;
-  std::vector<std::vector<double>> rows;  // history of each grain
-  const char* c = all.data();
-  const char* end = c + all.size();
-  while (c < end) {
-    long m = 0;
-    std::memcpy(&m, c, sizeof m);
-    c += sizeof m;
-    const GlobalId* g = reinterpret_cast<const GlobalId*>(c);
-    ids.insert(ids.end(), g, g + m);
-    c += m * sizeof(GlobalId);
-    for (size_t f = 0; f < fields.size(); ++f) {
-      const double* v = reinterpret_cast<const double*>(c);
-      merged[f].insert(merged[f].end(), v, v + m * fields[f].second);
-      c += m * fields[f].second * sizeof(double);
-    }
-    const int* len = reinterpret_cast<const int*>(c);
-    std::vector<int> here(len, len + m);
-    c += m * sizeof(int);
-    for (long k = 0; k < m; ++k) {
-      const double* h = reinterpret_cast<const double*>(c);
-      rows.emplace_back(h, h + 4 * here[k]);
-      c += 4 * here[k] * sizeof(double);
-    }
-  }
-  std::vector<size_t> order(ids.size());
-  for (size_t k = 0; k < order.size(); ++k) order[k] = k;
-  std::sort(order.begin(), order.end(), [&](size_t a, size_t b) { return ids[a] < ids[b]; });
+  const long grains = comm_.sum(static_cast<long>(n));
   w.put_value("sim.step", step_);
   w.put_value("sim.time", time_);
   w.put_value("sim.theta", theta_degrees_);
-  w.put_value("sim.max_gid", s.max_gid);
   w.put_value("sim.box", s.box);
-  w.put_value("sim.grains", static_cast<long>(ids.size()));
+  w.put_value("sim.grains", grains);
   w.put_value("sim.ranks", comm_.size());
   w.put_value("list.builds", s.list.builds);
   if (budget_on_) {
@@ -569,49 +576,19 @@ void Simulation<ExecSpace>::write_checkpoint(CheckpointWriter& w) const {
   w.put("list.skin_frame",
         std::vector<double>{double(built_at_step_), double(f.in_use), f.at_zero.x, f.at_zero.y, f.at_zero.z, f.shear.x,
                             f.shear.y, f.shear.z, f.shear_rate, f.frozen_speed, f.top_speed});
-  std::vector<GlobalId> sorted_ids;
-  for (size_t k : order) sorted_ids.push_back(ids[k]);
-  w.put("grain.gid_order", sorted_ids);
-  for (size_t f = 0; f < fields.size(); ++f) {
-    const int width = fields[f].second;
-    std::vector<double> column;
-    column.reserve(merged[f].size());
-    for (size_t k : order)
-      column.insert(column.end(), merged[f].begin() + k * width, merged[f].begin() + (k + 1) * width);
-    w.put("grain." + fields[f].first, column);
-  }
-  std::vector<int> sorted_lengths;
-  std::vector<double> sorted_history;
-  for (size_t k : order) {
-    sorted_lengths.push_back(static_cast<int>(rows[k].size() / 4));
-    sorted_history.insert(sorted_history.end(), rows[k].begin(), rows[k].end());
-  }
-  w.put("history.lengths", sorted_lengths);
-  w.put("history.entries", sorted_history);
+  w.put_rows("grain.gid_order", std::vector<GlobalId>(gid.data(), gid.data() + n));
+  p.for_each_owned_field(
+      [&](const char* name, auto& view) { w.put_rows(std::string("grain.") + name, detail::rows_as_doubles(view, n)); });
+  w.put_rows("grain.x_at_build", detail::rows_as_doubles(p.x_at_build, n));
+  w.put_rows("history.lengths", lengths);
+  w.put_rows("history.entries", history);
 }
 
 // The grains as they were at the last neighbor build (x = x_at_build): the Simulation made from
 // them builds the same list that run had; read_checkpoint() then puts back the present state.
 template <class ExecSpace>
 HostParticles Simulation<ExecSpace>::particles_in_checkpoint(const CheckpointReader& r) {
-  HostParticles h;
-  h.box = r.get_value<Box>("sim.box");
-  const auto ids = r.get<GlobalId>("grain.gid_order");
-  const auto x = r.get<double>("grain.x_at_build"), v = r.get<double>("grain.v"), w = r.get<double>("grain.omega");
-  const auto radius = r.get<double>("grain.radius"), mass = r.get<double>("grain.mass"),
-             type = r.get<double>("grain.type");
-  const auto frozen = r.get<double>("grain.frozen"), image = r.get<double>("grain.image");
-  const size_t n = ids.size();
-  if (x.size() != 3 * n || radius.size() != n || image.size() != 3 * n)
-    throw CheckpointError(r.path() + ": its grain records disagree in length");
-  for (size_t i = 0; i < n; ++i) {
-    h.add(ids[i], static_cast<int>(type[i]), radius[i], mass[i], {x[3 * i], x[3 * i + 1], x[3 * i + 2]});
-    h.v.back() = {v[3 * i], v[3 * i + 1], v[3 * i + 2]};
-    h.omega.back() = {w[3 * i], w[3 * i + 1], w[3 * i + 2]};
-    h.image.back() = {int(image[3 * i]), int(image[3 * i + 1]), int(image[3 * i + 2])};
-    h.frozen.back() = frozen[i] != 0;
-  }
-  return h;
+  return CheckpointRows::whole(r).particles(r.get_value<Box>("sim.box"), r.path());
 }
 
 template <class ExecSpace>
@@ -634,6 +611,11 @@ void Simulation<ExecSpace>::adopt_msd_reference_by_gid(const CheckpointReader& r
 
 template <class ExecSpace>
 void Simulation<ExecSpace>::read_checkpoint(const CheckpointReader& r, bool warm) {
+  read_checkpoint(r, CheckpointRows::whole(r), warm);
+}
+
+template <class ExecSpace>
+void Simulation<ExecSpace>::read_checkpoint(const CheckpointReader& r, const CheckpointRows& given, bool warm) {
   SimulationState<ExecSpace>& s = state_;
   Particles<memory_space>& p = s.particles;
   const long grains = r.get_value<long>("sim.grains");
@@ -673,20 +655,29 @@ void Simulation<ExecSpace>::read_checkpoint(const CheckpointReader& r, bool warm
     frame_.frozen_speed = f[9];
     frame_.top_speed = f[10];
   }
-  const auto ids = r.get<GlobalId>("grain.gid_order");
+  // the rows of this rank's grains: sent here by the ranks whose part held them, as the grains were
+  if (!start_rank_.empty() && start_rank_.size() != given.size())
+    throw std::logic_error("read_checkpoint: not the rows this Simulation was made from");
+  const CheckpointRows rows = start_rank_.empty() ? CheckpointRows() : given.sent_to(start_rank_, comm_);
+  const CheckpointRows& mine = start_rank_.empty() ? given : rows;
   std::unordered_map<GlobalId, size_t> where;
-  for (size_t k = 0; k < ids.size(); ++k) where[ids[k]] = k;
+  for (size_t k = 0; k < mine.size(); ++k) where[mine.gid[k]] = k;
   const int n = p.n_owned;
   auto gid = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), p.gid);
   std::vector<size_t> record(n);
-  for (int i = 0; i < n; ++i) record[i] = where.at(gid(i));
+  for (int i = 0; i < n; ++i) {
+    const auto it = where.find(gid(i));
+    if (it == where.end())
+      throw CheckpointError(r.path() + ": no row for grain " + std::to_string(gid(i)) + " (not a checkpoint of these grains)");
+    record[i] = it->second;
+  }
   // every owned field, by gid
   auto fill = [&](const std::string& name, auto& view) {
-    const std::vector<double> column = r.get<double>("grain." + name);
+    const std::vector<double>& column = mine.column(name, r.path());
     auto h = Kokkos::create_mirror_view(view);
     Kokkos::deep_copy(h, view);
     const int width = std::remove_reference_t<decltype(view)>::rank == 1 ? 1 : static_cast<int>(h.extent(1));
-    if (column.size() != ids.size() * width)
+    if (column.size() != mine.size() * width)
       throw CheckpointError(r.path() + ": record 'grain." + name + "' has the wrong size");
     using T = typename std::remove_reference_t<decltype(view)>::non_const_value_type;
     for (int i = 0; i < n; ++i)
@@ -699,10 +690,10 @@ void Simulation<ExecSpace>::read_checkpoint(const CheckpointReader& r, bool warm
   p.for_each_owned_field([&](const char* name, auto& view) { fill(name, view); });
   fill("x_at_build", p.x_at_build);
   // the history of the rows this rank owns, as a snapshot that the rebuilt list takes it from
-  const auto lengths = r.get<int>("history.lengths");
-  const auto entries = r.get<double>("history.entries");
-  std::vector<size_t> first(ids.size() + 1, 0);
-  for (size_t k = 0; k < ids.size(); ++k) first[k + 1] = first[k] + lengths.at(k);
+  const std::vector<int>& lengths = mine.history_lengths;
+  const std::vector<double>& entries = mine.history;
+  std::vector<size_t> first(mine.size() + 1, 0);
+  for (size_t k = 0; k < mine.size(); ++k) first[k + 1] = first[k] + lengths.at(k);
   if (entries.size() != 4 * first.back())
     throw CheckpointError(r.path() + ": record 'history.entries' has the wrong size");
   HistorySnapshot<memory_space>& snap = s.history;
@@ -793,21 +784,25 @@ void Simulation<ExecSpace>::check_initial_overlaps(const Scene& scene, const Hos
       const double fraction = overlap / (2.0 * std::min(radius(i), radius(j)));
       if (fraction > worst) worst = fraction, worst_a = std::min(gid(i), gid(j)), worst_b = std::max(gid(i), gid(j));
     }
+  // the deepest pair of all ranks (the lowest rank's among equals), named on every rank with the
+  // data-file lines of its grains, from the rank whose starting grains hold each
+  const double deepest_pair = comm_.max(worst);
+  const int holder = comm_.min(worst == deepest_pair ? comm_.rank() : comm_.size());
+  const long a = comm_.max(comm_.rank() == holder ? static_cast<long>(worst_a) : -1L);
+  const long b = comm_.max(comm_.rank() == holder ? static_cast<long>(worst_b) : -1L);
+  if (!(deepest_pair > scene.particles.max_initial_overlap)) return;
+  auto line_of = [&](long id) {
+    long line = 0;
+    for (size_t k = 0; k < initial.size(); ++k)
+      if (static_cast<long>(initial.gid[k]) == id) line = std::max(line, initial.source_line[k]);
+    return comm_.max(line);
+  };
+  const long line_a = line_of(a), line_b = line_of(b);
   std::ostringstream why;
-  if (worst > scene.particles.max_initial_overlap) {
-    auto where = [&](GlobalId id, bool first) {
-      for (size_t k = 0; k < initial.size(); ++k)
-        if (initial.gid[k] == id && initial.source_line[k] > 0)
-          return first ? " (" + scene.particles.lammps_data + ":" + std::to_string(initial.source_line[k]) + ")"
-                       : " (line " + std::to_string(initial.source_line[k]) + ")";
-      return std::string();
-    };
-    why << "particles " << worst_a << where(worst_a, true) << " and " << worst_b << where(worst_b, false)
-        << " overlap by " << worst
-        << " of the smaller diameter, more than max_initial_overlap = " << scene.particles.max_initial_overlap;
-  }
-  const std::string agreed = comm_.first_message(why.str());
-  if (!agreed.empty()) scene.fail("particles.max_initial_overlap", agreed);
+  why << "particles " << a << (line_a > 0 ? " (" + scene.particles.lammps_data + ":" + std::to_string(line_a) + ")" : "")
+      << " and " << b << (line_b > 0 ? " (line " + std::to_string(line_b) + ")" : "") << " overlap by " << deepest_pair
+      << " of the smaller diameter, more than max_initial_overlap = " << scene.particles.max_initial_overlap;
+  scene.fail("particles.max_initial_overlap", why.str());
 }
 
 }  // namespace bagnold

@@ -31,7 +31,6 @@ struct SimulationState {
   double ghost_cut = 0;  // ghosts within this distance of a block's face: 2 R_max + skin
   FlowShift skin_shift;  // this step's mean-flow shift for the skin check (Simulation::step sets it)
   double inertia_factor = 0.4;
-  GlobalId max_gid = 0;
   bool flat_wall = false;  // a flat frictional wall under the pile (base.kind = "flat_wall")
   double wall_z = 0;
   // run.energy_budget: each owned grain's share of its contacts' energy terms in the last step

@@ -20,8 +20,9 @@ namespace {
 class LineReader : public TextLines {
  public:
   explicit LineReader(const std::string& path) : TextLines(open_checked(path)) {}
-  [[noreturn]] void fail(const std::string& what) const {
-    throw SceneError(path() + ":" + std::to_string(number()) + ": " + what);
+  [[noreturn]] void fail(const std::string& what) const { fail_at(number(), what); }
+  [[noreturn]] void fail_at(long line, const std::string& what) const {
+    throw SceneError(path() + ":" + std::to_string(line) + ": " + what);
   }
 
  private:
@@ -72,7 +73,7 @@ long lammps_data_atom_count(const std::string& path) {
   return 0;  // read_lammps_data names what is missing
 }
 
-HostParticles read_lammps_data(const std::string& path) {
+HostParticles read_lammps_data(const std::string& path, long keep_first, long keep_count) {
   LineReader in(path);
   HostParticles p;
   std::string line;
@@ -109,14 +110,21 @@ HostParticles read_lammps_data(const std::string& path) {
   for (int d = 0; d < 3; ++d)
     if (!have_box[d]) in.fail(std::string("the header has no '") + char('x' + d) + "lo " + char('x' + d) + "hi' line");
 
+  // the kept atoms by id; every atom's id and line, to find repeated ids and velocities of atoms
+  // that are not there (8 + 8 bytes an atom, not a whole atom's)
+  const long keep_last = keep_count < 0 ? n_atoms : keep_first + keep_count;
   std::unordered_map<GlobalId, size_t> index_of;
+  std::vector<std::pair<GlobalId, long>> id_lines;
+  bool had_atoms = false;
   while (!section.empty()) {
     const std::string current = section;
     section.clear();
     if (current == "Atoms") {
-      if (!p.x.empty()) in.fail("a second Atoms section");
-      p.x.reserve(n_atoms);
-    } else if (p.x.empty()) {
+      if (had_atoms) in.fail("a second Atoms section");
+      had_atoms = true;
+      p.x.reserve(std::max(0L, std::min(keep_last, n_atoms) - keep_first));
+      id_lines.reserve(n_atoms);
+    } else if (!had_atoms) {
       in.fail("the Velocities section comes before the Atoms section");
     }
     long seen = 0;
@@ -135,35 +143,59 @@ HostParticles read_lammps_data(const std::string& path) {
                   std::to_string(w.size()));
         const GlobalId id = to_long(in, w[0]);
         if (id < 1) in.fail("atom ids start at 1");
-        if (index_of.count(id)) in.fail("atom id " + std::to_string(id) + " appears twice");
         const double diameter = to_double(in, w[2]), density = to_double(in, w[3]);
         if (!(diameter > 0)) in.fail("diameter must be positive");
         if (!(density > 0)) in.fail("density must be positive");
         const double r = 0.5 * diameter;
-        index_of[id] = p.x.size();
-        p.add(id, static_cast<int>(to_long(in, w[1])), r, 4.0 * M_PI / 3.0 * r * r * r * density,
-              {to_double(in, w[4]), to_double(in, w[5]), to_double(in, w[6])});
-        p.source_line.back() = in.number();
+        const int type = static_cast<int>(to_long(in, w[1]));
+        const std::array<double, 3> x = {to_double(in, w[4]), to_double(in, w[5]), to_double(in, w[6])};
+        std::array<int, 3> image = {0, 0, 0};
         if (w.size() == 10)
-          p.image.back() = {static_cast<int>(to_long(in, w[7])), static_cast<int>(to_long(in, w[8])),
-                            static_cast<int>(to_long(in, w[9]))};
+          image = {static_cast<int>(to_long(in, w[7])), static_cast<int>(to_long(in, w[8])),
+                   static_cast<int>(to_long(in, w[9]))};
+        id_lines.emplace_back(id, in.number());
+        if (seen >= keep_first && seen < keep_last) {
+          index_of[id] = p.x.size();
+          p.add(id, type, r, 4.0 * M_PI / 3.0 * r * r * r * density, x);
+          p.source_line.back() = in.number();
+          p.image.back() = image;
+        }
       } else {
         if (w.size() != 7) in.fail("a Velocities line for atom_style sphere has 7 columns (id vx vy vz wx wy wz)");
         const GlobalId id = to_long(in, w[0]);
+        const std::array<double, 3> v = {to_double(in, w[1]), to_double(in, w[2]), to_double(in, w[3])};
+        const std::array<double, 3> omega = {to_double(in, w[4]), to_double(in, w[5]), to_double(in, w[6])};
         const auto it = index_of.find(id);
-        if (it == index_of.end()) in.fail("velocity for unknown atom id " + w[0]);
-        p.v[it->second] = {to_double(in, w[1]), to_double(in, w[2]), to_double(in, w[3])};
-        p.omega[it->second] = {to_double(in, w[4]), to_double(in, w[5]), to_double(in, w[6])};
+        if (it != index_of.end()) {
+          p.v[it->second] = v, p.omega[it->second] = omega;
+        } else if (!std::binary_search(id_lines.begin(), id_lines.end(), std::make_pair(id, 0L),
+                                       [](const auto& a, const auto& b) { return a.first < b.first; })) {
+          in.fail("velocity for unknown atom id " + w[0]);
+        }
       }
       ++seen;
     }
-    if (current == "Atoms" && seen != n_atoms)
-      in.fail("the header says " + std::to_string(n_atoms) + " atoms, the Atoms section has " + std::to_string(seen));
+    if (current == "Atoms") {
+      // an id given twice: named at its second line (the earliest such line)
+      std::sort(id_lines.begin(), id_lines.end());
+      long repeated = 0;
+      for (size_t k = 1; k < id_lines.size(); ++k)
+        if (id_lines[k].first == id_lines[k - 1].first && (repeated == 0 || id_lines[k].second < repeated))
+          repeated = id_lines[k].second;
+      if (repeated > 0) {
+        GlobalId id = 0;
+        for (size_t k = 1; k < id_lines.size(); ++k)
+          if (id_lines[k].second == repeated) id = id_lines[k].first;
+        in.fail_at(repeated, "atom id " + std::to_string(id) + " appears twice");
+      }
+      if (seen != n_atoms)
+        in.fail("the header says " + std::to_string(n_atoms) + " atoms, the Atoms section has " + std::to_string(seen));
+    }
     if (current == "Velocities" && seen != n_atoms)
       in.fail("the Velocities section has " + std::to_string(seen) + " lines for " + std::to_string(n_atoms) +
               " atoms");
   }
-  if (p.x.empty() && n_atoms > 0) in.fail("no Atoms section");
+  if (!had_atoms && n_atoms > 0) in.fail("no Atoms section");
   return p;
 }
 

@@ -9,7 +9,9 @@ namespace bagnold {
 // LAMMPS data file, atom_style sphere ("id type diameter density x y z [ix iy iz]") with an
 // optional Velocities section ("id vx vy vz wx wy wz"); plain or gzip-compressed.
 // Masses follow LAMMPS: m = 4/3 pi R^3 density. Throws SceneError naming the file and line.
-HostParticles read_lammps_data(const std::string& path);
+// Every atom is read and checked; only the atoms [keep_first, keep_first + keep_count) of the
+// Atoms section are kept (count -1: all), so that each rank can hold its own share.
+HostParticles read_lammps_data(const std::string& path, long keep_first = 0, long keep_count = -1);
 
 // The atom count of a LAMMPS data file's header, without reading its sections (0 if the header
 // has none: read_lammps_data then says what is wrong).

@@ -40,13 +40,12 @@ bool is_frozen_type(const Scene& scene, int type) {
 }
 
 // Highest point of the frozen grains (those of the frozen types): pile heights are measured from it.
-double base_top(const HostParticles& p, const Scene& scene) {
-  double top = 0;
-  bool any = false;
+double base_top(const HostParticles& p, const Scene& scene, const Comm& comm) {  // (of every rank's part)
+  double top = -INFINITY;
   for (size_t i = 0; i < p.size(); ++i)
-    if (is_frozen_type(scene, p.type[i]))
-      top = any ? std::max(top, p.x[i][2] + p.radius[i]) : p.x[i][2] + p.radius[i], any = true;
-  return top;
+    if (is_frozen_type(scene, p.type[i])) top = std::max(top, p.x[i][2] + p.radius[i]);
+  top = comm.max(top);
+  return std::isfinite(top) ? top : 0.0;
 }
 
 // SIGINT/SIGTERM end the run at the next step boundary with a checkpoint.
@@ -148,19 +147,6 @@ ProfileWindow load_window(const CheckpointReader& r, size_t k) {
   return p;
 }
 
-// The base report as bytes, so that every rank holds the root's.
-void broadcast_base(const Comm& comm, BaseReport& b) {
-  if (comm.size() == 1) return;
-  BaseNumbers numbers = BaseNumbers::of(b);
-  std::vector<char> bytes;
-  append_bytes(bytes, &numbers, 1);
-  comm.broadcast(bytes);
-  std::memcpy(&numbers, bytes.data(), sizeof numbers);
-  std::string kind = b.kind;
-  comm.broadcast(kind);
-  b = numbers.report(kind);
-}
-
 Scene at_starting_angle(const Scene& scene, bool restart) {
   Scene first = scene;  // the first segment of a tilt history sets the starting angle
   if (!scene.tilt.empty()) {
@@ -223,19 +209,21 @@ Run<ExecSpace>::Run(const Scene& scene, const RunOptions& options, const char* b
       monitor_(scene.steady),
       tilt_(scene.tilt, first_.theta_degrees) {
   // validates the scene against its grains; throws before anything is written
-  sim_ = std::make_unique<Simulation<ExecSpace>>(first_, initial_.particles, ExecSpace(), comm_);
+  sim_ = std::make_unique<Simulation<ExecSpace>>(first_, initial_.particles, ExecSpace(), comm_, initial_.share);
   series_.budget = scene.run.energy_budget;
   if (restart_) {
-    sim_->read_checkpoint(*restart_);
+    sim_->read_checkpoint(*restart_, initial_.rows);
+    initial_.rows = CheckpointRows();
     CheckpointLoad load(*restart_);
     progress_.fields(load);
   } else if (warm_) {
-    sim_->read_checkpoint(*warm_, /*warm=*/true);
+    sim_->read_checkpoint(*warm_, initial_.rows, /*warm=*/true);
+    initial_.rows = CheckpointRows();
     progress_.floor = warm_->get_value<double>("driver.floor");
     progress_.base_kind = initial_.base.kind;
     progress_.base = BaseNumbers::of(initial_.base);
   } else {
-    progress_.floor = initial_.built ? initial_.base.top : base_top(initial_.particles, scene_);
+    progress_.floor = initial_.built ? initial_.base.top : base_top(initial_.particles, scene_, comm_);
     progress_.base_kind = initial_.base.kind;
     progress_.base = BaseNumbers::of(initial_.base);
   }
@@ -251,38 +239,23 @@ Run<ExecSpace>::Run(const Scene& scene, const RunOptions& options, const char* b
 template <class ExecSpace>
 Run<ExecSpace>::~Run() = default;
 
-// A checkpoint's grains, or a new state: the root makes it (a random-packing base settles first)
-// and hands it to every rank, so that all of them cut the same grains into blocks.
+// This rank's part of the starting state: its slice of a checkpoint's rows, or its share of a
+// new state (BuildInitialState.hpp); the Simulation hands every grain to the rank of its block.
 template <class ExecSpace>
 InitialState Run<ExecSpace>::starting_state() {
   InitialState initial;
-  if (restart_) {
-    check_same_scene(scene_, *restart_);
-    initial.particles = Simulation<ExecSpace>::particles_in_checkpoint(*restart_);
-    initial.built = scene_.built;
-    initial.base = restart_->get_value<BaseNumbers>("driver.base").report(restart_->get_string("driver.base_kind"));
+  const CheckpointReader* from = restart_ ? restart_.get() : warm_.get();
+  if (from) {  // (a warm start: another run's state, its grains as its list was built from)
+    restart_ ? check_same_scene(scene_, *from) : check_same_dimension(scene_, *from);
+    initial.rows = CheckpointRows::slice(*from, comm_);
+    initial.particles = initial.rows.particles(from->get_value<Box>("sim.box"), from->path());
+    initial.share = StartingShare::PartByGid;
+    initial.base = from->get_value<BaseNumbers>("driver.base").report(from->get_string("driver.base_kind"));
+    initial.built = restart_ ? scene_.built : !initial.base.kind.empty();
     return initial;
   }
-  if (warm_) {  // another run's state: its grains as its list was built from (read_checkpoint adds the rest)
-    check_same_dimension(scene_, *warm_);
-    initial.particles = Simulation<ExecSpace>::particles_in_checkpoint(*warm_);
-    initial.base = warm_->get_value<BaseNumbers>("driver.base").report(warm_->get_string("driver.base_kind"));
-    initial.built = !initial.base.kind.empty();
-    return initial;
-  }
-  std::string error;
-  if (root_) {
-    try {
-      initial = build_initial_state<ExecSpace>(scene_);
-    } catch (const SceneError& e) {
-      error = e.what();
-    }
-  }
-  error = comm_.first_message(error);
-  if (!error.empty()) throw SceneError(error);
+  initial = build_initial_state<ExecSpace>(scene_, comm_);
   initial.built = scene_.built;
-  broadcast_particles(comm_, initial.particles);
-  broadcast_base(comm_, initial.base);
   return initial;
 }
 
@@ -328,14 +301,19 @@ void Run<ExecSpace>::describe_run() {
   info_.moving_grains = row.moving;
   info_.ranks = comm_.size();
   info_.decomposition = decomposition_;
+  // the first moving grain's diameter and density, of the lowest rank whose part has one
   const HostParticles& p = initial_.particles;
+  double d = -INFINITY, density = -INFINITY;
   for (size_t i = 0; i < p.size(); ++i)
     if (!p.frozen[i] && !is_frozen_type(scene_, p.type[i])) {
-      info_.grain_diameter = 2 * p.radius[i];
-      const double d = info_.grain_diameter;
-      info_.grain_density = p.mass[i] / (dim == 3 ? M_PI / 6 * d * d * d : M_PI / 4 * d * d);
+      d = 2 * p.radius[i];
+      density = p.mass[i] / (dim == 3 ? M_PI / 6 * d * d * d : M_PI / 4 * d * d);
       break;
     }
+  const int holder = comm_.min(std::isfinite(d) ? comm_.rank() : comm_.size());
+  d = comm_.max(comm_.rank() == holder ? d : -INFINITY);
+  density = comm_.max(comm_.rank() == holder ? density : -INFINITY);
+  if (std::isfinite(d)) info_.grain_diameter = d, info_.grain_density = density;
   info_.pile_H = row.moving * std::pow(info_.grain_diameter, dim - 1) / area;
   length_y_ = dim == 3 && box.periodic[1] ? box.length(1) : 0.0;
 }
@@ -585,7 +563,7 @@ void Run<ExecSpace>::write_checkpoint(const char* name) {
   w.put_value("msd.grains", msd_.grains);  // (each grain's reference is in grain.msd_reference)
   if (msd_.grains > 0) w.put("msd.numbers", std::vector<double>{msd_.t0, msd_.z_lo, msd_.z_hi});
   sim_->write_checkpoint(w);  // collective: every rank's grains reach the root's writer
-  if (root_) w.commit((out_ / name).string());
+  w.commit((out_ / name).string(), comm_);
   last_checkpoint_ = now_seconds();
 }
 

@@ -12,6 +12,17 @@ double SceneRandom::normal() {
   return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * M_PI * u2);
 }
 
+std::string SceneRandom::state() const {
+  std::ostringstream out;
+  out << engine_;
+  return out.str();
+}
+
+void SceneRandom::set_state(const std::string& text) {
+  std::istringstream in(text);
+  in >> engine_;
+}
+
 Box scene_box(const Scene& scene, double z_lo, double z_hi) {
   Box b;
   b.lo[0] = 0;
@@ -36,8 +47,8 @@ namespace {
 // Built states number their grains 1..n in the order they are added.
 GlobalId next_id(const HostParticles& p) { return static_cast<GlobalId>(p.size()) + 1; }
 
-void add_grain(HostParticles& p, int type, double diameter, std::array<double, 3> x) {
-  p.add(next_id(p), type, 0.5 * diameter, diameter * diameter * diameter, x);
+void add_grain(HostParticles& p, int type, double diameter, std::array<double, 3> x, GlobalId id = 0) {
+  p.add(id > 0 ? id : next_id(p), type, 0.5 * diameter, diameter * diameter * diameter, x);
   p.frozen.back() = type == 2;
 }
 
@@ -182,7 +193,8 @@ void add_gas(const Scene& scene, double floor_top, long count, double diameter, 
   }
 }
 
-void add_lattice_pile(const Scene& scene, double base_top, SceneRandom& random, HostParticles& p) {
+void add_lattice_pile(const Scene& scene, double base_top, SceneRandom& random, HostParticles& p, GlobalId first_gid,
+                      long keep_first, long keep_count) {
   const PileSettings& pile = scene.pile;
   const bool three_d = scene.dimension == 3;
   const long n = pile.count(scene.dimension);
@@ -215,14 +227,19 @@ void add_lattice_pile(const Scene& scene, double base_top, SceneRandom& random, 
   std::sort(sites.begin(), sites.end(), [](const auto& s, const auto& t) {
     return s[2] != t[2] ? s[2] < t[2] : s[1] != t[1] ? s[1] < t[1] : s[0] < t[0];
   });
-  for (const auto& s : sites) {
-    add_grain(p, 1, d, s);
-    if (pile.velocity_spread > 0)
-      p.v.back() = {pile.velocity_spread * random.normal(), three_d ? pile.velocity_spread * random.normal() : 0.0,
-                    pile.velocity_spread * random.normal()};
-  }
+  const long keep_last = keep_count < 0 ? n : keep_first + keep_count;
   double z_hi = p.box.hi[2];
-  for (const auto& x : p.x) z_hi = std::max(z_hi, x[2] + d);
+  for (long k = 0; k < n; ++k) {
+    const bool kept = k >= keep_first && k < keep_last;
+    if (kept) add_grain(p, 1, d, sites[k], first_gid + k);
+    z_hi = std::max(z_hi, sites[k][2] + d);
+    if (pile.velocity_spread > 0) {  // (drawn for every grain, kept or not)
+      const double vx = pile.velocity_spread * random.normal();
+      const double vy = three_d ? pile.velocity_spread * random.normal() : 0.0;
+      const double vz = pile.velocity_spread * random.normal();
+      if (kept) p.v.back() = {vx, vy, vz};
+    }
+  }
   p.box.hi[2] = z_hi;
 }
 

@@ -31,6 +31,9 @@ class SceneRandom {
   double uniform() { return static_cast<double>(engine_() >> 11) * 0x1.0p-53; }  // [0, 1)
   double normal();                                                               // Box-Muller
   std::uint64_t below(std::uint64_t n) { return engine_() % n; }
+  // The engine's state as text, and back: one rank's draws continue on the others.
+  std::string state() const;
+  void set_state(const std::string& text);
 
  private:
   std::mt19937_64 engine_;
@@ -50,8 +53,12 @@ HostParticles slice_as_base(const HostParticles& packing, double z_from, double 
 // The grains of a dilute gas above `floor_top`, to settle into the packing a base is cut from.
 void add_gas(const Scene& scene, double floor_top, long count, double diameter, SceneRandom& random, HostParticles& p);
 
-// The pile on top of the base: a randomly diluted simple-cubic (3D) or a triangular (2D) lattice.
-void add_lattice_pile(const Scene& scene, double base_top, SceneRandom& random, HostParticles& p);
+// The pile on top of the base: a randomly diluted simple-cubic (3D) or a triangular (2D) lattice,
+// its grains numbered from first_gid. Only the pile's grains [keep_first, keep_first + keep_count)
+// are added (count -1: all), with the same draws for every grain, so that ranks that each add
+// their own range make the same pile as one that adds it all; box.hi z fits the whole pile.
+void add_lattice_pile(const Scene& scene, double base_top, SceneRandom& random, HostParticles& p, GlobalId first_gid,
+                      long keep_first = 0, long keep_count = -1);
 
 // Exact volume fraction (area in 2D) of grain material between z_lo and z_hi, moving grains only.
 double slab_areal_fraction(const Scene& scene, const HostParticles& p, double z_lo, double z_hi);
