@@ -116,7 +116,8 @@ std::vector<std::vector<char>> Comm::all_to_all(const std::vector<std::vector<ch
     send.insert(send.end(), out[r].begin(), out[r].end());
   }
   int total = 0;
-  for (int r = 0; r < size_; ++r) recv_counts[r] = static_cast<int>(recv_long[r]), recv_at[r] = total, total += recv_counts[r];
+  for (int r = 0; r < size_; ++r)
+    recv_counts[r] = static_cast<int>(recv_long[r]), recv_at[r] = total, total += recv_counts[r];
   std::vector<char> recv(total);
   check(MPI_Alltoallv(send.data(), send_counts.data(), send_at.data(), MPI_BYTE, recv.data(), recv_counts.data(),
                       recv_at.data(), MPI_BYTE, MPI_COMM_WORLD),
@@ -135,9 +136,9 @@ std::vector<std::vector<char>> all_to_all_in_chunks(const Comm& comm, const std:
   for (int shift = 1; shift < size; ++shift) {  // rank + shift receives what this rank sends it
     const int to = (rank + shift) % size, from = (rank - shift + size) % size;
     long n_send = static_cast<long>(out[to].size()), n_recv = 0;
-    check(MPI_Sendrecv(&n_send, 1, MPI_LONG, to, tag, &n_recv, 1, MPI_LONG, from, tag, MPI_COMM_WORLD,
-                       MPI_STATUS_IGNORE),
-          "Sendrecv");
+    check(
+        MPI_Sendrecv(&n_send, 1, MPI_LONG, to, tag, &n_recv, 1, MPI_LONG, from, tag, MPI_COMM_WORLD, MPI_STATUS_IGNORE),
+        "Sendrecv");
     in[from].resize(static_cast<size_t>(n_recv));
     const long step = static_cast<long>(chunk);
     for (long at = 0; at < std::max(n_send, n_recv); at += step) {
@@ -226,8 +227,8 @@ struct SharedFile::Handle {
 SharedFile::SharedFile(const Comm& comm, const std::string& path) : handle_(new Handle), path_(path) {
   handle_->mpi = comm.uses_mpi();
   if (handle_->mpi) {
-    const int code = MPI_File_open(MPI_COMM_WORLD, path.c_str(), MPI_MODE_CREATE | MPI_MODE_WRONLY, MPI_INFO_NULL,
-                                   &handle_->file);
+    const int code =
+        MPI_File_open(MPI_COMM_WORLD, path.c_str(), MPI_MODE_CREATE | MPI_MODE_WRONLY, MPI_INFO_NULL, &handle_->file);
     if (code != MPI_SUCCESS) throw std::runtime_error(path + ": cannot open for writing (MPI-IO)");
     check(MPI_File_set_size(handle_->file, 0), "File_set_size");
   } else {

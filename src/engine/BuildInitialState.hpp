@@ -146,8 +146,9 @@ InitialState build_initial_state(const Scene& scene, const Comm& comm = Comm::se
   if (comm.size() > 1) {  // the base's numbers, the box and the draws so far, from the root
     std::vector<char> bytes;
     std::string kind = s.base.kind, state = random.state();
-    const double numbers[] = {double(s.base.grains), double(s.base.settle_steps), s.base.top, s.base.thickness,
-                              s.base.areal_fraction, s.base.coverage, double(base_grains)};
+    const double numbers[] = {double(s.base.grains), double(s.base.settle_steps), s.base.top,
+                              s.base.thickness,      s.base.areal_fraction,       s.base.coverage,
+                              double(base_grains)};
     append_bytes(bytes, numbers, 7);
     append_bytes(bytes, &p.box, 1);
     comm.broadcast(bytes);

@@ -222,7 +222,8 @@ int Simulation<ExecSpace>::upload_owned_grains(const Scene& scene, const HostPar
               [&](size_t a, size_t b) { return unsorted.source_line[a] < unsorted.source_line[b]; });
     for (size_t k : order) {
       arrived.add(unsorted.gid[k], unsorted.type[k], unsorted.radius[k], unsorted.mass[k], unsorted.x[k]);
-      arrived.v.back() = unsorted.v[k], arrived.omega.back() = unsorted.omega[k], arrived.image.back() = unsorted.image[k];
+      arrived.v.back() = unsorted.v[k], arrived.omega.back() = unsorted.omega[k],
+      arrived.image.back() = unsorted.image[k];
       arrived_start.push_back(unsorted.x[k]);
       arrived_frozen.push_back(unsorted.frozen[k]);
     }
@@ -577,8 +578,9 @@ void Simulation<ExecSpace>::write_checkpoint(CheckpointWriter& w) const {
         std::vector<double>{double(built_at_step_), double(f.in_use), f.at_zero.x, f.at_zero.y, f.at_zero.z, f.shear.x,
                             f.shear.y, f.shear.z, f.shear_rate, f.frozen_speed, f.top_speed});
   w.put_rows("grain.gid_order", std::vector<GlobalId>(gid.data(), gid.data() + n));
-  p.for_each_owned_field(
-      [&](const char* name, auto& view) { w.put_rows(std::string("grain.") + name, detail::rows_as_doubles(view, n)); });
+  p.for_each_owned_field([&](const char* name, auto& view) {
+    w.put_rows(std::string("grain.") + name, detail::rows_as_doubles(view, n));
+  });
   w.put_rows("grain.x_at_build", detail::rows_as_doubles(p.x_at_build, n));
   w.put_rows("history.lengths", lengths);
   w.put_rows("history.entries", history);
@@ -668,7 +670,8 @@ void Simulation<ExecSpace>::read_checkpoint(const CheckpointReader& r, const Che
   for (int i = 0; i < n; ++i) {
     const auto it = where.find(gid(i));
     if (it == where.end())
-      throw CheckpointError(r.path() + ": no row for grain " + std::to_string(gid(i)) + " (not a checkpoint of these grains)");
+      throw CheckpointError(r.path() + ": no row for grain " + std::to_string(gid(i)) +
+                            " (not a checkpoint of these grains)");
     record[i] = it->second;
   }
   // every owned field, by gid
@@ -799,8 +802,9 @@ void Simulation<ExecSpace>::check_initial_overlaps(const Scene& scene, const Hos
   };
   const long line_a = line_of(a), line_b = line_of(b);
   std::ostringstream why;
-  why << "particles " << a << (line_a > 0 ? " (" + scene.particles.lammps_data + ":" + std::to_string(line_a) + ")" : "")
-      << " and " << b << (line_b > 0 ? " (line " + std::to_string(line_b) + ")" : "") << " overlap by " << deepest_pair
+  why << "particles " << a
+      << (line_a > 0 ? " (" + scene.particles.lammps_data + ":" + std::to_string(line_a) + ")" : "") << " and " << b
+      << (line_b > 0 ? " (line " + std::to_string(line_b) + ")" : "") << " overlap by " << deepest_pair
       << " of the smaller diameter, more than max_initial_overlap = " << scene.particles.max_initial_overlap;
   scene.fail("particles.max_initial_overlap", why.str());
 }

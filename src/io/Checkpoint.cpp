@@ -194,7 +194,8 @@ void CheckpointReader::read(const std::string& name, std::uint64_t from, void* o
     return;
   }
   std::FILE* f = std::fopen(path_.c_str(), "rb");
-  const bool ok = f && std::fseek(f, static_cast<long>(p.offset + from), SEEK_SET) == 0 && std::fread(out, 1, n, f) == n;
+  const bool ok =
+      f && std::fseek(f, static_cast<long>(p.offset + from), SEEK_SET) == 0 && std::fread(out, 1, n, f) == n;
   if (f) std::fclose(f);
   if (!ok) throw CheckpointError(path_ + ": cannot read record '" + name + "'");
 }
