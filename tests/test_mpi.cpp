@@ -11,6 +11,7 @@
 
 #include "base/MessageChunks.hpp"
 #include "io/Checkpoint.hpp"
+#include "engine/BuildInitialState.hpp"
 #include "engine/Decomposition.hpp"
 #include "engine/ParticleMessages.hpp"
 #include "TestHarness.hpp"
@@ -167,6 +168,59 @@ TYPED_TEST(MpiRanks, CheckpointContinuesOnAnotherRankCount) {
 // sums differs, so the trajectories agree to rounding amplified by 300 steps of chaotic flow
 // (x, v and omega within 3e-11 measured on 2 and 4 ranks); lost or misrouted history at
 // migration would be orders larger.
+// Each rank holding only its part of the starting state (its share of a data file, of a built
+// pile, of a checkpoint's rows) starts the same run as every rank holding all of it (reference:
+// the Whole start, bit for bit with the full list), and no rank's part is more than its share.
+TYPED_TEST(MpiRanks, PartsOfTheStartingStateStartTheSameRun) {
+  const Comm comm = world();
+  Scene scene = bench_scene();
+  scene.particles.position_jitter = 0.01;  // (the parts skip the draws of the parts below)
+  const HostParticles all = read_lammps_data(scene.particles.lammps_data);
+  const long n = static_cast<long>(all.size());
+  const long first = n * comm.rank() / comm.size(), count = n * (comm.rank() + 1) / comm.size() - first;
+  const HostParticles part = read_lammps_data(scene.particles.lammps_data, first, count);
+  EXPECT_EQ(static_cast<long>(part.size()), count);
+  Simulation<TypeParam> whole(scene, all, TypeParam(), comm);
+  Simulation<TypeParam> parted(scene, part, TypeParam(), comm, StartingShare::Part);
+  EXPECT_EQ(parted.total_grains(), n);
+  whole.run(60), parted.run(60);
+  expect_same(state_of(whole), state_of(parted));
+
+  // a checkpoint of the parted run, restarted from each rank's slice of its rows
+  CheckpointWriter w;
+  parted.write_checkpoint(w);
+  const std::string path = testing::TempDir() + "/bagnold-parts-" + std::to_string(comm.size()) + ".bin";
+  w.commit(path, comm);
+  const CheckpointReader r(path);
+  const CheckpointRows rows = CheckpointRows::slice(r, comm);
+  EXPECT_LE(static_cast<long>(rows.size()), n / comm.size() + 1);
+  EXPECT_EQ(comm.sum(static_cast<long>(rows.size())), n);
+  Scene again = scene;
+  again.particles.position_jitter = 0;  // (a restart's positions are the run's own, as `bagnold run` has it)
+  Simulation<TypeParam> resumed(again, rows.particles(r.get_value<Box>("sim.box"), path), TypeParam(), comm,
+                                StartingShare::PartByGid);
+  resumed.read_checkpoint(r, rows);
+  whole.run(60), resumed.run(60);
+  expect_same(state_of(whole), state_of(resumed));
+  comm.barrier();
+  if (comm.is_root()) std::remove(path.c_str());
+
+  // a built scene (lattice base, jittered pile): every rank its share of the pile, the root the base
+  Scene built = load_scene(std::string(BAGNOLD_SOURCE_DIR) + "/inputs/L2-quick.toml");
+  built.run.neighbor_list = NeighborListKind::Full;
+  built.particles.position_jitter = 0.01;
+  built.pile.velocity_spread = 0.1;
+  const InitialState one = build_initial_state<TypeParam>(built, Comm::self());
+  const InitialState mine = build_initial_state<TypeParam>(built, comm);
+  EXPECT_EQ(comm.sum(static_cast<long>(mine.particles.size())), static_cast<long>(one.particles.size()));
+  EXPECT_EQ(mine.base.top, one.base.top);
+  EXPECT_EQ(mine.particles.box.hi[2], one.particles.box.hi[2]);
+  Simulation<TypeParam> from_one(built, one.particles, TypeParam(), comm);
+  Simulation<TypeParam> from_parts(built, mine.particles, TypeParam(), comm, mine.share);
+  from_one.run(60), from_parts.run(60);
+  expect_same(state_of(from_one), state_of(from_parts));
+}
+
 TYPED_TEST(MpiRanks, HalfListAgreesWithOneRankToRounding) {
   const Comm comm = world();
   const Scene scene = bench_scene(NeighborListKind::Half);
@@ -265,6 +319,27 @@ TEST(MpiMessages, GatherAndBroadcastInChunksKeepEveryByte) {
     broadcast_in_chunks(comm, sent, 0, chunk);
     EXPECT_EQ(sent, whole) << "chunk " << chunk;
   }
+}
+
+// Comm::all_to_all's path past int counts, in small messages, against the bytes every rank can
+// make for every pair (reference): chunks of 1, 7 and 4096 bytes, empty and unequal messages.
+TEST(MpiMessages, AllToAllInChunksKeepsEveryByte) {
+  const Comm comm = world();
+  auto bytes = [](int from, int to) {
+    std::vector<char> b(static_cast<size_t>((from + 2 * to) % 3 == 0 ? 0 : 11 * from + 17 * to + 3));
+    for (size_t i = 0; i < b.size(); ++i) b[i] = static_cast<char>((13 * from + 29 * to + 5 * i) & 0x7f);
+    return b;
+  };
+  std::vector<std::vector<char>> out(comm.size());
+  for (int to = 0; to < comm.size(); ++to) out[to] = bytes(comm.rank(), to);
+  for (size_t chunk : {size_t(1), size_t(7), size_t(4096)}) {
+    const std::vector<std::vector<char>> in =
+        comm.uses_mpi() ? all_to_all_in_chunks(comm, out, chunk) : comm.all_to_all(out);
+    ASSERT_EQ(static_cast<int>(in.size()), comm.size());
+    for (int from = 0; from < comm.size(); ++from) EXPECT_EQ(in[from], bytes(from, comm.rank())) << "chunk " << chunk;
+  }
+  const std::vector<std::vector<char>> in = comm.all_to_all(out);
+  for (int from = 0; from < comm.size(); ++from) EXPECT_EQ(in[from], bytes(from, comm.rank()));
 }
 
 }  // namespace bagnold::test

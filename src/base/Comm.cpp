@@ -140,14 +140,22 @@ std::vector<std::vector<char>> all_to_all_in_chunks(const Comm& comm, const std:
         MPI_Sendrecv(&n_send, 1, MPI_LONG, to, tag, &n_recv, 1, MPI_LONG, from, tag, MPI_COMM_WORLD, MPI_STATUS_IGNORE),
         "Sendrecv");
     in[from].resize(static_cast<size_t>(n_recv));
+    // as many messages each way as that way's bytes need, so both ends count them alike
     const long step = static_cast<long>(chunk);
-    for (long at = 0; at < std::max(n_send, n_recv); at += step) {
-      const int s = static_cast<int>(std::clamp<long>(n_send - at, 0, step));
-      const int r = static_cast<int>(std::clamp<long>(n_recv - at, 0, step));
-      check(MPI_Sendrecv(out[to].data() + (s > 0 ? at : 0), s, MPI_BYTE, to, tag, in[from].data() + (r > 0 ? at : 0), r,
-                         MPI_BYTE, from, tag, MPI_COMM_WORLD, MPI_STATUS_IGNORE),
-            "Sendrecv");
+    std::vector<MPI_Request> requests;
+    for (long at = 0; at < n_recv; at += step) {
+      requests.emplace_back();
+      check(MPI_Irecv(in[from].data() + at, static_cast<int>(std::min(step, n_recv - at)), MPI_BYTE, from, tag,
+                      MPI_COMM_WORLD, &requests.back()),
+            "Irecv");
     }
+    for (long at = 0; at < n_send; at += step) {
+      requests.emplace_back();
+      check(MPI_Isend(out[to].data() + at, static_cast<int>(std::min(step, n_send - at)), MPI_BYTE, to, tag,
+                      MPI_COMM_WORLD, &requests.back()),
+            "Isend");
+    }
+    check(MPI_Waitall(static_cast<int>(requests.size()), requests.data(), MPI_STATUSES_IGNORE), "Waitall");
   }
   return in;
 }
@@ -224,15 +232,15 @@ struct SharedFile::Handle {
   std::FILE* plain = nullptr;
 };
 
-SharedFile::SharedFile(const Comm& comm, const std::string& path) : handle_(new Handle), path_(path) {
+SharedFile::SharedFile(const Comm& comm, const std::string& path, Mode mode) : handle_(new Handle), path_(path) {
   handle_->mpi = comm.uses_mpi();
   if (handle_->mpi) {
-    const int code =
-        MPI_File_open(MPI_COMM_WORLD, path.c_str(), MPI_MODE_CREATE | MPI_MODE_WRONLY, MPI_INFO_NULL, &handle_->file);
+    const int amode = mode == Create ? MPI_MODE_CREATE | MPI_MODE_WRONLY : MPI_MODE_WRONLY;
+    const int code = MPI_File_open(MPI_COMM_WORLD, path.c_str(), amode, MPI_INFO_NULL, &handle_->file);
     if (code != MPI_SUCCESS) throw std::runtime_error(path + ": cannot open for writing (MPI-IO)");
-    check(MPI_File_set_size(handle_->file, 0), "File_set_size");
+    if (mode == Create) check(MPI_File_set_size(handle_->file, 0), "File_set_size");
   } else {
-    handle_->plain = std::fopen(path.c_str(), "wb");
+    handle_->plain = std::fopen(path.c_str(), mode == Create ? "wb" : "r+b");
     if (!handle_->plain) throw std::runtime_error(path + ": cannot open for writing");
   }
 }

@@ -61,11 +61,12 @@ class Comm {
 };
 
 // One file that every rank writes a part of, at byte offsets of its own (MPI-IO; plain stdio for
-// one rank without MPI). open() and close() are collective, write_at() is not. The file is
-// truncated when opened.
+// one rank without MPI). Opening and close() are collective, write_at() is not. A new file is
+// made, or an existing one (`keep`) written into.
 class SharedFile {
  public:
-  SharedFile(const Comm& comm, const std::string& path);
+  enum Mode { Create, Keep };
+  SharedFile(const Comm& comm, const std::string& path, Mode mode = Create);
   ~SharedFile();  // closes, if close() was not called (an error is on its way)
   SharedFile(const SharedFile&) = delete;
   SharedFile& operator=(const SharedFile&) = delete;

@@ -53,6 +53,7 @@ void Handle::close() {
     case H5I_DATASPACE: H5Sclose(id_); break;
     case H5I_DATATYPE: H5Tclose(id_); break;
     case H5I_ATTR: H5Aclose(id_); break;
+    case H5I_GENPROP_LST: H5Pclose(id_); break;
     default: break;
   }
   id_ = -1;
@@ -162,6 +163,20 @@ void write(hid_t parent, const std::string& name, const std::vector<std::int64_t
 }
 void write(hid_t parent, const std::string& name, const std::vector<std::int32_t>& data, std::vector<hsize_t> shape) {
   write_dataset(parent, name, data, std::move(shape), H5T_NATIVE_INT32, H5T_STD_I32LE);
+}
+
+std::uint64_t reserve(hid_t parent, const std::string& name, Stored type, std::vector<hsize_t> shape) {
+  const hid_t file_type = type == Stored::F64 ? H5T_IEEE_F64LE : type == Stored::I64 ? H5T_STD_I64LE : H5T_STD_I32LE;
+  Handle space(check(H5Screate_simple(static_cast<int>(shape.size()), shape.data(), nullptr), "create a dataspace"));
+  Handle properties(check(H5Pcreate(H5P_DATASET_CREATE), "create dataset properties"));
+  check_status(H5Pset_layout(properties, H5D_CONTIGUOUS), "lay out dataset " + name);
+  check_status(H5Pset_alloc_time(properties, H5D_ALLOC_TIME_EARLY), "allocate dataset " + name);
+  check_status(H5Pset_fill_time(properties, H5D_FILL_TIME_NEVER), "leave dataset " + name + " unfilled");
+  Handle set(check(H5Dcreate2(parent, name.c_str(), file_type, space, H5P_DEFAULT, properties, H5P_DEFAULT),
+                   "create dataset " + name));
+  const haddr_t at = H5Dget_offset(set);
+  if (at == HADDR_UNDEF) throw Error("HDF5: dataset " + name + " has no place in its file");
+  return static_cast<std::uint64_t>(at);
 }
 
 void write_string(hid_t parent, const std::string& name, const std::string& text) {

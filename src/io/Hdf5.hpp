@@ -67,6 +67,10 @@ void write(hid_t parent, const std::string& name, const std::vector<std::int64_t
 void write(hid_t parent, const std::string& name, const std::vector<std::int32_t>& data,
            std::vector<hsize_t> shape = {});
 void write_string(hid_t parent, const std::string& name, const std::string& text);
+// A contiguous dataset whose bytes are allocated now and left unwritten, for a writer outside
+// HDF5 (each rank writes its rows of a snapshot with MPI-IO): its byte offset in the file.
+enum class Stored { F64, I64, I32 };
+std::uint64_t reserve(hid_t parent, const std::string& name, Stored type, std::vector<hsize_t> shape);
 
 struct Doubles {
   std::vector<double> data;

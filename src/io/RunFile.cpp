@@ -3,9 +3,11 @@
 #include <algorithm>
 #include <type_traits>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 
 #include "base/AtomicFile.hpp"
+#include "base/Comm.hpp"
 #include "base/FaultPoint.hpp"
 #include "base/Version.hpp"
 #include "io/Hdf5.hpp"
@@ -62,7 +64,7 @@ RunFile::RunFile(std::string dir)
 
 void RunFile::write(const RunInfo& info, const TimeSeries& series, const ProfileMeta* profiles,
                     const std::vector<ProfileWindow>& windows, const Snapshot* snapshot) {
-  if (snapshot) write_snapshot(*snapshot);  // its own file first: run.h5 then links it
+  if (snapshot) write_snapshot(*snapshot, Comm::self());  // its own file first: run.h5 then links it
   const std::string tmp = h5_ + ".tmp";
   {
     h5::Handle file = h5::create_file(tmp);
@@ -126,27 +128,63 @@ void RunFile::write(const RunInfo& info, const TimeSeries& series, const Profile
 }
 
 // Each snapshot in a file of its own, snapshots/step_N.h5 (under a temporary name until complete),
-// so that a snapshot costs its own bytes: run.h5 holds only links to them.
-void RunFile::write_snapshot(const Snapshot& snapshot) const {
-  std::filesystem::create_directories(snapshots_);
-  const std::string path = (std::filesystem::path(snapshots_) / (snapshot_name(snapshot.step) + ".h5")).string();
+// so that a snapshot costs its own bytes: run.h5 holds only links to them. The root lays the file
+// out (attributes, and every dataset's bytes reserved), then each rank writes its own rows in
+// place, in rank order (MPI-IO).
+void RunFile::write_snapshot(const Snapshot& mine, const Comm& comm) const {
+  const std::string path = (std::filesystem::path(snapshots_) / (snapshot_name(mine.step) + ".h5")).string();
   const std::string tmp = path + ".tmp";
-  {
-    h5::Handle s = h5::create_file(tmp);
-    h5::write_attr(s, "step", snapshot.step);
-    h5::write_attr(s, "time", snapshot.time);
-    const hsize_t n = snapshot.id.size();
-    h5::write(s, "id", snapshot.id);
-    h5::write(s, "type", snapshot.type);
-    h5::write(s, "radius", snapshot.radius);
-    h5::write(s, "x", snapshot.x, {n, 3});
-    H5Fflush(s, H5F_SCOPE_GLOBAL);
-    fault_point("snapshot");  // (the output tests: a kill in mid-write)
-    h5::write(s, "v", snapshot.v, {n, 3});
-    h5::write(s, "omega", snapshot.omega, {n, 3});
-    H5Fflush(s, H5F_SCOPE_GLOBAL);
+  const std::vector<long> counts = comm.all_gather(static_cast<long>(mine.id.size()));
+  hsize_t n = 0, below = 0;
+  for (int r = 0; r < comm.size(); ++r) n += counts[r], below += r < comm.rank() ? counts[r] : 0;
+  // id, type, radius, x, v, omega: where each starts, and its bytes per row
+  const char* names[] = {"id", "type", "radius", "x", "v", "omega"};
+  const h5::Stored types[] = {h5::Stored::I64, h5::Stored::I32, h5::Stored::F64,
+                              h5::Stored::F64, h5::Stored::F64, h5::Stored::F64};
+  const size_t row_bytes[] = {8, 4, 8, 24, 24, 24};
+  const void* rows[] = {mine.id.data(), mine.type.data(), mine.radius.data(),
+                        mine.x.data(),  mine.v.data(),    mine.omega.data()};
+  std::vector<char> at_bytes(6 * sizeof(std::uint64_t), 0);
+  std::string error;
+  if (comm.is_root()) {
+    try {
+      std::filesystem::create_directories(snapshots_);
+      h5::Handle s = h5::create_file(tmp);
+      h5::write_attr(s, "step", mine.step);
+      h5::write_attr(s, "time", mine.time);
+      for (int k = 0; k < 6; ++k) {
+        const std::uint64_t at =
+            n == 0 ? 0
+                   : h5::reserve(s, names[k], types[k], k < 3 ? std::vector<hsize_t>{n} : std::vector<hsize_t>{n, 3});
+        if (n == 0 && k == 0) h5::write(s, names[k], std::vector<std::int64_t>());
+        if (n == 0 && k == 1) h5::write(s, names[k], std::vector<std::int32_t>());
+        if (n == 0 && k > 1)
+          h5::write(s, names[k], std::vector<double>(), k < 3 ? std::vector<hsize_t>{0} : std::vector<hsize_t>{0, 3});
+        std::memcpy(at_bytes.data() + k * sizeof at, &at, sizeof at);
+      }
+    } catch (const std::exception& e) {
+      error = e.what();
+    }
   }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) throw h5::Error(path + ": cannot rename " + tmp + " into place");
+  error = comm.first_message(error);
+  if (!error.empty()) throw h5::Error(error);
+  comm.broadcast(at_bytes);
+  try {
+    SharedFile f(comm, tmp, SharedFile::Keep);
+    for (int k = 0; k < 6; ++k) {
+      if (k == 4) fault_point("snapshot");  // (the output tests: a kill in mid-write)
+      std::uint64_t at = 0;
+      std::memcpy(&at, at_bytes.data() + k * sizeof at, sizeof at);
+      f.write_at(at + below * row_bytes[k], rows[k], mine.id.size() * row_bytes[k]);
+    }
+    f.close();
+  } catch (const std::exception& e) {
+    error = e.what();
+  }
+  if (error.empty() && comm.is_root() && std::rename(tmp.c_str(), path.c_str()) != 0)
+    error = path + ": cannot rename " + tmp + " into place";
+  error = comm.first_message(error);
+  if (!error.empty()) throw h5::Error(error);
 }
 
 // The complete snapshot files, by name (= by step).

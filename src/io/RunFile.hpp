@@ -1,13 +1,14 @@
 #pragma once
 // run.h5 and its XDMF sidecar run.xmf (layout: docs/output-format.md). Each snapshot is a file of
-// its own, snapshots/step_N.h5, that run.h5 links. Each write() makes a new complete run.h5 next to
-// the old one (scene, series, profiles, links: small) and renames it into place, so an interrupted
-// run never leaves a corrupt run.h5, and a snapshot costs its own bytes once.
+// its own, snapshots/step_N.h5, that run.h5 links, written by every rank for its own grains. Each write() makes a new
+// complete run.h5 next to the old one (scene, series, profiles, links: small) and renames it into place, so an
+// interrupted run never leaves a corrupt run.h5, and a snapshot costs its own bytes once.
 #include <cstdint>
 #include <limits>
 #include <string>
 #include <vector>
 
+#include "base/Comm.hpp"
 #include "io/ProfileWindow.hpp"
 
 namespace bagnold {
@@ -82,16 +83,19 @@ struct Snapshot {
 class RunFile {
  public:
   explicit RunFile(std::string dir);
-  // profiles may be null (no [profiles]); snapshot, when given, is added to those already there.
+  // profiles may be null (no [profiles]); snapshot, when given, is added to those already there
+  // (one process's; with several ranks, write_snapshot first, then this on the root).
   void write(const RunInfo& info, const TimeSeries& series, const ProfileMeta* profiles,
              const std::vector<ProfileWindow>& windows, const Snapshot* snapshot);
+  // snapshots/step_N.h5 from every rank's grains (collective: `mine` is this rank's); the next
+  // write() links it.
+  void write_snapshot(const Snapshot& mine, const Comm& comm) const;
   // A restart from step `step`: forget snapshots taken after it (the run will take them again).
   void drop_snapshots_after(long step);
   std::string h5_path() const { return h5_; }
 
  private:
   void write_xmf(const std::string& h5_tmp) const;
-  void write_snapshot(const Snapshot& snapshot) const;
   std::vector<std::string> snapshot_names() const;
   void link_snapshots(std::int64_t file) const;  // (an HDF5 file id)
   std::string dir_, h5_, xmf_, snapshots_;

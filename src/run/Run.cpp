@@ -536,10 +536,14 @@ void Run<ExecSpace>::write_dump(long k) const {
   if (root_) write_lammps_dump((out_ / ("dump." + std::to_string(k) + ".txt")).string(), k, all);
 }
 
+// Every rank writes its own grains' rows of the snapshot file; the root then links it in run.h5.
 template <class ExecSpace>
 void Run<ExecSpace>::write_snapshot() {
-  const Snapshot snap = snapshot();
-  sim_->sampling([&] { write_run_file(&snap); });
+  const Snapshot mine = snapshot();
+  sim_->sampling([&] {
+    run_file_->write_snapshot(mine, comm_);
+    write_run_file(nullptr);
+  });
 }
 
 template <class ExecSpace>
@@ -690,8 +694,8 @@ void Run<ExecSpace>::add_csv_line(const std::string& line) {
 }
 
 template <class ExecSpace>
-Snapshot Run<ExecSpace>::snapshot() const {
-  const HostParticles h = sim_->to_host();
+Snapshot Run<ExecSpace>::snapshot() const {  // this rank's grains
+  const HostParticles h = sim_->local_to_host();
   Snapshot s;
   s.step = sim_->step_count();
   s.time = sim_->time();

@@ -228,7 +228,9 @@ void add_lattice_pile(const Scene& scene, double base_top, SceneRandom& random, 
     return s[2] != t[2] ? s[2] < t[2] : s[1] != t[1] ? s[1] < t[1] : s[0] < t[0];
   });
   const long keep_last = keep_count < 0 ? n : keep_first + keep_count;
+  if (first_gid == 0) first_gid = next_id(p);
   double z_hi = p.box.hi[2];
+  for (const auto& x : p.x) z_hi = std::max(z_hi, x[2] + d);
   for (long k = 0; k < n; ++k) {
     const bool kept = k >= keep_first && k < keep_last;
     if (kept) add_grain(p, 1, d, sites[k], first_gid + k);

@@ -54,11 +54,11 @@ HostParticles slice_as_base(const HostParticles& packing, double z_from, double 
 void add_gas(const Scene& scene, double floor_top, long count, double diameter, SceneRandom& random, HostParticles& p);
 
 // The pile on top of the base: a randomly diluted simple-cubic (3D) or a triangular (2D) lattice,
-// its grains numbered from first_gid. Only the pile's grains [keep_first, keep_first + keep_count)
+// its grains numbered from first_gid (0: after p's). Only the pile's grains [keep_first, keep_first + keep_count)
 // are added (count -1: all), with the same draws for every grain, so that ranks that each add
 // their own range make the same pile as one that adds it all; box.hi z fits the whole pile.
-void add_lattice_pile(const Scene& scene, double base_top, SceneRandom& random, HostParticles& p, GlobalId first_gid,
-                      long keep_first = 0, long keep_count = -1);
+void add_lattice_pile(const Scene& scene, double base_top, SceneRandom& random, HostParticles& p,
+                      GlobalId first_gid = 0, long keep_first = 0, long keep_count = -1);
 
 // Exact volume fraction (area in 2D) of grain material between z_lo and z_hi, moving grains only.
 double slab_areal_fraction(const Scene& scene, const HostParticles& p, double z_lo, double z_hi);

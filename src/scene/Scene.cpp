@@ -255,7 +255,8 @@ void read_particles(Scene& s, TableReader& top, TableReader& particles, const to
     const std::filesystem::path p =
         std::filesystem::path(data).is_absolute() ? std::filesystem::path(data) : dir / data;
     if (!std::filesystem::is_regular_file(p)) particles.fail("lammps_data", "file not found: " + p.string());
-    s.particles.lammps_data = p.string();
+    // absolute, as warm_start: a run's config.resolved.toml (a restart's scene) names it from anywhere
+    s.particles.lammps_data = std::filesystem::absolute(p).lexically_normal().string();
   }
   s.particles.frozen_types = particles.integers("frozen_types", s.built ? std::vector<int>{2} : std::vector<int>{});
   if (s.built && s.particles.frozen_types != std::vector<int>{2})
