@@ -15,9 +15,10 @@ scene="$source_dir/inputs/lammps-bench-chute.toml"
 common=(--thermo-every 50 --no-progress --set output.checkpoint_every=300 --set run.neighbor_list=full)
 fail() { echo "FAIL: $*" >&2; exit 1; }
 
-OMP_NUM_THREADS=1 "$bagnold" run "$scene" --steps 600 --out "$work/one" "${common[@]}" > "$work/one.log"
+snap=(--set output.snapshot_every=300)
+OMP_NUM_THREADS=1 "$bagnold" run "$scene" --steps 600 --out "$work/one" "${common[@]}" "${snap[@]}" > "$work/one.log"
 for n in 2 4; do
-  "${mpi[@]}" -np $n "$bagnold" run "$scene" --steps 600 --out "$work/r$n" "${common[@]}" > "$work/r$n.log"
+  "${mpi[@]}" -np $n "$bagnold" run "$scene" --steps 600 --out "$work/r$n" "${common[@]}" "${snap[@]}" > "$work/r$n.log"
   cmp "$work/one/final.dump" "$work/r$n/final.dump" || fail "final.dump on $n ranks differs from 1 rank"
   # energies are sums over grains in another order: equal to the 12 printed digits
   cmp "$work/one/thermo.csv" "$work/r$n/thermo.csv" || fail "thermo.csv on $n ranks differs from 1 rank"
@@ -25,6 +26,22 @@ for n in 2 4; do
   grep -q "x $n ranks" "$work/r$n.log" || fail "the log does not show $n ranks"
 done
 grep -q "^decomposition: 4 x 1$" "$work/r4/summary.txt" || fail "4 ranks on the 40 x 20 box should cut x only"
+# each rank writes its own rows of a snapshot file: the 4-rank files, read with h5py through
+# run.h5's links, hold the 1-rank run's grains bit for bit once sorted by id
+/usr/bin/python3 - "$work/one" "$work/r4" <<'PY' || fail "the 4-rank snapshots differ from the 1-rank run's"
+import sys
+import h5py
+import numpy as np
+def grains(run, step):
+    s = h5py.File(run + "/run.h5", "r")["snapshots/step_%010d" % step]
+    order = np.argsort(s["id"][:])
+    return {k: s[k][:][order] for k in ("id", "type", "radius", "x", "v", "omega")}
+for step in (300, 600):
+    a, b = grains(sys.argv[1], step), grains(sys.argv[2], step)
+    bad = [k for k in a if a[k].shape != b[k].shape or not np.array_equal(a[k], b[k])]
+    if bad or len(a["id"]) == 0:
+        sys.exit("step %d: %s differ" % (step, bad))
+PY
 if command -v h5dump > /dev/null; then
   h5dump -a /scene/ranks "$work/r4/run.h5" | grep -q "(0): 4" || fail "run.h5 does not record the ranks"
 fi
