@@ -43,6 +43,11 @@ std::pair<double, double> analytic_collision(double kn, double gamma_n, double m
   return {std::exp(-0.5 * gamma_n * t_col), t_col};
 }
 
+// A bound is the analytic one (verlet_bound) or, where that is looser than the measured error by
+// more than this margin, the margin times the measured error (the measurements are in each test).
+constexpr double kMargin = 3;
+double tight(double analytic, double measured) { return std::min(analytic, kMargin * measured); }
+
 Scene load_text(const std::string& text) {
   const std::filesystem::path dir =
       std::filesystem::temp_directory_path() / ("bagnold-hard-" + std::to_string(::getpid()));
@@ -64,8 +69,8 @@ TYPED_TEST(HardCases, HighSpeedImpactNearTenPercentOverlap) {
   const double dt = t_col / 50;
   EXPECT_GT(r.max_overlap, 0.08);
   EXPECT_LT(r.max_overlap, 0.12);
-  EXPECT_NEAR(r.restitution, e, verlet_bound(50.0, dt, 50));
-  EXPECT_NEAR(r.contact_time / t_col, 1.0, verlet_bound(50.0, dt, 50));
+  EXPECT_NEAR(r.restitution, e, tight(verlet_bound(50.0, dt, 50), 2.8e-4));  // measured 2.79e-4 (bound 2.1e-3)
+  EXPECT_NEAR(r.contact_time / t_col, 1.0, verlet_bound(50.0, dt, 50));      // measured 1.07e-3
   EXPECT_LT(r.energy_after, r.energy_before);
   // the overlap monitor sees it (the driver warns above run.overlap_warning = 0.05 by default)
   HostParticles p = empty_box(40, 40, 40);
@@ -88,7 +93,9 @@ TYPED_TEST(HardCases, StiffSpringsAtFiftyStepsPerCollision) {
     const auto [e, t_col] = analytic_collision(kn, scene.contact.gamma_n, kMass);
     EXPECT_NEAR(e, 0.88, 1e-12) << "kn=" << kn;  // the resolution itself
     EXPECT_NEAR(scene.run.dt, t_col / 50, 1e-15);
-    EXPECT_NEAR(r.restitution, 0.88, verlet_bound(scene.contact.gamma_n, scene.run.dt, 50)) << "kn=" << kn;
+    // measured 3.6e-4 and 3.4e-4 (bound 2.9e-3); the contact time 1.44e-3 at both k_n
+    EXPECT_NEAR(r.restitution, 0.88, tight(verlet_bound(scene.contact.gamma_n, scene.run.dt, 50), 3.6e-4))
+        << "kn=" << kn;
     EXPECT_NEAR(r.contact_time / t_col, 1.0, verlet_bound(scene.contact.gamma_n, scene.run.dt, 50)) << "kn=" << kn;
   }
 }
@@ -107,14 +114,18 @@ TYPED_TEST(HardCases, TimeStepNearTheStabilityLimit) {
     EXPECT_NE(std::string(e.what()).find("run.steps_per_collision"), std::string::npos) << e.what();
     EXPECT_NE(std::string(e.what()).find("t_col/10"), std::string::npos) << e.what();
   }
-  // t_col/10, the largest step accepted: within the stated bound for both integrators
+  // t_col/10, the largest step accepted: within the stated bound for both integrators, Verlet's
+  // (1.7e-2) or the margin over the measured error where that is tighter. Measured: restitution
+  // 4.3e-4 (Verlet) and 1.77e-3 (Gear), contact time 8.6e-3 (Verlet) and 2.1e-4 (Gear).
   for (Integrator integrator : {Integrator::Verlet, Integrator::Gear}) {
+    const bool gear = integrator == Integrator::Gear;
     scene.run.steps_per_collision = 10;
     scene.run.integrator = integrator;
     const CollisionResult r = collide<TypeParam>(scene, 1.0, 0.0, false);
     const auto [e, t_col] = analytic_collision(2e5, 50.0, kMass);
-    EXPECT_NEAR(r.restitution, e, verlet_bound(50.0, t_col / 10, 10)) << "gear=" << (integrator == Integrator::Gear);
-    EXPECT_NEAR(r.contact_time / t_col, 1.0, verlet_bound(50.0, t_col / 10, 10));
+    const double bound = verlet_bound(50.0, t_col / 10, 10);
+    EXPECT_NEAR(r.restitution, e, tight(bound, gear ? 1.77e-3 : 4.3e-4)) << "gear=" << gear;
+    EXPECT_NEAR(r.contact_time / t_col, 1.0, tight(bound, gear ? 2.1e-4 : 8.6e-3)) << "gear=" << gear;
   }
 }
 
@@ -150,7 +161,8 @@ TYPED_TEST(HardCases, TallTwoDimensionalPileSettlesWithoutCreepOrGrowth) {
   };
   for (size_t k = 0; k < ke.size(); k += 8)
     std::printf("  t = %5.2f  KE per grain %.3g  height %.6f\n", 0.25 * (k + 1), ke[k], height[k]);
-  EXPECT_LT(max_over(ke, 20, 120), 1e-3) << "KE per grain after the drop (v ~ 0.03 sqrt(g d))";
+  // measured: KE 8.7e-5, the late ringing 0.63 of the early, height spread 2.1e-3, move 1.8e-3
+  EXPECT_LT(max_over(ke, 20, 120), kMargin * 8.7e-5) << "KE per grain after the drop (v ~ 0.02 sqrt(g d))";
   EXPECT_LT(max_over(ke, 80, 120), 0.8 * max_over(ke, 20, 60)) << "the ringing must decay, not grow";
   EXPECT_LT(max_over(height, 40, 120) - min_over(height, 40, 120), 5e-3) << "the mean height must hold";
   const HostParticles at_30 = sim.to_host();
@@ -162,7 +174,7 @@ TYPED_TEST(HardCases, TallTwoDimensionalPileSettlesWithoutCreepOrGrowth) {
       worst_move = std::max({worst_move, std::abs(dx), std::abs(at_30.x[j][2] - at_10.x[i][2])});
     }
   }
-  EXPECT_LT(worst_move, 1e-2) << "no grain creeps or rearranges between 10 and 30 tau";
+  EXPECT_LT(worst_move, kMargin * 1.8e-3) << "no grain creeps or rearranges between 10 and 30 tau";
 }
 
 TYPED_TEST(HardCases, LongStickingContactJustBelowTheSlidingAngle) {
@@ -263,7 +275,7 @@ TYPED_TEST(HardCases, MixedPrecisionKeepsALongBoxAccurate) {
   EXPECT_LT(error[Precision::Double], bound);
   // mixed differs from double by float arithmetic on O(1) numbers only (measured 4e-6)
   const double mixed_off = std::abs(error[Precision::Mixed] - error[Precision::Double]);
-  EXPECT_LT(mixed_off, 2e-5);
+  EXPECT_LT(mixed_off, kMargin * 4e-6);
   // float rounds the positions themselves, 6e-5 d at x = 990 (measured 1e-3 off)
   const double float_off = std::abs(error[Precision::Float] - error[Precision::Double]);
   EXPECT_GT(float_off, 2e-4) << "float in a long box was expected to degrade";
