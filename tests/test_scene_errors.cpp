@@ -133,6 +133,24 @@ TEST_F(SceneErrors, BadDataLine) {
         "test\n\n2 atoms\n0 10 xlo xhi\n0 10 ylo yhi\n0 10 zlo zhi\n\nAtoms\n\n1 1 1.0 1 5 5\n2 1 1.0 1 7 5 5\n");
   expect_error(scene("", "", "bad.data"), {"bad.data:10:", "7 or 10 columns"});
 }
+// Each rank keeps its share of the atoms the header counts, so a second count would leave atoms out.
+TEST_F(SceneErrors, SecondAtomCountLine) {
+  write("twice.data",
+        "test\n\n2 atoms\n3 atoms\n0 10 xlo xhi\n0 10 ylo yhi\n0 10 zlo zhi\n\nAtoms\n\n1 1 1.0 1 5 5 5\n"
+        "2 1 1.0 1 7 5 5\n3 1 1.0 1 3 5 5\n");
+  expect_error(scene("", "", "twice.data"), {"twice.data:4:", "a second 'N atoms' line"});
+}
+// A repeated id is named at its second line; velocities of atoms not in the file are refused.
+TEST_F(SceneErrors, RepeatedAtomIdAndUnknownVelocity) {
+  write("repeat.data",
+        "test\n\n3 atoms\n0 10 xlo xhi\n0 10 ylo yhi\n0 10 zlo zhi\n\nAtoms\n\n1 1 1.0 1 5 5 5\n"
+        "2 1 1.0 1 7 5 5\n1 1 1.0 1 3 5 5\n");
+  expect_error(scene("", "", "repeat.data"), {"repeat.data:12:", "atom id 1 appears twice"});
+  write("unknown.data",
+        "test\n\n2 atoms\n0 10 xlo xhi\n0 10 ylo yhi\n0 10 zlo zhi\n\nAtoms\n\n1 1 1.0 1 5 5 5\n"
+        "2 1 1.0 1 7 5 5\n\nVelocities\n\n1 0 0 0 0 0 0\n9 0 0 0 0 0 0\n");
+  expect_error(scene("", "", "unknown.data"), {"unknown.data:16:", "velocity for unknown atom id 9"});
+}
 TEST_F(SceneErrors, OverlappingParticles) {
   // far-apart grains first, so that reordering by cell moves the culprits (lines 12 and 13)
   write("overlap.data", data_file({{1, 1, 1.0, 8.0, 8.0, 1.0},

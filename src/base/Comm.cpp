@@ -238,7 +238,10 @@ SharedFile::SharedFile(const Comm& comm, const std::string& path, Mode mode) : h
     const int amode = mode == Create ? MPI_MODE_CREATE | MPI_MODE_WRONLY : MPI_MODE_WRONLY;
     const int code = MPI_File_open(MPI_COMM_WORLD, path.c_str(), amode, MPI_INFO_NULL, &handle_->file);
     if (code != MPI_SUCCESS) throw std::runtime_error(path + ": cannot open for writing (MPI-IO)");
-    if (mode == Create) check(MPI_File_set_size(handle_->file, 0), "File_set_size");
+    if (mode == Create && MPI_File_set_size(handle_->file, 0) != MPI_SUCCESS) {
+      MPI_File_close(&handle_->file);
+      throw std::runtime_error(path + ": cannot truncate it (MPI-IO)");
+    }
   } else {
     handle_->plain = std::fopen(path.c_str(), mode == Create ? "wb" : "r+b");
     if (!handle_->plain) throw std::runtime_error(path + ": cannot open for writing");

@@ -26,6 +26,11 @@ struct CheckpointRows {
       if (names[c] == name) return columns[c];
     throw CheckpointError(path + ": no record 'grain." + name + "' (written by another version?)");
   }
+  int width(const std::string& name) const {
+    for (size_t c = 0; c < names.size(); ++c)
+      if (names[c] == name) return widths[c];
+    return 0;
+  }
 
   // Rows [first, first + count) of the file, with their history.
   static CheckpointRows read(const CheckpointReader& r, size_t first, size_t count, size_t history_first) {
@@ -35,7 +40,8 @@ struct CheckpointRows {
     for (const std::string& name : r.names()) {
       if (name.rfind("grain.", 0) != 0 || name == "grain.gid_order") continue;
       const size_t values = r.bytes(name) / sizeof(double);
-      if (n == 0 || values % n != 0) throw CheckpointError(r.path() + ": record '" + name + "' has the wrong size");
+      if (n == 0) continue;  // (no grains: no rows to read)
+      if (values % n != 0) throw CheckpointError(r.path() + ": record '" + name + "' has the wrong size");
       rows.names.push_back(name.substr(6));
       rows.widths.push_back(static_cast<int>(values / n));
       rows.columns.push_back(r.get_rows<double>(name, values / n, first, count));
@@ -50,12 +56,19 @@ struct CheckpointRows {
     return read(r, 0, r.bytes("grain.gid_order") / sizeof(GlobalId), 0);
   }
   // This rank's contiguous share of the rows (collective).
+  // The sizes are checked on every rank alike, so that all of them refuse a damaged file together.
   static CheckpointRows slice(const CheckpointReader& r, const Comm& comm) {
     const size_t n = r.bytes("grain.gid_order") / sizeof(GlobalId);
+    if (r.bytes("history.lengths") != n * sizeof(int))
+      throw CheckpointError(r.path() + ": record 'history.lengths' has the wrong size");
     const size_t first = n * comm.rank() / comm.size(), last = n * (comm.rank() + 1) / comm.size();
     const auto lengths = r.get_rows<int>("history.lengths", 1, first, last - first);
     long entries = 0;
-    for (int k : lengths) entries += k;
+    bool negative = false;
+    for (int k : lengths) entries += k < 0 ? 0 : k, negative = negative || k < 0;
+    if (comm.any(negative)) throw CheckpointError(r.path() + ": record 'history.lengths' holds a negative length");
+    if (r.bytes("history.entries") != static_cast<size_t>(comm.sum(entries)) * 4 * sizeof(double))
+      throw CheckpointError(r.path() + ": record 'history.entries' has the wrong size");
     return read(r, first, last - first, static_cast<size_t>(comm.sum_below(entries)));
   }
 

@@ -188,6 +188,7 @@ class Simulation {
 
   Comm comm_ = Comm::self();
   long total_grains_ = 0;
+  bool parted_ = false;          // started from parts (collectively: even a rank whose part is empty)
   std::vector<int> start_rank_;  // with a part: the rank each of its grains was sent to
   SimulationState<ExecSpace> state_;
   StepKernels<ExecSpace> kernels_;

@@ -200,6 +200,7 @@ int Simulation<ExecSpace>::upload_owned_grains(const Scene& scene, const HostPar
   std::vector<std::array<double, 3>> arrived_start;
   std::vector<std::uint8_t> arrived_frozen;
   if (!whole) {
+    parted_ = true;
     const long first_index = comm_.sum_below(static_cast<long>(given.size()));
     std::vector<HostParticles> out(comm_.size());
     start_rank_.resize(given.size());
@@ -658,10 +659,10 @@ void Simulation<ExecSpace>::read_checkpoint(const CheckpointReader& r, const Che
     frame_.top_speed = f[10];
   }
   // the rows of this rank's grains: sent here by the ranks whose part held them, as the grains were
-  if (!start_rank_.empty() && start_rank_.size() != given.size())
+  if (parted_ && start_rank_.size() != given.size())
     throw std::logic_error("read_checkpoint: not the rows this Simulation was made from");
-  const CheckpointRows rows = start_rank_.empty() ? CheckpointRows() : given.sent_to(start_rank_, comm_);
-  const CheckpointRows& mine = start_rank_.empty() ? given : rows;
+  const CheckpointRows rows = parted_ ? given.sent_to(start_rank_, comm_) : CheckpointRows();
+  const CheckpointRows& mine = parted_ ? rows : given;
   std::unordered_map<GlobalId, size_t> where;
   for (size_t k = 0; k < mine.size(); ++k) where[mine.gid[k]] = k;
   const int n = p.n_owned;
@@ -680,7 +681,8 @@ void Simulation<ExecSpace>::read_checkpoint(const CheckpointReader& r, const Che
     auto h = Kokkos::create_mirror_view(view);
     Kokkos::deep_copy(h, view);
     const int width = std::remove_reference_t<decltype(view)>::rank == 1 ? 1 : static_cast<int>(h.extent(1));
-    if (column.size() != mine.size() * width)
+    // (the file's width, the same on every rank, so that all of them refuse it together)
+    if (mine.width(name) != width || column.size() != mine.size() * width)
       throw CheckpointError(r.path() + ": record 'grain." + name + "' has the wrong size");
     using T = typename std::remove_reference_t<decltype(view)>::non_const_value_type;
     for (int i = 0; i < n; ++i)

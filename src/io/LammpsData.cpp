@@ -87,6 +87,7 @@ HostParticles read_lammps_data(const std::string& path, long keep_first, long ke
     if (t.empty()) continue;
     const auto w = split_words(t);
     if (is_atom_count(w)) {
+      if (n_atoms >= 0) in.fail("a second 'N atoms' line");  // (the ranks' shares count from the first)
       n_atoms = to_long(in, w[0]);
       continue;
     }

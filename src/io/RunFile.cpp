@@ -167,7 +167,10 @@ void RunFile::write_snapshot(const Snapshot& mine, const Comm& comm) const {
     }
   }
   error = comm.first_message(error);
-  if (!error.empty()) throw h5::Error(error);
+  if (!error.empty()) {
+    if (comm.is_root()) std::remove(tmp.c_str());
+    throw h5::Error(error);
+  }
   comm.broadcast(at_bytes);
   try {
     SharedFile f(comm, tmp, SharedFile::Keep);
@@ -184,7 +187,10 @@ void RunFile::write_snapshot(const Snapshot& mine, const Comm& comm) const {
   if (error.empty() && comm.is_root() && std::rename(tmp.c_str(), path.c_str()) != 0)
     error = path + ": cannot rename " + tmp + " into place";
   error = comm.first_message(error);
-  if (!error.empty()) throw h5::Error(error);
+  if (!error.empty()) {
+    if (comm.is_root()) std::remove(tmp.c_str());
+    throw h5::Error(error);
+  }
 }
 
 // The complete snapshot files, by name (= by step).

@@ -247,8 +247,15 @@ InitialState Run<ExecSpace>::starting_state() {
   const CheckpointReader* from = restart_ ? restart_.get() : warm_.get();
   if (from) {  // (a warm start: another run's state, its grains as its list was built from)
     restart_ ? check_same_scene(scene_, *from) : check_same_dimension(scene_, *from);
-    initial.rows = CheckpointRows::slice(*from, comm_);
-    initial.particles = initial.rows.particles(from->get_value<Box>("sim.box"), from->path());
+    std::string error;  // a damaged file may trouble some ranks' slices only: all stop together
+    try {
+      initial.rows = CheckpointRows::slice(*from, comm_);
+      initial.particles = initial.rows.particles(from->get_value<Box>("sim.box"), from->path());
+    } catch (const CheckpointError& e) {
+      error = e.what();
+    }
+    error = comm_.first_message(error);
+    if (!error.empty()) throw CheckpointError(error);
     initial.share = StartingShare::PartByGid;
     initial.base = from->get_value<BaseNumbers>("driver.base").report(from->get_string("driver.base_kind"));
     initial.built = restart_ ? scene_.built : !initial.base.kind.empty();
