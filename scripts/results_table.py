@@ -296,6 +296,10 @@ UNMEASURED = [
      "needs steady H = 40 flows at several θ (docs/results/L3-H40/: not yet steady)"),
     ("Mohr angle 2φ(z) and the surface layer's width δ (Figs. 14, 15)", "δ grows slightly towards θ_r",
      "measured per run by `bagnold analyze` (stress_angle); not yet compared at several θ"),
+    ("Fig. 2 in 2D: θ_stop(H) and the unstable boundary, Model L2, H = 20–100 (Fig. 2(a))",
+     "θ_stop falls with H toward θ_r ≈ 17.8°; unstable above about 23°",
+     "in progress (docs/results/L2-stop/): the H = 20 down-scan still flows, steady, at 18.5° (KE per grain 1.8 "
+     "at t = 250), so θ_stop(20) < 18.5°; H = 40, 60, 100 and the up-scans to follow"),
 ]
 
 
