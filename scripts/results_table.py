@@ -298,8 +298,8 @@ UNMEASURED = [
      "measured per run by `bagnold analyze` (stress_angle); not yet compared at several θ"),
     ("Fig. 2 in 2D: θ_stop(H) and the unstable boundary, Model L2, H = 20–100 (Fig. 2(a))",
      "θ_stop falls with H toward θ_r ≈ 17.8°; unstable above about 23°",
-     "in progress (docs/results/L2-stop/): the H = 20 down-scan still flows, steady, at 18.5° (KE per grain 1.8 "
-     "at t = 250), so θ_stop(20) < 18.5°; H = 40, 60, 100 and the up-scans to follow"),
+     "in progress (docs/results/L2-stop/): the H = 20 down-scan flows, steady, down to 18.5° (KE per grain 1.8 "
+     "at t = 250) and still flows at 17.5° (KE per grain 0.46 at t = 250, transient), so θ_stop(20) < 17.5°; H = 40, 60, 100 and the up-scans to follow"),
 ]
 
 
