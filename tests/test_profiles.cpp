@@ -8,7 +8,9 @@
 //  - contact stress of one pair (moving-moving and moving-frozen) against r_ij F_ij split by the
 //    length of the branch vector in each bin;
 //  - a pile at rest: sigma_zz of every bin equals the weight above the cut, averaged over the
-//    bin (momentum balance), and the Gaussian profile has the same total;
+//    bin (momentum balance), and the Gaussian profile equals that weight convolved with its kernel;
+//  - granular temperature and coordination of a settling pile, binned and Gaussian, against a
+//    brute-force count over every pair;
 //  - checkpoint and restart: 2N steps and N + restart + N steps give bit-identical states.
 #include <cstdio>
 #include <filesystem>
@@ -277,6 +279,146 @@ TYPED_TEST(Profiles, PileAtRestCarriesItsWeight) {
     EXPECT_NEAR(sigma(w.stress, b, 2, 0), net_x, 1e-9 * bottom) << "bin " << b;
   }
   EXPECT_LT(largest, 1e-3 * bottom) << "the pile is at rest: the horizontal traction is a residual";
+
+  // The Gaussian coarse-graining of the same pile (reference: the momentum balance above,
+  // convolved with the kernel G of width w). A contact's branch vector is spread by the line
+  // integral of G, so the smoothed sigma_zz at z is the integral over cuts z' of G(z - z') times
+  // the weight above z': sum over moving grains of m g Phi((z_i - z) / w) / area, Phi the normal
+  // distribution. Compared from 5 w above the floor, where the cuts below it (through the base,
+  // which the balance does not hold for) weigh less than 3e-7.
+  ProfileGridShape smooth = bins(floor, 0.25, 40);
+  smooth.gaussian = true;
+  smooth.width = 0.25;
+  ProfileSampler<TypeParam> gauss(sampling(true), smooth, area);
+  gauss.start(0.0);
+  sim.step(gauss.stress_sink());
+  gauss.sample(sim.state());
+  const ProfileWindow gw = gauss.finish_window(1.0, 0.0, 3);
+  const HostParticles now = sim.to_host();
+  int compared = 0;
+  for (int b = 0; b < smooth.n_bins; ++b) {
+    if (gw.z[b] < floor + 5 * smooth.width) continue;
+    double weight = 0;
+    for (size_t i = 0; i < now.size(); ++i)
+      if (!now.frozen[i]) weight += now.mass[i] * 0.5 * std::erfc((gw.z[b] - now.x[i][2]) / (smooth.width * M_SQRT2));
+    weight /= area;
+    EXPECT_NEAR(sigma(gw.stress, b, 2, 2), weight, 1e-4 * bottom) << "point " << b << " at z = " << gw.z[b];
+    compared += weight > 0.1 * bottom;
+  }
+  EXPECT_GT(compared, 5) << "points inside the pile";
+}
+
+namespace {
+// The window's temperature and coordination profiles by brute force, from the grains of each
+// sample: every moving grain weighed into each bin by its centre (an indicator or the Gaussian
+// kernel, cut at 5 w), T_a = sum w m (v_a - <v_a>)^2 / sum w m about the window's mass-weighted mean <v>, and
+// the coordination as sum w c / sum w, c a grain's contacts counted over every pair closer than
+// R_i + R_j (periodic images by the minimum-image rule).
+struct BruteForceProfiles {
+  std::vector<double> T[3], coordination;
+};
+
+BruteForceProfiles brute_force_profiles(const std::vector<HostParticles>& samples, const ProfileGridShape& g) {
+  const int n = g.n_bins;
+  auto weight = [&](int b, double z) {
+    const double centre = g.z_lo + (b + 0.5) * g.bin_width;
+    if (g.gaussian) {
+      // the kernel reaches the bins within 5 w of the centre, as the samplers cut it
+      const double reach = 5 * g.width;
+      if (b < std::floor((z - reach - g.z_lo) / g.bin_width) || b > std::floor((z + reach - g.z_lo) / g.bin_width))
+        return 0.0;
+      const double s = (centre - z) / g.width;
+      return g.bin_width * std::exp(-0.5 * s * s) / (g.width * std::sqrt(2 * M_PI));
+    }
+    return std::abs(z - centre) < 0.5 * g.bin_width ? 1.0 : 0.0;
+  };
+  std::vector<double> number(n, 0), mass(n, 0), contacts(n, 0), momentum(3 * n, 0);
+  for (const HostParticles& h : samples)
+    for (size_t i = 0; i < h.size(); ++i) {
+      if (h.frozen[i]) continue;
+      int c = 0;
+      for (size_t j = 0; j < h.size(); ++j) {
+        if (j == i) continue;
+        double r2 = 0;
+        for (int d = 0; d < 3; ++d) {
+          double del = h.x[i][d] - h.x[j][d];
+          if (h.box.periodic[d]) del -= h.box.length(d) * std::round(del / h.box.length(d));
+          r2 += del * del;
+        }
+        const double radsum = h.radius[i] + h.radius[j];
+        c += r2 < radsum * radsum;
+      }
+      for (int b = 0; b < n; ++b) {
+        const double w = weight(b, h.x[i][2]);
+        number[b] += w, mass[b] += w * h.mass[i], contacts[b] += w * c;
+        for (int a = 0; a < 3; ++a) momentum[3 * b + a] += w * h.mass[i] * h.v[i][a];
+      }
+    }
+  BruteForceProfiles out;
+  out.coordination.assign(n, 0);
+  for (int a = 0; a < 3; ++a) out.T[a].assign(n, 0);
+  for (const HostParticles& h : samples)
+    for (size_t i = 0; i < h.size(); ++i)
+      if (!h.frozen[i])
+        for (int b = 0; b < n; ++b)
+          for (int a = 0; a < 3; ++a) {
+            const double dv = h.v[i][a] - momentum[3 * b + a] / mass[b];
+            out.T[a][b] += weight(b, h.x[i][2]) * h.mass[i] * dv * dv;
+          }
+  for (int b = 0; b < n; ++b) {
+    for (int a = 0; a < 3; ++a) out.T[a][b] = mass[b] > 0 ? out.T[a][b] / mass[b] : std::nan("");
+    out.coordination[b] = number[b] > 0 ? contacts[b] / number[b] : std::nan("");
+  }
+  return out;
+}
+}  // namespace
+
+// Granular temperature and coordination of a pile while it settles (fast grains, contacts
+// opening and closing), over a window of two samples, against brute_force_profiles: with
+// bins and with the Gaussian kernel.
+TYPED_TEST(Profiles, TemperatureAndCoordinationMatchBruteForce) {
+  const Scene scene = resting_pile_scene();
+  const InitialState initial = build_initial_state<TypeParam>(scene);
+  Simulation<TypeParam> sim(scene, initial.particles);
+  sim.run(6000);
+  ProfileGridShape box_bins = bins(initial.base.top - 1.0, 0.5, 14);
+  ProfileGridShape smooth = box_bins;
+  smooth.gaussian = true;
+  smooth.width = 0.4;
+  const double area = 36.0;
+  ProfileSampler<TypeParam> binned(sampling(false), box_bins, area), gauss(sampling(false), smooth, area);
+  binned.start(0.0);
+  gauss.start(0.0);
+  std::vector<HostParticles> samples;
+  for (int k = 0; k < 2; ++k) {
+    if (k > 0) sim.run(300);
+    binned.sample(sim.state());
+    gauss.sample(sim.state());
+    samples.push_back(sim.to_host());
+  }
+  for (const ProfileGridShape* g : {&box_bins, &smooth}) {
+    const ProfileWindow w = (g->gaussian ? gauss : binned).finish_window(1.0, 0.0, 3);
+    const BruteForceProfiles ref = brute_force_profiles(samples, *g);
+    const char* kind = g->gaussian ? "gaussian" : "bins";
+    double hottest = 0, most_contacts = 0;
+    for (int b = 0; b < g->n_bins; ++b) {
+      const std::vector<double>* T[3] = {&w.T_x, &w.T_y, &w.T_z};
+      for (int a = 0; a < 3; ++a) {
+        if (std::isnan(ref.T[a][b])) {
+          EXPECT_TRUE(std::isnan((*T[a])[b])) << kind << " bin " << b << ": empty";
+          continue;
+        }
+        EXPECT_NEAR((*T[a])[b], ref.T[a][b], 1e-9 * ref.T[a][b] + 1e-14) << kind << " bin " << b << ", T_" << a;
+        hottest = std::max(hottest, ref.T[a][b]);
+      }
+      if (std::isnan(ref.coordination[b])) continue;
+      EXPECT_NEAR(w.coordination[b], ref.coordination[b], 1e-9 * ref.coordination[b]) << kind << " bin " << b;
+      EXPECT_NEAR(w.T[b], (ref.T[0][b] + ref.T[1][b] + ref.T[2][b]) / 3.0, 1e-9 * ref.T[0][b] + 1e-14) << kind;
+      most_contacts = std::max(most_contacts, ref.coordination[b]);
+    }
+    EXPECT_GT(hottest, 1e-4) << kind << ": the grains move";
+    EXPECT_GT(most_contacts, 1.5) << kind << ": the grains touch";
+  }
 }
 
 TYPED_TEST(Profiles, RestartIsBitIdentical) {

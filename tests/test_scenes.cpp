@@ -540,6 +540,70 @@ TYPED_TEST(FlatWall, ObliqueImpactSlidesWithTheCoulombImpulse) {
   EXPECT_NEAR(h.omega[0][1], 5.0 * mu * vn / 0.5, 1e-2) << "spin about y, rolling sense";
 }
 
+// Tangential damping (gamma_t > 0) against the analytic sticking impact. The wall's normal is
+// fixed, so while the Coulomb cap does not bind, the contact point's tangential displacement u
+// obeys m_t u'' = -k_t u - gamma_t m u' (Silbert's F_t = -k_t u_t - gamma_t m_eff v_t, m_eff = m
+// against the wall), with m_t = m without rotation and m_t = m / (1 + m R^2 / I) = 2 m / 7 with it.
+// From u(0) = 0, u'(0) = v_t at the first touch, its slip velocity t later is
+//   u'(t) = v_t exp(-b t) [cos(w t) - (b / w) sin(w t)],  b = gamma_t m / (2 m_t), w = sqrt(k_t / m_t - b^2).
+// It is compared inside the contact only, up to 0.9 t_col: the normal force, dashpot included,
+// falls through zero shortly before the grains part (at an overlap of gamma_n m v_n / k_n), and
+// there the cap binds whatever mu is.
+TYPED_TEST(FlatWall, TangentialDampingOfAStickingImpactIsAnalytic) {
+  const double kn = 2e5, gamma_n = 50.0, m = 1.0, radius = 0.5, kt = 2.0 / 7.0 * kn, mu = 100.0;
+  const double t_col = M_PI / std::sqrt(kn / m - 0.25 * gamma_n * gamma_n);
+  const double vn = 1.0, vt = 0.2;
+  for (bool rotation : {false, true})
+    for (double ratio : {0.0, 1.0, 3.0}) {
+      const double m_t = rotation ? 2.0 * m / 7.0 : m;
+      const double b = ratio * gamma_n * m / (2.0 * m_t), w = std::sqrt(kt / m_t - b * b);
+      auto expected = [&](double t) { return std::exp(-b * t) * (std::cos(w * t) - b / w * std::sin(w * t)); };
+      for (double steps_per_collision : {200.0, 2000.0}) {
+        // The error bound: u_t starts at the first step that finds the overlap, up to dt after the
+        // touch, so u is ahead by up to v_t dt, which rings at up to w0 v_t dt (w0 = sqrt(k_t / m_t));
+        // each dashpot lags its velocity by half a step ((gamma_n + 2 b) dt / 2); and
+        // velocity-Verlet's phase error (pi / steps)^2 / 24 for each of the two oscillators.
+        const double dt = t_col / steps_per_collision;
+        const double tolerance =
+            (std::sqrt(kt / m_t) + 0.5 * (gamma_n + 2.0 * b)) * dt + 2.0 * std::pow(M_PI / steps_per_collision, 2) / 24;
+        double largest = 0;
+        HostParticles p;
+        p.box.lo[0] = p.box.lo[1] = 0, p.box.hi[0] = p.box.hi[1] = 10, p.box.lo[2] = -1, p.box.hi[2] = 10;
+        add_sphere(p, 1, {5.0, 5.0, radius + 0.002}, {vt, 0.0, -vn});
+        p.mass.back() = m;
+        Scene scene = plain_scene(kn, gamma_n, mu);
+        scene.contact.gamma_t_over_gamma_n = ratio;
+        scene.contact.rotation = rotation;
+        scene.built = true;
+        scene.base.kind = BaseKind::FlatWall;
+        scene.run.skin = 0.5;
+        scene.run.dt = dt;
+        Simulation<TypeParam> sim(scene, p);
+        double t_start = -1, prev = radius - sim.to_host().x[0][2];
+        int compared = 0;
+        for (long k = 1; k < 100000; ++k) {
+          sim.step();
+          const HostParticles h = sim.to_host();
+          const double now = radius - h.x[0][2];
+          if (prev <= 0 && now > 0) t_start = sim.time() - dt * now / (now - prev);
+          prev = now;
+          if (t_start < 0) continue;
+          const double t = sim.time() - t_start;
+          if (t > 0.9 * t_col) break;
+          const double slip = h.v[0][0] - radius * h.omega[0][1];  // the contact point's velocity along x
+          largest = std::max(largest, std::abs(slip / vt - expected(t)));
+          ++compared;
+          if (!rotation) ASSERT_EQ(h.omega[0][1], 0.0);
+        }
+        EXPECT_GT(compared, 0.85 * steps_per_collision);
+        EXPECT_LT(largest, tolerance) << "rotation " << rotation << ", gamma_t / gamma_n = " << ratio << ", dt = t_col/"
+                                      << steps_per_collision;
+      }
+      // the damping is resolved: at 3 gamma_n it changes the slip by far more than the tolerance
+      if (ratio == 3.0) EXPECT_GT(std::abs(expected(0.5 * t_col) - std::cos(std::sqrt(kt / m_t) * 0.5 * t_col)), 0.1);
+    }
+}
+
 TYPED_TEST(FlatWall, APileSettlesOnTheWallAndNoGrainGoesThrough) {
   const Scene scene = scene_from("dimension = 2\n[base]\nkind = \"flat_wall\"\n[pile]\nlength = 20\nheight = 4\n");
   const InitialState s = build_initial_state<TypeParam>(scene);
