@@ -299,7 +299,7 @@ UNMEASURED = [
     ("Fig. 2 in 2D: θ_stop(H) and the unstable boundary, Model L2, H = 20–100 (Fig. 2(a))",
      "θ_stop falls with H toward θ_r ≈ 17.8°; unstable above about 23°",
      "in progress (docs/results/L2-stop/): the H = 20 down-scan flows, steady, down to 18.5° (KE per grain 1.8 "
-     "at t = 250) and still flows at 17.5° (KE per grain 0.46 at t = 250, transient), so θ_stop(20) < 17.5°; H = 40, 60, 100 and the up-scans to follow"),
+     "at t = 250) and still flows at 17.5° and 17° (KE per grain 0.46 and 0.15 at t = 250, transient, the latter slowing), so θ_stop(20) < 17° so far, below the paper's θ_r; H = 40, 60, 100 and the up-scans to follow"),
 ]
 
 
