@@ -291,7 +291,7 @@ STOP_CAMPAIGNS = ("L3-stop", "L3-H40")  # the H = 40 runs at 24, 22, 20° head i
 
 UNMEASURED = [
     ("Bagnold profiles and γ̇ = A √σ_xz at H = 40 for θ = 20, 22, 24° in Model L3; A_Bag(θ) → 0 at θ_r (Figs. 4, 17, 18)",
-     "A → 0 at θ_r", "in progress (docs/results/L3-H40/): 24° not yet steady after 800 time units (KE −1.2 % per 100, a significant trend), 22° and 20° not after 400"),
+     "A → 0 at θ_r", "in progress (docs/results/L3-H40/): 24° and 22° not yet steady after 800 time units (KE −1.2 % and +3.7 % per 100, significant trends), 20° not after 400"),
     ("φ(θ) in the bulk, linear in θ, reaching φ_max = 0.590(5) at θ_r (Model L3)", "φ_max = 0.590(5)",
      "needs steady H = 40 flows at several θ (docs/results/L3-H40/: not yet steady)"),
     ("Mohr angle 2φ(z) and the surface layer's width δ (Figs. 14, 15)", "δ grows slightly towards θ_r",
