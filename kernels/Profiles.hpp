@@ -7,6 +7,7 @@
 //   gaussian - coarse-grained with a Gaussian kernel of standard deviation w in z, evaluated at
 //              the bin centres (the branch vector's line integral of the kernel is an erf difference).
 #include <Kokkos_Core.hpp>
+#include <Kokkos_ScatterView.hpp>
 #include <cmath>
 
 #include "NeighborList.hpp"
@@ -114,8 +115,13 @@ void sample_grain_fields(const ExecSpace& space, const Particles<MemorySpace>& p
         }
         Kokkos::atomic_add(&contacts_of(i), n);
       });
+  // Every grain adds to the few bins around it, so threads contend for the same sums: a scatter
+  // view gives each host thread its own copy (atomics only on a GPU) and adds them up afterwards.
+  using Scatter = Kokkos::Experimental::ScatterView<double**, Kokkos::LayoutRight, ExecSpace>;
+  Scatter scatter(sums);
   Kokkos::parallel_for(
       "Profiles::sample_grains", Kokkos::RangePolicy<ExecSpace>(space, 0, p.n_owned), KOKKOS_LAMBDA(const int i) {
+        auto out = scatter.access();
         const double zc = x(i, 2);
         const double r = radius(i);
         const double m = mass(i);
@@ -125,8 +131,8 @@ void sample_grain_fields(const ExecSpace& space, const Particles<MemorySpace>& p
         for (int b = first; b <= last; ++b) {
           const double vol = g.volume_weight(b, r, zc);
           if (vol == 0.0) continue;
-          Kokkos::atomic_add(&sums(b, field::Volume), vol);
-          Kokkos::atomic_add(&sums(b, field::MassShare), share * vol);
+          out(b, field::Volume) += vol;
+          out(b, field::MassShare) += share * vol;
         }
         if (frozen(i)) return;
         int contacts = contacts_of(i);
@@ -136,16 +142,17 @@ void sample_grain_fields(const ExecSpace& space, const Particles<MemorySpace>& p
         for (int b = first; b <= last; ++b) {
           const double w = g.centre_weight(b, zc);
           if (w == 0.0) continue;
-          Kokkos::atomic_add(&sums(b, field::Number), w);
-          Kokkos::atomic_add(&sums(b, field::Mass), w * m);
-          Kokkos::atomic_add(&sums(b, field::Contacts), w * contacts);
+          out(b, field::Number) += w;
+          out(b, field::Mass) += w * m;
+          out(b, field::Contacts) += w * contacts;
           for (int a = 0; a < 3; ++a) {
-            Kokkos::atomic_add(&sums(b, field::Momentum + a), w * m * vel[a]);
-            for (int c = 0; c < 3; ++c)
-              Kokkos::atomic_add(&sums(b, field::SecondMoment + 3 * a + c), w * m * vel[a] * vel[c]);
+            out(b, field::Momentum + a) += w * m * vel[a];
+            for (int c = 0; c < 3; ++c) out(b, field::SecondMoment + 3 * a + c) += w * m * vel[a] * vel[c];
           }
         }
       });
+  ProfileSums<MemorySpace> target = sums;  // (a handle on the same sums: contribute takes it by reference)
+  Kokkos::Experimental::contribute(space, target, scatter);
 }
 
 // The mean-square displacement's reference: when it was set, the bulk slab, and how many grains

@@ -4,6 +4,7 @@
 // device code and the CUDA compiler never see it. Every call is collective unless it says not.
 #include <cstddef>
 #include <cstdint>
+#include <cstring>
 #include <memory>
 #include <string>
 #include <vector>
@@ -100,6 +101,15 @@ template <class T>
 void append_bytes(std::vector<char>& out, const T* data, size_t n) {
   const char* p = reinterpret_cast<const char*>(data);
   out.insert(out.end(), p, p + n * sizeof(T));
+}
+// Appends n values read from the bytes at `at` to the vector v; returns the position after them.
+template <class Vector>
+const char* take_bytes(const char* at, Vector& v, size_t n) {
+  using T = typename Vector::value_type;
+  const size_t from = v.size();
+  v.resize(from + n);
+  std::memcpy(v.data() + from, at, n * sizeof(T));
+  return at + n * sizeof(T);
 }
 
 }  // namespace bagnold

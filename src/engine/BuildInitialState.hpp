@@ -146,21 +146,19 @@ InitialState build_initial_state(const Scene& scene, const Comm& comm = Comm::se
   if (comm.size() > 1) {  // the base's numbers, the box and the draws so far, from the root
     std::vector<char> bytes;
     std::string kind = s.base.kind, state = random.state();
-    const double numbers[] = {double(s.base.grains), double(s.base.settle_steps), s.base.top,
-                              s.base.thickness,      s.base.areal_fraction,       s.base.coverage,
-                              double(base_grains)};
-    append_bytes(bytes, numbers, 7);
+    BaseNumbers numbers = BaseNumbers::of(s.base);
+    append_bytes(bytes, &numbers, 1);
+    append_bytes(bytes, &base_grains, 1);
     append_bytes(bytes, &p.box, 1);
     comm.broadcast(bytes);
     comm.broadcast(kind);
     comm.broadcast(state);
     if (!comm.is_root()) {
-      double got[7];
-      std::memcpy(got, bytes.data(), sizeof got);
-      std::memcpy(&p.box, bytes.data() + sizeof got, sizeof p.box);
-      s.base.kind = kind, s.base.grains = long(got[0]), s.base.settle_steps = long(got[1]), s.base.top = got[2];
-      s.base.thickness = got[3], s.base.areal_fraction = got[4], s.base.coverage = got[5];
-      base_grains = long(got[6]);
+      const char* at = bytes.data();
+      std::memcpy(&numbers, at, sizeof numbers);
+      std::memcpy(&base_grains, at += sizeof numbers, sizeof base_grains);
+      std::memcpy(&p.box, at += sizeof base_grains, sizeof p.box);
+      s.base = numbers.report(kind);
       random.set_state(state);
     }
   }

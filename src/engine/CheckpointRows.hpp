@@ -111,13 +111,7 @@ struct CheckpointRows {
     for (const std::vector<char>& bytes : in) {
       const char* at = bytes.data();
       const char* end = at + bytes.size();
-      auto take = [&](auto& v, size_t n) {
-        using T = typename std::decay_t<decltype(v)>::value_type;
-        const size_t from = v.size();
-        v.resize(from + n);
-        std::memcpy(v.data() + from, at, n * sizeof(T));
-        at += n * sizeof(T);
-      };
+      auto take = [&](auto& v, size_t n) { at = take_bytes(at, v, n); };
       while (at < end) {
         take(rows.gid, 1);
         for (size_t c = 0; c < columns.size(); ++c) take(rows.columns[c], widths[c]);

@@ -31,13 +31,7 @@ inline std::vector<char> to_bytes(const HostParticles& p) {
 inline void append_from_bytes(HostParticles& p, const std::vector<char>& bytes) {
   const char* c = bytes.data();
   const char* end = c + bytes.size();
-  auto take = [&](auto& v, long n) {
-    using T = typename std::decay_t<decltype(v)>::value_type;
-    const size_t at = v.size();
-    v.resize(at + n);
-    std::memcpy(v.data() + at, c, n * sizeof(T));
-    c += n * sizeof(T);
-  };
+  auto take = [&](auto& v, long n) { c = take_bytes(c, v, static_cast<size_t>(n)); };
   while (c < end) {
     long n = 0;
     std::memcpy(&n, c, sizeof n);

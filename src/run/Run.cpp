@@ -160,13 +160,6 @@ Scene at_starting_angle(const Scene& scene, bool restart) {
 
 }  // namespace
 
-BaseReport BaseNumbers::report(const std::string& kind) const {
-  BaseReport b;
-  b.kind = kind, b.grains = grains, b.settle_steps = settle_steps, b.top = top, b.thickness = thickness;
-  b.areal_fraction = areal_fraction, b.coverage = coverage;
-  return b;
-}
-
 ThermoFile::ThermoFile(const std::string& path, const std::vector<std::string>& rows_so_far) : path_(path) {
   if (!rows_so_far.empty()) {
     AtomicFile f(path);

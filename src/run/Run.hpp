@@ -38,16 +38,6 @@ class ThermoFile {
   std::FILE* file_ = nullptr;
 };
 
-// BaseReport without its name, as one checkpoint record.
-struct BaseNumbers {
-  long grains = 0, settle_steps = 0;
-  double top = 0, thickness = 0, areal_fraction = 0, coverage = 0;
-  static BaseNumbers of(const BaseReport& b) {
-    return {b.grains, b.settle_steps, b.top, b.thickness, b.areal_fraction, b.coverage};
-  }
-  BaseReport report(const std::string& kind) const;
-};
-
 // What the run carries besides the Simulation, its samplers and monitors. Checkpointed: the
 // fields are listed once, for writing and for reading (io/Checkpoint.hpp). (The box, before
 // them, is the Simulation's.)

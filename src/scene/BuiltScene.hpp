@@ -24,6 +24,21 @@ struct BaseReport {
   long settle_steps = 0;  // random packing: steps its settling run took
 };
 
+// A BaseReport without its kind, as plain data: one checkpoint record, or one broadcast.
+struct BaseNumbers {
+  long grains = 0, settle_steps = 0;
+  double top = 0, thickness = 0, areal_fraction = 0, coverage = 0;
+  static BaseNumbers of(const BaseReport& b) {
+    return {b.grains, b.settle_steps, b.top, b.thickness, b.areal_fraction, b.coverage};
+  }
+  BaseReport report(const std::string& kind) const {
+    BaseReport b;
+    b.kind = kind, b.grains = grains, b.settle_steps = settle_steps, b.top = top, b.thickness = thickness;
+    b.areal_fraction = areal_fraction, b.coverage = coverage;
+    return b;
+  }
+};
+
 // Deterministic on every platform: raw 64-bit draws only (the standard distributions are not).
 class SceneRandom {
  public:
