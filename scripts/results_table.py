@@ -174,6 +174,75 @@ def rows_budget(runs):
              "power in = power out within its error in every run" if balanced else "a run is not balanced")]
 
 
+SENSITIVITY = [  # (folder, claim, the paper's ratio, which KE is divided by which)
+    ("unbounded_ut", "KE with u_t truncated against u_t unbounded (the cap on F_t kept), Model L2", 0.82, True),
+    ("kt_2_3", "KE with k_t/k_n = 2/3 against 2/7; density and stress unchanged (2D here)", 1.10, False),
+    ("gamma_t_1", "KE with γ_t = γ_n against γ_t = 0; other quantities unchanged (2D here)", 0.92, False),
+]
+
+
+def ke_blocks(run_dir, start, block):
+    """Kinetic energy per moving grain in blocks of `block` time units from `start` on (whole blocks only)."""
+    import csv
+    import gzip
+    moving = float(summary_txt(os.path.join(run_dir, "summary.txt"))["moving_grains"])
+    sums = {}
+    with gzip.open(os.path.join(run_dir, "thermo.csv.gz"), "rt", encoding="utf-8") as f:
+        rows = list(csv.DictReader(f))
+    end = float(rows[-1]["time"])
+    for r in rows:
+        t = float(r["time"])
+        k = int((t - start) // block)
+        if t >= start and start + (k + 1) * block <= end + 1e-9:
+            sums.setdefault(k, []).append((float(r["ke_trans"]) + float(r["ke_rot"])) / moving)
+    return [sum(v) / len(v) for _, v in sorted(sums.items())]
+
+
+def mean_error(values):
+    n = len(values)
+    m = sum(values) / n
+    return m, math.sqrt(sum((v - m) ** 2 for v in values) / (n - 1) / n)
+
+
+def rows_sensitivity(runs, start=100.0, block=50.0):
+    """The paper's sensitivity claims: each variant's steady kinetic energy against the reference
+    run's from the same starting state, with φ and σ_xz/σ_zz beside it."""
+    by_name = {r["name"]: r for r in runs}
+    ref = by_name.get("reference")
+    rows = []
+    for name, claim, paper, inverse in SENSITIVITY:
+        run = by_name.get(name)
+        if ref is None or run is None:
+            rows.append((claim, "≈ %.2f" % paper, "—", "—", "in progress: Model L2, H = 20 at 20°, each variant 1000 time units "
+                         "from one flowing state (docs/results/scenes/L2-sensitivity.toml)"))
+            continue
+        k_ref, e_ref = mean_error(ke_blocks(os.path.join(ROOT, ref["dir"]), start, block))
+        k_var, e_var = mean_error(ke_blocks(os.path.join(ROOT, run["dir"]), start, block))
+        num, den = (k_ref, k_var) if inverse else (k_var, k_ref)
+        ratio = num / den
+        err = ratio * math.hypot(e_ref / k_ref, e_var / k_var)
+        a, b = run["analysis"], ref["analysis"]
+        dphi = a["phi_bulk"]["value"] - b["phi_bulk"]["value"]
+        ephi = math.hypot(a["phi_bulk"]["error"] or 0, b["phi_bulk"]["error"] or 0)
+        dmu = a["shear_ratio"]["value"] - b["shear_ratio"]["value"]
+        emu = math.hypot(a["shear_ratio"]["error"] or 0, b["shear_ratio"]["error"] or 0)
+        others = "; bulk φ %+.4f ± %.4f, σ_xz/σ_zz %+.4f ± %.4f" % (dphi, ephi, dmu, emu)
+        off = abs(ratio - paper) / err
+        if abs(ratio - 1) <= 2 * err:
+            verdict = "no effect resolved (the ratio is within 2σ of 1; the paper's value %.1f σ away)" % off
+        else:
+            verdict = ("agrees (%.1f σ from the paper's value)" if off <= 2 else "differs (%.1f σ from the paper's value)") % off
+        if name != "unbounded_ut":
+            unchanged = abs(dphi) <= 2 * ephi and abs(dmu) <= 2 * emu
+            verdict += "; φ and stress ratio %s" % ("unchanged within 2σ" if unchanged else "changed beyond 2σ")
+        blocks = len(ke_blocks(os.path.join(ROOT, run["dir"]), start, block))
+        rows.append((claim, "≈ %.2f" % paper,
+                     "%.3f ± %.3f (KE per grain %.3g against %.3g, %d blocks of %g time units from t = %g)%s" % (
+                         ratio, err, k_var, k_ref, blocks, block, start, others),
+                     "%s; against %s" % (run_cell(run), run_cell(ref)), verdict))
+    return rows
+
+
 def stop_scans(*campaigns):
     """Each height's cases at fixed angles, from every run folder of the named campaigns whose
     summary.txt names its pile height and final angle: {H: [case, ...]}, highest angle first."""
@@ -300,6 +369,16 @@ UNMEASURED = [
      "θ_stop falls with H toward θ_r ≈ 17.8°; unstable above about 23°",
      "in progress (docs/results/L2-stop/): the H = 20 down-scan flows, steady, down to 18.5° (KE per grain 1.8 "
      "at t = 250) and still flows at 17.5° and 17° (KE per grain 0.46 and 0.15 at t = 250, transient, the latter slowing), so θ_stop(20) < 17° so far, below the paper's θ_r; H = 40, 60, 100 and the up-scans to follow"),
+    ("θ_r and φ_max in 2D, each measured on its own: θ_r from where the tallest pile stops, φ_max from φ(θ) there (Model L2)",
+     "θ_r ≈ 17.8°, φ_max = 0.815(5)",
+     "in progress: the H = 40 down-scan samples profiles from t = 100 of each case (docs/results/scenes/L2-stop.toml); "
+     "H = 100 to follow"),
+    ("2D bulk rheology at one H and two angles: Bagnold profile, σ_xz/σ_zz = tan θ, χ, the kinetic share (about 1 %), "
+     "the Mohr angle 2φ(z) and its approach at the surface (Model L2)", "kinetic share about 1 %",
+     "in progress: from the H = 40 down-scan's profiles; the H = 20 sensitivity reference (20°) samples them too"),
+    ("The 2D lattice's first failure as θ is raised (Model L2)", "θ ≳ 23°, depending on the base",
+     "in progress: ramps at H = 20 and 100, lattice spacing 1.02 d and 1.0 d, 0.5 and 0.1° per time unit "
+     "(docs/results/scenes/L2-failure.toml)"),
 ]
 
 
@@ -314,6 +393,7 @@ def build():
              "| claim | paper | bagnold ± error | runs | verdict |", "| --- | --- | --- | --- | --- |"]
     rows = rows_h3_alpha(load_campaign("H3-alpha")) + rows_budget(load_campaign("L3-budget"))
     rows += rows_stop(stop_scans(*STOP_CAMPAIGNS))
+    rows += rows_sensitivity(load_campaign("L2-sensitivity") if os.path.isdir(os.path.join(RESULTS, "L2-sensitivity")) else [])
     for row in rows:
         lines.append("| " + " | ".join(row) + " |")
     for claim, paper, status in UNMEASURED:
