@@ -243,6 +243,42 @@ def rows_sensitivity(runs, start=100.0, block=50.0):
     return rows
 
 
+def rows_failure(folder):
+    """The 2D lattice's first failure on a ramp, one cell per case of docs/results/L2-failure: the
+    angle where it starts to creep (KE per grain above 1e-5), the angle where it flows (the ramp's
+    "flow started" event, KE per grain above 1e-3) and what the pile does at that angle after."""
+    import csv
+    import gzip
+    cells, where = [], []
+    for sub in sorted(os.listdir(folder)):
+        d = os.path.join(folder, sub)
+        if not os.path.isfile(os.path.join(d, "summary.txt")):
+            continue
+        s = summary_txt(os.path.join(d, "summary.txt"))
+        text = open(os.path.join(d, "summary.txt"), encoding="utf-8").read()
+        scene = open(os.path.join(d, "config.resolved.toml"), encoding="utf-8").read()
+        spacing = float(re.search(r"^spacing = (\S+)", scene, re.M).group(1))
+        rate = float(re.search(r"^rate = (\S+)", scene, re.M).group(1))
+        settled = re.search(r"^tilt_event: t = (\S+): segment 1 ends", text, re.M)
+        flowed = re.search(r"^tilt_event: t = (\S+): theta (\S+) -> \S+ \(flow started\)", text, re.M)
+        moving = float(s["moving_grains"])
+        creep = None
+        with gzip.open(os.path.join(d, "thermo.csv.gz"), "rt", encoding="utf-8") as f:
+            for r in csv.DictReader(f):
+                if settled and float(r["time"]) > float(settled.group(1)) and \
+                        (float(r["ke_trans"]) + float(r["ke_rot"])) / moving > 1e-5:
+                    creep = float(r["theta"])
+                    break
+        after = "%s at t = %.0f (KE per grain %.3g)" % (
+            s.get("regime", "?"), float(s.get("final_time", "nan")),
+            (float(s["final_ke_trans"]) + float(s["final_ke_rot"])) / moving)
+        cells.append("H = %s, spacing %g d, %g°/time unit: creeps from %s, flows at %s°, then %s" % (
+            s.get("pile_H", "?"), spacing, rate, "%.2f°" % creep if creep is not None else "—",
+            flowed.group(2) if flowed else "— (no flow)", after))
+        where.append("`%s` (commit %s)" % (os.path.relpath(d, ROOT), s.get("commit", "?")))
+    return cells, where
+
+
 def stop_scans(*campaigns):
     """Each height's cases at fixed angles, from every run folder of the named campaigns whose
     summary.txt names its pile height and final angle: {H: [case, ...]}, highest angle first."""
@@ -376,10 +412,28 @@ UNMEASURED = [
     ("2D bulk rheology at one H and two angles: Bagnold profile, σ_xz/σ_zz = tan θ, χ, the kinetic share (about 1 %), "
      "the Mohr angle 2φ(z) and its approach at the surface (Model L2)", "kinetic share about 1 %",
      "in progress: from the H = 40 down-scan's profiles; the H = 20 sensitivity reference (20°) samples them too"),
-    ("The 2D lattice's first failure as θ is raised (Model L2)", "θ ≳ 23°, depending on the base",
-     "in progress: ramps at H = 20 and 100, lattice spacing 1.02 d and 1.0 d, 0.5 and 0.1° per time unit "
-     "(docs/results/scenes/L2-failure.toml)"),
 ]
+
+FAILURE_CLAIM = ("The 2D lattice's first failure as θ is raised (Model L2)", "θ ≳ 23°, depending on the base")
+FAILURE_PLAN = ("ramps at H = 20 and 100, lattice spacing 1.02 d and 1.0 d, 0.5 and 0.1° per time unit "
+                "(docs/results/scenes/L2-failure.toml)")
+
+
+def row_failure():
+    folder = os.path.join(RESULTS, "L2-failure")
+    cells, where = rows_failure(folder) if os.path.isdir(folder) else ([], [])
+    if not cells:
+        return FAILURE_CLAIM + ("—", "—", "in progress: " + FAILURE_PLAN)
+    angles = [float(m.group(1)) for c in cells for m in [re.search(r"flows at ([0-9.]+)°", c)] if m]
+    if not angles:
+        verdict = "no case flowed"
+    else:
+        span = "%g°" % angles[0] if min(angles) == max(angles) else "%g–%g°" % (min(angles), max(angles))
+        verdict = ("agrees" if min(angles) >= 22.5 else "differs") + ": the first flow at " + span
+    verdict += " (why earlier runs failed lower: docs/results/L2-failure/README.md)"
+    if len(cells) < 6:
+        verdict += "; in progress, %d of 6 cases" % len(cells)
+    return FAILURE_CLAIM + ("; ".join(cells), "; ".join(where), verdict)
 
 
 def build():
@@ -394,6 +448,7 @@ def build():
     rows = rows_h3_alpha(load_campaign("H3-alpha")) + rows_budget(load_campaign("L3-budget"))
     rows += rows_stop(stop_scans(*STOP_CAMPAIGNS))
     rows += rows_sensitivity(load_campaign("L2-sensitivity") if os.path.isdir(os.path.join(RESULTS, "L2-sensitivity")) else [])
+    rows.append(row_failure())
     for row in rows:
         lines.append("| " + " | ".join(row) + " |")
     for claim, paper, status in UNMEASURED:
