@@ -274,7 +274,7 @@ def rows_failure(folder):
             (float(s["final_ke_trans"]) + float(s["final_ke_rot"])) / moving)
         cells.append("H = %s, spacing %g d, %g°/time unit: creeps from %s, flows at %s°, then %s" % (
             s.get("pile_H", "?"), spacing, rate, "%.2f°" % creep if creep is not None else "—",
-            flowed.group(2) if flowed else "— (no flow)", after))
+            "%.2f" % float(flowed.group(2)) if flowed else "— (no flow)", after))
         where.append("`%s` (commit %s)" % (os.path.relpath(d, ROOT), s.get("commit", "?")))
     return cells, where
 
@@ -428,7 +428,7 @@ def row_failure():
     if not angles:
         verdict = "no case flowed"
     else:
-        span = "%g°" % angles[0] if min(angles) == max(angles) else "%g–%g°" % (min(angles), max(angles))
+        span = "%.2f°" % angles[0] if min(angles) == max(angles) else "%.2f–%.2f°" % (min(angles), max(angles))
         verdict = ("agrees" if min(angles) >= 22.5 else "differs") + ": the first flow at " + span
     verdict += " (why earlier runs failed lower: docs/results/L2-failure/README.md)"
     if len(cells) < 6:
