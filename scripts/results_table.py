@@ -404,7 +404,7 @@ UNMEASURED = [
     ("Fig. 2 in 2D: θ_stop(H) and the unstable boundary, Model L2, H = 20–100 (Fig. 2(a))",
      "θ_stop falls with H toward θ_r ≈ 17.8°; unstable above about 23°",
      "in progress (docs/results/L2-stop/): the H = 20 down-scan flows, steady, down to 18.5° (KE per grain 1.8 "
-     "at t = 250) and still flows at 17.5° (KE per grain 0.46 at t = 250) and at 17° (to t = 500, KE per grain 0.14–0.45 in blocks of 50, no trend), so θ_stop(20) < 17°, below the paper's θ_r: not yet bracketed; H = 40, 60, 100 and the up-scans to follow"),
+     "at t = 250) and still flows at 17.5° (KE per grain 0.46 at t = 250) and at 17° (to t = 500, KE per grain 0.14–0.45 in blocks of 50, no trend), and stops at 16.5° (t = 101): θ_stop(20) in (16.5°, 17°], below the paper's θ_r of 17.8°, which θ_stop(H) should lie above; H = 40, 60, 100 and the up-scans to follow"),
     ("θ_r and φ_max in 2D, each measured on its own: θ_r from where the tallest pile stops, φ_max from φ(θ) there (Model L2)",
      "θ_r ≈ 17.8°, φ_max = 0.815(5)",
      "in progress: the H = 40 down-scan samples profiles from t = 100 of each case (docs/results/scenes/L2-stop.toml); "
