@@ -229,12 +229,13 @@ def rows_sensitivity(runs, start=100.0, block=50.0):
         others = "; bulk φ %+.4f ± %.4f, σ_xz/σ_zz %+.4f ± %.4f" % (dphi, ephi, dmu, emu)
         off = abs(ratio - paper) / err
         if abs(ratio - 1) <= 2 * err:
-            verdict = "no effect resolved (the ratio is within 2σ of 1; the paper's value %.1f σ away)" % off
+            verdict = ("no effect resolved, as the paper's value allows (%.1f σ away)" if off <= 2 else
+                       "differs: no effect resolved (the ratio is within 2σ of 1), the paper's value %.1f σ away") % off
         else:
             verdict = ("agrees (%.1f σ from the paper's value)" if off <= 2 else "differs (%.1f σ from the paper's value)") % off
         if name != "unbounded_ut":
-            unchanged = abs(dphi) <= 2 * ephi and abs(dmu) <= 2 * emu
-            verdict += "; φ and stress ratio %s" % ("unchanged within 2σ" if unchanged else "changed beyond 2σ")
+            verdict += "; φ %s, σ_xz/σ_zz %s" % tuple("unchanged within 2σ" if abs(d) <= 2 * e else "changed beyond 2σ"
+                                                     for d, e in ((dphi, ephi), (dmu, emu)))
         blocks = len(ke_blocks(os.path.join(ROOT, run["dir"]), start, block))
         rows.append((claim, "≈ %.2f" % paper,
                      "%.3f ± %.3f (KE per grain %.3g against %.3g, %d blocks of %g time units from t = %g)%s" % (
