@@ -430,7 +430,8 @@ def row_failure():
         verdict = "no case flowed"
     else:
         span = "%.2f°" % angles[0] if min(angles) == max(angles) else "%.2f–%.2f°" % (min(angles), max(angles))
-        verdict = ("agrees" if min(angles) >= 22.5 else "differs") + ": the first flow at " + span
+        verdict = ("agrees (none more than 0.5° below 23°)" if min(angles) >= 22.5 else "differs") + \
+            ": the first flow at " + span
     verdict += " (why earlier runs failed lower: docs/results/L2-failure/README.md)"
     if len(cells) < 6:
         verdict += "; in progress, %d of 6 cases" % len(cells)
