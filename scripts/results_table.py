@@ -217,7 +217,8 @@ def rows_sensitivity(runs, start=100.0, block=50.0):
                          "from one flowing state (docs/results/scenes/L2-sensitivity.toml)"))
             continue
         k_ref, e_ref = mean_error(ke_blocks(os.path.join(ROOT, ref["dir"]), start, block))
-        k_var, e_var = mean_error(ke_blocks(os.path.join(ROOT, run["dir"]), start, block))
+        blocks = ke_blocks(os.path.join(ROOT, run["dir"]), start, block)
+        k_var, e_var = mean_error(blocks)
         num, den = (k_ref, k_var) if inverse else (k_var, k_ref)
         ratio = num / den
         err = ratio * math.hypot(e_ref / k_ref, e_var / k_var)
@@ -236,10 +237,9 @@ def rows_sensitivity(runs, start=100.0, block=50.0):
         if name != "unbounded_ut":
             verdict += "; φ %s, σ_xz/σ_zz %s" % tuple("unchanged within 2σ" if abs(d) <= 2 * e else "changed beyond 2σ"
                                                      for d, e in ((dphi, ephi), (dmu, emu)))
-        blocks = len(ke_blocks(os.path.join(ROOT, run["dir"]), start, block))
         rows.append((claim, "≈ %.2f" % paper,
                      "%.3f ± %.3f (KE per grain %.3g against %.3g, %d blocks of %g time units from t = %g)%s" % (
-                         ratio, err, k_var, k_ref, blocks, block, start, others),
+                         ratio, err, k_var, k_ref, len(blocks), block, start, others),
                      "%s; against %s" % (run_cell(run), run_cell(ref)), verdict))
     return rows
 

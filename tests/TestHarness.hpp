@@ -68,6 +68,17 @@ inline HostParticles empty_box(double lx, double ly, double lz, bool periodic_z 
   return p;
 }
 
+// |a - b|^2 with each periodic direction of the box taken by the minimum-image rule.
+inline double minimum_image_distance2(const Box& box, const std::array<double, 3>& a, const std::array<double, 3>& b) {
+  double r2 = 0;
+  for (int d = 0; d < 3; ++d) {
+    double del = a[d] - b[d];
+    if (box.periodic[d]) del -= box.length(d) * std::round(del / box.length(d));
+    r2 += del * del;
+  }
+  return r2;
+}
+
 // Unit-density sphere of diameter d: m = pi d^3 / 6, like LAMMPS.
 inline void add_sphere(HostParticles& p, GlobalId id, std::array<double, 3> x, std::array<double, 3> v = {0, 0, 0},
                        double d = 1.0, int type = 1) {

@@ -38,12 +38,7 @@ std::set<std::pair<GlobalId, GlobalId>> brute_force_pairs(const HostParticles& p
     if (p.type[i] == 2) continue;
     for (size_t j = 0; j < p.size(); ++j) {
       if (i == j) continue;
-      double r2 = 0;
-      for (int d = 0; d < 3; ++d) {
-        double dx = p.x[i][d] - p.x[j][d];
-        if (p.box.periodic[d]) dx -= p.box.length(d) * std::round(dx / p.box.length(d));
-        r2 += dx * dx;
-      }
+      const double r2 = minimum_image_distance2(p.box, p.x[i], p.x[j]);
       const double cut = p.radius[i] + p.radius[j] + skin;
       if (r2 < cut * cut) pairs.insert({p.gid[i], p.gid[j]});
     }
@@ -121,12 +116,7 @@ TYPED_TEST(Neighbors, MatchesBruteForceAcrossPeriodicFaces) {
       for (size_t i = 0; i < p.size(); ++i)
         for (size_t j = i + 1; j < p.size(); ++j) {
           if (p.type[i] == 2 && p.type[j] == 2) continue;
-          double r2 = 0;
-          for (int d = 0; d < 3; ++d) {
-            double dx = p.x[i][d] - p.x[j][d];
-            if (p.box.periodic[d]) dx -= p.box.length(d) * std::round(dx / p.box.length(d));
-            r2 += dx * dx;
-          }
+          const double r2 = minimum_image_distance2(p.box, p.x[i], p.x[j]);
           if (r2 < (p.radius[i] + p.radius[j]) * (p.radius[i] + p.radius[j])) ++touching;
         }
       EXPECT_GT(touching, 50);

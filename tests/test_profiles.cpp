@@ -339,14 +339,8 @@ BruteForceProfiles brute_force_profiles(const std::vector<HostParticles>& sample
       int c = 0;
       for (size_t j = 0; j < h.size(); ++j) {
         if (j == i) continue;
-        double r2 = 0;
-        for (int d = 0; d < 3; ++d) {
-          double del = h.x[i][d] - h.x[j][d];
-          if (h.box.periodic[d]) del -= h.box.length(d) * std::round(del / h.box.length(d));
-          r2 += del * del;
-        }
         const double radsum = h.radius[i] + h.radius[j];
-        c += r2 < radsum * radsum;
+        c += minimum_image_distance2(h.box, h.x[i], h.x[j]) < radsum * radsum;
       }
       for (int b = 0; b < n; ++b) {
         const double w = weight(b, h.x[i][2]);

@@ -37,13 +37,7 @@ double min_distance(const HostParticles& p, const Box& box, int type_a, int type
   for (size_t i = 0; i < p.size(); ++i)
     for (size_t j = i + 1; j < p.size(); ++j) {
       if (!((p.type[i] == type_a && p.type[j] == type_b) || (p.type[i] == type_b && p.type[j] == type_a))) continue;
-      double r2 = 0;
-      for (int d = 0; d < 3; ++d) {
-        double dx = p.x[i][d] - p.x[j][d];
-        if (box.periodic[d]) dx -= box.length(d) * std::round(dx / box.length(d));
-        r2 += dx * dx;
-      }
-      const double r = std::sqrt(r2);
+      const double r = std::sqrt(minimum_image_distance2(box, p.x[i], p.x[j]));
       best = std::min(best, r);
       best_ratio = std::min(best_ratio, r / (p.radius[i] + p.radius[j]));
     }
