@@ -13,9 +13,9 @@ namespace bagnold {
 // them from each row of a pair that two rows hold, all of them otherwise. The default NoSink costs
 // nothing. A half list needs a host backend (Simulation
 // refuses it elsewhere).
-template <class Fx, class Law, class ExecSpace, class MemorySpace, class Sink = NoSink>
-void compute_contact_forces(const ExecSpace& space, const Law& law, const Particles<MemorySpace>& p,
-                            const NeighborList<MemorySpace>& list, Vec3 gravity, double dt, bool advance_history,
+template <class Fx, class Law, class ExecSpace, class MemorySpace, class Sink = NoSink, Precision P>
+void compute_contact_forces(const ExecSpace& space, const Law& law, const Particles<MemorySpace, P>& p,
+                            const NeighborList<MemorySpace, P>& list, Vec3 gravity, double dt, bool advance_history,
                             const Sink& sink = Sink{}) {
   auto rows = detail::contact_loop<Fx>(law, p, list, gravity, dt, advance_history, sink);
   if constexpr (Kokkos::SpaceAccessibility<Kokkos::HostSpace, MemorySpace>::accessible) {

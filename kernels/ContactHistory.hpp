@@ -13,11 +13,12 @@
 
 namespace bagnold {
 
-template <class MemorySpace>
+template <class MemorySpace, Precision P = Precision::Double>
 struct HistorySnapshot {
+  using ShearView = typename NeighborList<MemorySpace, P>::ShearView;
   Kokkos::View<int*, MemorySpace> offsets;
   Kokkos::View<GlobalId*, MemorySpace> partner_gid;
-  Kokkos::View<double* [3], MemorySpace> shear;
+  ShearView shear;
   Kokkos::View<int*, MemorySpace> own, mirrored;  // scratch: entries per row from its own list row and from partners'
   int n_rows = 0;  // old rows, and rows of grains that arrived from other ranks since (src/engine/HaloExchange.hpp)
 };
@@ -33,9 +34,9 @@ KOKKOS_INLINE_FUNCTION bool holds_history(const ShearView& shear, const Touching
 
 // Take the history out of `list` (which is about to be rebuilt) while ghost gids are still valid.
 // Only nonzero u_t are kept: a slot that is not a contact holds zeros (ContactForces.hpp).
-template <class ExecSpace, class MemorySpace>
-void save_history(const ExecSpace& space, const Particles<MemorySpace>& p, const NeighborList<MemorySpace>& list,
-                  HistorySnapshot<MemorySpace>& snap) {
+template <class ExecSpace, class MemorySpace, Precision P>
+void save_history(const ExecSpace& space, const Particles<MemorySpace, P>& p, const NeighborList<MemorySpace, P>& list,
+                  HistorySnapshot<MemorySpace, P>& snap) {
   using View = Kokkos::View<int*, MemorySpace>;
   const int n_rows = list.n_rows;
   for (View* v : {&snap.offsets, &snap.own, &snap.mirrored})
@@ -87,7 +88,7 @@ void save_history(const ExecSpace& space, const Particles<MemorySpace>& p, const
     // (not zeroed: the fills below write every entry)
     snap.partner_gid = Kokkos::View<GlobalId*, MemorySpace>(
         Kokkos::view_alloc(Kokkos::WithoutInitializing, "HistorySnapshot::partner_gid"), entries + 16);
-    snap.shear = Kokkos::View<double* [3], MemorySpace>(
+    snap.shear = typename HistorySnapshot<MemorySpace, P>::ShearView(
         Kokkos::view_alloc(Kokkos::WithoutInitializing, "HistorySnapshot::shear"), entries + 16);
   }
   const auto partner_gid = snap.partner_gid;
@@ -135,14 +136,14 @@ void save_history(const ExecSpace& space, const Particles<MemorySpace>& p, const
 }
 
 // Fill list.shear for the freshly built list from the snapshot; new pairs start at zero.
-template <class ExecSpace, class MemorySpace>
-void restore_history(const ExecSpace& space, const Particles<MemorySpace>& p, NeighborList<MemorySpace>& list,
-                     const HistorySnapshot<MemorySpace>& snap) {
+template <class ExecSpace, class MemorySpace, Precision P>
+void restore_history(const ExecSpace& space, const Particles<MemorySpace, P>& p, NeighborList<MemorySpace, P>& list,
+                     const HistorySnapshot<MemorySpace, P>& snap) {
   if (static_cast<int>(list.shear.extent(0)) < list.n_slots) {
     const int capacity = list.n_slots + 64;                 // a rebuild frees the old slots first, so no slack is kept
-    list.shear = Kokkos::View<double* [3], MemorySpace>();  // free the old one first: peak memory
+    list.shear = typename NeighborList<MemorySpace, P>::ShearView();  // free the old one first: peak memory
     // (not zeroed: the carry-over below writes every slot of every row)
-    list.shear = Kokkos::View<double* [3], MemorySpace>(
+    list.shear = typename NeighborList<MemorySpace, P>::ShearView(
         Kokkos::view_alloc(Kokkos::WithoutInitializing, "NeighborList::shear"), capacity);
     list.touching = Kokkos::View<Touching*, MemorySpace>(
         Kokkos::view_alloc(Kokkos::WithoutInitializing, "NeighborList::touching"), capacity);

@@ -46,11 +46,14 @@ struct ContactLoop {
   using R = typename Fx::Real;
   using Sum = typename Fx::Sum;
   Law law;
-  typename Particles<MemorySpace>::Vec3View x, v, omega, force, torque;
+  using Grains = Particles<MemorySpace, Fx::precision>;  // the Views' stored types
+  typename Grains::PositionView x;
+  typename Grains::RealView v, omega;
+  typename Grains::SumView force, torque;
   Kokkos::View<double*, MemorySpace> radius, mass;
   Kokkos::View<std::uint8_t*, MemorySpace> frozen;
   Kokkos::View<int*, MemorySpace> offsets, partners;
-  Kokkos::View<double* [3], MemorySpace> shear;
+  typename NeighborList<MemorySpace, Fx::precision>::ShearView shear;
   Kokkos::View<Touching*, MemorySpace> touching;
   Vec3 gravity;
   double dt;
@@ -193,10 +196,11 @@ struct ContactLoop {
 };
 
 // The loop over a list's rows for one force evaluation.
-template <class Fx, class Law, class MemorySpace, class Sink>
-ContactLoop<Fx, Law, MemorySpace, Sink> contact_loop(const Law& law, const Particles<MemorySpace>& p,
-                                                     const NeighborList<MemorySpace>& list, Vec3 gravity, double dt,
+template <class Fx, class Law, class MemorySpace, class Sink, Precision P>
+ContactLoop<Fx, Law, MemorySpace, Sink> contact_loop(const Law& law, const Particles<MemorySpace, P>& p,
+                                                     const NeighborList<MemorySpace, P>& list, Vec3 gravity, double dt,
                                                      bool advance_history, const Sink& sink) {
+  static_assert(P == Fx::precision, "the effects' precision is the grains' storage");
   return {law,      p.x,          p.v,           p.omega,    p.force,       p.torque, p.radius, p.mass,
           p.frozen, list.offsets, list.partners, list.shear, list.touching, gravity,  dt,       advance_history,
           sink,     list.half,    p.n_owned};
@@ -226,9 +230,10 @@ KOKKOS_INLINE_FUNCTION void book_opened_wall_contact(const Law& law, const Sink&
 // A flat frictional wall at z = wall_z under every owned grain: the same contact law and effects
 // against a partner that never moves, with the lever arm R_i (the paper's r_ij/2 is R only for
 // two equal grains) and u_t kept per grain. Runs after compute_contact_forces and adds to it.
-template <class Fx, class Law, class ExecSpace, class MemorySpace, class Sink = NoSink>
-void add_wall_forces(const ExecSpace& space, const Law& law, const Particles<MemorySpace>& p, double wall_z, double dt,
+template <class Fx, class Law, class ExecSpace, class MemorySpace, class Sink = NoSink, Precision P>
+void add_wall_forces(const ExecSpace& space, const Law& law, const Particles<MemorySpace, P>& p, double wall_z, double dt,
                      bool advance_history, const Sink& sink = Sink{}) {
+  static_assert(P == Fx::precision, "the effects' precision is the grains' storage");
   using WallFx = Effects<Fx::dim, Fx::friction, Fx::rotation, Fx::tangential_damping, LeverArm::Radius, Fx::update,
                          Fx::truncate, Fx::precision>;
   const auto x = p.x;

@@ -60,13 +60,13 @@ struct ContactSink {
 // step's force phase clears them), and gravity's work m g . v dt with v the drift's velocity (the force
 // phase runs between the drift and the closing half-kick), so that it equals the loss of
 // potential energy exactly. Adds to total[0, budget::Count).
-template <class ExecSpace, class MemorySpace>
+template <class ExecSpace, class MemorySpace, Precision P>
 struct BudgetStepSums {
   using value_type = double[];
   using size_type = int;
   const int value_count = budget::Count;
   BudgetTerms<MemorySpace> work;
-  typename Particles<MemorySpace>::Vec3View v;
+  typename Particles<MemorySpace, P>::RealView v;
   Kokkos::View<double*, MemorySpace> mass;
   Kokkos::View<std::uint8_t*, MemorySpace> frozen;
   Vec3 g_dt;
@@ -83,10 +83,10 @@ struct BudgetStepSums {
   }
 };
 
-template <class ExecSpace, class MemorySpace>
-void budget_step_sums(const ExecSpace& space, const Particles<MemorySpace>& p, const BudgetTerms<MemorySpace>& work,
+template <class ExecSpace, class MemorySpace, Precision P>
+void budget_step_sums(const ExecSpace& space, const Particles<MemorySpace, P>& p, const BudgetTerms<MemorySpace>& work,
                       Vec3 gravity, double dt, double* total) {
-  BudgetStepSums<ExecSpace, MemorySpace> f{budget::Count, work, p.v, p.mass, p.frozen, dt * gravity};
+  BudgetStepSums<ExecSpace, MemorySpace, P> f{budget::Count, work, p.v, p.mass, p.frozen, dt * gravity};
   double step[budget::Count];
   Kokkos::parallel_reduce("Budget::step_sums", Kokkos::RangePolicy<ExecSpace>(space, 0, p.n_owned), f, step);
   for (int t = 0; t < budget::Count; ++t) total[t] += step[t];
@@ -97,8 +97,8 @@ void budget_step_sums(const ExecSpace& space, const Particles<MemorySpace>& p, c
 template <class MemorySpace>
 using DissipationSums = Kokkos::View<double* [3], Kokkos::LayoutRight, MemorySpace>;
 
-template <class ExecSpace, class MemorySpace>
-void sample_dissipation(const ExecSpace& space, const Particles<MemorySpace>& p, const BudgetTerms<MemorySpace>& work,
+template <class ExecSpace, class MemorySpace, Precision P>
+void sample_dissipation(const ExecSpace& space, const Particles<MemorySpace, P>& p, const BudgetTerms<MemorySpace>& work,
                         double dt, const ProfileGrid& grid, const DissipationSums<MemorySpace>& sums) {
   const auto x = p.x;
   const auto frozen = p.frozen;

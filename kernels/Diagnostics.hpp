@@ -12,8 +12,8 @@ struct KineticEnergies {
   double rotational = 0;     // sum 1/2 I w^2
 };
 
-template <class ExecSpace, class MemorySpace>
-KineticEnergies kinetic_energies(const ExecSpace& space, const Particles<MemorySpace>& p, double inertia_factor) {
+template <class ExecSpace, class MemorySpace, Precision P>
+KineticEnergies kinetic_energies(const ExecSpace& space, const Particles<MemorySpace, P>& p, double inertia_factor) {
   const auto v = p.v;
   const auto omega = p.omega;
   const auto mass = p.mass;
@@ -31,8 +31,8 @@ KineticEnergies kinetic_energies(const ExecSpace& space, const Particles<MemoryS
 
 // Largest squared displacement of an owned moving particle since the last neighbor build, less
 // the mean flow's shift (kernels/SkinFrame.hpp; zero: LAMMPS's check), as the drift measures it.
-template <class ExecSpace, class MemorySpace>
-double max_displacement_squared(const ExecSpace& space, const Particles<MemorySpace>& p, const FlowShift shift) {
+template <class ExecSpace, class MemorySpace, Precision P>
+double max_displacement_squared(const ExecSpace& space, const Particles<MemorySpace, P>& p, const FlowShift shift) {
   const auto x = p.x;
   const auto x0 = p.x_at_build;
   const auto frozen = p.frozen;
@@ -42,7 +42,9 @@ double max_displacement_squared(const ExecSpace& space, const Particles<MemorySp
       KOKKOS_LAMBDA(const int i, double& m) {
         if (frozen(i)) return;  // (never moves; Simulation::needs_rebuild counts its shift)
         const double zb = x0(i, 2);
-        double d2 = squared_in_frame(x(i, 0) - x0(i, 0), x(i, 1) - x0(i, 1), x(i, 2) - zb, zb, shift);
+        // (in double, as the drift forms it, whatever the positions' storage)
+        double d2 = squared_in_frame(double(x(i, 0)) - x0(i, 0), double(x(i, 1)) - x0(i, 1), double(x(i, 2)) - zb, zb,
+                                     shift);
         if (!(d2 == d2)) d2 = 1e300;  // a NaN position must not hide from the skin check (Simulation::step stops on it)
         m = d2 > m ? d2 : m;
       },
@@ -58,9 +60,9 @@ struct ContactCount {
 
 // A pair that two rows hold (kernels/NeighborList.hpp) counts once in each, one that a single row
 // holds twice; a half list's pair of owned moving grains is a contact of both.
-template <class ExecSpace, class MemorySpace>
-ContactCount count_contacts(const ExecSpace& space, const Particles<MemorySpace>& p,
-                            const NeighborList<MemorySpace>& list) {
+template <class ExecSpace, class MemorySpace, Precision P>
+ContactCount count_contacts(const ExecSpace& space, const Particles<MemorySpace, P>& p,
+                            const NeighborList<MemorySpace, P>& list) {
   const auto x = p.x;
   const auto radius = p.radius;
   const auto frozen = p.frozen;
@@ -87,8 +89,8 @@ ContactCount count_contacts(const ExecSpace& space, const Particles<MemorySpace>
 }
 
 // Moving grains touching a flat wall at z = wall_z.
-template <class ExecSpace, class MemorySpace>
-long wall_contacts(const ExecSpace& space, const Particles<MemorySpace>& p, double wall_z) {
+template <class ExecSpace, class MemorySpace, Precision P>
+long wall_contacts(const ExecSpace& space, const Particles<MemorySpace, P>& p, double wall_z) {
   const auto x = p.x;
   const auto radius = p.radius;
   const auto frozen = p.frozen;
@@ -101,8 +103,8 @@ long wall_contacts(const ExecSpace& space, const Particles<MemorySpace>& p, doub
 
 // The lowest owned index whose position, velocity, spin, force or torque is NaN or infinite;
 // -1 when every value is finite.
-template <class ExecSpace, class MemorySpace>
-int first_not_finite(const ExecSpace& space, const Particles<MemorySpace>& p) {
+template <class ExecSpace, class MemorySpace, Precision P>
+int first_not_finite(const ExecSpace& space, const Particles<MemorySpace, P>& p) {
   const auto x = p.x;
   const auto v = p.v;
   const auto omega = p.omega;
@@ -122,9 +124,9 @@ int first_not_finite(const ExecSpace& space, const Particles<MemorySpace>& p) {
 }
 
 // The deepest overlap of any listed contact, as a fraction of the smaller diameter.
-template <class ExecSpace, class MemorySpace>
-double max_overlap_fraction(const ExecSpace& space, const Particles<MemorySpace>& p,
-                            const NeighborList<MemorySpace>& list) {
+template <class ExecSpace, class MemorySpace, Precision P>
+double max_overlap_fraction(const ExecSpace& space, const Particles<MemorySpace, P>& p,
+                            const NeighborList<MemorySpace, P>& list) {
   const auto x = p.x;
   const auto radius = p.radius;
   const auto offsets = list.offsets;
@@ -153,8 +155,8 @@ struct MovingGrains {
   double sum_z = 0;
 };
 
-template <class ExecSpace, class MemorySpace>
-MovingGrains moving_grains(const ExecSpace& space, const Particles<MemorySpace>& p) {
+template <class ExecSpace, class MemorySpace, Precision P>
+MovingGrains moving_grains(const ExecSpace& space, const Particles<MemorySpace, P>& p) {
   const auto x = p.x;
   const auto frozen = p.frozen;
   long count = 0;

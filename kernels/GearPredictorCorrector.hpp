@@ -19,10 +19,10 @@ struct GearPredictorCorrector : IntegratorViews<MemorySpace, P> {
   struct Predict {};
   struct Correct {};
 
-  typename Particles<MemorySpace>::Vec3View acc, jerk, spin_acc, spin_jerk;  // the higher derivatives
+  typename Grains::RealView acc, jerk, spin_acc, spin_jerk;  // the higher derivatives
   double inertia_factor = 0.4;
 
-  GearPredictorCorrector(const Particles<MemorySpace>& p, double dt_, double inertia_factor_)
+  GearPredictorCorrector(const Grains& p, double dt_, double inertia_factor_)
       : Views(p, dt_),
         acc(p.acceleration),
         jerk(p.jerk),

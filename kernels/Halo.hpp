@@ -15,8 +15,8 @@
 namespace bagnold {
 
 // Map owned particles back into the periodic box, counting image crossings (at rebuilds).
-template <class ExecSpace, class MemorySpace>
-void wrap_into_box(const ExecSpace& space, const Particles<MemorySpace>& p, const Box& box) {
+template <class ExecSpace, class MemorySpace, Precision P>
+void wrap_into_box(const ExecSpace& space, const Particles<MemorySpace, P>& p, const Box& box) {
   const auto x = p.x;
   const auto image = p.image;
   const Box b = box;
@@ -52,8 +52,8 @@ constexpr int kGhostStatic = 5;  // radius, mass, type, gid, frozen
 
 // Indices i < n_candidates with x(i, d) below `below` (side -1) or at or above `above` (side +1),
 // written from index[at]; returns how many. Their order is by index: deterministic.
-template <class ExecSpace, class MemorySpace>
-int select_for_swap(const ExecSpace& space, const Particles<MemorySpace>& p, int n_candidates, int d, int side,
+template <class ExecSpace, class MemorySpace, Precision P>
+int select_for_swap(const ExecSpace& space, const Particles<MemorySpace, P>& p, int n_candidates, int d, int side,
                     double threshold, Kokkos::View<int*, MemorySpace>& index, int at) {
   const auto x = p.x;
   int count = 0;
@@ -73,8 +73,8 @@ int select_for_swap(const ExecSpace& space, const Particles<MemorySpace>& p, int
 }
 
 // Ghosts [to, to + n) copy index[from, from + n) on this rank, shifted by `shift` box lengths.
-template <class ExecSpace, class MemorySpace>
-void copy_swap(const ExecSpace& space, const Particles<MemorySpace>& p, const Kokkos::View<int*, MemorySpace>& index,
+template <class ExecSpace, class MemorySpace, Precision P>
+void copy_swap(const ExecSpace& space, const Particles<MemorySpace, P>& p, const Kokkos::View<int*, MemorySpace>& index,
                int from, int n, int to, Vec3 shift, bool with_static) {
   const auto x = p.x, v = p.v, omega = p.omega;
   Kokkos::parallel_for(
@@ -109,15 +109,16 @@ void copy_swap(const ExecSpace& space, const Particles<MemorySpace>& p, const Ko
 // A ghost's values in a message, one list for packing and unpacking: slot k of a particle's
 // kGhostMoving (+ kGhostStatic) doubles holds field(k) below. The Views are copied by value,
 // as a device kernel needs.
-template <class MemorySpace>
+template <class MemorySpace, Precision P>
 struct GhostMessage {
-  typename Particles<MemorySpace>::Vec3View x, v, omega;
+  typename Particles<MemorySpace, P>::PositionView x;
+  typename Particles<MemorySpace, P>::RealView v, omega;
   Kokkos::View<double*, MemorySpace> radius, mass;
   Kokkos::View<int*, MemorySpace> type;
   Kokkos::View<GlobalId*, MemorySpace> gid;  // exact as a double below 2^53
   Kokkos::View<std::uint8_t*, MemorySpace> frozen;
   bool with_static;
-  GhostMessage(const Particles<MemorySpace>& p, bool with_static_)
+  GhostMessage(const Particles<MemorySpace, P>& p, bool with_static_)
       : x(p.x),
         v(p.v),
         omega(p.omega),
@@ -147,10 +148,10 @@ struct GhostMessage {
 };
 
 // Particles index[from, from + n) into a message, shifted by `shift` box lengths.
-template <class ExecSpace, class MemorySpace>
-void pack_swap(const ExecSpace& space, const Particles<MemorySpace>& p, const Kokkos::View<int*, MemorySpace>& index,
+template <class ExecSpace, class MemorySpace, Precision P>
+void pack_swap(const ExecSpace& space, const Particles<MemorySpace, P>& p, const Kokkos::View<int*, MemorySpace>& index,
                int from, int n, Vec3 shift, bool with_static, const Kokkos::View<double*, MemorySpace>& buffer) {
-  const GhostMessage<MemorySpace> message(p, with_static);
+  const GhostMessage<MemorySpace, P> message(p, with_static);
   Kokkos::parallel_for(
       "Halo::pack", Kokkos::RangePolicy<ExecSpace>(space, 0, n), KOKKOS_LAMBDA(const int k) {
         const int i = index(from + k);
@@ -163,10 +164,10 @@ void pack_swap(const ExecSpace& space, const Particles<MemorySpace>& p, const Ko
 }
 
 // Ghosts [to, to + n) from a message.
-template <class ExecSpace, class MemorySpace>
-void unpack_swap(const ExecSpace& space, const Particles<MemorySpace>& p, int to, int n, bool with_static,
+template <class ExecSpace, class MemorySpace, Precision P>
+void unpack_swap(const ExecSpace& space, const Particles<MemorySpace, P>& p, int to, int n, bool with_static,
                  const Kokkos::View<double*, MemorySpace>& buffer) {
-  const GhostMessage<MemorySpace> message(p, with_static);
+  const GhostMessage<MemorySpace, P> message(p, with_static);
   Kokkos::parallel_for(
       "Halo::unpack", Kokkos::RangePolicy<ExecSpace>(space, 0, n), KOKKOS_LAMBDA(const int k) {
         const double* b = &buffer(static_cast<size_t>(k) * message.stride());
@@ -228,16 +229,16 @@ void unpack_field(const ExecSpace& space, const View& view, int first, int n,
 }
 
 // Total record width of the owned fields (Particles::for_each_owned_field).
-template <class MemorySpace>
-int owned_record_width(Particles<MemorySpace>& p) {
+template <class MemorySpace, Precision P>
+int owned_record_width(Particles<MemorySpace, P>& p) {
   int width = 0;
   p.for_each_owned_field(
       [&](const char*, auto& view) { width += field_width<std::remove_reference_t<decltype(view)>>(); });
   return width;
 }
 
-template <class ExecSpace, class MemorySpace>
-void pack_owned(const ExecSpace& space, Particles<MemorySpace>& p, const Kokkos::View<int*, MemorySpace>& index, int n,
+template <class ExecSpace, class MemorySpace, Precision P>
+void pack_owned(const ExecSpace& space, Particles<MemorySpace, P>& p, const Kokkos::View<int*, MemorySpace>& index, int n,
                 const Kokkos::View<double*, MemorySpace>& record, int stride) {
   int offset = 0;
   p.for_each_owned_field([&](const char*, auto& view) {
@@ -246,8 +247,8 @@ void pack_owned(const ExecSpace& space, Particles<MemorySpace>& p, const Kokkos:
   });
 }
 
-template <class ExecSpace, class MemorySpace>
-void unpack_owned(const ExecSpace& space, Particles<MemorySpace>& p, int first, int n,
+template <class ExecSpace, class MemorySpace, Precision P>
+void unpack_owned(const ExecSpace& space, Particles<MemorySpace, P>& p, int first, int n,
                   const Kokkos::View<double*, MemorySpace>& record, int stride) {
   int offset = 0;
   p.for_each_owned_field([&](const char*, auto& view) {

@@ -10,12 +10,15 @@ template <class MemorySpace, Precision P>
 struct IntegratorViews {
   using R = typename PrecisionTraits<P>::Real;      // velocities and spins advance in R
   using X = typename PrecisionTraits<P>::Position;  // positions in X
-  typename Particles<MemorySpace>::Vec3View x, v, omega, force, torque;
+  using Grains = Particles<MemorySpace, P>;
+  typename Grains::PositionView x;
+  typename Grains::RealView v, omega;
+  typename Grains::SumView force, torque;
   Kokkos::View<double*, MemorySpace> radius, mass;
   Kokkos::View<std::uint8_t*, MemorySpace> frozen;
   double dt = 0;
 
-  IntegratorViews(const Particles<MemorySpace>& p, double dt_)
+  IntegratorViews(const Grains& p, double dt_)
       : x(p.x),
         v(p.v),
         omega(p.omega),
@@ -30,7 +33,7 @@ struct IntegratorViews {
 // An integrator functor's base and its names (members of a dependent base must be named).
 #define BAGNOLD_INTEGRATOR_VIEWS(MemorySpace, P)                                                                  \
   using Views = IntegratorViews<MemorySpace, P>;                                                                  \
-  using typename Views::R, typename Views::X;                                                                     \
+  using typename Views::R, typename Views::X, typename Views::Grains;                                                                   \
   using Views::x, Views::v, Views::omega, Views::force, Views::torque, Views::radius, Views::mass, Views::frozen, \
       Views::dt
 

@@ -70,8 +70,8 @@ KOKKOS_INLINE_FUNCTION int cell_coordinate(double xd, double lo, double inv_widt
 }  // namespace detail
 
 // Bin every local particle (owned and ghost) into cells at least `cut` wide.
-template <int Dim, class ExecSpace, class MemorySpace>
-void bin_particles(const ExecSpace& space, const Particles<MemorySpace>& p, double cut, CellBins<MemorySpace>& bins) {
+template <int Dim, class ExecSpace, class MemorySpace, Precision P>
+void bin_particles(const ExecSpace& space, const Particles<MemorySpace, P>& p, double cut, CellBins<MemorySpace>& bins) {
   const detail::Bounds b = detail::bounds(space, p.x, p.n_local());
   const int n_local = p.n_local();
   // Cap the cell count near a few per particle so an escaped grain cannot blow up the grid.
@@ -180,9 +180,9 @@ inline int candidates_in_lanes(const double* xr, const int* candidate, const Glo
 // retried with room for the longest row (never truncated). The candidate scan has no branch on
 // its outcome. Afterwards the bins are no longer needed (the caller may free them before the
 // compaction allocates the rows: peak memory). Returns the longest row.
-template <int Dim, class ExecSpace, class MemorySpace>
-int search_neighbor_rows(const ExecSpace& space, const Particles<MemorySpace>& p, const CellBins<MemorySpace>& bins,
-                         double skin, NeighborList<MemorySpace>& list) {
+template <int Dim, class ExecSpace, class MemorySpace, Precision P>
+int search_neighbor_rows(const ExecSpace& space, const Particles<MemorySpace, P>& p, const CellBins<MemorySpace>& bins,
+                         double skin, NeighborList<MemorySpace, P>& list) {
   const int n_owned = p.n_owned;
   if (static_cast<int>(list.offsets.extent(0)) < n_owned + 1)
     list.offsets = Kokkos::View<int*, MemorySpace>("NeighborList::offsets", n_owned + 1);
@@ -266,9 +266,9 @@ int search_neighbor_rows(const ExecSpace& space, const Particles<MemorySpace>& p
 }
 
 // The searched rows into compressed storage, each sorted by partner gid; the scratch table goes.
-template <class ExecSpace, class MemorySpace>
-void compact_neighbor_rows(const ExecSpace& space, const Particles<MemorySpace>& p, int longest,
-                           NeighborList<MemorySpace>& list) {
+template <class ExecSpace, class MemorySpace, Precision P>
+void compact_neighbor_rows(const ExecSpace& space, const Particles<MemorySpace, P>& p, int longest,
+                           NeighborList<MemorySpace, P>& list) {
   const int n_owned = p.n_owned;
   const auto offsets = list.offsets;
   const auto gid = p.gid;
@@ -336,9 +336,9 @@ void compact_neighbor_rows(const ExecSpace& space, const Particles<MemorySpace>&
 }
 
 // Search and compaction in one call (tests and benchmarks; the time step frees the bins between).
-template <int Dim, class ExecSpace, class MemorySpace>
-void build_neighbor_list(const ExecSpace& space, const Particles<MemorySpace>& p, const CellBins<MemorySpace>& bins,
-                         double skin, NeighborList<MemorySpace>& list) {
+template <int Dim, class ExecSpace, class MemorySpace, Precision P>
+void build_neighbor_list(const ExecSpace& space, const Particles<MemorySpace, P>& p, const CellBins<MemorySpace>& bins,
+                         double skin, NeighborList<MemorySpace, P>& list) {
   const int longest = search_neighbor_rows<Dim>(space, p, bins, skin, list);
   compact_neighbor_rows(space, p, longest, list);
 }

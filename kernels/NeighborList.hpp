@@ -15,6 +15,8 @@
 #include <Kokkos_Core.hpp>
 #include <cstdint>
 
+#include "Precision.hpp"
+
 namespace bagnold {
 
 // Whether a slot's u_t may be nonzero. An enum rather than a byte: a store through a byte type
@@ -22,11 +24,12 @@ namespace bagnold {
 // functor (perf/README.md).
 enum class Touching : std::uint8_t { no = 0, yes = 1 };
 
-template <class MemorySpace>
+template <class MemorySpace, Precision P = Precision::Double>
 struct NeighborList {
-  Kokkos::View<int*, MemorySpace> offsets;       // n_owned + 1 row starts
-  Kokkos::View<int*, MemorySpace> partners;      // local index (owned or ghost) of each slot
-  Kokkos::View<double* [3], MemorySpace> shear;  // contact history u_t per slot, keyed by global ids at rebuilds
+  using ShearView = Kokkos::View<typename PrecisionTraits<P>::Real* [3], MemorySpace>;  // stored in the mode's Real
+  Kokkos::View<int*, MemorySpace> offsets;   // n_owned + 1 row starts
+  Kokkos::View<int*, MemorySpace> partners;  // local index (owned or ghost) of each slot
+  ShearView shear;                           // contact history u_t per slot, keyed by global ids at rebuilds
   // yes where the slot's u_t may be nonzero: an open contact then costs a 1-byte read instead of
   // a 24-byte store of zeros.
   Kokkos::View<Touching*, MemorySpace> touching;

@@ -1,23 +1,33 @@
 #pragma once
 // Particle storage: structure of arrays in Kokkos Views, owned particles first, ghosts after.
 // Ghosts are periodic images and copies of other ranks' grains alike (kernels/Halo.hpp): one index range.
+// The precision P sets the stored type of each moving field (kernels/Precision.hpp): positions in
+// Position, velocities, spins and the wall's u_t in Real, force and torque sums in Sum. Radius,
+// mass and the bookkeeping fields stay double in every mode.
 #include <Kokkos_Core.hpp>
 #include <cstdint>
 
 #include "GlobalId.hpp"
+#include "Precision.hpp"
 
 namespace bagnold {
 
-template <class MemorySpace>
+template <class MemorySpace, Precision P = Precision::Double>
 struct Particles {
   using memory_space = MemorySpace;
+  static constexpr Precision precision = P;
+  using Traits = PrecisionTraits<P>;
+  using PositionView = Kokkos::View<typename Traits::Position* [3], MemorySpace>;
+  using RealView = Kokkos::View<typename Traits::Real* [3], MemorySpace>;
+  using SumView = Kokkos::View<typename Traits::Sum* [3], MemorySpace>;
   using Vec3View = Kokkos::View<double* [3], MemorySpace>;
   using ScalarView = Kokkos::View<double*, MemorySpace>;
 
   // Labelled though empty at first: Kokkos::resize keeps the label (summary.txt's memory_at_peak).
-  Vec3View x{"Particles::x", 0}, v{"Particles::v", 0}, omega{"Particles::omega", 0};
-  Vec3View force{"Particles::force", 0}, torque{"Particles::torque", 0};
-  Vec3View x_at_build{"Particles::x_at_build", 0};  // owned positions at the last neighbor build (skin check)
+  PositionView x{"Particles::x", 0};
+  RealView v{"Particles::v", 0}, omega{"Particles::omega", 0};
+  SumView force{"Particles::force", 0}, torque{"Particles::torque", 0};
+  PositionView x_at_build{"Particles::x_at_build", 0};  // owned positions at the last neighbor build (skin check)
   // an owned grain's row in the contact-history snapshot of a rebuild (kernels/ContactHistory.hpp)
   Kokkos::View<int*, MemorySpace> history_row{"Particles::history_row", 0};
   ScalarView radius{"Particles::radius", 0}, mass{"Particles::mass", 0};
@@ -25,7 +35,7 @@ struct Particles {
   Kokkos::View<GlobalId*, MemorySpace> gid{"Particles::gid", 0};  // global id: the key of contact history
   Kokkos::View<std::uint8_t*, MemorySpace> frozen{"Particles::frozen", 0};
   Kokkos::View<int* [3], MemorySpace> image { "Particles::image", 0 };  // periodic image counters of owned particles
-  Vec3View wall_shear{"Particles::wall_shear", 0};  // u_t of an owned grain's contact with a flat wall
+  RealView wall_shear{"Particles::wall_shear", 0};  // u_t of an owned grain's contact with a flat wall
   bool flat_wall = false;                           // wall_shear is kept (scenes with a flat wall only)
   // The mean-square displacement's reference of an owned grain (unwrapped y, z, 1 if it counts as
   // bulk), carried with the grain from rank to rank; kept once sampling has set it.
@@ -33,8 +43,8 @@ struct Particles {
   bool tracks_msd = false;
   // Gear predictor-corrector only (empty under velocity-Verlet): the higher time derivatives of
   // owned grains: acceleration and its rate for translation, angular acceleration and its rate.
-  Vec3View acceleration{"Particles::acceleration", 0}, jerk{"Particles::jerk", 0};
-  Vec3View spin_acceleration{"Particles::spin_acceleration", 0}, spin_jerk{"Particles::spin_jerk", 0};
+  RealView acceleration{"Particles::acceleration", 0}, jerk{"Particles::jerk", 0};
+  RealView spin_acceleration{"Particles::spin_acceleration", 0}, spin_jerk{"Particles::spin_jerk", 0};
 
   int n_owned = 0;
   int n_ghost = 0;
@@ -98,7 +108,7 @@ struct Particles {
   }
   bool has_gear_derivatives() const { return acceleration.extent(0) > 0; }
   void reserve_gear_derivatives(int n) {
-    for (Vec3View* d : {&acceleration, &jerk, &spin_acceleration, &spin_jerk})
+    for (RealView* d : {&acceleration, &jerk, &spin_acceleration, &spin_jerk})
       if (static_cast<int>(d->extent(0)) < n) Kokkos::resize(*d, n);
   }
 };

@@ -9,9 +9,10 @@
 //   float:  everything in float, positions included, so a grain at x = 1000 d is resolved to
 //           about 6e-5 d.
 //
-// The Views stay double in all three modes. A value is rounded to its mode's type wherever it is
-// stored, so the trajectory is the one float storage would give; the memory traffic is not halved
-// (docs/accuracy-cost.md says what that means for the cost figures).
+// The Views hold each field in the type its mode keeps it in (PrecisionTraits below; the grains'
+// fields in kernels/Particles.hpp, u_t in kernels/NeighborList.hpp): a float field takes half the
+// memory and half the traffic. Radius, mass, the bookkeeping fields, messages, checkpoints and
+// output stay double (a float converts to double and back exactly).
 #include <type_traits>
 
 namespace bagnold {
@@ -25,9 +26,13 @@ enum class Precision { Double, Mixed, Float };
 #endif
 inline constexpr bool kAllPrecisions = BAGNOLD_ALL_PRECISIONS != 0;
 
+inline constexpr const char* precision_name(Precision p) {
+  return p == Precision::Double ? "double" : p == Precision::Mixed ? "mixed" : "float";
+}
+
 template <Precision P>
 struct PrecisionTraits {
-  using Real = std::conditional_t<P == Precision::Double, double, float>;     // forces, velocities, u_t
+  using Real = std::conditional_t<P == Precision::Double, double, float>;     // velocities, spins, u_t
   using Position = std::conditional_t<P == Precision::Float, float, double>;  // positions
   using Sum = std::conditional_t<P == Precision::Float, float, double>;       // per-grain force sums
 };

@@ -86,8 +86,8 @@ using ProfileSums = Kokkos::View<double**, Kokkos::LayoutRight, MemorySpace>;  /
 // Grain fields of one sample: volume and mass shares of every grain, velocity moments and
 // contact counts of moving ones. Contacts are counted geometrically from the neighbor list
 // (plus a flat wall under the pile when there is one).
-template <class ExecSpace, class MemorySpace>
-void sample_grain_fields(const ExecSpace& space, const Particles<MemorySpace>& p, const NeighborList<MemorySpace>& list,
+template <class ExecSpace, class MemorySpace, Precision P>
+void sample_grain_fields(const ExecSpace& space, const Particles<MemorySpace, P>& p, const NeighborList<MemorySpace, P>& list,
                          const ProfileGrid& grid, bool flat_wall, double wall_z, const ProfileSums<MemorySpace>& sums) {
   const auto x = p.x;
   const auto v = p.v;
@@ -164,8 +164,8 @@ struct MsdReference {
 };
 
 // Sets every owned grain's reference; returns this rank's count of bulk grains.
-template <class ExecSpace, class MemorySpace>
-long set_msd_reference(const ExecSpace& space, Particles<MemorySpace>& p, double length_y, double z_lo, double z_hi) {
+template <class ExecSpace, class MemorySpace, Precision P>
+long set_msd_reference(const ExecSpace& space, Particles<MemorySpace, P>& p, double length_y, double z_lo, double z_hi) {
   p.tracks_msd = true;
   p.reserve_owned_only(p.n_owned);
   const auto x = p.x;
@@ -201,8 +201,8 @@ struct MsdSums {
   }
 };
 
-template <class ExecSpace, class MemorySpace>
-MsdSums msd_sums(const ExecSpace& space, const Particles<MemorySpace>& p, double length_y) {
+template <class ExecSpace, class MemorySpace, Precision P>
+MsdSums msd_sums(const ExecSpace& space, const Particles<MemorySpace, P>& p, double length_y) {
   if (!p.tracks_msd) return {};
   const auto x = p.x;
   const auto image = p.image;

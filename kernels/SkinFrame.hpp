@@ -72,8 +72,8 @@ static_assert(sizeof(FlowFitSums) == 9 * sizeof(long), "summed over ranks as 9 l
 constexpr double kFitScale = 65536.0;
 
 // the largest |z| and |v component| of the owned grains (a frozen grain's v counts as 0)
-template <class ExecSpace, class MemorySpace>
-std::array<double, 2> flow_fit_ranges(const ExecSpace& space, const Particles<MemorySpace>& p) {
+template <class ExecSpace, class MemorySpace, Precision P>
+std::array<double, 2> flow_fit_ranges(const ExecSpace& space, const Particles<MemorySpace, P>& p) {
   const auto x = p.x;
   const auto v = p.v;
   const auto frozen = p.frozen;
@@ -96,8 +96,8 @@ std::array<double, 2> flow_fit_ranges(const ExecSpace& space, const Particles<Me
   return r;
 }
 
-template <class ExecSpace, class MemorySpace>
-FlowFitSums flow_fit_sums(const ExecSpace& space, const Particles<MemorySpace>& p, const double z_unit,
+template <class ExecSpace, class MemorySpace, Precision P>
+FlowFitSums flow_fit_sums(const ExecSpace& space, const Particles<MemorySpace, P>& p, const double z_unit,
                           const double v_unit) {
   const auto x = p.x;
   const auto v = p.v;
@@ -155,8 +155,8 @@ struct FlowSpread {
 };
 static_assert(sizeof(FlowSpread) == 4 * sizeof(double), "reduced over ranks as 4 doubles");
 
-template <class ExecSpace, class MemorySpace>
-FlowSpread flow_spread(const ExecSpace& space, const Particles<MemorySpace>& p, const Vec3 at_zero, const Vec3 shear) {
+template <class ExecSpace, class MemorySpace, Precision P>
+FlowSpread flow_spread(const ExecSpace& space, const Particles<MemorySpace, P>& p, const Vec3 at_zero, const Vec3 shear) {
   const auto x = p.x;
   const auto v = p.v;
   const auto frozen = p.frozen;

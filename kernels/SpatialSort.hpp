@@ -47,8 +47,8 @@ void gather_in_order(const ExecSpace& space, const View& a, const Order& order, 
 
 }  // namespace detail
 
-template <class ExecSpace, class MemorySpace>
-void sort_owned_by_cell(const ExecSpace& space, Particles<MemorySpace>& p, const Box& box, double width,
+template <class ExecSpace, class MemorySpace, Precision P>
+void sort_owned_by_cell(const ExecSpace& space, Particles<MemorySpace, P>& p, const Box& box, double width,
                         SortScratch<MemorySpace>& s) {
   const int n = p.n_owned;
   if (n == 0) {

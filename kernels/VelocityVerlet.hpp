@@ -16,12 +16,12 @@ struct VelocityVerlet : IntegratorViews<MemorySpace, P> {
   struct Drift {};
   struct KickKickDrift {};
 
-  typename Particles<MemorySpace>::Vec3View x_at_build;  // the skin check's reference positions
+  typename Grains::PositionView x_at_build;  // the skin check's reference positions
   double half_dt = 0;
   double half_dt_over_inertia_factor = 0;  // I = inertia_factor m R^2 (2/5 for spheres)
   FlowShift shift;                         // the skin check's frame (kernels/SkinFrame.hpp); zero: LAMMPS's check
 
-  VelocityVerlet(const Particles<MemorySpace>& p, double dt_, double inertia_factor, FlowShift shift_ = FlowShift{})
+  VelocityVerlet(const Grains& p, double dt_, double inertia_factor, FlowShift shift_ = FlowShift{})
       : Views(p, dt_),
         x_at_build(p.x_at_build),
         half_dt(0.5 * dt_),
@@ -36,8 +36,8 @@ struct VelocityVerlet : IntegratorViews<MemorySpace, P> {
   KOKKOS_FORCEINLINE_FUNCTION R spin_factor(const int i, const R kick_dt_rot) const {
     return kick_dt_rot / (R(radius(i)) * R(radius(i)) * R(mass(i)));
   }
-  // a velocity or spin component after a half-kick, in R and stored as double: a second kick
-  // reads back exactly what the first stored, for either R
+  // a velocity or spin component after a half-kick, in R (and stored in R: a second kick reads
+  // back exactly what the first stored)
   // (mul_add: the per-grain form and the host's pass over packs round alike)
   KOKKOS_FORCEINLINE_FUNCTION static double kicked(const double v, const R factor, const R f) {
     return mul_add(factor, f, R(v));
@@ -148,7 +148,7 @@ struct VelocityVerlet : IntegratorViews<MemorySpace, P> {
   }
 
 #if BAGNOLD_HOST_PACKS
-  // The block pass on W = lanes_of<double> grains at a time, for as many whole packs as [first,
+  // The block pass on W grains at a time (a register's lanes of the widest stored type), for as many whole packs as [first,
   // last) holds (returns where it stopped). The 3W components of x, v, ω, F and τ that W grains
   // hold lie side by side (rows of 3), so they are read and written as three packs each, in storage
   // order; each grain's two factors are spread over its three lanes. Frozen grains and, in 2D, the
@@ -157,17 +157,19 @@ struct VelocityVerlet : IntegratorViews<MemorySpace, P> {
   // the division per grain, not the loads, was what that pass waited on (perf/README.md).
   int kick_kick_drift_in_lanes(const int first, const int last, const R kick_dt, const R kick_dt_rot, const X drift_dt,
                                double& largest) const {
-    constexpr int W = lanes_of<double>;
+    using S = typename PrecisionTraits<P>::Sum;
+    // grains per pack: the lanes of the widest stored type (float storage packs twice as many)
+    constexpr int W = lanes_of<std::conditional_t<sizeof(X) == 4 && sizeof(R) == 4, float, double>>;
     using PD = Pack<double, W>;
     using PR = Pack<R, W>;
     using PX = Pack<X, W>;
     using Mask = typename PD::Mask;
-    double* const xp = x.data();
-    double* const vp = v.data();
-    double* const wp = omega.data();
-    const double* const fp = force.data();
-    const double* const tp = torque.data();
-    const double* const bp = x_at_build.data();
+    X* const xp = x.data();
+    R* const vp = v.data();
+    R* const wp = omega.data();
+    const S* const fp = force.data();
+    const S* const tp = torque.data();
+    const X* const bp = x_at_build.data();
     const double* const mp = mass.data();
     const double* const rp = radius.data();
     const std::uint8_t* const zp = frozen.data();
@@ -192,22 +194,23 @@ struct VelocityVerlet : IntegratorViews<MemorySpace, P> {
           moves[k] = (Dim == 3 || d != 1) ? moving[g] : 0;
           spins[k] = (Dim == 3 || d == 1) ? moving[g] : 0;
         }
-        const PD v_old = load_lanes<W>(vp + at), x_old = load_lanes<W>(xp + at);
+        const PD v_old = convert_lanes<double>(load_lanes<W>(vp + at));
+        const PD x_old = convert_lanes<double>(load_lanes<W>(xp + at));
         const PR f = convert_lanes<R>(load_lanes<W>(fp + at));
         // two kicks (a float stored as double reads back the same float)
         const PD v_new = convert_lanes<double>(mul_add(factor, f, mul_add(factor, f, convert_lanes<R>(v_old))));
         const PD x_new = convert_lanes<double>(mul_add(PX(drift_dt), convert_lanes<X>(v_new), convert_lanes<X>(x_old)));
         const PD v_kept = PD::of(moves ? v_new.v : v_old.v), x_kept = PD::of(moves ? x_new.v : x_old.v);
-        store_lanes(vp + at, v_kept);
-        store_lanes(xp + at, x_kept);
-        built[p] = load_lanes<W>(bp + at);
+        store_lanes(vp + at, convert_lanes<R>(v_kept));  // (exact: each lane holds a value of the stored type)
+        store_lanes(xp + at, convert_lanes<X>(x_kept));
+        built[p] = convert_lanes<double>(load_lanes<W>(bp + at));
         moved[p] = x_kept - built[p];
         if constexpr (Rotation) {
-          const PD w_old = load_lanes<W>(wp + at);
+          const PD w_old = convert_lanes<double>(load_lanes<W>(wp + at));
           const PR t = convert_lanes<R>(load_lanes<W>(tp + at));
           const PD w_new =
               convert_lanes<double>(mul_add(spin_factor, t, mul_add(spin_factor, t, convert_lanes<R>(w_old))));
-          store_lanes(wp + at, PD::of(spins ? w_new.v : w_old.v));
+          store_lanes(wp + at, convert_lanes<R>(PD::of(spins ? w_new.v : w_old.v)));
         }
       }
       // note_displacement per grain: its three components gathered from the packs

@@ -91,10 +91,10 @@ template <class View>
 using HostCopy = decltype(Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), std::declval<View>()));
 
 // Host copies of a simulation's list, history and the per-particle data tests look at.
-template <class ExecSpace>
+template <class ExecSpace, Precision P = Precision::Double>
 struct HostList {
   using M = typename ExecSpace::memory_space;
-  explicit HostList(Simulation<ExecSpace>& sim)
+  explicit HostList(Simulation<ExecSpace, P>& sim)
       : n_owned(sim.state().particles.n_owned),
         gid(Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), sim.state().particles.gid)),
         x(Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), sim.state().particles.x)),
@@ -109,16 +109,16 @@ struct HostList {
   }
   int n_owned;
   HostCopy<Kokkos::View<GlobalId*, M>> gid;
-  HostCopy<typename Particles<M>::Vec3View> x;
+  HostCopy<typename Particles<M, P>::PositionView> x;
   HostCopy<Kokkos::View<double*, M>> radius;
   HostCopy<Kokkos::View<int*, M>> offsets, partners;
-  HostCopy<Kokkos::View<double* [3], M>> shear;
+  HostCopy<typename NeighborList<M, P>::ShearView> shear;
 };
 
 // u_t stored in the row of particle a for partner b (zero vector when no slot exists).
-template <class ExecSpace>
-std::array<double, 3> contact_history(Simulation<ExecSpace>& sim, GlobalId a, GlobalId b) {
-  const HostList<ExecSpace> h(sim);
+template <class ExecSpace, Precision P>
+std::array<double, 3> contact_history(Simulation<ExecSpace, P>& sim, GlobalId a, GlobalId b) {
+  const HostList<ExecSpace, P> h(sim);
   for (int i = 0; i < h.n_owned; ++i) {
     if (h.gid(i) != a) continue;
     for (int k = h.offsets(i); k < h.offsets(i + 1); ++k)

@@ -383,32 +383,34 @@ TYPED_TEST(HardCases, HertzPairsWithinUlpsOfTouchingStayFinite) {
           add_sphere(p, id++, xa, {1e-12 * u(rng), 1e-12 * u(rng), 1e-12 * u(rng)});
           add_sphere(p, id++, xb, {1e-12 * u(rng), 1e-12 * u(rng), 1e-12 * u(rng)});
         }
-    Simulation<TypeParam> sim(scene, p);
-    long touching = 0;
-    for (int step = 0; step < 20; ++step) {
-      ASSERT_NO_THROW(sim.step()) << "step " << step + 1;
-      touching += sim.thermo().contacts;
-    }
-    std::cout << "  " << touching / 20.0 << " of 1000 pairs in contact per step\n";
-    const HostList<TypeParam> h(sim);
-    auto f = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), sim.state().particles.force);
-    std::map<GlobalId, int> at;
-    for (int i = 0; i < h.n_owned; ++i) at[h.gid(i)] = i;
-    int repulsive = 0;
-    for (GlobalId g = 1; g < id; g += 2) {
-      const int i = at.at(g), j = at.at(g + 1);
-      double push = 0;  // F_i . (x_i - x_j): zero or more for a repulsive force
-      for (int d = 0; d < 3; ++d) {
-        ASSERT_TRUE(std::isfinite(f(i, d)) && std::isfinite(f(j, d))) << "pair " << g << ", " << g + 1;
-        push += f(i, d) * (h.x(i, d) - h.x(j, d));
+    on_precision(precision, [&](auto stored) {
+      Simulation<TypeParam, decltype(stored)::value> sim(scene, p);
+      long touching = 0;
+      for (int step = 0; step < 20; ++step) {
+        ASSERT_NO_THROW(sim.step()) << "step " << step + 1;
+        touching += sim.thermo().contacts;
       }
-      EXPECT_GE(push, 0.0) << "pair " << g << ", " << g + 1 << " attracts";
-      repulsive += push > 0;
-    }
-    // the window holds pairs on both sides of touching: some in contact at every step, not all
-    EXPECT_GT(touching, 20 * 50) << "too few pairs in contact for the test to mean anything";
-    EXPECT_LT(touching, 20 * 950) << "too few pairs apart for the test to mean anything";
-    EXPECT_GT(repulsive, 0);
+      std::cout << "  " << touching / 20.0 << " of 1000 pairs in contact per step\n";
+      const HostList<TypeParam, decltype(stored)::value> h(sim);
+      auto f = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), sim.state().particles.force);
+      std::map<GlobalId, int> at;
+      for (int i = 0; i < h.n_owned; ++i) at[h.gid(i)] = i;
+      int repulsive = 0;
+      for (GlobalId g = 1; g < id; g += 2) {
+        const int i = at.at(g), j = at.at(g + 1);
+        double push = 0;  // F_i . (x_i - x_j): zero or more for a repulsive force
+        for (int d = 0; d < 3; ++d) {
+          ASSERT_TRUE(std::isfinite(f(i, d)) && std::isfinite(f(j, d))) << "pair " << g << ", " << g + 1;
+          push += f(i, d) * (h.x(i, d) - h.x(j, d));
+        }
+        EXPECT_GE(push, 0.0) << "pair " << g << ", " << g + 1 << " attracts";
+        repulsive += push > 0;
+      }
+      // the window holds pairs on both sides of touching: some in contact at every step, not all
+      EXPECT_GT(touching, 20 * 50) << "too few pairs in contact for the test to mean anything";
+      EXPECT_LT(touching, 20 * 950) << "too few pairs apart for the test to mean anything";
+      EXPECT_GT(repulsive, 0);
+    });
   }
 }
 

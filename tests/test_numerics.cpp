@@ -127,7 +127,7 @@ template <int Dim, bool Rotation, Precision P, class Space>
 void expect_fused_pass_equals_three(const char* what) {
   using M = typename Space::memory_space;
   const int n = 1003;
-  Particles<M> p;
+  Particles<M, P> p;  // stored as the precision keeps them
   p.reserve(n);
   p.reserve_owned_only(n);  // (x_at_build)
   p.n_owned = n;
@@ -157,7 +157,7 @@ void expect_fused_pass_equals_three(const char* what) {
   Kokkos::deep_copy(p.radius, radius);
   Kokkos::deep_copy(p.mass, mass);
   Kokkos::deep_copy(p.frozen, frozen);
-  Particles<M> q = p;                 // the same state in copies of every moving field
+  Particles<M, P> q = p;              // the same state in copies of every moving field
   const size_t rows = p.x.extent(0);  // (reserve's slack included)
   q.x = decltype(p.x)("x", rows), q.v = decltype(p.v)("v", rows), q.omega = decltype(p.omega)("omega", rows);
   Kokkos::deep_copy(q.x, p.x), Kokkos::deep_copy(q.v, p.v), Kokkos::deep_copy(q.omega, p.omega);
@@ -189,7 +189,8 @@ void expect_fused_pass_equals_three(const char* what) {
     double largest = 0;
     for (int i = 0; i < n; ++i) {
       if (frozen(i)) continue;
-      const double r2 = squared_in_frame(xa(i, 0) - b(i, 0), xa(i, 1) - b(i, 1), xa(i, 2) - b(i, 2), b(i, 2), shift);
+      const double dx = double(xa(i, 0)) - b(i, 0), dy = double(xa(i, 1)) - b(i, 1), dz = double(xa(i, 2)) - b(i, 2);
+      const double r2 = squared_in_frame(dx, dy, dz, double(b(i, 2)), shift);
       largest = r2 > largest ? r2 : largest;
     }
     EXPECT_EQ(moved_three, largest) << what << ": the drift's maximum against the one from its positions";
@@ -198,7 +199,8 @@ void expect_fused_pass_equals_three(const char* what) {
     for (int d = 0; d < 3; ++d) differ += (xa(i, d) != xb(i, d)) + (va(i, d) != vb(i, d)) + (wa(i, d) != wb(i, d));
   EXPECT_EQ(differ, 0) << what << ": components of x, v or w that differ in any bit";
   long moved = 0;
-  for (int i = 0; i < n; ++i) moved += xb(i, 0) != x(i, 0);
+  // (x or v: in float a slow grain at x ~ 20 may move less than half an ulp of its position)
+  for (int i = 0; i < n; ++i) moved += xb(i, 0) != x(i, 0) || vb(i, 0) != v(i, 0);
   EXPECT_EQ(moved, n - (n - 5 + 36) / 37) << what << ": every moving grain moves and no frozen one";
 }
 

@@ -415,26 +415,33 @@ TYPED_TEST(Profiles, TemperatureAndCoordinationMatchBruteForce) {
   }
 }
 
-TYPED_TEST(Profiles, RestartIsBitIdentical) {
+namespace {
+// A run of 2N steps against N steps, a checkpoint and N more, in precision P (its fields stored as
+// P keeps them, written to the checkpoint as doubles and read back exactly). Reference: the
+// uninterrupted run, bit for bit.
+template <class ExecSpace, Precision P>
+void expect_restart_bit_identical() {
+  SCOPED_TRACE(precision_name(P));
   Scene scene = resting_pile_scene();
   scene.contact.kn = 2e5;
   scene.contact.gamma_n = 50;
   scene.run.dt = 1e-4;
   scene.run.skin = 0.1;
   scene.theta_degrees = 26;
-  const InitialState initial = build_initial_state<TypeParam>(scene);
+  scene.run.precision = P;
+  const InitialState initial = build_initial_state<ExecSpace>(scene);
   const long n = 3000;
-  Simulation<TypeParam> straight(scene, initial.particles);
+  Simulation<ExecSpace, P> straight(scene, initial.particles);
   straight.run(2 * n);
-  Simulation<TypeParam> first(scene, initial.particles);
+  Simulation<ExecSpace, P> first(scene, initial.particles);
   first.run(n);
   CheckpointWriter w;
   first.write_checkpoint(w);
-  const std::string path =
-      (std::filesystem::temp_directory_path() / ("bagnold-restart-" + std::string(TypeParam::name()) + ".bin"))
-          .string();
+  const std::string path = (std::filesystem::temp_directory_path() /
+                            ("bagnold-restart-" + std::string(ExecSpace::name()) + "-" + precision_name(P) + ".bin"))
+                               .string();
   w.commit(path, Comm::self());
-  Simulation<TypeParam> resumed(scene, first.to_host());
+  Simulation<ExecSpace, P> resumed(scene, first.to_host());
   resumed.read_checkpoint(CheckpointReader(path));
   std::filesystem::remove(path);
   resumed.run(n);
@@ -456,6 +463,55 @@ TYPED_TEST(Profiles, RestartIsBitIdentical) {
   bool moved = false;
   for (size_t i = 0; i < a.size(); ++i) moved |= a.x[i][0] != c.x[i][0];
   EXPECT_TRUE(moved);
+}
+}  // namespace
+
+TYPED_TEST(Profiles, RestartIsBitIdentical) {
+  expect_restart_bit_identical<TypeParam, Precision::Double>();
+  if constexpr (kAllPrecisions) {
+    expect_restart_bit_identical<TypeParam, Precision::Mixed>();
+    expect_restart_bit_identical<TypeParam, Precision::Float>();
+  }
+}
+
+// A checkpoint records its precision: a restart in another one is refused with a message naming
+// the file and both precisions, while a warm start (a new run from that state) may change it.
+TYPED_TEST(Profiles, RestartInAnotherPrecisionIsRefused) {
+  if constexpr (!kAllPrecisions) GTEST_SKIP() << kPrecisionNotBuilt;
+  Scene scene = resting_pile_scene();
+  scene.run.dt = 1e-4;
+  scene.run.precision = Precision::Float;
+  const InitialState initial = build_initial_state<TypeParam>(scene);
+  Simulation<TypeParam, Precision::Float> first(scene, initial.particles);
+  first.run(20);
+  CheckpointWriter w;
+  first.write_checkpoint(w);
+  const std::string path =
+      (std::filesystem::temp_directory_path() / ("bagnold-precision-" + std::string(TypeParam::name()) + ".bin"))
+          .string();
+  w.commit(path, Comm::self());
+  scene.run.precision = Precision::Double;
+  Simulation<TypeParam, Precision::Double> resumed(scene, first.to_host());
+  try {
+    resumed.read_checkpoint(CheckpointReader(path));
+    ADD_FAILURE() << "a float checkpoint restarted in double";
+  } catch (const CheckpointError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find(path), std::string::npos) << what;
+    EXPECT_NE(what.find("float precision"), std::string::npos) << what;
+    EXPECT_NE(what.find("run.precision is double"), std::string::npos) << what;
+  }
+  Simulation<TypeParam, Precision::Double> warm(scene, initial.particles);  // (at rest)
+  EXPECT_NO_THROW(warm.read_checkpoint(CheckpointReader(path), /*warm=*/true));
+  std::filesystem::remove(path);
+  const HostParticles a = first.to_host(), b = warm.to_host();
+  ASSERT_EQ(a.size(), b.size());
+  long moving = 0;  // the warm start took the checkpoint's velocities, float values held exactly in double
+  for (size_t i = 0; i < a.size(); ++i) {
+    EXPECT_EQ(a.v[i][2], b.v[i][2]) << "grain " << a.gid[i];
+    moving += a.v[i][2] != 0.0;
+  }
+  EXPECT_GT(moving, 0);
 }
 
 }  // namespace bagnold::test

@@ -277,9 +277,9 @@ struct HalfListSweep : ContactLoop<Fx, Law, MemorySpace, Sink> {
 // A half list's forces: one sweep on one thread; one block of at least 6 slabs per thread where
 // the box has that many (BlockSweep, which starts the sums itself); the three colours one after
 // another otherwise.
-template <class ExecSpace, class Fx, class Law, class MemorySpace, class Sink>
+template <class ExecSpace, class Fx, class Law, class MemorySpace, class Sink, Precision P>
 void compute_half_list_forces(const ExecSpace& space, const ContactLoop<Fx, Law, MemorySpace, Sink>& rows,
-                              const NeighborList<MemorySpace>& list) {
+                              const NeighborList<MemorySpace, P>& list) {
   using Sweep = HalfListSweep<Fx, Law, MemorySpace, Sink>;
   Sweep sweep{rows, list.slab_start, list.n_slabs};
   const int n_owned = rows.n_owned;

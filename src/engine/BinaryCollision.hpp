@@ -47,39 +47,41 @@ CollisionResult measure_collision(Scene scene, double vn, double vt, bool frozen
   p.v.back() = {frozen_partner ? 0.0 : -vn, frozen_partner ? 0.0 : -vt, 0.0};
   if (frozen_partner) scene.particles.frozen_types = {2};
   scene.run.skin = 0.5;
-  Simulation<ExecSpace> sim(scene, p);
-  auto overlap = [&]() {
+  return on_precision(scene.run.precision, [&](auto precision) {
+    Simulation<ExecSpace, decltype(precision)::value> sim(scene, p);
+    auto overlap = [&]() {
+      const HostParticles h = sim.to_host();
+      const size_t a = h.gid[0] == 1 ? 0 : 1, b = 1 - a;
+      double r2 = 0;
+      for (int d = 0; d < 3; ++d) r2 += (h.x[a][d] - h.x[b][d]) * (h.x[a][d] - h.x[b][d]);
+      return std::make_pair(1.0 - std::sqrt(r2), h);
+    };
+    CollisionResult out;
+    out.energy_before = sim.thermo().ke_trans + sim.thermo().ke_rot;
+    double t_start = -1, t_end = -1;
+    double prev = overlap().first;
+    const double v_rel = frozen_partner ? vn : 2 * vn;
+    for (long k = 1; k < 2000000 && t_end < 0; ++k) {
+      sim.step();
+      out.steps = k;
+      const auto [now, h] = overlap();
+      if (prev <= 0 && now > 0) t_start = sim.time() - sim.dt() * now / (now - prev);
+      if (prev > 0 && now <= 0) t_end = sim.time() - sim.dt() * now / (now - prev);
+      prev = now;
+      out.max_overlap = std::max(out.max_overlap, now);
+    }
+    out.touched = t_start > 0 && t_end > t_start;
+    // a few steps more: the pair has separated, velocities are final
+    sim.run(5);
     const HostParticles h = sim.to_host();
     const size_t a = h.gid[0] == 1 ? 0 : 1, b = 1 - a;
-    double r2 = 0;
-    for (int d = 0; d < 3; ++d) r2 += (h.x[a][d] - h.x[b][d]) * (h.x[a][d] - h.x[b][d]);
-    return std::make_pair(1.0 - std::sqrt(r2), h);
-  };
-  CollisionResult out;
-  out.energy_before = sim.thermo().ke_trans + sim.thermo().ke_rot;
-  double t_start = -1, t_end = -1;
-  double prev = overlap().first;
-  const double v_rel = frozen_partner ? vn : 2 * vn;
-  for (long k = 1; k < 2000000 && t_end < 0; ++k) {
-    sim.step();
-    out.steps = k;
-    const auto [now, h] = overlap();
-    if (prev <= 0 && now > 0) t_start = sim.time() - sim.dt() * now / (now - prev);
-    if (prev > 0 && now <= 0) t_end = sim.time() - sim.dt() * now / (now - prev);
-    prev = now;
-    out.max_overlap = std::max(out.max_overlap, now);
-  }
-  out.touched = t_start > 0 && t_end > t_start;
-  // a few steps more: the pair has separated, velocities are final
-  sim.run(5);
-  const HostParticles h = sim.to_host();
-  const size_t a = h.gid[0] == 1 ? 0 : 1, b = 1 - a;
-  out.contact_time = t_end - t_start;
-  out.energy_after = sim.thermo().ke_trans + sim.thermo().ke_rot;
-  out.restitution = -(h.v[a][0] - h.v[b][0]) / v_rel;
-  out.v_after = h.v[a];
-  out.w_after = h.omega[a];
-  return out;
+    out.contact_time = t_end - t_start;
+    out.energy_after = sim.thermo().ke_trans + sim.thermo().ke_rot;
+    out.restitution = -(h.v[a][0] - h.v[b][0]) / v_rel;
+    out.v_after = h.v[a];
+    out.w_after = h.omega[a];
+    return out;
+  });
 }
 
 }  // namespace bagnold

@@ -1,5 +1,6 @@
 #pragma once
-// Scene -> compile-time effects (dimension and precision included). Irrelevant switches are folded before instantiation
+// Scene -> compile-time effects (the dimension included; the precision is the state's, chosen once
+// by on_precision in src/engine/Simulation.hpp). Irrelevant switches are folded before instantiation
 // (no friction: no history update variant; no tangential force: no rotation or lever arm), so only meaningful kernels
 // are compiled. Each (execution space, model) pair is compiled in its own translation unit (see CMakeLists.txt) to keep
 // builds parallel.
@@ -38,17 +39,6 @@ void on_update(HistoryUpdate u, F&& f) {
     f(std::integral_constant<HistoryUpdate, HistoryUpdate::Lammps>{});
   else
     f(std::integral_constant<HistoryUpdate, HistoryUpdate::Paper>{});
-}
-
-template <class F>
-void on_precision(Precision p, F&& f) {
-  if constexpr (kAllPrecisions) {
-    if (p == Precision::Float) return f(std::integral_constant<Precision, Precision::Float>{});
-    if (p == Precision::Mixed) return f(std::integral_constant<Precision, Precision::Mixed>{});
-  } else if (p != Precision::Double) {
-    throw SceneError(kPrecisionNotBuilt);
-  }
-  f(std::integral_constant<Precision, Precision::Double>{});
 }
 
 // Calls run(Effects<...>{}) for the scene's effects.
@@ -94,12 +84,12 @@ inline SpringDashpotParameters parameters(const ContactSettings& c) {
 // The force kernel for one contact law; defined here, instantiated per (space, law). A non-null
 // sink selects the variant that also accumulates the contact stress (sampling steps) or books the
 // energy budget (every step of a scene that asks for it).
-template <class ExecSpace, class Law>
-ForceKernel<ExecSpace> force_kernel(const Scene& scene, SimulationState<ExecSpace>& state) {
+template <class ExecSpace, class Law, Precision P>
+ForceKernel<ExecSpace> force_kernel(const Scene& scene, SimulationState<ExecSpace, P>& state) {
   using Sink = ContactSink<typename ExecSpace::memory_space>;
   ForceKernel<ExecSpace> kernel;
   const Law law{parameters(scene.contact)};
-  SimulationState<ExecSpace>* s = &state;  // host-side closure; device lambdas copy Views only
+  SimulationState<ExecSpace, P>* s = &state;  // host-side closure; device lambdas copy Views only
   const bool wall = state.flat_wall;
   auto choose = [&](auto fx) {
     using Fx = std::decay_t<decltype(fx)>;
@@ -113,44 +103,32 @@ ForceKernel<ExecSpace> force_kernel(const Scene& scene, SimulationState<ExecSpac
       }
     };
   };
-  on_precision(scene.run.precision, [&](auto precision) {
-    constexpr Precision P = value_of<decltype(precision)>;
-    if (scene.dimension == 2)
-      with_effects<2, P>(scene.contact, choose);
-    else
-      with_effects<3, P>(scene.contact, choose);
-  });
+  if (scene.dimension == 2)
+    with_effects<2, P>(scene.contact, choose);
+  else
+    with_effects<3, P>(scene.contact, choose);
   return kernel;
 }
 
-// One overload pair per enabled execution space, each defined in a generated translation unit.
-#define BAGNOLD_DECLARE_FORCE_KERNELS(SPACE)                                                 \
-  ForceKernel<SPACE> linear_force_kernel(const Scene& scene, SimulationState<SPACE>& state); \
-  ForceKernel<SPACE> hertz_force_kernel(const Scene& scene, SimulationState<SPACE>& state);
-#ifdef KOKKOS_ENABLE_SERIAL
-BAGNOLD_DECLARE_FORCE_KERNELS(Kokkos::Serial)
-#endif
-#ifdef KOKKOS_ENABLE_OPENMP
-BAGNOLD_DECLARE_FORCE_KERNELS(Kokkos::OpenMP)
-#endif
-#ifdef KOKKOS_ENABLE_CUDA
-BAGNOLD_DECLARE_FORCE_KERNELS(Kokkos::Cuda)
-#endif
-#undef BAGNOLD_DECLARE_FORCE_KERNELS
+// Instantiated for every enabled execution space and precision, each law in a generated
+// translation unit (src/engine/ForceDispatchInstance.cpp.in).
+template <class ExecSpace, Precision P>
+ForceKernel<ExecSpace> linear_force_kernel(const Scene& scene, SimulationState<ExecSpace, P>& state);
+template <class ExecSpace, Precision P>
+ForceKernel<ExecSpace> hertz_force_kernel(const Scene& scene, SimulationState<ExecSpace, P>& state);
 
 }  // namespace dispatch
 
-template <class ExecSpace>
-StepKernels<ExecSpace> select_kernels(const Scene& scene, SimulationState<ExecSpace>& state) {
+template <class ExecSpace, Precision P>
+StepKernels<ExecSpace> select_kernels(const Scene& scene, SimulationState<ExecSpace, P>& state) {
   using M = typename ExecSpace::memory_space;
   StepKernels<ExecSpace> k;
-  SimulationState<ExecSpace>* s = &state;
+  SimulationState<ExecSpace, P>* s = &state;
   auto with_dimension = [&](auto dim) {
     constexpr int Dim = dispatch::value_of<decltype(dim)>;
     dispatch::on(scene.contact.spins(), [&](auto rot) {
-      dispatch::on_precision(scene.run.precision, [&](auto precision) {
+      {
         constexpr bool Rot = dispatch::value_of<decltype(rot)>;
-        constexpr Precision P = dispatch::value_of<decltype(precision)>;
         if (scene.run.integrator == Integrator::Gear) {
           using Gear = GearPredictorCorrector<Dim, Rot, M, P>;
           k.start = [s] { Gear(s->particles, s->dt, s->inertia_factor).start(s->space, s->particles.n_owned); };
@@ -169,7 +147,7 @@ StepKernels<ExecSpace> select_kernels(const Scene& scene, SimulationState<ExecSp
                 .kick_kick_drift(s->space, s->particles.n_owned);
           };
         }
-      });
+      }
     });
     k.bin_and_build_list = [s] {
       bin_particles<Dim>(s->space, s->particles, s->ghost_cut, s->bins);
@@ -182,8 +160,8 @@ StepKernels<ExecSpace> select_kernels(const Scene& scene, SimulationState<ExecSp
     with_dimension(std::integral_constant<int, 2>{});
   else
     with_dimension(std::integral_constant<int, 3>{});
-  k.forces = scene.contact.model == ContactModel::L ? dispatch::linear_force_kernel(scene, state)
-                                                    : dispatch::hertz_force_kernel(scene, state);
+  k.forces = scene.contact.model == ContactModel::L ? dispatch::linear_force_kernel<ExecSpace, P>(scene, state)
+                                                    : dispatch::hertz_force_kernel<ExecSpace, P>(scene, state);
   return k;
 }
 

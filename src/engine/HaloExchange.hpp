@@ -45,7 +45,8 @@ class HaloExchange {
 
   // Owned grains outside this rank's block go to the block's owner, with their history rows
   // from `snap` (taken before the rebuild); arrivals join the owned range and the snapshot.
-  void migrate(const ExecSpace& space, Particles<M>& p, HistorySnapshot<M>& snap) {
+  template <Precision P>
+  void migrate(const ExecSpace& space, Particles<M, P>& p, HistorySnapshot<M, P>& snap) {
     counts_.migrated = 0;
     if (comm_.size() == 1) return;
     const int me = comm_.rank();
@@ -161,7 +162,8 @@ class HaloExchange {
 
   // The ghost plan for the current owned positions (every swap, in order), and the ghosts'
   // static values and first positions.
-  void build(const ExecSpace& space, Particles<M>& p, double cut) {
+  template <Precision P>
+  void build(const ExecSpace& space, Particles<M, P>& p, double cut) {
     swaps_.clear();
     p.n_ghost = 0;
     int at = 0;
@@ -214,7 +216,8 @@ class HaloExchange {
   }
 
   // Positions, velocities and spins of every ghost from its source, swap by swap.
-  void update(const ExecSpace& space, Particles<M>& p) {
+  template <Precision P>
+  void update(const ExecSpace& space, Particles<M, P>& p) {
     for (size_t k = 0; k < swaps_.size(); ++k) {
       const Swap& s = swaps_[k];
       if (s.local())
@@ -226,8 +229,9 @@ class HaloExchange {
 
   // The arrivals' rows become rows n_rows.. of the snapshot, found through their gids. (Public
   // only because nvcc's device lambdas may not sit in private member functions.)
-  void append_history(const ExecSpace& space, const Particles<M>& p, int first, const std::vector<int>& lengths,
-                      const std::vector<double>& entries, HistorySnapshot<M>& snap) {
+  template <Precision P>
+  void append_history(const ExecSpace& space, const Particles<M, P>& p, int first, const std::vector<int>& lengths,
+                      const std::vector<double>& entries, HistorySnapshot<M, P>& snap) {
     auto offsets_h = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), snap.offsets);
     const int old_rows = snap.n_rows;
     const int old_slots = old_rows > 0 ? offsets_h(old_rows) : 0;
@@ -260,7 +264,8 @@ class HaloExchange {
   }
 
  private:
-  void send_and_receive(const ExecSpace& space, Particles<M>& p, const Swap& s, int tag, bool with_static) {
+  template <Precision P>
+  void send_and_receive(const ExecSpace& space, Particles<M, P>& p, const Swap& s, int tag, bool with_static) {
     const int stride = kGhostMoving + (with_static ? kGhostStatic : 0);
     grow(send_, send_h_, static_cast<size_t>(s.n_send) * stride);
     grow(recv_, recv_h_, static_cast<size_t>(s.n_recv) * stride);

@@ -33,7 +33,8 @@ class ProfileSampler {
   // For the force phase of a sampling step: null when the scene does not ask for stress.
   const ContactSink<memory_space>* stress_sink() const { return settings_.stress ? &sink_ : nullptr; }
 
-  void sample(const SimulationState<ExecSpace>& s) {
+  template <Precision P>
+  void sample(const SimulationState<ExecSpace, P>& s) {
     sample_grain_fields(s.space, s.particles, s.list, grid_, s.flat_wall, s.wall_z, sums_);
     if (dissipation_.extent(0) > 0 && s.budget_work.extent(0) > 0)
       sample_dissipation(s.space, s.particles, s.budget_work, s.dt, grid_, dissipation_);

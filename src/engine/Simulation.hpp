@@ -54,10 +54,26 @@ struct ThermoRow {
 // which sets the grains' order; `PartByGid`: a checkpoint's rows, ordered by gid).
 enum class StartingShare { Whole, Part, PartByGid };
 
-template <class ExecSpace>
+// Calls f(std::integral_constant<Precision, P>{}) for the precision p: where a run chooses, once,
+// the storage its Simulation is compiled for. A mode this build does not compile is a SceneError.
+template <class F>
+decltype(auto) on_precision(Precision p, F&& f) {
+  if constexpr (kAllPrecisions) {
+    if (p == Precision::Float) return f(std::integral_constant<Precision, Precision::Float>{});
+    if (p == Precision::Mixed) return f(std::integral_constant<Precision, Precision::Mixed>{});
+  } else if (p != Precision::Double) {
+    throw SceneError(kPrecisionNotBuilt);
+  }
+  return f(std::integral_constant<Precision, Precision::Double>{});
+}
+
+// P: the precision the grains and their contact history are stored and advanced in; the scene's
+// run.precision must be P (on_precision above picks it).
+template <class ExecSpace, Precision P = Precision::Double>
 class Simulation {
  public:
   using memory_space = typename ExecSpace::memory_space;
+  static constexpr Precision precision = P;
 
   // Validates what needs the particles (time step against the collision time, damping,
   // box size, initial overlaps, finite values) and throws SceneError before anything is
@@ -149,7 +165,7 @@ class Simulation {
   void adopt_msd_reference_by_gid(const CheckpointReader& r);
 
   // for tests and benchmarks (its velocities lag half a step while a kick is left: finish_kick)
-  SimulationState<ExecSpace>& state() { return state_; }
+  SimulationState<ExecSpace, P>& state() { return state_; }
 
  private:
   template <class F>
@@ -190,7 +206,7 @@ class Simulation {
   long total_grains_ = 0;
   bool parted_ = false;          // started from parts (collectively: even a rank whose part is empty)
   std::vector<int> start_rank_;  // with a part: the rank each of its grains was sent to
-  SimulationState<ExecSpace> state_;
+  SimulationState<ExecSpace, P> state_;
   StepKernels<ExecSpace> kernels_;
   PhaseTimers timers_;
   long step_ = 0;

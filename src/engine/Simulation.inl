@@ -1,4 +1,4 @@
-// Definitions of Simulation<ExecSpace>; included by one translation unit per execution space.
+// Definitions of Simulation<ExecSpace, P>; included by one translation unit per execution space.
 #include <algorithm>
 #include <cmath>
 #include <random>
@@ -36,11 +36,14 @@ inline void check_finite_start(const Scene& scene, const HostParticles& initial)
 }
 }  // namespace detail
 
-template <class ExecSpace>
-Simulation<ExecSpace>::Simulation(const Scene& given, const HostParticles& initial, ExecSpace space, Comm comm,
+template <class ExecSpace, Precision P>
+Simulation<ExecSpace, P>::Simulation(const Scene& given, const HostParticles& initial, ExecSpace space, Comm comm,
                                   StartingShare share)
     : comm_(comm) {
-  SimulationState<ExecSpace>& s = state_;
+  if (given.run.precision != P)
+    throw std::logic_error(std::string("Simulation<") + precision_name(P) + ">: the scene's run.precision is " +
+                           precision_name(given.run.precision) + " (on_precision chooses the Simulation)");
+  SimulationState<ExecSpace, P>& s = state_;
   const bool whole = share == StartingShare::Whole || comm_.size() == 1;
   // ---- checks that need the particles (with parts, every rank reports the first rank's finding)
   const size_t n = initial.size();
@@ -96,7 +99,7 @@ Simulation<ExecSpace>::Simulation(const Scene& given, const HostParticles& initi
   total_grains_ = whole ? static_cast<long>(n) : comm_.sum(static_cast<long>(n));
 
   const int n_mine = upload_owned_grains(scene, initial, frozen, grid, whole ? StartingShare::Whole : share);
-  Particles<memory_space>& p = s.particles;
+  Particles<memory_space, P>& p = s.particles;
   if (gear_) p.reserve_gear_derivatives(n_mine);
   kernels_ = select_kernels(scene, s);
 
@@ -111,8 +114,8 @@ Simulation<ExecSpace>::Simulation(const Scene& given, const HostParticles& initi
 }
 
 // Which grains are frozen (the scene's frozen types); a type that matches no grain of a data file is a mistake.
-template <class ExecSpace>
-std::vector<std::uint8_t> Simulation<ExecSpace>::frozen_flags(const Scene& given, const HostParticles& initial,
+template <class ExecSpace, Precision P>
+std::vector<std::uint8_t> Simulation<ExecSpace, P>::frozen_flags(const Scene& given, const HostParticles& initial,
                                                               bool whole) const {
   const size_t n = initial.size();
   std::vector<std::uint8_t> frozen(n, 0);
@@ -129,9 +132,9 @@ std::vector<std::uint8_t> Simulation<ExecSpace>::frozen_flags(const Scene& given
 }
 
 // The contact must not be overdamped, and dt must resolve it (at most t_col/10).
-template <class ExecSpace>
-void Simulation<ExecSpace>::check_time_step(const Scene& scene, double m_min) {
-  const SimulationState<ExecSpace>& s = state_;
+template <class ExecSpace, Precision P>
+void Simulation<ExecSpace, P>::check_time_step(const Scene& scene, double m_min) {
+  const SimulationState<ExecSpace, P>& s = state_;
   const ContactSettings& c = scene.contact;
   if (std::isfinite(m_min)) {
     std::ostringstream why;
@@ -153,9 +156,9 @@ void Simulation<ExecSpace>::check_time_step(const Scene& scene, double m_min) {
 }
 
 // Each periodic length must exceed twice the neighbor cutoff, so that no grain meets its own image.
-template <class ExecSpace>
-void Simulation<ExecSpace>::check_box_against_cutoff(const Scene& scene) const {
-  const SimulationState<ExecSpace>& s = state_;
+template <class ExecSpace, Precision P>
+void Simulation<ExecSpace, P>::check_box_against_cutoff(const Scene& scene) const {
+  const SimulationState<ExecSpace, P>& s = state_;
   for (int d = 0; d < 3; ++d)
     if (s.box.periodic[d] && s.box.length(d) <= 2.0 * s.ghost_cut) {
       std::ostringstream why;
@@ -166,11 +169,11 @@ void Simulation<ExecSpace>::check_box_against_cutoff(const Scene& scene) const {
 }
 
 // This rank's grains onto the device, as the precision's storage would hold them; returns their count.
-template <class ExecSpace>
-int Simulation<ExecSpace>::upload_owned_grains(const Scene& scene, const HostParticles& given,
+template <class ExecSpace, Precision P>
+int Simulation<ExecSpace, P>::upload_owned_grains(const Scene& scene, const HostParticles& given,
                                                const std::vector<std::uint8_t>& given_frozen, const DomainGrid& grid,
                                                StartingShare share) {
-  SimulationState<ExecSpace>& s = state_;
+  SimulationState<ExecSpace, P>& s = state_;
   const bool whole = share == StartingShare::Whole;
   // the starting state as the precision's storage would hold it; the jitter draws for every
   // grain in file order (three per moving grain), so all ranks agree on every position: a part
@@ -184,9 +187,8 @@ int Simulation<ExecSpace>::upload_owned_grains(const Scene& scene, const HostPar
     const long moving_below = comm_.sum_below(moving);
     if (jittered) rng.discard(3 * static_cast<unsigned long long>(moving_below));
   }
-  const Precision precision = scene.run.precision;
-  auto as_position = [precision](double a) { return precision == Precision::Float ? double(float(a)) : a; };
-  auto as_real = [precision](double a) { return precision == Precision::Double ? a : double(float(a)); };
+  // (the positions as stored: each grain's rank is chosen from the value it will have)
+  auto as_position = [](double a) { return double(typename PrecisionTraits<P>::Position(a)); };
   std::vector<std::array<double, 3>> given_start(given.size());
   for (size_t i = 0; i < given.size(); ++i)
     for (int d = 0; d < 3; ++d)
@@ -236,7 +238,7 @@ int Simulation<ExecSpace>::upload_owned_grains(const Scene& scene, const HostPar
   for (size_t i = 0; i < initial.size(); ++i)
     if (!whole || owner_of(start[i]) == comm_.rank()) mine.push_back(i);
   const int n_mine = static_cast<int>(mine.size());
-  Particles<memory_space>& p = s.particles;
+  Particles<memory_space, P>& p = s.particles;
   p.flat_wall = s.flat_wall;
   p.reserve(n_mine);
   p.reserve_owned_only(n_mine);
@@ -256,8 +258,8 @@ int Simulation<ExecSpace>::upload_owned_grains(const Scene& scene, const HostPar
       const size_t i = mine[k];
       for (int d = 0; d < 3; ++d) {
         x(k, d) = start[i][d];
-        v(k, d) = frozen[i] ? 0.0 : as_real(initial.v[i][d]);
-        w(k, d) = frozen[i] ? 0.0 : as_real(initial.omega[i][d]);
+        v(k, d) = frozen[i] ? 0.0 : initial.v[i][d];
+        w(k, d) = frozen[i] ? 0.0 : initial.omega[i][d];
         image(k, d) = initial.image[i][d];
       }
       radius(k) = initial.radius[i];
@@ -279,8 +281,8 @@ int Simulation<ExecSpace>::upload_owned_grains(const Scene& scene, const HostPar
   return n_mine;
 }
 
-template <class ExecSpace>
-void Simulation<ExecSpace>::step(const ContactSink<memory_space>* stress, bool leave_kick) {
+template <class ExecSpace, Precision P>
+void Simulation<ExecSpace, P>::step(const ContactSink<memory_space>* stress, bool leave_kick) {
   double moved2 = -1;  // the drift's skin check; Gear's prediction leaves it to needs_rebuild
   state_.skin_shift = frame_.shift((step_ + 1 - built_at_step_) * state_.dt);  // the mean flow's part of a displacement
   if (gear_) {
@@ -313,11 +315,11 @@ void Simulation<ExecSpace>::step(const ContactSink<memory_space>* stress, bool l
 
 // The force phase's sink: the sampler's (stress) on its steps, with the budget's booking on every
 // step of a scene that asks for it.
-template <class ExecSpace>
-const ContactSink<typename ExecSpace::memory_space>* Simulation<ExecSpace>::sink_for_step(
+template <class ExecSpace, Precision P>
+const ContactSink<typename ExecSpace::memory_space>* Simulation<ExecSpace, P>::sink_for_step(
     const ContactSink<memory_space>* stress, ContactSink<memory_space>& with_budget) {
   if (!budget_on_) return stress;
-  const Particles<memory_space>& p = state_.particles;
+  const Particles<memory_space, P>& p = state_.particles;
   BudgetTerms<memory_space>& work = state_.budget_work;
   if (work.extent(0) < static_cast<size_t>(p.n_owned))
     work = BudgetTerms<memory_space>("Budget::work", p.x.extent(0));
@@ -334,22 +336,22 @@ const ContactSink<typename ExecSpace::memory_space>* Simulation<ExecSpace>::sink
   return &with_budget;
 }
 
-template <class ExecSpace>
-void Simulation<ExecSpace>::add_step_to_budget() {
+template <class ExecSpace, Precision P>
+void Simulation<ExecSpace, P>::add_step_to_budget() {
   double step[budget::Count] = {};
   budget_step_sums(state_.space, state_.particles, state_.budget_work, state_.gravity, state_.dt, step);
   ledger_.add_step(step);
 }
 
-template <class ExecSpace>
-void Simulation<ExecSpace>::finish_kick() {
+template <class ExecSpace, Precision P>
+void Simulation<ExecSpace, P>::finish_kick() {
   if (!kick_left_) return;
   phase(Phase::HalfKick, kernels_.half_kick);
   kick_left_ = false;
 }
 
-template <class ExecSpace>
-void Simulation<ExecSpace>::require_finished_kick(const char* reader) const {
+template <class ExecSpace, Precision P>
+void Simulation<ExecSpace, P>::require_finished_kick(const char* reader) const {
   if (kick_left_)
     throw std::logic_error(
         std::string("Simulation::") + reader +
@@ -363,8 +365,8 @@ void Simulation<ExecSpace>::require_finished_kick(const char* reader) const {
 // rank rebuilds at the same step as one rank would.
 // With rebuild_every = N the list is rebuilt every N steps and never checked (LAMMPS's
 // "neigh_modify every N check no"): cheaper, and it misses contacts if N is too long.
-template <class ExecSpace>
-bool Simulation<ExecSpace>::needs_rebuild(double local_moved2) const {
+template <class ExecSpace, Precision P>
+bool Simulation<ExecSpace, P>::needs_rebuild(double local_moved2) const {
   const double half = 0.5 * state_.skin;
   const double moved2 = comm_.max(
       local_moved2 >= 0 ? local_moved2 : max_displacement_squared(state_.space, state_.particles, state_.skin_shift));
@@ -388,11 +390,11 @@ bool Simulation<ExecSpace>::needs_rebuild(double local_moved2) const {
 // The skin check's frame for the list just built (kernels/SkinFrame.hpp): the least-squares line
 // of the grains' velocities against height, from exact fixed-point sums over every rank, taken
 // where it predicts a longer interval to the next build than LAMMPS's check.
-template <class ExecSpace>
-void Simulation<ExecSpace>::choose_skin_frame() {
+template <class ExecSpace, Precision P>
+void Simulation<ExecSpace, P>::choose_skin_frame() {
   frame_ = SkinFrame{};
   if (skin_check_ != SkinCheck::MeanFlow || rebuild_every_ > 0) return;
-  const SimulationState<ExecSpace>& s = state_;
+  const SimulationState<ExecSpace, P>& s = state_;
   std::array<double, 2> range = flow_fit_ranges(s.space, s.particles);
   comm_.max_in_place(range.data(), range.size());
   if (!(range[0] > 0 && range[0] < 1e300 && range[1] > 0 && range[1] < 1e300)) return;  // at rest, or not finite
@@ -406,9 +408,9 @@ void Simulation<ExecSpace>::choose_skin_frame() {
   frame_ = choose_frame(line, spread, s.ghost_cut);
 }
 
-template <class ExecSpace>
-std::string Simulation<ExecSpace>::not_finite_message(int index) const {
-  const Particles<memory_space>& p = state_.particles;
+template <class ExecSpace, Precision P>
+std::string Simulation<ExecSpace, P>::not_finite_message(int index) const {
+  const Particles<memory_space, P>& p = state_.particles;
   // Whole views: this is the failure path, and on a GPU a one-row slice of a LayoutLeft view is
   // not contiguous, which deep_copy cannot move between host and device.
   auto one = [&](const auto& view) {
@@ -429,8 +431,8 @@ std::string Simulation<ExecSpace>::not_finite_message(int index) const {
 }
 
 // The rank that holds a non-finite grain names it; every rank throws the same error.
-template <class ExecSpace>
-void Simulation<ExecSpace>::stop_if_not_finite() const {
+template <class ExecSpace, Precision P>
+void Simulation<ExecSpace, P>::stop_if_not_finite() const {
   const int bad = first_not_finite(state_.space, state_.particles);
   const std::string why = comm_.first_message(bad >= 0 ? not_finite_message(bad) : std::string());
   if (!why.empty()) throw NumericalError(why);
@@ -439,13 +441,13 @@ void Simulation<ExecSpace>::stop_if_not_finite() const {
 // History keys are read before anything moves; then owners wrap, go to the rank whose block
 // holds them (history rows with them), are reordered by cell (memory locality for the contact
 // loop) and the ghosts are remade.
-template <class ExecSpace>
-void Simulation<ExecSpace>::rebuild_ghosts() {
-  SimulationState<ExecSpace>& s = state_;
+template <class ExecSpace, Precision P>
+void Simulation<ExecSpace, P>::rebuild_ghosts() {
+  SimulationState<ExecSpace, P>& s = state_;
   save_history(s.space, s.particles, s.list, s.history);
   // the old slots are done with: freed before the rebuild's scratch is allocated (peak memory)
   s.list.partners = Kokkos::View<int*, memory_space>();
-  s.list.shear = Kokkos::View<double* [3], memory_space>();
+  s.list.shear = typename NeighborList<memory_space, P>::ShearView();
   s.list.touching = Kokkos::View<Touching*, memory_space>();
   wrap_into_box(s.space, s.particles, s.box);
   s.halo.migrate(s.space, s.particles, s.history);
@@ -453,19 +455,19 @@ void Simulation<ExecSpace>::rebuild_ghosts() {
   s.halo.build(s.space, s.particles, s.ghost_cut);
 }
 
-template <class ExecSpace>
-void Simulation<ExecSpace>::update_ghosts() {
+template <class ExecSpace, Precision P>
+void Simulation<ExecSpace, P>::update_ghosts() {
   state_.halo.update(state_.space, state_.particles);
 }
 
-template <class ExecSpace>
-void Simulation<ExecSpace>::rebuild_neighbors(const long positions_step) {
-  SimulationState<ExecSpace>& s = state_;
+template <class ExecSpace, Precision P>
+void Simulation<ExecSpace, P>::rebuild_neighbors(const long positions_step) {
+  SimulationState<ExecSpace, P>& s = state_;
   kernels_.bin_and_build_list();
   s.list.slab_start = s.sort_scratch.slab_start;  // the slabs of the order the list was built in
   s.list.n_slabs = s.sort_scratch.n_slabs;
   restore_history(s.space, s.particles, s.list, s.history);
-  s.history = HistorySnapshot<memory_space>();                // taken again at the next rebuild
+  s.history = HistorySnapshot<memory_space, P>();                // taken again at the next rebuild
   const auto owned = std::make_pair(0, s.particles.n_owned);  // the owned count changes as grains change rank
   Kokkos::deep_copy(s.space, Kokkos::subview(s.particles.x_at_build, owned, Kokkos::ALL),
                     Kokkos::subview(s.particles.x, owned, Kokkos::ALL));
@@ -473,8 +475,8 @@ void Simulation<ExecSpace>::rebuild_neighbors(const long positions_step) {
   choose_skin_frame();
 }
 
-template <class ExecSpace>
-void Simulation<ExecSpace>::set_theta(double degrees) {
+template <class ExecSpace, Precision P>
+void Simulation<ExecSpace, P>::set_theta(double degrees) {
   // LAMMPS's fix gravity chute arithmetic, so both codes see the same bits.
   theta_degrees_ = degrees;
   const double deg2rad = M_PI / 180.0;
@@ -482,10 +484,10 @@ void Simulation<ExecSpace>::set_theta(double degrees) {
   state_.gravity = Vec3{g_ * std::sin(deg2rad * polar), 0.0, g_ * std::cos(deg2rad * polar)};
 }
 
-template <class ExecSpace>
-ThermoRow Simulation<ExecSpace>::thermo() const {
+template <class ExecSpace, Precision P>
+ThermoRow Simulation<ExecSpace, P>::thermo() const {
   require_finished_kick("thermo");
-  const SimulationState<ExecSpace>& s = state_;
+  const SimulationState<ExecSpace, P>& s = state_;
   stop_if_not_finite();
   const KineticEnergies ke = kinetic_energies(s.space, s.particles, s.inertia_factor);
   const MovingGrains moving = moving_grains(s.space, s.particles);
@@ -515,8 +517,8 @@ ThermoRow Simulation<ExecSpace>::thermo() const {
   return row;
 }
 
-template <class ExecSpace>
-double Simulation<ExecSpace>::max_overlap() const {
+template <class ExecSpace, Precision P>
+double Simulation<ExecSpace, P>::max_overlap() const {
   return comm_.max(max_overlap_fraction(state_.space, state_.particles, state_.list));
 }
 
@@ -536,17 +538,17 @@ std::vector<double> rows_as_doubles(const View& view, int rows) {
 
 // Each rank puts its own grains' rows, one record per field ("grain.x", "grain.v", ...), their
 // gids ("grain.gid_order") and their history; the file holds the ranks' rows in rank order.
-template <class ExecSpace>
-void Simulation<ExecSpace>::write_checkpoint(CheckpointWriter& w) const {
+template <class ExecSpace, Precision P>
+void Simulation<ExecSpace, P>::write_checkpoint(CheckpointWriter& w) const {
   require_finished_kick("write_checkpoint");
-  const SimulationState<ExecSpace>& s = state_;
-  Particles<memory_space> p = s.particles;  // shallow: the field visitor is not const
+  const SimulationState<ExecSpace, P>& s = state_;
+  Particles<memory_space, P> p = s.particles;  // shallow: the field visitor is not const
   s.space.fence();
   const int n = p.n_owned;
   auto gid = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), p.gid);
   // the history in full orientation (both grains' rows), as a rebuild keeps it: any list kind and
   // any rank count can restart from it
-  HistorySnapshot<memory_space> snap;
+  HistorySnapshot<memory_space, P> snap;
   save_history(s.space, s.particles, s.list, snap);
   auto offsets = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), snap.offsets);
   auto partner_gid = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), snap.partner_gid);
@@ -569,6 +571,7 @@ void Simulation<ExecSpace>::write_checkpoint(CheckpointWriter& w) const {
   w.put_value("sim.box", s.box);
   w.put_value("sim.grains", grains);
   w.put_value("sim.ranks", comm_.size());
+  w.put_string("sim.precision", precision_name(P));
   w.put_value("list.builds", s.list.builds);
   if (budget_on_) {
     ledger.back() = ledger_.started ? 1.0 : 0.0;
@@ -589,16 +592,16 @@ void Simulation<ExecSpace>::write_checkpoint(CheckpointWriter& w) const {
 
 // The grains as they were at the last neighbor build (x = x_at_build): the Simulation made from
 // them builds the same list that run had; read_checkpoint() then puts back the present state.
-template <class ExecSpace>
-HostParticles Simulation<ExecSpace>::particles_in_checkpoint(const CheckpointReader& r) {
+template <class ExecSpace, Precision P>
+HostParticles Simulation<ExecSpace, P>::particles_in_checkpoint(const CheckpointReader& r) {
   return CheckpointRows::whole(r).particles(r.get_value<Box>("sim.box"), r.path());
 }
 
-template <class ExecSpace>
-void Simulation<ExecSpace>::adopt_msd_reference_by_gid(const CheckpointReader& r) {
+template <class ExecSpace, Precision P>
+void Simulation<ExecSpace, P>::adopt_msd_reference_by_gid(const CheckpointReader& r) {
   const auto yz = r.get<double>("msd.yz");
   const auto bulk = r.get<std::uint8_t>("msd.bulk");
-  Particles<memory_space>& p = state_.particles;
+  Particles<memory_space, P>& p = state_.particles;
   p.tracks_msd = true;
   p.reserve_owned_only(p.n_owned);
   auto gid = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), p.gid);
@@ -612,20 +615,26 @@ void Simulation<ExecSpace>::adopt_msd_reference_by_gid(const CheckpointReader& r
   Kokkos::deep_copy(p.msd_reference, ref);
 }
 
-template <class ExecSpace>
-void Simulation<ExecSpace>::read_checkpoint(const CheckpointReader& r, bool warm) {
+template <class ExecSpace, Precision P>
+void Simulation<ExecSpace, P>::read_checkpoint(const CheckpointReader& r, bool warm) {
   read_checkpoint(r, CheckpointRows::whole(r), warm);
 }
 
-template <class ExecSpace>
-void Simulation<ExecSpace>::read_checkpoint(const CheckpointReader& r, const CheckpointRows& given, bool warm) {
-  SimulationState<ExecSpace>& s = state_;
-  Particles<memory_space>& p = s.particles;
+template <class ExecSpace, Precision P>
+void Simulation<ExecSpace, P>::read_checkpoint(const CheckpointReader& r, const CheckpointRows& given, bool warm) {
+  SimulationState<ExecSpace, P>& s = state_;
+  Particles<memory_space, P>& p = s.particles;
   const long grains = r.get_value<long>("sim.grains");
   if (grains != total_grains_)
     throw CheckpointError(r.path() + ": holds " + std::to_string(grains) + " grains, the scene " +
                           std::to_string(total_grains_));
   const long their_step = r.get_value<long>("sim.step");
+  // a restart goes on in the precision it ran in (a checkpoint without the record is double's); a
+  // warm start is a new run and may take another
+  const std::string their_precision = r.has("sim.precision") ? r.get_string("sim.precision") : "double";
+  if (!warm && their_precision != precision_name(P))
+    throw CheckpointError(r.path() + ": written by a run in " + their_precision + " precision, and run.precision is " +
+                          precision_name(P) + "; a restart continues in the precision it started in");
   if (!warm) {  // a warm start keeps its own clock (step 0, t = 0) and its scene's angle
     step_ = their_step;
     time_ = r.get_value<double>("sim.time");
@@ -701,12 +710,12 @@ void Simulation<ExecSpace>::read_checkpoint(const CheckpointReader& r, const Che
   for (size_t k = 0; k < mine.size(); ++k) first[k + 1] = first[k] + lengths.at(k);
   if (entries.size() != 4 * first.back())
     throw CheckpointError(r.path() + ": record 'history.entries' has the wrong size");
-  HistorySnapshot<memory_space>& snap = s.history;
+  HistorySnapshot<memory_space, P>& snap = s.history;
   std::vector<int> offsets(n + 1, 0);
   for (int i = 0; i < n; ++i) offsets[i + 1] = offsets[i] + lengths[record[i]];
   snap.offsets = Kokkos::View<int*, memory_space>("HistorySnapshot::offsets", n + 1);
   snap.partner_gid = Kokkos::View<GlobalId*, memory_space>("HistorySnapshot::partner_gid", offsets[n]);
-  snap.shear = Kokkos::View<double* [3], memory_space>("HistorySnapshot::shear", offsets[n]);
+  snap.shear = typename HistorySnapshot<memory_space, P>::ShearView("HistorySnapshot::shear", offsets[n]);
   snap.n_rows = n;
   {
     auto o = Kokkos::create_mirror_view(snap.offsets);
@@ -729,15 +738,15 @@ void Simulation<ExecSpace>::read_checkpoint(const CheckpointReader& r, const Che
       "Checkpoint::history_rows", Kokkos::RangePolicy<ExecSpace>(s.space, 0, n),
       KOKKOS_LAMBDA(const int i) { history_row(i) = i; });
   restore_history(s.space, p, s.list, snap);
-  s.history = HistorySnapshot<memory_space>();
+  s.history = HistorySnapshot<memory_space, P>();
   update_ghosts();
   s.space.fence();
 }
 
-template <class ExecSpace>
-HostParticles Simulation<ExecSpace>::local_to_host() const {
+template <class ExecSpace, Precision P>
+HostParticles Simulation<ExecSpace, P>::local_to_host() const {
   require_finished_kick("local_to_host");
-  const Particles<memory_space>& p = state_.particles;
+  const Particles<memory_space, P>& p = state_.particles;
   HostParticles h;
   h.box = state_.box;
   const int n = p.n_owned;
@@ -760,18 +769,18 @@ HostParticles Simulation<ExecSpace>::local_to_host() const {
   return h;
 }
 
-template <class ExecSpace>
-HostParticles Simulation<ExecSpace>::to_host() const {
+template <class ExecSpace, Precision P>
+HostParticles Simulation<ExecSpace, P>::to_host() const {
   require_finished_kick("to_host");
   return gather_particles(comm_, local_to_host());
 }
 
-template <class ExecSpace>
-void Simulation<ExecSpace>::check_initial_overlaps(const Scene& scene, const HostParticles& initial) const {
+template <class ExecSpace, Precision P>
+void Simulation<ExecSpace, P>::check_initial_overlaps(const Scene& scene, const HostParticles& initial) const {
   const double deepest = max_overlap();
   if (deepest <= scene.particles.max_initial_overlap) return;
   // too deep: a rank holding such a pair finds it on the host and names it
-  const SimulationState<ExecSpace>& s = state_;
+  const SimulationState<ExecSpace, P>& s = state_;
   auto x = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), s.particles.x);
   auto radius = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), s.particles.radius);
   auto offsets = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), s.list.offsets);

@@ -14,15 +14,17 @@
 
 namespace bagnold {
 
-template <class ExecSpace>
+// P: the precision the grains and the contact history are stored in (kernels/Precision.hpp).
+template <class ExecSpace, Precision P = Precision::Double>
 struct SimulationState {
   using memory_space = typename ExecSpace::memory_space;
+  static constexpr Precision precision = P;
   ExecSpace space;
-  Particles<memory_space> particles;
-  NeighborList<memory_space> list;
+  Particles<memory_space, P> particles;
+  NeighborList<memory_space, P> list;
   CellBins<memory_space> bins;
   HaloExchange<ExecSpace> halo;  // migration and ghosts: periodic images and neighbor ranks
-  HistorySnapshot<memory_space> history;
+  HistorySnapshot<memory_space, P> history;
   SortScratch<memory_space> sort_scratch;
   Box box;
   Vec3 gravity{0, 0, 0};
@@ -56,7 +58,7 @@ struct StepKernels {
   ForceKernel<ExecSpace> forces;
 };
 
-template <class ExecSpace>
-StepKernels<ExecSpace> select_kernels(const Scene& scene, SimulationState<ExecSpace>& state);
+template <class ExecSpace, Precision P>
+StepKernels<ExecSpace> select_kernels(const Scene& scene, SimulationState<ExecSpace, P>& state);
 
 }  // namespace bagnold

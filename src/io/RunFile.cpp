@@ -86,6 +86,7 @@ void RunFile::write(const RunInfo& info, const TimeSeries& series, const Profile
     h5::write_attr(scene, "pile_H", info.pile_H);
     h5::write_attr(scene, "ranks", info.ranks);
     h5::write_attr(scene, "decomposition", info.decomposition);
+    h5::write_attr(scene, "precision", info.precision);
 
     h5::Handle ts = h5::create_group(file, "timeseries");
     TimeSeries copy = series;

@@ -20,6 +20,7 @@ struct RunInfo {
   long moving_grains = 0;
   long ranks = 1;  // MPI ranks of the run, and their blocks in x and y
   std::string decomposition = "1 x 1";
+  std::string precision = "double";  // run.precision: the storage of the grains' fields
 };
 
 struct TimeSeries {

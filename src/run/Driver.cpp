@@ -26,9 +26,15 @@ int run_scene(const RunOptions& options) {
     if (!options.out_dir.empty()) scene.output.dir = options.out_dir;
     if (options.thermo_every > 0) scene.run.thermo_every = options.thermo_every;
     if (options.position_jitter >= 0) scene.particles.position_jitter = options.position_jitter;
+    // the run on one execution space, in the scene's precision (the one place it is chosen)
+    auto run_on = [&](auto space, const RunOptions& chosen, const char* name) {
+      return on_precision(scene.run.precision, [&](auto precision) {
+        return Run<decltype(space), decltype(precision)::value>(scene, chosen, name).execute();
+      });
+    };
     const std::string& b = options.backend;
 #ifdef KOKKOS_ENABLE_CUDA
-    if (b == "cuda" || b == "default") return Run<Kokkos::Cuda>(scene, options, "Cuda").execute();
+    if (b == "cuda" || b == "default") return run_on(Kokkos::Cuda(), options, "Cuda");
 #endif
 #ifdef KOKKOS_ENABLE_OPENMP
     if (b == "openmp" || b == "default") {
@@ -41,13 +47,13 @@ int run_scene(const RunOptions& options) {
           });
 #ifdef KOKKOS_ENABLE_SERIAL
       chosen.backend_pick = choice.why;
-      if (choice.serial) return Run<Kokkos::Serial>(scene, chosen, "Serial").execute();
+      if (choice.serial) return run_on(Kokkos::Serial(), chosen, "Serial");
 #endif
-      return Run<Kokkos::OpenMP>(scene, chosen, "OpenMP").execute();
+      return run_on(Kokkos::OpenMP(), chosen, "OpenMP");
     }
 #endif
 #ifdef KOKKOS_ENABLE_SERIAL
-    if (b == "serial" || b == "default") return Run<Kokkos::Serial>(scene, options, "Serial").execute();
+    if (b == "serial" || b == "default") return run_on(Kokkos::Serial(), options, "Serial");
 #endif
     std::cerr << "bagnold: backend '" << b << "' is not enabled in this build\n";
     return 2;

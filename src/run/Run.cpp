@@ -181,8 +181,8 @@ void ThermoFile::add(const std::string& row) {
 
 // ---------------------------------------------------------------------------------- set-up
 
-template <class ExecSpace>
-Run<ExecSpace>::Run(const Scene& scene, const RunOptions& options, const char* backend)
+template <class ExecSpace, Precision P>
+Run<ExecSpace, P>::Run(const Scene& scene, const RunOptions& options, const char* backend)
     : scene_(scene),
       options_(options),
       backend_(backend),
@@ -202,7 +202,7 @@ Run<ExecSpace>::Run(const Scene& scene, const RunOptions& options, const char* b
       monitor_(scene.steady),
       tilt_(scene.tilt, first_.theta_degrees) {
   // validates the scene against its grains; throws before anything is written
-  sim_ = std::make_unique<Simulation<ExecSpace>>(first_, initial_.particles, ExecSpace(), comm_, initial_.share);
+  sim_ = std::make_unique<Simulation<ExecSpace, P>>(first_, initial_.particles, ExecSpace(), comm_, initial_.share);
   series_.budget = scene.run.energy_budget;
   if (restart_) {
     sim_->read_checkpoint(*restart_, initial_.rows);
@@ -229,13 +229,13 @@ Run<ExecSpace>::Run(const Scene& scene, const RunOptions& options, const char* b
     start_fresh();
 }
 
-template <class ExecSpace>
-Run<ExecSpace>::~Run() = default;
+template <class ExecSpace, Precision P>
+Run<ExecSpace, P>::~Run() = default;
 
 // This rank's part of the starting state: its slice of a checkpoint's rows, or its share of a
 // new state (BuildInitialState.hpp); the Simulation hands every grain to the rank of its block.
-template <class ExecSpace>
-InitialState Run<ExecSpace>::starting_state() {
+template <class ExecSpace, Precision P>
+InitialState Run<ExecSpace, P>::starting_state() {
   InitialState initial;
   const CheckpointReader* from = restart_ ? restart_.get() : warm_.get();
   if (from) {  // (a warm start: another run's state, its grains as its list was built from)
@@ -260,8 +260,8 @@ InitialState Run<ExecSpace>::starting_state() {
 }
 
 // Only the root writes files; the others compute and send it what it writes.
-template <class ExecSpace>
-void Run<ExecSpace>::prepare_output_folder() {
+template <class ExecSpace, Precision P>
+void Run<ExecSpace, P>::prepare_output_folder() {
   out_ = restart_ && options_.out_dir.empty() ? std::filesystem::path(options_.restart_dir)
                                               : std::filesystem::path(scene_.output.dir);
   if (root_) {
@@ -285,8 +285,8 @@ void Run<ExecSpace>::prepare_output_folder() {
 }
 
 // What the output files say of the run: the pile, its grains and its base.
-template <class ExecSpace>
-void Run<ExecSpace>::describe_run() {
+template <class ExecSpace, Precision P>
+void Run<ExecSpace, P>::describe_run() {
   const Box& box = sim_->box();
   const int dim = scene_.dimension;
   const double area = dim == 3 ? box.length(0) * box.length(1) : box.length(0);
@@ -301,6 +301,7 @@ void Run<ExecSpace>::describe_run() {
   info_.moving_grains = row.moving;
   info_.ranks = comm_.size();
   info_.decomposition = decomposition_;
+  info_.precision = precision_name(P);
   // the first moving grain's diameter and density, of the lowest rank whose part has one
   const HostParticles& p = initial_.particles;
   double d = -INFINITY, density = -INFINITY;
@@ -318,8 +319,8 @@ void Run<ExecSpace>::describe_run() {
   length_y_ = dim == 3 && box.periodic[1] ? box.length(1) : 0.0;
 }
 
-template <class ExecSpace>
-void Run<ExecSpace>::make_profile_sampler() {
+template <class ExecSpace, Precision P>
+void Run<ExecSpace, P>::make_profile_sampler() {
   const ProfileSettings& ps = scene_.profiles;
   if (!ps.enabled()) return;
   ProfileGridShape shape;
@@ -337,8 +338,8 @@ void Run<ExecSpace>::make_profile_sampler() {
   meta_.stress = ps.stress;
 }
 
-template <class ExecSpace>
-void Run<ExecSpace>::start_fresh() {
+template <class ExecSpace, Precision P>
+void Run<ExecSpace, P>::start_fresh() {
   if (root_) thermo_ = std::make_unique<ThermoFile>((out_ / "thermo.csv").string(), std::vector<std::string>{});
   if (warm_ && root_)
     std::printf("  warm start from %s: its grains, velocities and contact history at t = %.10g\n",
@@ -352,8 +353,8 @@ void Run<ExecSpace>::start_fresh() {
   if (sampler_ && ps.start == ProfileSettings::Start::Time && sim_->time() >= ps.start_time) start_sampling();
 }
 
-template <class ExecSpace>
-void Run<ExecSpace>::resume() {
+template <class ExecSpace, Precision P>
+void Run<ExecSpace, P>::resume() {
   const CheckpointReader& r = *restart_;
   CheckpointLoad load(r);
   first_step_ = progress_.done + 1;
@@ -375,11 +376,10 @@ void Run<ExecSpace>::resume() {
     std::printf("  restarted from %s at step %ld (t = %.10g)\n", r.path().c_str(), progress_.done, sim_->time());
 }
 
-template <class ExecSpace>
-void Run<ExecSpace>::print_banner() const {
+template <class ExecSpace, Precision P>
+void Run<ExecSpace, P>::print_banner() const {
   if (!root_) return;
   const char* integrators[] = {"velocity-Verlet", "Gear predictor-corrector"};
-  const char* precisions[] = {"double", "mixed", "float"};
   const DomainGrid& grid = sim_->decomposition();
   const Box& box = sim_->box();
   std::printf(
@@ -387,7 +387,7 @@ void Run<ExecSpace>::print_banner() const {
       "(%d threads) x %d ranks (%s blocks of %.4g x %.4g d)\n",
       scene_.name.c_str(), scene_.dimension, sim_->total_grains(), scene_.run.steps, sim_->dt(),
       sim_->collision_time() / sim_->dt(), integrators[static_cast<int>(scene_.run.integrator)],
-      precisions[static_cast<int>(scene_.run.precision)], sim_->half_list() ? "half" : "full", backend_,
+      precision_name(P), sim_->half_list() ? "half" : "full", backend_,
       ExecSpace::concurrency(), comm_.size(), decomposition_.c_str(), box.length(0) / grid.ranks[0],
       box.length(1) / grid.ranks[1]);
   if (!options_.backend_pick.empty()) std::printf("  backend: %s\n", options_.backend_pick.c_str());
@@ -401,8 +401,8 @@ void Run<ExecSpace>::print_banner() const {
 
 // ---------------------------------------------------------------------------------- the run
 
-template <class ExecSpace>
-int Run<ExecSpace>::execute() {
+template <class ExecSpace, Precision P>
+int Run<ExecSpace, P>::execute() {
   print_banner();
   StopSignals signals;
   wall_start_ = last_display_ = last_checkpoint_ = now_seconds();
@@ -457,8 +457,8 @@ int Run<ExecSpace>::execute() {
 
 // The tilt, one time step, and what is due after it, with the closing half-kick done when an
 // output reads velocities.
-template <class ExecSpace>
-DueOutputs Run<ExecSpace>::step(long k) {
+template <class ExecSpace, Precision P>
+DueOutputs Run<ExecSpace, P>::step(long k) {
   if (!scene_.tilt.empty()) {
     const double theta = tilt_.update(sim_->time(), monitor_);
     if (theta != sim_->theta_degrees()) sim_->set_theta(theta);
@@ -476,8 +476,8 @@ DueOutputs Run<ExecSpace>::step(long k) {
   return due;
 }
 
-template <class ExecSpace>
-void Run<ExecSpace>::sample_profiles() {
+template <class ExecSpace, Precision P>
+void Run<ExecSpace, P>::sample_profiles() {
   sim_->sample_profiles(*sampler_);
   if (!sampler_->window_full(sim_->time(), sim_->dt())) return;
   windows_.push_back(sampler_->finish_window(sim_->time(), sim_->theta_degrees(), scene_.dimension, comm_));
@@ -486,8 +486,8 @@ void Run<ExecSpace>::sample_profiles() {
 
 // A thermo row; the first time the flow reaches stop_when, the steady-state sampling starts and
 // the run's end is set sample_time later.
-template <class ExecSpace>
-void Run<ExecSpace>::write_thermo_row() {
+template <class ExecSpace, Precision P>
+void Run<ExecSpace, P>::write_thermo_row() {
   record(progress_.row = sim_->thermo());
   const ProfileSettings& ps = scene_.profiles;
   if (!progress_.settled && tilt_.finished() && flow_reached()) {
@@ -502,8 +502,8 @@ void Run<ExecSpace>::write_thermo_row() {
     start_sampling();
 }
 
-template <class ExecSpace>
-bool Run<ExecSpace>::flow_reached() const {
+template <class ExecSpace, Precision P>
+bool Run<ExecSpace, P>::flow_reached() const {
   using StopWhen = SteadySettings::StopWhen;
   const FlowRegime r = monitor_.regime();
   // steady without a break for a whole window after the first one that found no trend: one
@@ -518,8 +518,8 @@ bool Run<ExecSpace>::flow_reached() const {
   }
 }
 
-template <class ExecSpace>
-void Run<ExecSpace>::start_sampling() {
+template <class ExecSpace, Precision P>
+void Run<ExecSpace, P>::start_sampling() {
   if (!sampler_ || sampler_->started()) return;
   sampler_->start(sim_->time());
   const double floor = progress_.floor;
@@ -530,15 +530,15 @@ void Run<ExecSpace>::start_sampling() {
   series_.msd_grains = msd_.grains;
 }
 
-template <class ExecSpace>
-void Run<ExecSpace>::write_dump(long k) const {
+template <class ExecSpace, Precision P>
+void Run<ExecSpace, P>::write_dump(long k) const {
   const HostParticles all = sim_->to_host();
   if (root_) write_lammps_dump((out_ / ("dump." + std::to_string(k) + ".txt")).string(), k, all);
 }
 
 // Every rank writes its own grains' rows of the snapshot file; the root then links it in run.h5.
-template <class ExecSpace>
-void Run<ExecSpace>::write_snapshot() {
+template <class ExecSpace, Precision P>
+void Run<ExecSpace, P>::write_snapshot() {
   const Snapshot mine = snapshot();
   sim_->sampling([&] {
     run_file_->write_snapshot(mine, comm_);
@@ -546,13 +546,13 @@ void Run<ExecSpace>::write_snapshot() {
   });
 }
 
-template <class ExecSpace>
-void Run<ExecSpace>::write_run_file(const Snapshot* snapshot) {
+template <class ExecSpace, Precision P>
+void Run<ExecSpace, P>::write_run_file(const Snapshot* snapshot) {
   if (root_) run_file_->write(info_, series_, sampler_ ? &meta_ : nullptr, windows_, snapshot);
 }
 
-template <class ExecSpace>
-void Run<ExecSpace>::write_checkpoint(const char* name) {
+template <class ExecSpace, Precision P>
+void Run<ExecSpace, P>::write_checkpoint(const char* name) {
   CheckpointWriter w;
   CheckpointSave save(w);
   w.put_string("driver.scene", resolved_toml_);
@@ -571,8 +571,8 @@ void Run<ExecSpace>::write_checkpoint(const char* name) {
   last_checkpoint_ = now_seconds();
 }
 
-template <class ExecSpace>
-void Run<ExecSpace>::show_progress(long k, bool last) {
+template <class ExecSpace, Precision P>
+void Run<ExecSpace, P>::show_progress(long k, bool last) {
   if (!live_ || !root_) return;
   const double now = now_seconds();
   if (now - last_display_ <= 0.25 && k != scene_.run.steps && !last) return;
@@ -587,8 +587,8 @@ void Run<ExecSpace>::show_progress(long k, bool last) {
 
 // output.checkpoint_minutes since the last checkpoint (asked at thermo rows: every rank gets
 // the root's answer, so that all of them write it at the same step).
-template <class ExecSpace>
-bool Run<ExecSpace>::checkpoint_clock_due() const {
+template <class ExecSpace, Precision P>
+bool Run<ExecSpace, P>::checkpoint_clock_due() const {
   if (scene_.output.checkpoint_minutes <= 0) return false;
   long due = now_seconds() - last_checkpoint_ >= 60.0 * scene_.output.checkpoint_minutes;
   if (comm_.size() > 1) due = comm_.max(root_ ? due : 0L);
@@ -597,8 +597,8 @@ bool Run<ExecSpace>::checkpoint_clock_due() const {
 
 // Once the run has stepped for 10 s: its wall time at the rate so far (a pile that flows faster
 // or slower later changes it; runs that end on their own end sooner).
-template <class ExecSpace>
-void Run<ExecSpace>::print_estimate(long k) {
+template <class ExecSpace, Precision P>
+void Run<ExecSpace, P>::print_estimate(long k) {
   if (estimate_printed_ || !root_) return;
   const double elapsed = now_seconds() - wall_start_;
   if (elapsed < 10.0 || k >= scene_.run.steps) return;
@@ -612,8 +612,8 @@ void Run<ExecSpace>::print_estimate(long k) {
 }
 
 // A checkpoint at a step boundary; thermo.csv and run.h5 as they stand; no summary.txt.
-template <class ExecSpace>
-int Run<ExecSpace>::stop_on_signal(int signal, long k) {
+template <class ExecSpace, Precision P>
+int Run<ExecSpace, P>::stop_on_signal(int signal, long k) {
   write_run_file(nullptr);
   write_checkpoint();
   thermo_.reset();
@@ -625,8 +625,8 @@ int Run<ExecSpace>::stop_on_signal(int signal, long k) {
   return 128 + signal;
 }
 
-template <class ExecSpace>
-void Run<ExecSpace>::finish() {
+template <class ExecSpace, Precision P>
+void Run<ExecSpace, P>::finish() {
   thermo_.reset();
   if (scene_.output.dump_final) {
     const HostParticles final_state = sim_->to_host();
@@ -642,8 +642,8 @@ void Run<ExecSpace>::finish() {
 // ---------------------------------------------------------------------------------- records
 
 // A thermo row: the overlap monitor, the regime monitor, the run.h5 series and thermo.csv.
-template <class ExecSpace>
-void Run<ExecSpace>::record(const ThermoRow& r) {
+template <class ExecSpace, Precision P>
+void Run<ExecSpace, P>::record(const ThermoRow& r) {
   // a warning the first time the scene's level is passed, and again each time the deepest
   // overlap seen doubles
   const double overlap = sim_->max_overlap();
@@ -687,14 +687,14 @@ void Run<ExecSpace>::record(const ThermoRow& r) {
   add_csv_line(text + "\n");
 }
 
-template <class ExecSpace>
-void Run<ExecSpace>::add_csv_line(const std::string& line) {
+template <class ExecSpace, Precision P>
+void Run<ExecSpace, P>::add_csv_line(const std::string& line) {
   progress_.thermo_lines.push_back(line);
   if (thermo_) thermo_->add(line);
 }
 
-template <class ExecSpace>
-Snapshot Run<ExecSpace>::snapshot() const {  // this rank's grains
+template <class ExecSpace, Precision P>
+Snapshot Run<ExecSpace, P>::snapshot() const {  // this rank's grains
   const HostParticles h = sim_->local_to_host();
   Snapshot s;
   s.step = sim_->step_count();
@@ -713,8 +713,8 @@ Snapshot Run<ExecSpace>::snapshot() const {  // this rank's grains
 }
 
 // summary.txt. Collective: every rank adds its counts; the phase timers are the root's.
-template <class ExecSpace>
-Summary Run<ExecSpace>::summary(double wall) const {
+template <class ExecSpace, Precision P>
+Summary Run<ExecSpace, P>::summary(double wall) const {
   const long n = sim_->total_grains();
   const long steps_here = progress_.done - first_step_ + 1;
   Summary s;
@@ -723,6 +723,7 @@ Summary Run<ExecSpace>::summary(double wall) const {
   s.add("commit", kCommit);
   s.add("backend", std::string(backend_) + " (" + std::to_string(ExecSpace::concurrency()) + " threads)");
   if (!options_.backend_pick.empty()) s.add("backend_pick", options_.backend_pick);
+  s.add("precision", precision_name(P));
   s.add("grains", n);
   s.add("steps", steps_here);
   s.add("wall_seconds", "%.3f", wall);
@@ -766,8 +767,8 @@ Summary Run<ExecSpace>::summary(double wall) const {
 }
 
 // The halo at the last rebuild, summed over ranks: what perf/mpi_scaling's model counts.
-template <class ExecSpace>
-void Run<ExecSpace>::add_halo(Summary& s) const {
+template <class ExecSpace, Precision P>
+void Run<ExecSpace, P>::add_halo(Summary& s) const {
   const HaloCounts& h = sim_->halo_counts();
   long counts[4] = {h.ghosts_local, h.ghosts_remote, h.messages, h.migrated_total};
   comm_.sum_in_place(counts, 4);
@@ -779,8 +780,8 @@ void Run<ExecSpace>::add_halo(Summary& s) const {
 }
 
 // The neighbor list and the Kokkos allocations (engine/MemoryTracker.hpp), summed over ranks.
-template <class ExecSpace>
-void Run<ExecSpace>::add_neighbors_and_memory(Summary& s) const {
+template <class ExecSpace, Precision P>
+void Run<ExecSpace, P>::add_neighbors_and_memory(Summary& s) const {
   const long n = sim_->total_grains();
   s.add("neighbor_builds", sim_->neighbor_builds());
   s.add("skin_check", scene_.run.rebuild_every > 0                   ? "none (rebuild_every)"
@@ -806,8 +807,8 @@ void Run<ExecSpace>::add_neighbors_and_memory(Summary& s) const {
 }
 
 // How the run ended and the flow's state: regime, steady-state time, the tilt history's events.
-template <class ExecSpace>
-void Run<ExecSpace>::add_flow_state(Summary& s) const {
+template <class ExecSpace, Precision P>
+void Run<ExecSpace, P>::add_flow_state(Summary& s) const {
   s.add("steps_done", progress_.done);
   s.add_number("final_time", sim_->time());
   s.add("ended", progress_.ended);
@@ -827,13 +828,25 @@ void Run<ExecSpace>::add_flow_state(Summary& s) const {
 }
 
 #ifdef KOKKOS_ENABLE_SERIAL
-template class Run<Kokkos::Serial>;
+template class Run<Kokkos::Serial, Precision::Double>;
+#if BAGNOLD_ALL_PRECISIONS
+template class Run<Kokkos::Serial, Precision::Mixed>;
+template class Run<Kokkos::Serial, Precision::Float>;
+#endif
 #endif
 #ifdef KOKKOS_ENABLE_OPENMP
-template class Run<Kokkos::OpenMP>;
+template class Run<Kokkos::OpenMP, Precision::Double>;
+#if BAGNOLD_ALL_PRECISIONS
+template class Run<Kokkos::OpenMP, Precision::Mixed>;
+template class Run<Kokkos::OpenMP, Precision::Float>;
+#endif
 #endif
 #ifdef KOKKOS_ENABLE_CUDA
-template class Run<Kokkos::Cuda>;
+template class Run<Kokkos::Cuda, Precision::Double>;
+#if BAGNOLD_ALL_PRECISIONS
+template class Run<Kokkos::Cuda, Precision::Mixed>;
+template class Run<Kokkos::Cuda, Precision::Float>;
+#endif
 #endif
 
 }  // namespace bagnold

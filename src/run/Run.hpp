@@ -66,7 +66,8 @@ struct RunProgress {
   }
 };
 
-template <class ExecSpace>
+// P: the run's precision (on_precision in src/engine/Simulation.hpp picks the instance).
+template <class ExecSpace, Precision P = Precision::Double>
 class Run {
  public:
   using memory_space = typename ExecSpace::memory_space;
@@ -119,7 +120,7 @@ class Run {
   std::unique_ptr<CheckpointReader> warm_;     // particles.warm_start: a new run from another's state
   InitialState initial_;
   Scene first_;  // the scene at its starting angle (a tilt history's first segment)
-  std::unique_ptr<Simulation<ExecSpace>> sim_;
+  std::unique_ptr<Simulation<ExecSpace, P>> sim_;
   std::filesystem::path out_;
   std::string resolved_toml_;
   std::string decomposition_;
