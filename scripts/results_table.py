@@ -157,6 +157,40 @@ def rows_h3_alpha(runs):
     return rows
 
 
+def rows_h40(runs):
+    """Model L3 at H = 40 (docs/results/L3-H40/): the bulk rheology of each steady angle."""
+    rows = []
+    for r in runs:
+        if not r["steady"].startswith("steady"):
+            continue
+        a = r["analysis"]
+        theta = a["theta_deg"]
+        tan = a["tan_theta"]
+        where = run_cell(r) + "; profiles: %d windows of the steady stretch" % len(a["windows_used"])
+        ar, av, sr, phi = a["A_bag_rheology"], a["A_bag_velocity"], a["shear_ratio"], a["phi_bulk"]
+        off = abs(ar["value"] - av["value"]) / math.hypot(ar["error"], av["error"])
+        rows.append(("Bagnold rheology γ̇ = A √σ_xz in the bulk at H = 40, θ = %g° (Model L3; Figs. 4, 17, 18)" % theta,
+                     "one A from profile and rheology at each θ",
+                     "A from σ_xz(γ̇): %s; from the v_x(z) fit: %s; bulk φ = %s" % (value(ar), value(av), value(phi, 4)),
+                     where, "agrees: the two A within %.1f combined σ" % off if off <= 2 else
+                     "differs: the two A %.1f combined σ apart" % off))
+        syy = a["syy_over_szz"]
+        k = a["kinetic_share"]
+        rows.append(("Stress at H = 40, θ = %g° (Model L3): σ_xz/σ_zz = tan θ, σ_yy 15–20 %% below σ_zz, "
+                     "kinetic share about 1 %%, Mohr angle 2φ → asin(tan θ) in the bulk (Figs. 13–15)" % theta,
+                     "tan θ = %.4f; 15–20 %%; about 1 %%; asin(tan θ) = %.2f°" % (tan, math.degrees(math.asin(tan))),
+                     "σ_xz/σ_zz = %s; σ_yy %.1f %% below σ_zz; kinetic σ_zz share %.2g %%; 2φ bulk %s°, "
+                     "surface layer δ = %s d" % (value(sr, 4), 100 * (1 - syy["value"]), 100 * k["zz"]["value"],
+                                                 value(a["stress_angle"]["bulk_deg"]), value(a["stress_angle"]["delta"])),
+                     where, "σ_xz/σ_zz %s; σ_yy %s; kinetic share %s" % (
+                         "agrees" if abs(sr["value"] - tan) <= max(3 * sr["error"], 0.01 * tan) else "differs",
+                         "agrees" if 0.15 <= 1 - syy["value"] <= 0.20 else
+                         "%.1f %% below σ_zz, just outside 15–20 %%" % (100 * (1 - syy["value"])),
+                         ("small: %.2g %% against the paper's about 1 %%" if k["zz"]["value"] < 0.03 else
+                          "%.2g %%, larger than the paper's about 1 %%") % (100 * k["zz"]["value"]))))
+    return rows
+
+
 def rows_budget(runs):
     """The energy budget's split (no claim of the paper: the budget is bagnold's own diagnostic)."""
     cells, where, balanced = [], [], True
@@ -397,9 +431,9 @@ STOP_CAMPAIGNS = ("L3-stop", "L3-H40")  # the H = 40 runs at 24, 22, 20° head i
 
 UNMEASURED = [
     ("Bagnold profiles and γ̇ = A √σ_xz at H = 40 for θ = 20, 22, 24° in Model L3; A_Bag(θ) → 0 at θ_r (Figs. 4, 17, 18)",
-     "A → 0 at θ_r", "in progress (docs/results/L3-H40/): 24° and 22° not yet steady after 800 time units (KE −1.2 % and +3.7 % per 100, significant trends), 20° not after 400"),
+     "A → 0 at θ_r", "in progress (docs/results/L3-H40/): 22° steady at 1 200 time units (its rows above); 24° being continued to 1 200 (transient at 800: KE −1.2 % per 100), 20° transient at 400; A(θ) needs all three"),
     ("φ(θ) in the bulk, linear in θ, reaching φ_max = 0.590(5) at θ_r (Model L3)", "φ_max = 0.590(5)",
-     "needs steady H = 40 flows at several θ (docs/results/L3-H40/: not yet steady)"),
+     "needs steady H = 40 flows at several θ (docs/results/L3-H40/: 22° steady, φ = 0.5789 ± 0.0002; 24° and 20° not yet)"),
     ("Mohr angle 2φ(z) and the surface layer's width δ (Figs. 14, 15)", "δ grows slightly towards θ_r",
      "measured per run by `bagnold analyze` (stress_angle); not yet compared at several θ"),
     ("Fig. 2 in 2D: θ_stop(H) and the unstable boundary, Model L2, H = 20–100 (Fig. 2(a))",
@@ -448,6 +482,7 @@ def build():
              "unless stated; they do not include the slow swings that outlast a window.", "",
              "| claim | paper | bagnold ± error | runs | verdict |", "| --- | --- | --- | --- | --- |"]
     rows = rows_h3_alpha(load_campaign("H3-alpha")) + rows_budget(load_campaign("L3-budget"))
+    rows += rows_h40(load_campaign("L3-H40"))
     rows += rows_stop(stop_scans(*STOP_CAMPAIGNS))
     rows += rows_sensitivity(load_campaign("L2-sensitivity") if os.path.isdir(os.path.join(RESULTS, "L2-sensitivity")) else [])
     rows.append(row_failure())
