@@ -446,7 +446,9 @@ UNMEASURED = [
      "H = 100 to follow"),
     ("2D bulk rheology at one H and two angles: Bagnold profile, σ_xz/σ_zz = tan θ, χ, the kinetic share (about 1 %), "
      "the Mohr angle 2φ(z) and its approach at the surface (Model L2)", "kinetic share about 1 %",
-     "in progress: from the H = 40 down-scan's profiles; the H = 20 sensitivity reference (20°) samples them too"),
+     "in progress: from the H = 40 down-scan's profiles (docs/results/L2-stop/height=40_theta=21, steady with W = 20, "
+     "three windows): kinetic share of σ_zz 3.3 ± 0.1 % (2.6 % at H = 20, 20°), χ = 0.059 ± 0.001, 2φ = 27.2 ± 0.1° "
+     "in the bulk against asin(tan θ) = 22.6°; a second angle (20.5°) running"),
 ]
 
 FAILURE_CLAIM = ("The 2D lattice's first failure as θ is raised (Model L2)", "θ ≳ 23°, depending on the base")
