@@ -159,7 +159,7 @@ struct VelocityVerlet : IntegratorViews<MemorySpace, P> {
                                double& largest) const {
     using S = typename PrecisionTraits<P>::Sum;
     // grains per pack: the lanes of the widest stored type (float storage packs twice as many)
-    constexpr int W = lanes_of<std::conditional_t<sizeof(X) == 4 && sizeof(R) == 4, float, double>>;
+    constexpr int W = lanes_of<double>;
     using PD = Pack<double, W>;
     using PR = Pack<R, W>;
     using PX = Pack<X, W>;

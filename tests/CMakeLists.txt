@@ -123,5 +123,11 @@ add_dependencies(bagnold_tests accuracy_probe)
 if(BAGNOLD_ALL_PRECISIONS)  # its grid has the precision modes
   add_test(NAME accuracy_cost_quick COMMAND python3 ${CMAKE_SOURCE_DIR}/perf/accuracy_cost --quick --out ${CMAKE_BINARY_DIR}/accuracy-cost-quick --build ${CMAKE_BINARY_DIR})
   set_tests_properties(accuracy_cost_quick PROPERTIES ENVIRONMENT "${BAGNOLD_TEST_ENV}")
+  # perf/precision_cost in short: each mode runs the benchmark, its summary names the precision,
+  # and the peak memory per grain falls from double to mixed to float (speed is not checked)
+  add_test(NAME precision_cost_quick COMMAND python3 ${CMAKE_SOURCE_DIR}/perf/precision_cost --steps 20 --repeat 1
+           --check-memory --work ${CMAKE_BINARY_DIR}/precision-cost-quick --out ${CMAKE_BINARY_DIR}/precision-cost-quick
+           --build ${CMAKE_BINARY_DIR})
+  set_tests_properties(precision_cost_quick PROPERTIES ENVIRONMENT "${BAGNOLD_TEST_ENV}")
 endif()
 endif()
