@@ -140,7 +140,7 @@ template <class ExecSpace, class MemorySpace, Precision P>
 void restore_history(const ExecSpace& space, const Particles<MemorySpace, P>& p, NeighborList<MemorySpace, P>& list,
                      const HistorySnapshot<MemorySpace, P>& snap) {
   if (static_cast<int>(list.shear.extent(0)) < list.n_slots) {
-    const int capacity = list.n_slots + 64;                 // a rebuild frees the old slots first, so no slack is kept
+    const int capacity = list.n_slots + 64;  // a rebuild frees the old slots first, so no slack is kept
     list.shear = typename NeighborList<MemorySpace, P>::ShearView();  // free the old one first: peak memory
     // (not zeroed: the carry-over below writes every slot of every row)
     list.shear = typename NeighborList<MemorySpace, P>::ShearView(

@@ -231,8 +231,8 @@ KOKKOS_INLINE_FUNCTION void book_opened_wall_contact(const Law& law, const Sink&
 // against a partner that never moves, with the lever arm R_i (the paper's r_ij/2 is R only for
 // two equal grains) and u_t kept per grain. Runs after compute_contact_forces and adds to it.
 template <class Fx, class Law, class ExecSpace, class MemorySpace, class Sink = NoSink, Precision P>
-void add_wall_forces(const ExecSpace& space, const Law& law, const Particles<MemorySpace, P>& p, double wall_z, double dt,
-                     bool advance_history, const Sink& sink = Sink{}) {
+void add_wall_forces(const ExecSpace& space, const Law& law, const Particles<MemorySpace, P>& p, double wall_z,
+                     double dt, bool advance_history, const Sink& sink = Sink{}) {
   static_assert(P == Fx::precision, "the effects' precision is the grains' storage");
   using WallFx = Effects<Fx::dim, Fx::friction, Fx::rotation, Fx::tangential_damping, LeverArm::Radius, Fx::update,
                          Fx::truncate, Fx::precision>;

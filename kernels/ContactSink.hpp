@@ -98,8 +98,9 @@ template <class MemorySpace>
 using DissipationSums = Kokkos::View<double* [3], Kokkos::LayoutRight, MemorySpace>;
 
 template <class ExecSpace, class MemorySpace, Precision P>
-void sample_dissipation(const ExecSpace& space, const Particles<MemorySpace, P>& p, const BudgetTerms<MemorySpace>& work,
-                        double dt, const ProfileGrid& grid, const DissipationSums<MemorySpace>& sums) {
+void sample_dissipation(const ExecSpace& space, const Particles<MemorySpace, P>& p,
+                        const BudgetTerms<MemorySpace>& work, double dt, const ProfileGrid& grid,
+                        const DissipationSums<MemorySpace>& sums) {
   const auto x = p.x;
   const auto frozen = p.frozen;
   const ProfileGrid g = grid;

@@ -43,8 +43,8 @@ double max_displacement_squared(const ExecSpace& space, const Particles<MemorySp
         if (frozen(i)) return;  // (never moves; Simulation::needs_rebuild counts its shift)
         const double zb = x0(i, 2);
         // (in double, as the drift forms it, whatever the positions' storage)
-        double d2 = squared_in_frame(double(x(i, 0)) - x0(i, 0), double(x(i, 1)) - x0(i, 1), double(x(i, 2)) - zb, zb,
-                                     shift);
+        double d2 =
+            squared_in_frame(double(x(i, 0)) - x0(i, 0), double(x(i, 1)) - x0(i, 1), double(x(i, 2)) - zb, zb, shift);
         if (!(d2 == d2)) d2 = 1e300;  // a NaN position must not hide from the skin check (Simulation::step stops on it)
         m = d2 > m ? d2 : m;
       },

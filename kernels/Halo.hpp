@@ -238,8 +238,8 @@ int owned_record_width(Particles<MemorySpace, P>& p) {
 }
 
 template <class ExecSpace, class MemorySpace, Precision P>
-void pack_owned(const ExecSpace& space, Particles<MemorySpace, P>& p, const Kokkos::View<int*, MemorySpace>& index, int n,
-                const Kokkos::View<double*, MemorySpace>& record, int stride) {
+void pack_owned(const ExecSpace& space, Particles<MemorySpace, P>& p, const Kokkos::View<int*, MemorySpace>& index,
+                int n, const Kokkos::View<double*, MemorySpace>& record, int stride) {
   int offset = 0;
   p.for_each_owned_field([&](const char*, auto& view) {
     pack_field(space, view, index, n, record, stride, offset);

@@ -33,7 +33,7 @@ struct IntegratorViews {
 // An integrator functor's base and its names (members of a dependent base must be named).
 #define BAGNOLD_INTEGRATOR_VIEWS(MemorySpace, P)                                                                  \
   using Views = IntegratorViews<MemorySpace, P>;                                                                  \
-  using typename Views::R, typename Views::X, typename Views::Grains;                                                                   \
+  using typename Views::R, typename Views::X, typename Views::Grains;                                             \
   using Views::x, Views::v, Views::omega, Views::force, Views::torque, Views::radius, Views::mass, Views::frozen, \
       Views::dt
 

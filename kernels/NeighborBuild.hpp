@@ -71,7 +71,8 @@ KOKKOS_INLINE_FUNCTION int cell_coordinate(double xd, double lo, double inv_widt
 
 // Bin every local particle (owned and ghost) into cells at least `cut` wide.
 template <int Dim, class ExecSpace, class MemorySpace, Precision P>
-void bin_particles(const ExecSpace& space, const Particles<MemorySpace, P>& p, double cut, CellBins<MemorySpace>& bins) {
+void bin_particles(const ExecSpace& space, const Particles<MemorySpace, P>& p, double cut,
+                   CellBins<MemorySpace>& bins) {
   const detail::Bounds b = detail::bounds(space, p.x, p.n_local());
   const int n_local = p.n_local();
   // Cap the cell count near a few per particle so an escaped grain cannot blow up the grid.

@@ -87,8 +87,9 @@ using ProfileSums = Kokkos::View<double**, Kokkos::LayoutRight, MemorySpace>;  /
 // contact counts of moving ones. Contacts are counted geometrically from the neighbor list
 // (plus a flat wall under the pile when there is one).
 template <class ExecSpace, class MemorySpace, Precision P>
-void sample_grain_fields(const ExecSpace& space, const Particles<MemorySpace, P>& p, const NeighborList<MemorySpace, P>& list,
-                         const ProfileGrid& grid, bool flat_wall, double wall_z, const ProfileSums<MemorySpace>& sums) {
+void sample_grain_fields(const ExecSpace& space, const Particles<MemorySpace, P>& p,
+                         const NeighborList<MemorySpace, P>& list, const ProfileGrid& grid, bool flat_wall,
+                         double wall_z, const ProfileSums<MemorySpace>& sums) {
   const auto x = p.x;
   const auto v = p.v;
   const auto radius = p.radius;
@@ -165,7 +166,8 @@ struct MsdReference {
 
 // Sets every owned grain's reference; returns this rank's count of bulk grains.
 template <class ExecSpace, class MemorySpace, Precision P>
-long set_msd_reference(const ExecSpace& space, Particles<MemorySpace, P>& p, double length_y, double z_lo, double z_hi) {
+long set_msd_reference(const ExecSpace& space, Particles<MemorySpace, P>& p, double length_y, double z_lo,
+                       double z_hi) {
   p.tracks_msd = true;
   p.reserve_owned_only(p.n_owned);
   const auto x = p.x;

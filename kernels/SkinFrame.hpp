@@ -156,7 +156,8 @@ struct FlowSpread {
 static_assert(sizeof(FlowSpread) == 4 * sizeof(double), "reduced over ranks as 4 doubles");
 
 template <class ExecSpace, class MemorySpace, Precision P>
-FlowSpread flow_spread(const ExecSpace& space, const Particles<MemorySpace, P>& p, const Vec3 at_zero, const Vec3 shear) {
+FlowSpread flow_spread(const ExecSpace& space, const Particles<MemorySpace, P>& p, const Vec3 at_zero,
+                       const Vec3 shear) {
   const auto x = p.x;
   const auto v = p.v;
   const auto frozen = p.frozen;

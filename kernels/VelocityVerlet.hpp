@@ -148,13 +148,12 @@ struct VelocityVerlet : IntegratorViews<MemorySpace, P> {
   }
 
 #if BAGNOLD_HOST_PACKS
-  // The block pass on W grains at a time (a register's lanes of the widest stored type), for as many whole packs as [first,
-  // last) holds (returns where it stopped). The 3W components of x, v, ω, F and τ that W grains
-  // hold lie side by side (rows of 3), so they are read and written as three packs each, in storage
-  // order; each grain's two factors are spread over its three lanes. Frozen grains and, in 2D, the
-  // components that do not move keep their values by a select. The arithmetic is the per-grain
-  // one lane by lane (mul_add fixes the roundings), so the bits are those of the grain-by-grain pass:
-  // the division per grain, not the loads, was what that pass waited on (perf/README.md).
+  // The block pass on W grains at a time (a register's lanes of the widest stored type), for as many whole packs as
+  // [first, last) holds (returns where it stopped). The 3W components of x, v, ω, F and τ that W grains hold lie side
+  // by side (rows of 3), so they are read and written as three packs each, in storage order; each grain's two factors
+  // are spread over its three lanes. Frozen grains and, in 2D, the components that do not move keep their values by a
+  // select. The arithmetic is the per-grain one lane by lane (mul_add fixes the roundings), so the bits are those of
+  // the grain-by-grain pass: the division per grain, not the loads, was what that pass waited on (perf/README.md).
   int kick_kick_drift_in_lanes(const int first, const int last, const R kick_dt, const R kick_dt_rot, const X drift_dt,
                                double& largest) const {
     using S = typename PrecisionTraits<P>::Sum;

@@ -38,7 +38,7 @@ inline void check_finite_start(const Scene& scene, const HostParticles& initial)
 
 template <class ExecSpace, Precision P>
 Simulation<ExecSpace, P>::Simulation(const Scene& given, const HostParticles& initial, ExecSpace space, Comm comm,
-                                  StartingShare share)
+                                     StartingShare share)
     : comm_(comm) {
   if (given.run.precision != P)
     throw std::logic_error(std::string("Simulation<") + precision_name(P) + ">: the scene's run.precision is " +
@@ -116,7 +116,7 @@ Simulation<ExecSpace, P>::Simulation(const Scene& given, const HostParticles& in
 // Which grains are frozen (the scene's frozen types); a type that matches no grain of a data file is a mistake.
 template <class ExecSpace, Precision P>
 std::vector<std::uint8_t> Simulation<ExecSpace, P>::frozen_flags(const Scene& given, const HostParticles& initial,
-                                                              bool whole) const {
+                                                                 bool whole) const {
   const size_t n = initial.size();
   std::vector<std::uint8_t> frozen(n, 0);
   for (int t : given.particles.frozen_types) {
@@ -171,8 +171,8 @@ void Simulation<ExecSpace, P>::check_box_against_cutoff(const Scene& scene) cons
 // This rank's grains onto the device, as the precision's storage would hold them; returns their count.
 template <class ExecSpace, Precision P>
 int Simulation<ExecSpace, P>::upload_owned_grains(const Scene& scene, const HostParticles& given,
-                                               const std::vector<std::uint8_t>& given_frozen, const DomainGrid& grid,
-                                               StartingShare share) {
+                                                  const std::vector<std::uint8_t>& given_frozen, const DomainGrid& grid,
+                                                  StartingShare share) {
   SimulationState<ExecSpace, P>& s = state_;
   const bool whole = share == StartingShare::Whole;
   // the starting state as the precision's storage would hold it; the jitter draws for every
@@ -467,7 +467,7 @@ void Simulation<ExecSpace, P>::rebuild_neighbors(const long positions_step) {
   s.list.slab_start = s.sort_scratch.slab_start;  // the slabs of the order the list was built in
   s.list.n_slabs = s.sort_scratch.n_slabs;
   restore_history(s.space, s.particles, s.list, s.history);
-  s.history = HistorySnapshot<memory_space, P>();                // taken again at the next rebuild
+  s.history = HistorySnapshot<memory_space, P>();             // taken again at the next rebuild
   const auto owned = std::make_pair(0, s.particles.n_owned);  // the owned count changes as grains change rank
   Kokkos::deep_copy(s.space, Kokkos::subview(s.particles.x_at_build, owned, Kokkos::ALL),
                     Kokkos::subview(s.particles.x, owned, Kokkos::ALL));

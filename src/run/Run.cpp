@@ -386,10 +386,9 @@ void Run<ExecSpace, P>::print_banner() const {
       "bagnold: %s, %dD, %ld grains, up to %ld steps of dt = %g = t_col/%.4g (%s, %s precision, %s list) on %s "
       "(%d threads) x %d ranks (%s blocks of %.4g x %.4g d)\n",
       scene_.name.c_str(), scene_.dimension, sim_->total_grains(), scene_.run.steps, sim_->dt(),
-      sim_->collision_time() / sim_->dt(), integrators[static_cast<int>(scene_.run.integrator)],
-      precision_name(P), sim_->half_list() ? "half" : "full", backend_,
-      ExecSpace::concurrency(), comm_.size(), decomposition_.c_str(), box.length(0) / grid.ranks[0],
-      box.length(1) / grid.ranks[1]);
+      sim_->collision_time() / sim_->dt(), integrators[static_cast<int>(scene_.run.integrator)], precision_name(P),
+      sim_->half_list() ? "half" : "full", backend_, ExecSpace::concurrency(), comm_.size(), decomposition_.c_str(),
+      box.length(0) / grid.ranks[0], box.length(1) / grid.ranks[1]);
   if (!options_.backend_pick.empty()) std::printf("  backend: %s\n", options_.backend_pick.c_str());
   if (initial_.built)
     std::printf(
