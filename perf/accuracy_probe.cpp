@@ -107,23 +107,25 @@ void gas(const Knobs& k) {
               {(i + 0.5) * a + jitter(rng), (j + 0.5) * a + jitter(rng), (l + 0.5) * a + jitter(rng)});
         p.v.back() = {normal(rng), normal(rng), normal(rng)};
       }
-  Simulation<Space> sim(scene, p);
-  auto energy = [&] {
-    const ThermoRow row = sim.thermo();
-    return row.ke_trans + row.ke_rot + elastic_energy(sim.to_host(), L, k.kn, k.model);
-  };
-  const double e0 = energy();
-  const long steps = std::lround(k.time / sim.dt());
-  const auto t0 = std::chrono::steady_clock::now();
-  sim.run(steps);
-  Space().fence();
-  const double wall = seconds_since(t0);
-  const double e1 = energy();
-  std::printf(
-      "{\"energy_drift\": %.6g, \"steps\": %ld, \"grains\": %d, \"seconds\": %.6g, \"atom_steps_per_second\": %.6g, "
-      "\"neighbor_builds\": %d, \"dt\": %.6g}\n",
-      std::abs(e1 - e0) / e0, steps, sim.n_owned(), wall, double(steps) * sim.n_owned() / wall, sim.neighbor_builds(),
-      sim.dt());
+  on_precision(scene.run.precision, [&](auto precision) {
+    Simulation<Space, decltype(precision)::value> sim(scene, p);
+    auto energy = [&] {
+      const ThermoRow row = sim.thermo();
+      return row.ke_trans + row.ke_rot + elastic_energy(sim.to_host(), L, k.kn, k.model);
+    };
+    const double e0 = energy();
+    const long steps = std::lround(k.time / sim.dt());
+    const auto t0 = std::chrono::steady_clock::now();
+    sim.run(steps);
+    Space().fence();
+    const double wall = seconds_since(t0);
+    const double e1 = energy();
+    std::printf(
+        "{\"energy_drift\": %.6g, \"steps\": %ld, \"grains\": %d, \"seconds\": %.6g, \"atom_steps_per_second\": %.6g, "
+        "\"neighbor_builds\": %d, \"dt\": %.6g}\n",
+        std::abs(e1 - e0) / e0, steps, sim.n_owned(), wall, double(steps) * sim.n_owned() / wall, sim.neighbor_builds(),
+        sim.dt());
+  });
 }
 
 }  // namespace

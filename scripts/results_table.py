@@ -52,7 +52,8 @@ def load_campaign(name):
     """Every run of a campaign folder: its analysis, summary and steadiness. Runs whose summary.txt
     predates the commit line take the commit the campaign's README names."""
     folder = os.path.join(RESULTS, name)
-    readme = open(os.path.join(folder, "README.md"), encoding="utf-8").read()
+    readme_path = os.path.join(folder, "README.md")
+    readme = open(readme_path, encoding="utf-8").read() if os.path.exists(readme_path) else ""
     made_by = re.search(r"run from\s+commit ([0-9a-f]{7,40})", readme)
     runs = []
     for sub in sorted(os.listdir(folder)):
@@ -238,30 +239,54 @@ def mean_error(values):
     return m, math.sqrt(sum((v - m) ** 2 for v in values) / (n - 1) / n)
 
 
-def rows_sensitivity(runs, start=100.0, block=50.0):
+def ke_ratio(ref, run, inverse, start, block):
+    """The variant's mean kinetic energy per grain over the reference's (or the inverse), with the
+    block errors combined, and the block count."""
+    k_ref, e_ref = mean_error(ke_blocks(os.path.join(ROOT, ref["dir"]), start, block))
+    blocks = ke_blocks(os.path.join(ROOT, run["dir"]), start, block)
+    k_var, e_var = mean_error(blocks)
+    num, den = (k_ref, k_var) if inverse else (k_var, k_ref)
+    return num / den, num / den * math.hypot(e_ref / k_ref, e_var / k_var), k_var, k_ref, len(blocks)
+
+
+def rows_sensitivity(runs, second=(), start=100.0, block=50.0):
     """The paper's sensitivity claims: each variant's steady kinetic energy against the reference
-    run's from the same starting state, with φ and σ_xz/σ_zz beside it."""
+    run's from the same starting state, with φ and σ_xz/σ_zz beside it. With a second start state
+    (`second`: the same variants from another flowing state), the two ratios are combined by their
+    errors, and their difference says whether the block errors hold."""
     by_name = {r["name"]: r for r in runs}
-    ref = by_name.get("reference")
+    by_name2 = {r["name"]: r for r in second}
+    ref, ref2 = by_name.get("reference"), by_name2.get("reference")
     rows = []
     for name, claim, paper, inverse in SENSITIVITY:
-        run = by_name.get(name)
+        run, run2 = by_name.get(name), by_name2.get(name)
         if ref is None or run is None:
             rows.append((claim, "≈ %.2f" % paper, "—", "—", "in progress: Model L2, H = 20 at 20°, each variant 1000 time units "
                          "from one flowing state (docs/results/scenes/L2-sensitivity.toml)"))
             continue
-        k_ref, e_ref = mean_error(ke_blocks(os.path.join(ROOT, ref["dir"]), start, block))
-        blocks = ke_blocks(os.path.join(ROOT, run["dir"]), start, block)
-        k_var, e_var = mean_error(blocks)
-        num, den = (k_ref, k_var) if inverse else (k_var, k_ref)
-        ratio = num / den
-        err = ratio * math.hypot(e_ref / k_ref, e_var / k_var)
+        ratio, err, k_var, k_ref, n_blocks = ke_ratio(ref, run, inverse, start, block)
+        starts = "KE per grain %.3g against %.3g, %d blocks of %g time units from t = %g" % (
+            k_var, k_ref, n_blocks, block, start)
+        where = "%s; against %s" % (run_cell(run), run_cell(ref))
+        consistent = None
+        if ref2 is not None and run2 is not None:
+            r2, e2, _, _, _ = ke_ratio(ref2, run2, inverse, start, block)
+            apart = abs(ratio - r2) / math.hypot(err, e2)
+            consistent = apart <= 2
+            starts = "first start %.3f ± %.3f, second %.3f ± %.3f (%.1f σ apart)" % (ratio, err, r2, e2, apart)
+            w1, w2 = 1 / err ** 2, 1 / e2 ** 2
+            r1 = ratio
+            ratio, err = (w1 * r1 + w2 * r2) / (w1 + w2), 1 / math.sqrt(w1 + w2)
+            if not consistent:  # the block errors miss slow swings: the two starts' spread bounds the error instead
+                err = max(err, 0.5 * abs(r1 - r2))
+            where += "; second start: %s; against %s" % (run_cell(run2), run_cell(ref2))
         a, b = run["analysis"], ref["analysis"]
         dphi = a["phi_bulk"]["value"] - b["phi_bulk"]["value"]
         ephi = math.hypot(a["phi_bulk"]["error"] or 0, b["phi_bulk"]["error"] or 0)
         dmu = a["shear_ratio"]["value"] - b["shear_ratio"]["value"]
         emu = math.hypot(a["shear_ratio"]["error"] or 0, b["shear_ratio"]["error"] or 0)
-        others = "; bulk φ %+.4f ± %.4f, σ_xz/σ_zz %+.4f ± %.4f" % (dphi, ephi, dmu, emu)
+        others = "; bulk φ %+.4f ± %.4f, σ_xz/σ_zz %+.4f ± %.4f%s" % (dphi, ephi, dmu, emu,
+                                                                   "" if consistent is None else " (first start)")
         off = abs(ratio - paper) / err
         if abs(ratio - 1) <= 2 * err:
             verdict = ("no effect resolved, as the paper's value allows (%.1f σ away)" if off <= 2 else
@@ -271,10 +296,10 @@ def rows_sensitivity(runs, start=100.0, block=50.0):
         if name != "unbounded_ut":
             verdict += "; φ %s, σ_xz/σ_zz %s" % tuple("unchanged within 2σ" if abs(d) <= 2 * e else "changed beyond 2σ"
                                                      for d, e in ((dphi, ephi), (dmu, emu)))
-        rows.append((claim, "≈ %.2f" % paper,
-                     "%.3f ± %.3f (KE per grain %.3g against %.3g, %d blocks of %g time units from t = %g)%s" % (
-                         ratio, err, k_var, k_ref, len(blocks), block, start, others),
-                     "%s; against %s" % (run_cell(run), run_cell(ref)), verdict))
+        if consistent is not None:
+            verdict += "; the two starts %s" % ("agree within their block errors" if consistent else
+                                                 "differ beyond their block errors, so the error is the starts' spread")
+        rows.append((claim, "≈ %.2f" % paper, "%.3f ± %.3f (%s)%s" % (ratio, err, starts, others), where, verdict))
     return rows
 
 
@@ -486,7 +511,9 @@ def build():
     rows = rows_h3_alpha(load_campaign("H3-alpha")) + rows_budget(load_campaign("L3-budget"))
     rows += rows_h40(load_campaign("L3-H40"))
     rows += rows_stop(stop_scans(*STOP_CAMPAIGNS))
-    rows += rows_sensitivity(load_campaign("L2-sensitivity") if os.path.isdir(os.path.join(RESULTS, "L2-sensitivity")) else [])
+    rows += rows_sensitivity(load_campaign("L2-sensitivity") if os.path.isdir(os.path.join(RESULTS, "L2-sensitivity")) else [],
+                             load_campaign("L2-sensitivity/rep2")
+                             if os.path.isdir(os.path.join(RESULTS, "L2-sensitivity", "rep2")) else [])
     rows.append(row_failure())
     for row in rows:
         lines.append("| " + " | ".join(row) + " |")
