@@ -76,7 +76,8 @@ int select_for_swap(const ExecSpace& space, const Particles<MemorySpace, P>& p, 
 template <class ExecSpace, class MemorySpace, Precision P>
 void copy_swap(const ExecSpace& space, const Particles<MemorySpace, P>& p, const Kokkos::View<int*, MemorySpace>& index,
                int from, int n, int to, Vec3 shift, bool with_static) {
-  const auto x = p.x, v = p.v, omega = p.omega;
+  const auto x = p.x;  // (one declaration each: x and v may be stored in different types)
+  const auto v = p.v, omega = p.omega;
   Kokkos::parallel_for(
       "Halo::copy_moving", Kokkos::RangePolicy<ExecSpace>(space, 0, n), KOKKOS_LAMBDA(const int k) {
         const int i = index(from + k);

@@ -134,7 +134,10 @@ void expect_fused_pass_equals_three(const char* what) {
   std::mt19937_64 random(Dim * 10 + Rotation + 100 * static_cast<int>(P));
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   auto h = [](auto view) { return Kokkos::create_mirror(Kokkos::HostSpace(), view); };  // (copies, never aliases)
-  auto x = h(p.x), v = h(p.v), w = h(p.omega), f = h(p.force), t = h(p.torque), b = h(p.x_at_build);
+  // (one declaration per stored type: in mixed, x is double and v float)
+  auto x = h(p.x), b = h(p.x_at_build);
+  auto v = h(p.v), w = h(p.omega);
+  auto f = h(p.force), t = h(p.torque);
   auto radius = h(p.radius), mass = h(p.mass);
   auto frozen = h(p.frozen);
   for (int i = 0; i < n; ++i) {
@@ -174,7 +177,8 @@ void expect_fused_pass_equals_three(const char* what) {
   const double moved_fused = fused.kick_kick_drift(space, n);
   EXPECT_EQ(moved_three, moved_fused) << what << ": the largest displacement since the build";
   long differ = 0;
-  auto xa = h(p.x), va = h(p.v), wa = h(p.omega), xb = h(q.x), vb = h(q.v), wb = h(q.omega);
+  auto xa = h(p.x), xb = h(q.x);
+  auto va = h(p.v), wa = h(p.omega), vb = h(q.v), wb = h(q.omega);
   Kokkos::deep_copy(xa, p.x);
   Kokkos::deep_copy(va, p.v);
   Kokkos::deep_copy(wa, p.omega);
