@@ -26,8 +26,9 @@ enum class Touching : std::uint8_t { no = 0, yes = 1 };
 
 template <class MemorySpace, Precision P = Precision::Double>
 struct NeighborList {
-  using ShearView = Kokkos::View<typename PrecisionTraits<P>::Real* [3], MemorySpace>;  // stored in the mode's Real
-  Kokkos::View<int*, MemorySpace> offsets;                                              // n_owned + 1 row starts
+  // u_t is stored in the precision's Real (kernels/Precision.hpp)
+  using ShearView = Kokkos::View<typename PrecisionTraits<P>::Real* [3], MemorySpace>;
+  Kokkos::View<int*, MemorySpace> offsets;   // n_owned + 1 row starts
   Kokkos::View<int*, MemorySpace> partners;  // local index (owned or ghost) of each slot
   ShearView shear;                           // contact history u_t per slot, keyed by global ids at rebuilds
   // yes where the slot's u_t may be nonzero: an open contact then costs a 1-byte read instead of
