@@ -456,9 +456,9 @@ STOP_CAMPAIGNS = ("L3-stop", "L3-H40")  # the H = 40 runs at 24, 22, 20° head i
 
 UNMEASURED = [
     ("Bagnold profiles and γ̇ = A √σ_xz at H = 40 for θ = 20, 22, 24° in Model L3; A_Bag(θ) → 0 at θ_r (Figs. 4, 17, 18)",
-     "A → 0 at θ_r", "in progress (docs/results/L3-H40/): 22° steady at 1 200 time units (its rows above); 24° being continued to 1 200 (transient at 800: KE −1.2 % per 100), 20° transient at 400; A(θ) needs all three"),
+     "A → 0 at θ_r", "in progress (docs/results/L3-H40/): 22° and 24° steady at 1 200 time units (their rows above: A = 0.077 and 0.151); 20° transient at 400; A(θ) → 0 needs it"),
     ("φ(θ) in the bulk, linear in θ, reaching φ_max = 0.590(5) at θ_r (Model L3)", "φ_max = 0.590(5)",
-     "needs steady H = 40 flows at several θ (docs/results/L3-H40/: 22° steady, φ = 0.5789 ± 0.0002; 24° and 20° not yet)"),
+     "needs steady H = 40 flows at several θ (docs/results/L3-H40/: φ = 0.5789 ± 0.0002 at 22°, 0.5681 ± 0.0001 at 24°; 20° not yet)"),
     ("Mohr angle 2φ(z) and the surface layer's width δ (Figs. 14, 15)", "δ grows slightly towards θ_r",
      "measured per run by `bagnold analyze` (stress_angle); not yet compared at several θ"),
     ("Fig. 2 in 2D: θ_stop(H) and the unstable boundary, Model L2, H = 20–100 (Fig. 2(a))",
