@@ -633,7 +633,6 @@ std::string Scene::resolved_toml() const {
     << "\nmethod = " << q(profiles.method == ProfileSettings::Method::Gaussian ? "gaussian" : "bins")
     << "\ngaussian_width = " << profiles.gaussian_width << "\nz_max = " << profiles.z_max << "\n\n[run]\n";
   const char* integrators[] = {"verlet", "gear"};
-  const char* precisions[] = {"double", "mixed", "float"};
   const char* lists[] = {"auto", "half", "full"};
   const char* checks[] = {"mean_flow", "displacement"};
   if (run.steps_per_collision > 0)
@@ -641,7 +640,7 @@ std::string Scene::resolved_toml() const {
   else
     o << "dt = " << run.dt;
   o << "\nintegrator = " << q(integrators[static_cast<int>(run.integrator)])
-    << "\nprecision = " << q(precisions[static_cast<int>(run.precision)]) << "\nrebuild_every = " << run.rebuild_every
+    << "\nprecision = " << q(precision_name(run.precision)) << "\nrebuild_every = " << run.rebuild_every
     << "\nskin_check = " << q(checks[static_cast<int>(run.skin_check)])
     << "\nneighbor_list = " << q(lists[static_cast<int>(run.neighbor_list)]);
   if (!run.decomposition.empty())
