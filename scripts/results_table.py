@@ -130,10 +130,10 @@ def rows_h3_alpha(runs):
     where = run_cell(tallest)
     tan = a["tan_theta"]
     sr = a["shear_ratio"]
-    rows.append(("σ_xz/σ_zz = tan θ in the bulk (Fig. 13), H3 at 24°", "tan 24° = %.4f" % tan, value(sr, 4), where,
+    rows.append(("σ_xz/σ_zz = tan θ in the bulk (Fig. 15), H3 at 24°", "tan 24° = %.4f" % tan, value(sr, 4), where,
                  "agrees" if abs(sr["value"] - tan) <= max(3 * sr["error"], 0.01 * tan) else "differs"))
     c = a["cauchy"]
-    rows.append(("σ_zz(z) = g cos θ ∫_z ρ dz′, the weight of the grains above (Fig. 13)", "equal",
+    rows.append(("σ_zz(z) = g cos θ ∫_z ρ dz′, the weight of the grains above (Fig. 15)", "equal",
                  "rms %.2g %%, max %.2g %% off in the bulk" % (100 * c["rms_rel_dev"], 100 * c["max_rel_dev"]), where,
                  "agrees" if c["max_rel_dev"] < 0.01 else "differs"))
     syy, sxx = a["syy_over_szz"], a["syy_over_sxx"]
@@ -189,6 +189,96 @@ def rows_h40(runs):
                          "%.1f %% below σ_zz, just outside 15–20 %%" % (100 * (1 - syy["value"])),
                          ("small: %.2g %% against the paper's about 1 %%" if k["zz"]["value"] < 0.03 else
                           "%.2g %%, larger than the paper's about 1 %%") % (100 * k["zz"]["value"]))))
+    return rows
+
+
+def fit_line(points):
+    """Weighted least squares of y = a + b x over (x, y, err): a, b, their covariance, and the
+    chi-square per degree of freedom (None with two points, where the line cannot be tested)."""
+    w = [1.0 / e ** 2 for _, _, e in points]
+    sw = sum(w)
+    sx = sum(wi * x for wi, (x, _, _) in zip(w, points))
+    sy = sum(wi * y for wi, (_, y, _) in zip(w, points))
+    sxx = sum(wi * x * x for wi, (x, _, _) in zip(w, points))
+    sxy = sum(wi * x * y for wi, (x, y, _) in zip(w, points))
+    det = sw * sxx - sx * sx
+    a, b = (sxx * sy - sx * sxy) / det, (sw * sxy - sx * sy) / det
+    var_a, var_b, cov_ab = sxx / det, sw / det, -sx / det
+    dof = len(points) - 2
+    chi2 = sum(((y - a - b * x) / e) ** 2 for x, y, e in points) / dof if dof > 0 else None
+    return a, b, var_a, var_b, cov_ab, chi2
+
+
+H40_ANGLES = (20.0, 22.0, 24.0)  # the paper's H = 40 angles (Figs. 4, 17)
+
+
+def rows_h40_trends(runs, theta_stop):
+    """The θ dependence across the steady H = 40 angles (docs/results/L3-H40/): A_Bag(θ) → 0 and
+    φ(θ) → φ_max at θ_r, and the surface layer's width δ. theta_stop: the tallest down-scan's
+    bracket (lower, upper] on θ_stop, from rows_stop, or None."""
+    steady = sorted((r for r in runs if r["steady"].startswith("steady")), key=lambda r: r["analysis"]["theta_deg"])
+    if len(steady) < 2:
+        return []
+    thetas = [r["analysis"]["theta_deg"] for r in steady]
+    where = "; ".join("`%s` (%g°, %s)" % (r["dir"], r["analysis"]["theta_deg"], r["steady"]) for r in steady)
+    missing = [t for t in H40_ANGLES if all(abs(t - x) > 1e-9 for x in thetas)]
+    caveat = "" if len(steady) > 2 else "; two angles only"
+    if missing:
+        caveat += " (the paper's %s not steady here: docs/results/L3-H40/README.md)" % ", ".join("%g°" % t for t in missing)
+    line_caveat = caveat.replace("two angles only", "two angles only, so the line itself is not tested")
+    rows = []
+    if theta_stop:
+        lo, hi = theta_stop
+        bracket = "θ_stop(H = 40) in (%g°, %g°]" % (lo, hi)
+    # A_Bag(θ): the line through the steady angles, and where it reaches zero
+    pts = [(r["analysis"]["theta_deg"], r["analysis"]["A_bag_rheology"]["value"], r["analysis"]["A_bag_rheology"]["error"])
+           for r in steady]
+    a, b, va, vb, cab, chi2 = fit_line(pts)
+    zero = -a / b
+    # d(zero) = -da/b + a db/b^2
+    zero_err = math.sqrt(va / b ** 2 + vb * a ** 2 / b ** 4 - 2 * cab * a / b ** 3)
+    cell = "A from σ_xz(γ̇): %s; the line through them reaches zero at θ = %.2f ± %.2f°%s" % (
+        ", ".join("%s at %g°" % (value(r["analysis"]["A_bag_rheology"]), r["analysis"]["theta_deg"]) for r in steady),
+        zero, zero_err, "" if chi2 is None else " (χ²/dof = %.2g)" % chi2)
+    if theta_stop:
+        inside = lo - 2 * zero_err <= zero <= hi + 2 * zero_err
+        verdict = ("agrees: A's line reaches zero inside %s" if inside else "differs: A's line reaches zero outside %s") % bracket
+    else:
+        verdict = "no measured θ_r to compare with"
+    rows.append(("A_Bag(θ) → 0 continuously at θ_r in 3D (Model L3, H = 40; Fig. 18)",
+                 "A → 0 at θ_r ≈ 19.4°", cell, where, verdict + line_caveat))
+    # φ(θ): the line, read at the measured θ_r (the bracket's middle, its half-width as an error)
+    pts = [(r["analysis"]["theta_deg"], r["analysis"]["phi_bulk"]["value"], r["analysis"]["phi_bulk"]["error"])
+           for r in steady]
+    a, b, va, vb, cab, chi2 = fit_line(pts)
+    cell = "φ = %s; slope %.4f ± %.4f per degree%s" % (
+        ", ".join("%s at %g°" % (value(r["analysis"]["phi_bulk"], 4), r["analysis"]["theta_deg"]) for r in steady),
+        b, math.sqrt(vb), "" if chi2 is None else " (χ²/dof = %.2g)" % chi2)
+    if theta_stop:
+        t = 0.5 * (lo + hi)
+        phi = a + b * t
+        phi_err = math.sqrt(va + vb * t * t + 2 * cab * t + (b * 0.5 * (hi - lo)) ** 2)
+        cell += "; at θ_stop(H = 40) = %.2f ± %.2f°: φ_max = %.3f ± %.3f" % (t, 0.5 * (hi - lo), phi, phi_err)
+        off = abs(phi - 0.590) / math.hypot(phi_err, 0.005)
+        verdict = ("agrees, %.1f combined σ off" if off <= 2 else "differs, %.1f combined σ off") % off
+    else:
+        verdict = "no measured θ_r to read the line at"
+    rows.append(("φ(θ) in the bulk, linear in θ, reaching φ_max = 0.590(5) at θ_r (Model L3, H = 40; Fig. 12)",
+                 "φ_max = 0.590(5)", cell, where, verdict + line_caveat))
+    # δ(θ): the width of the surface layer of 2φ(z) grows slightly towards θ_r
+    deltas = [(r["analysis"]["theta_deg"], r["analysis"]["stress_angle"]["delta"]) for r in steady]
+    low, high = deltas[0][1], deltas[-1][1]
+    gap = (low["value"] - high["value"]) / math.hypot(low["error"], high["error"])
+    cell = "δ = %s; 2φ in the bulk %s against asin(tan θ) %s" % (
+        ", ".join("%s d at %g°" % (value(d), t) for t, d in deltas),
+        ", ".join("%s°" % value(r["analysis"]["stress_angle"]["bulk_deg"]) for r in steady),
+        ", ".join("%.2f°" % math.degrees(math.asin(r["analysis"]["tan_theta"])) for r in steady))
+    verdict = ("agrees: δ is larger at %g° than at %g° by %.1f combined σ" % (thetas[0], thetas[-1], gap) if gap >= 2 else
+               "differs: δ is smaller at %g° than at %g° by %.1f combined σ" % (thetas[0], thetas[-1], -gap) if gap <= -2 else
+               "no change of δ resolved between %g° and %g° (%.1f combined σ)" % (thetas[0], thetas[-1], gap))
+    rows.append(("Mohr angle 2φ(z) and the surface layer's width δ (Model L3, H = 40; Figs. 13, 14)",
+                 "δ grows slightly towards θ_r; 1.3–2.2 d (Model H3, H = 40, 20–26°)",
+                 cell, where, verdict + caveat))
     return rows
 
 
@@ -375,7 +465,17 @@ def stop_bracket(cases):
     return (flowing[-1] if flowing else None), first_stop
 
 
-def rows_stop(scans):
+def tallest_bracket(scans):
+    """(lower, upper] on θ_stop at the tallest height whose down-scan has both a stopped and a
+    flowing case, or None."""
+    bracketed = [H for H in sorted(scans) if all(stop_bracket(scans[H]))]
+    if not bracketed:
+        return None
+    flowed, stopped = stop_bracket(scans[bracketed[-1]])
+    return stopped["theta"], flowed["theta"]
+
+
+def rows_stop(scans, ups):
     cells, open_heights = [], []
     for H in sorted(scans):
         flowed, stopped = stop_bracket(scans[H])
@@ -386,12 +486,27 @@ def rows_stop(scans):
             open_heights.append("%g" % H)
             cells.append("H = %g: %s" % (H, "flows down to %g° (%s to t = %.0f); lower angles not yet run" % (
                 flowed["theta"], flowed["regime"], flowed["t"]) if flowed else "stopped at every angle run"))
-    runs = "down-scans in θ on a 10 × 10 base, one folder per (H, θ): %s (scenes L3-stop.toml and L3-H40.toml, commit %s)" % (
-        ", ".join(sorted({os.path.dirname(c["dir"]) for cases in scans.values() for c in cases})),
-        ", ".join(sorted({c["commit"] for cases in scans.values() for c in cases})))
-    verdict = "in progress: the unstable boundary (up-scans to θ_max) not yet run"
-    if open_heights:
-        verdict += "; H = %s not yet bracketed" % ", ".join(open_heights)
+    every = [c for group in (scans, ups) for cases in group.values() for c in cases]
+    runs = "down- and up-scans in θ on a 10 × 10 base, one folder per (H, θ): %s (scenes L3-stop.toml and L3-H40.toml, commit %s)" % (
+        ", ".join(sorted({os.path.dirname(c["dir"]) for c in every})), ", ".join(sorted({c["commit"] for c in every})))
+    up_cells, above_26 = [], []
+    for H in sorted(ups):
+        cases = sorted(ups[H], key=lambda c: c["theta"])
+        unstable = [c for c in cases if c["regime"] == "unstable"]
+        first = unstable[0]["theta"] if unstable else None
+        held = [c for c in cases if first is None or c["theta"] < first]
+        text = "H = %g: flows without accelerating at %s" % (H, ", ".join("%g° (%s)" % (c["theta"], c["regime"]) for c in held))
+        text += "; accelerates at %g°" % first if first is not None else "; no acceleration up to %g°" % cases[-1]["theta"]
+        up_cells.append(text)
+        if held and held[-1]["theta"] > 26.0:
+            above_26.append("H = %g to %g°" % (H, held[-1]["theta"]))
+    if up_cells:
+        cells.append("up-scans from 24° (docs/results/L3-up/, 250 time units per angle): " + "; ".join(up_cells))
+    verdict = ("θ_stop: " + ("H = %s not yet bracketed" % ", ".join(open_heights) if open_heights else
+                              "falls with H, as the paper's") +
+               "; unstable boundary: " + ("differs: no acceleration above the paper's 26° (%s); the paper's 26° is "
+                                          "from its H = 40 piles, and H = 40 is not yet scanned up" % "; ".join(above_26)
+                                          if above_26 else "in progress" if up_cells else "up-scans not yet run"))
     rows = [("Fig. 2 in 3D: θ_stop(H), where a flowing Model L3 pile stops as θ is lowered, and the unstable "
              "boundary, for H = 10–40 (plot: docs/results/L3-stop/fig2.png)",
              "θ_stop falls with H toward θ_r ≈ 19.4°; unstable above about 26°", "; ".join(cells), runs, verdict)]
@@ -414,7 +529,7 @@ def rows_stop(scans):
     return rows
 
 
-def plot_phase_diagram(scans, path):
+def plot_phase_diagram(scans, ups, path):
     """Fig. 2(b) as the paper draws it: H against θ, filled circles for steady flow, open ones for
     no flow; runs still changing when they ended are grey. The paper's θ_r and θ_max from its text
     (Sec. II and III A) as the solid and dashed lines."""
@@ -430,22 +545,24 @@ def plot_phase_diagram(scans, path):
     fig, ax = plt.subplots(figsize=(7, 4))
     styles = {"steady": dict(color="k", mfc="k", label="steady flow"),
               "transient": dict(color="0.5", mfc="0.5", label="still changing at the run's end"),
-              "no_flow": dict(color="k", mfc="none", label="no flow")}
+              "no_flow": dict(color="k", mfc="none", label="no flow"),
+              "unstable": dict(color="k", mfc="none", marker="^", label="unstable (accelerating)")}
     shown = set()
-    for H, cases in scans.items():
+    for H, cases in list(scans.items()) + list(ups.items()):
         for c in cases:
             kind = c["regime"] if c["regime"] in styles else "transient"
             style = dict(styles[kind])
             label = style.pop("label")
-            ax.plot(c["theta"], H, "o", ms=7, label=None if kind in shown else label, **style)
+            marker = style.pop("marker", "o")
+            ax.plot(c["theta"], H, marker, ms=7, label=None if kind in shown else label, **style)
             shown.add(kind)
     ax.axvline(19.4, color="k", ls="-", lw=1, label="paper: θ_r ≈ 19.4°")
     ax.axvline(26.0, color="k", ls="--", lw=1, label="paper: unstable above 26°")
     ax.set_xlabel("θ (degrees)")
     ax.set_ylabel("H")
-    ax.set_xlim(17.5, 27)
+    ax.set_xlim(17.5, 29.5)
     ax.set_ylim(0, 50)
-    ax.set_title("Model L3, 10 × 10 base: down-scans in θ")
+    ax.set_title("Model L3, 10 × 10 base: down- and up-scans in θ")
     ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1))  # beside the points, not on them
     fig.tight_layout()
     fig.savefig(path, dpi=120)
@@ -453,14 +570,19 @@ def plot_phase_diagram(scans, path):
 
 
 STOP_CAMPAIGNS = ("L3-stop", "L3-H40")  # the H = 40 runs at 24, 22, 20° head its down-scan
+UP_CAMPAIGN = "L3-up"
 
-UNMEASURED = [
+H40_TRENDS_PENDING = [  # until two H = 40 angles are steady
     ("Bagnold profiles and γ̇ = A √σ_xz at H = 40 for θ = 20, 22, 24° in Model L3; A_Bag(θ) → 0 at θ_r (Figs. 4, 17, 18)",
      "A → 0 at θ_r", "in progress (docs/results/L3-H40/): 22° and 24° steady at 1 200 time units (their rows above: A = 0.077 and 0.151); 20° transient at 400; A(θ) → 0 needs it"),
     ("φ(θ) in the bulk, linear in θ, reaching φ_max = 0.590(5) at θ_r (Model L3)", "φ_max = 0.590(5)",
      "needs steady H = 40 flows at several θ (docs/results/L3-H40/: φ = 0.5789 ± 0.0002 at 22°, 0.5681 ± 0.0001 at 24°; 20° not yet)"),
-    ("Mohr angle 2φ(z) and the surface layer's width δ (Figs. 14, 15)", "δ grows slightly towards θ_r",
+    ("Mohr angle 2φ(z) and the surface layer's width δ (Model L3, H = 40; Figs. 13, 14)",
+     "δ grows slightly towards θ_r; 1.3–2.2 d (Model H3, H = 40, 20–26°)",
      "measured per run by `bagnold analyze` (stress_angle); not yet compared at several θ"),
+]
+
+UNMEASURED = [
     ("Fig. 2 in 2D: θ_stop(H) and the unstable boundary, Model L2, H = 20–100 (Fig. 2(a))",
      "θ_stop falls with H toward θ_r ≈ 17.8°; unstable above about 23°",
      "in progress (docs/results/L2-stop/): the H = 20 down-scan flows, steady, down to 18.5° (KE per grain 1.8 "
@@ -509,8 +631,12 @@ def build():
              "unless stated; they do not include the slow swings that outlast a window.", "",
              "| claim | paper | bagnold ± error | runs | verdict |", "| --- | --- | --- | --- | --- |"]
     rows = rows_h3_alpha(load_campaign("H3-alpha")) + rows_budget(load_campaign("L3-budget"))
-    rows += rows_h40(load_campaign("L3-H40"))
-    rows += rows_stop(stop_scans(*STOP_CAMPAIGNS))
+    h40 = load_campaign("L3-H40")
+    rows += rows_h40(h40)
+    scans = stop_scans(*STOP_CAMPAIGNS)
+    rows += rows_stop(scans, stop_scans(UP_CAMPAIGN))
+    trends = rows_h40_trends(h40, tallest_bracket(scans))
+    rows += trends or [(claim, paper, "—", "—", status) for claim, paper, status in H40_TRENDS_PENDING]
     rows += rows_sensitivity(load_campaign("L2-sensitivity") if os.path.isdir(os.path.join(RESULTS, "L2-sensitivity")) else [],
                              load_campaign("L2-sensitivity/rep2")
                              if os.path.isdir(os.path.join(RESULTS, "L2-sensitivity", "rep2")) else [])
@@ -534,7 +660,7 @@ def main():
         return 0 if same else 1
     open(path, "w", encoding="utf-8").write(text)
     print("wrote %s" % os.path.relpath(path, ROOT))
-    plot_phase_diagram(stop_scans(*STOP_CAMPAIGNS), os.path.join(RESULTS, "L3-stop", "fig2.png"))
+    plot_phase_diagram(stop_scans(*STOP_CAMPAIGNS), stop_scans(UP_CAMPAIGN), os.path.join(RESULTS, "L3-stop", "fig2.png"))
     return 0
 
 
