@@ -282,6 +282,43 @@ def rows_h40_trends(runs, theta_stop):
     return rows
 
 
+def rows_rheology_2d(runs):
+    """Model L2's bulk rheology and stress at one H from the steady down-scan cases that sampled
+    profiles (docs/results/L2-stop/): one row, every steady angle in it."""
+    steady = sorted((r for r in runs if r["steady"].startswith("steady")), key=lambda r: r["analysis"]["theta_deg"])
+    if not steady:
+        return []
+    heights = sorted({r["analysis"]["pile_H"] for r in steady})
+    H = heights[-1]
+    steady = [r for r in steady if r["analysis"]["pile_H"] == H]
+    cells, verdicts = [], []
+    for r in steady:
+        a = r["analysis"]
+        tan = a["tan_theta"]
+        ar, av, sr, k = a["A_bag_rheology"], a["A_bag_velocity"], a["shear_ratio"], a["kinetic_share"]
+        angle = a["stress_angle"]
+        cells.append("%g° (%d profile windows): A from σ_xz(γ̇) %s, from the v_x(z) fit %s; σ_xz/σ_zz = %s against "
+                     "tan θ = %.4f; χ = %s; kinetic share of σ_zz %s %%; 2φ bulk %s° against asin(tan θ) = %.2f°, "
+                     "surface %s°, δ = %s d" % (
+                         a["theta_deg"], len(a["windows_used"]), value(ar), value(av), value(sr, 4), tan, value(a["chi"]),
+                         value({"value": 100 * k["zz"]["value"], "error": 100 * k["zz"]["error"]}),
+                         value(angle["bulk_deg"]), math.degrees(math.asin(tan)), value(angle["surface_deg"]),
+                         value(angle["delta"])))
+        a_gap = abs(ar["value"] - av["value"]) / ar["value"]
+        verdicts.append("%g°: σ_xz/σ_zz %s; one A %s; kinetic share %s" % (
+            a["theta_deg"], "agrees" if abs(sr["value"] - tan) <= max(3 * sr["error"], 0.01 * tan) else "differs",
+            "within %.0f %%" % (100 * a_gap) if a_gap <= 0.03 else "differs: the two A %.0f %% apart" % (100 * a_gap),
+            ("%.1f %%, larger than the paper's about 1 %%" if k["zz"]["value"] >= 0.02 else "%.1f %%, as the paper's")
+            % (100 * k["zz"]["value"])))
+    where = "; ".join(run_cell(r) for r in steady)
+    verdict = "; ".join(verdicts)
+    if len(steady) < 2:
+        verdict += "; one angle so far (the second in progress)"
+    return [("2D bulk rheology at one H and two angles: Bagnold profile, σ_xz/σ_zz = tan θ, χ, the kinetic share "
+             "(about 1 %%), the Mohr angle 2φ(z) and its approach at the surface (Model L2, H = %g)" % H,
+             "kinetic share about 1 %", "; ".join(cells), where, verdict)]
+
+
 def rows_budget(runs):
     """The energy budget's split (no claim of the paper: the budget is bagnold's own diagnostic)."""
     cells, where, balanced = [], [], True
@@ -475,7 +512,19 @@ def tallest_bracket(scans):
     return stopped["theta"], flowed["theta"]
 
 
-def rows_stop(scans, ups):
+# the paper's phase diagrams (Fig. 2, Sec. II and III A) and how bagnold's scans of them were run
+PHASE_3D = {"model": "L3", "dim": "3D", "theta_r": 19.4, "unstable": 26.0, "paper_unstable_from": "its H = 40 piles",
+            "box": "on a 10 × 10 base", "scenes": "L3-stop.toml and L3-H40.toml", "heights": "H = 10–40",
+            "plot": "docs/results/L3-stop/fig2.png", "up_from": "24°", "up_dir": "docs/results/L3-up/",
+            "xlim": (17.5, 29.5), "ylim": (0, 50)}
+PHASE_2D = {"model": "L2", "dim": "2D", "theta_r": 17.8, "unstable": 23.0, "paper_unstable_from": "its H = 100 pile",
+            "box": "in an L = 100 d box", "scenes": "L2-stop.toml", "heights": "H = 20–100",
+            "plot": "docs/results/L2-stop/fig2.png", "up_from": "", "up_dir": "", "xlim": (15.5, 24.5), "ylim": (0, 110)}
+
+
+def rows_stop(scans, ups, paper):
+    """Fig. 2 for one dimension (paper: PHASE_3D or PHASE_2D): θ_stop(H) from the down-scans and the
+    unstable boundary from the up-scans, then θ_r from the tallest bracketed down-scan."""
     cells, open_heights = [], []
     for H in sorted(scans):
         flowed, stopped = stop_bracket(scans[H])
@@ -487,9 +536,11 @@ def rows_stop(scans, ups):
             cells.append("H = %g: %s" % (H, "flows down to %g° (%s to t = %.0f); lower angles not yet run" % (
                 flowed["theta"], flowed["regime"], flowed["t"]) if flowed else "stopped at every angle run"))
     every = [c for group in (scans, ups) for cases in group.values() for c in cases]
-    runs = "down- and up-scans in θ on a 10 × 10 base, one folder per (H, θ): %s (scenes L3-stop.toml and L3-H40.toml, commit %s)" % (
-        ", ".join(sorted({os.path.dirname(c["dir"]) for c in every})), ", ".join(sorted({c["commit"] for c in every})))
-    up_cells, above_26 = [], []
+    runs = "%s in θ %s, one folder per (H, θ): %s (scenes %s, commit %s)" % (
+        "down- and up-scans" if ups else "down-scans", paper["box"],
+        ", ".join(sorted({os.path.dirname(c["dir"]) for c in every})), paper["scenes"],
+        ", ".join(sorted({c["commit"] for c in every})))
+    up_cells, above = [], []
     for H in sorted(ups):
         cases = sorted(ups[H], key=lambda c: c["theta"])
         unstable = [c for c in cases if c["regime"] == "unstable"]
@@ -498,18 +549,29 @@ def rows_stop(scans, ups):
         text = "H = %g: flows without accelerating at %s" % (H, ", ".join("%g° (%s)" % (c["theta"], c["regime"]) for c in held))
         text += "; accelerates at %g°" % first if first is not None else "; no acceleration up to %g°" % cases[-1]["theta"]
         up_cells.append(text)
-        if held and held[-1]["theta"] > 26.0:
-            above_26.append("H = %g to %g°" % (H, held[-1]["theta"]))
+        if held and held[-1]["theta"] > paper["unstable"]:
+            above.append("H = %g to %g°" % (H, held[-1]["theta"]))
     if up_cells:
-        cells.append("up-scans from 24° (docs/results/L3-up/, 250 time units per angle): " + "; ".join(up_cells))
+        cells.append("up-scans from %s (%s, 250 time units per angle): %s" % (paper["up_from"], paper["up_dir"],
+                                                                             "; ".join(up_cells)))
+    # a down-scan's first case can accelerate too (it starts above θ_max, or from a colder state)
+    accelerating = ["H = %g at %g° (t = %.0f)" % (H, c["theta"], c["t"]) for H in sorted(scans) for c in scans[H]
+                    if c["regime"] == "unstable"]
+    if accelerating:
+        cells.append("accelerating in the down-scans: " + ", ".join(accelerating))
+    if above:
+        unstable_verdict = "differs: no acceleration above the paper's %g° (%s); the paper's %g° is from %s" % (
+            paper["unstable"], "; ".join(above), paper["unstable"], paper["paper_unstable_from"])
+        if max(ups) < max(scans):
+            unstable_verdict += ", and H = %g is not yet scanned up" % max(scans)
+    else:
+        unstable_verdict = "in progress" if up_cells else "up-scans not yet run"
     verdict = ("θ_stop: " + ("H = %s not yet bracketed" % ", ".join(open_heights) if open_heights else
-                              "falls with H, as the paper's") +
-               "; unstable boundary: " + ("differs: no acceleration above the paper's 26° (%s); the paper's 26° is "
-                                          "from its H = 40 piles, and H = 40 is not yet scanned up" % "; ".join(above_26)
-                                          if above_26 else "in progress" if up_cells else "up-scans not yet run"))
-    rows = [("Fig. 2 in 3D: θ_stop(H), where a flowing Model L3 pile stops as θ is lowered, and the unstable "
-             "boundary, for H = 10–40 (plot: docs/results/L3-stop/fig2.png)",
-             "θ_stop falls with H toward θ_r ≈ 19.4°; unstable above about 26°", "; ".join(cells), runs, verdict)]
+                              "falls with H, as the paper's") + "; unstable boundary: " + unstable_verdict)
+    rows = [("Fig. 2 in %s: θ_stop(H), where a flowing Model %s pile stops as θ is lowered, and the unstable "
+             "boundary, for %s (plot: %s)" % (paper["dim"], paper["model"], paper["heights"], paper["plot"]),
+             "θ_stop falls with H toward θ_r ≈ %g°; unstable above about %g°" % (paper["theta_r"], paper["unstable"]),
+             "; ".join(cells), runs, verdict)]
     # θ_r from flow arrest: the tallest pile's bracket (θ_stop(H) comes down to θ_r from above)
     bracketed = [H for H in sorted(scans) if all(stop_bracket(scans[H]))]
     if bracketed:
@@ -518,18 +580,22 @@ def rows_stop(scans, ups):
         above = [c for c in scans[H] if not c["stopped"] and c["theta"] > flowed["theta"]]
         caveat = "" if flowed["regime"] == "steady" else (
             "; the %g° pile was still %s at t = %.0f, so if it stops the bracket becomes (%g°, %s]" % (
-                flowed["theta"], "slowing" if flowed["regime"] == "transient" else flowed["regime"], flowed["t"],
+                flowed["theta"], "changing" if flowed["regime"] == "transient" else flowed["regime"], flowed["t"],
                 flowed["theta"], "%g°" % min(c["theta"] for c in above) if above else "?"))
-        rows.append(("θ_r from where flow stops at large H (the tallest down-scan's θ_stop), Model L3",
-                     "θ_r ≈ 19.4°", "θ_stop(H = %g) in (%g°, %g°]" % (H, stopped["theta"], flowed["theta"]),
+        if H < max(scans):
+            caveat += "; the taller piles (H = %s) not yet bracketed" % ", ".join("%g" % h for h in sorted(scans) if h > H)
+        r = paper["theta_r"]
+        rows.append(("θ_r from where flow stops at large H (the tallest down-scan's θ_stop), Model %s" % paper["model"],
+                     "θ_r ≈ %g°" % r, "θ_stop(H = %g) in (%g°, %g°]" % (H, stopped["theta"], flowed["theta"]),
                      "`%s` and `%s`" % (stopped["dir"], flowed["dir"]),
-                     ("consistent: the bracket lies %.1f–%.1f° above 19.4°, as θ_stop(H) nears θ_r from above" % (
-                         stopped["theta"] - 19.4, flowed["theta"] - 19.4) if stopped["theta"] >= 19.4 - 0.3
-                      else "differs: the pile stops below the paper's θ_r") + caveat))
+                     ("consistent: the bracket lies %.1f–%.1f° above %g°, as θ_stop(H) nears θ_r from above" % (
+                         stopped["theta"] - r, flowed["theta"] - r, r) if stopped["theta"] >= r - 0.3
+                      else "differs: the pile stops %.1f–%.1f° below the paper's θ_r, where θ_stop(H) should lie above it" % (
+                          r - flowed["theta"], r - stopped["theta"])) + caveat))
     return rows
 
 
-def plot_phase_diagram(scans, ups, path):
+def plot_phase_diagram(scans, ups, paper):
     """Fig. 2(b) as the paper draws it: H against θ, filled circles for steady flow, open ones for
     no flow; runs still changing when they ended are grey. The paper's θ_r and θ_max from its text
     (Sec. II and III A) as the solid and dashed lines."""
@@ -556,21 +622,23 @@ def plot_phase_diagram(scans, ups, path):
             marker = style.pop("marker", "o")
             ax.plot(c["theta"], H, marker, ms=7, label=None if kind in shown else label, **style)
             shown.add(kind)
-    ax.axvline(19.4, color="k", ls="-", lw=1, label="paper: θ_r ≈ 19.4°")
-    ax.axvline(26.0, color="k", ls="--", lw=1, label="paper: unstable above 26°")
+    ax.axvline(paper["theta_r"], color="k", ls="-", lw=1, label="paper: θ_r ≈ %g°" % paper["theta_r"])
+    ax.axvline(paper["unstable"], color="k", ls="--", lw=1, label="paper: unstable above %g°" % paper["unstable"])
     ax.set_xlabel("θ (degrees)")
     ax.set_ylabel("H")
-    ax.set_xlim(17.5, 29.5)
-    ax.set_ylim(0, 50)
-    ax.set_title("Model L3, 10 × 10 base: down- and up-scans in θ")
+    ax.set_xlim(*paper["xlim"])
+    ax.set_ylim(*paper["ylim"])
+    ax.set_title("Model %s, %s: %s in θ" % (paper["model"], paper["box"], "down- and up-scans" if ups else "down-scans"))
     ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1))  # beside the points, not on them
     fig.tight_layout()
+    path = os.path.join(ROOT, paper["plot"])
     fig.savefig(path, dpi=120)
     print("wrote %s" % os.path.relpath(path, ROOT))
 
 
 STOP_CAMPAIGNS = ("L3-stop", "L3-H40")  # the H = 40 runs at 24, 22, 20° head its down-scan
 UP_CAMPAIGN = "L3-up"
+STOP_CAMPAIGN_2D = "L2-stop"
 
 H40_TRENDS_PENDING = [  # until two H = 40 angles are steady
     ("Bagnold profiles and γ̇ = A √σ_xz at H = 40 for θ = 20, 22, 24° in Model L3; A_Bag(θ) → 0 at θ_r (Figs. 4, 17, 18)",
@@ -583,19 +651,9 @@ H40_TRENDS_PENDING = [  # until two H = 40 angles are steady
 ]
 
 UNMEASURED = [
-    ("Fig. 2 in 2D: θ_stop(H) and the unstable boundary, Model L2, H = 20–100 (Fig. 2(a))",
-     "θ_stop falls with H toward θ_r ≈ 17.8°; unstable above about 23°",
-     "in progress (docs/results/L2-stop/): the H = 20 down-scan flows, steady, down to 18.5° (KE per grain 1.8 "
-     "at t = 250) and still flows at 17.5° (KE per grain 0.46 at t = 250) and at 17° (to t = 500, KE per grain 0.14–0.45 in blocks of 50, no trend), and stops at 16.5° (t = 101): θ_stop(20) in (16.5°, 17°], below the paper's θ_r of 17.8°, which θ_stop(H) should lie above; H = 40, 60, 100 and the up-scans to follow"),
-    ("θ_r and φ_max in 2D, each measured on its own: θ_r from where the tallest pile stops, φ_max from φ(θ) there (Model L2)",
-     "θ_r ≈ 17.8°, φ_max = 0.815(5)",
-     "in progress: the H = 40 down-scan samples profiles from t = 100 of each case (docs/results/scenes/L2-stop.toml); "
-     "H = 100 to follow"),
-    ("2D bulk rheology at one H and two angles: Bagnold profile, σ_xz/σ_zz = tan θ, χ, the kinetic share (about 1 %), "
-     "the Mohr angle 2φ(z) and its approach at the surface (Model L2)", "kinetic share about 1 %",
-     "in progress: from the H = 40 down-scan's profiles (docs/results/L2-stop/height=40_theta=21, steady with W = 20, "
-     "three windows): kinetic share of σ_zz 3.3 ± 0.1 % (2.6 % at H = 20, 20°), χ = 0.059 ± 0.001, 2φ = 27.2 ± 0.1° "
-     "in the bulk against asin(tan θ) = 22.6°; a second angle (20.5°) running"),
+    ("φ_max in 2D from φ(θ) in the bulk, read at the measured θ_r, independently of it (Model L2)", "φ_max = 0.815(5)",
+     "needs steady 2D flows with profiles at several θ near θ_r at the tallest H (the H = 40 down-scan samples "
+     "profiles from t = 100 of each case: docs/results/scenes/L2-stop.toml)"),
 ]
 
 FAILURE_CLAIM = ("The 2D lattice's first failure as θ is raised (Model L2)", "θ ≳ 23°, depending on the base")
@@ -634,12 +692,14 @@ def build():
     h40 = load_campaign("L3-H40")
     rows += rows_h40(h40)
     scans = stop_scans(*STOP_CAMPAIGNS)
-    rows += rows_stop(scans, stop_scans(UP_CAMPAIGN))
+    rows += rows_stop(scans, stop_scans(UP_CAMPAIGN), PHASE_3D)
     trends = rows_h40_trends(h40, tallest_bracket(scans))
     rows += trends or [(claim, paper, "—", "—", status) for claim, paper, status in H40_TRENDS_PENDING]
     rows += rows_sensitivity(load_campaign("L2-sensitivity") if os.path.isdir(os.path.join(RESULTS, "L2-sensitivity")) else [],
                              load_campaign("L2-sensitivity/rep2")
                              if os.path.isdir(os.path.join(RESULTS, "L2-sensitivity", "rep2")) else [])
+    rows += rows_stop(stop_scans(STOP_CAMPAIGN_2D), {}, PHASE_2D)
+    rows += rows_rheology_2d(load_campaign(STOP_CAMPAIGN_2D))
     rows.append(row_failure())
     for row in rows:
         lines.append("| " + " | ".join(row) + " |")
@@ -660,7 +720,8 @@ def main():
         return 0 if same else 1
     open(path, "w", encoding="utf-8").write(text)
     print("wrote %s" % os.path.relpath(path, ROOT))
-    plot_phase_diagram(stop_scans(*STOP_CAMPAIGNS), stop_scans(UP_CAMPAIGN), os.path.join(RESULTS, "L3-stop", "fig2.png"))
+    plot_phase_diagram(stop_scans(*STOP_CAMPAIGNS), stop_scans(UP_CAMPAIGN), PHASE_3D)
+    plot_phase_diagram(stop_scans(STOP_CAMPAIGN_2D), {}, PHASE_2D)
     return 0
 
 
