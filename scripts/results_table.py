@@ -376,37 +376,46 @@ def ke_ratio(ref, run, inverse, start, block):
     return num / den, num / den * math.hypot(e_ref / k_ref, e_var / k_var), k_var, k_ref, len(blocks)
 
 
-def rows_sensitivity(runs, second=(), start=100.0, block=50.0):
+SENSITIVITY_STARTS = ("L2-sensitivity", "L2-sensitivity/rep2", "L2-sensitivity/rep3")  # one folder per start state
+ORDINAL = ("first", "second", "third", "fourth", "fifth", "sixth")
+
+
+def rows_sensitivity(starts, start=100.0, block=50.0):
     """The paper's sensitivity claims: each variant's steady kinetic energy against the reference
-    run's from the same starting state, with φ and σ_xz/σ_zz beside it. With a second start state
-    (`second`: the same variants from another flowing state), the two ratios are combined by their
-    errors, and their difference says whether the block errors hold."""
-    by_name = {r["name"]: r for r in runs}
-    by_name2 = {r["name"]: r for r in second}
-    ref, ref2 = by_name.get("reference"), by_name2.get("reference")
+    run's from the same starting state, with φ and σ_xz/σ_zz beside it (from the first start).
+    `starts`: one list of runs per starting state (the same variants from other flowing states);
+    their ratios are combined by their errors, and their scatter says whether the block errors
+    hold: if χ²/dof exceeds 4 (two starts more than 2σ apart), the scatter bounds the error instead."""
+    starts = [{r["name"]: r for r in runs} for runs in starts if runs]
     rows = []
     for name, claim, paper, inverse in SENSITIVITY:
-        run, run2 = by_name.get(name), by_name2.get(name)
-        if ref is None or run is None:
+        pairs = [(s["reference"], s[name]) for s in starts if "reference" in s and name in s]
+        if not pairs:
             rows.append((claim, "≈ %.2f" % paper, "—", "—", "in progress: Model L2, H = 20 at 20°, each variant 1000 time units "
                          "from one flowing state (docs/results/scenes/L2-sensitivity.toml)"))
             continue
-        ratio, err, k_var, k_ref, n_blocks = ke_ratio(ref, run, inverse, start, block)
-        starts = "KE per grain %.3g against %.3g, %d blocks of %g time units from t = %g" % (
+        ref, run = pairs[0]
+        ratios = [ke_ratio(r, v, inverse, start, block) for r, v in pairs]
+        ratio, err, k_var, k_ref, n_blocks = ratios[0]
+        detail = "KE per grain %.3g against %.3g, %d blocks of %g time units from t = %g" % (
             k_var, k_ref, n_blocks, block, start)
-        where = "%s; against %s" % (run_cell(run), run_cell(ref))
+        where = "; ".join("%s%s; against %s" % ("" if k == 0 else "%s start: " % ORDINAL[k], run_cell(v), run_cell(r))
+                          for k, (r, v) in enumerate(pairs))
         consistent = None
-        if ref2 is not None and run2 is not None:
-            r2, e2, _, _, _ = ke_ratio(ref2, run2, inverse, start, block)
-            apart = abs(ratio - r2) / math.hypot(err, e2)
-            consistent = apart <= 2
-            starts = "first start %.3f ± %.3f, second %.3f ± %.3f (%.1f σ apart)" % (ratio, err, r2, e2, apart)
-            w1, w2 = 1 / err ** 2, 1 / e2 ** 2
-            r1 = ratio
-            ratio, err = (w1 * r1 + w2 * r2) / (w1 + w2), 1 / math.sqrt(w1 + w2)
-            if not consistent:  # the block errors miss slow swings: the two starts' spread bounds the error instead
-                err = max(err, 0.5 * abs(r1 - r2))
-            where += "; second start: %s; against %s" % (run_cell(run2), run_cell(ref2))
+        if len(ratios) > 1:
+            values, errors = [x[0] for x in ratios], [x[1] for x in ratios]
+            weights = [1 / e ** 2 for e in errors]
+            ratio = sum(w * v for w, v in zip(weights, values)) / sum(weights)
+            err = 1 / math.sqrt(sum(weights))
+            chi2 = sum(((v - ratio) / e) ** 2 for v, e in zip(values, errors)) / (len(values) - 1)
+            consistent = chi2 <= 4
+            if not consistent:  # the block errors miss slow swings: the starts' scatter bounds the error instead
+                n = len(values)
+                mean = sum(values) / n
+                err = max(err, math.sqrt(sum((v - mean) ** 2 for v in values) / (n - 1) / n))
+            spread = ("%.1f σ apart" % math.sqrt(chi2)) if len(values) == 2 else "χ²/dof = %.1f" % chi2
+            detail = ", ".join("%s start %.3f ± %.3f" % (ORDINAL[k], v, e)
+                               for k, (v, e) in enumerate(zip(values, errors))) + " (%s)" % spread
         a, b = run["analysis"], ref["analysis"]
         dphi = a["phi_bulk"]["value"] - b["phi_bulk"]["value"]
         ephi = math.hypot(a["phi_bulk"]["error"] or 0, b["phi_bulk"]["error"] or 0)
@@ -424,9 +433,10 @@ def rows_sensitivity(runs, second=(), start=100.0, block=50.0):
             verdict += "; φ %s, σ_xz/σ_zz %s" % tuple("unchanged within 2σ" if abs(d) <= 2 * e else "changed beyond 2σ"
                                                      for d, e in ((dphi, ephi), (dmu, emu)))
         if consistent is not None:
-            verdict += "; the two starts %s" % ("agree within their block errors" if consistent else
-                                                 "differ beyond their block errors, so the error is the starts' spread")
-        rows.append((claim, "≈ %.2f" % paper, "%.3f ± %.3f (%s)%s" % (ratio, err, starts, others), where, verdict))
+            verdict += "; the %s starts %s" % ("two" if len(pairs) == 2 else "%d" % len(pairs),
+                                               "agree within their block errors" if consistent else
+                                               "differ beyond their block errors, so the error is the starts' spread")
+        rows.append((claim, "≈ %.2f" % paper, "%.3f ± %.3f (%s)%s" % (ratio, err, detail, others), where, verdict))
     return rows
 
 
@@ -695,9 +705,7 @@ def build():
     rows += rows_stop(scans, stop_scans(UP_CAMPAIGN), PHASE_3D)
     trends = rows_h40_trends(h40, tallest_bracket(scans))
     rows += trends or [(claim, paper, "—", "—", status) for claim, paper, status in H40_TRENDS_PENDING]
-    rows += rows_sensitivity(load_campaign("L2-sensitivity") if os.path.isdir(os.path.join(RESULTS, "L2-sensitivity")) else [],
-                             load_campaign("L2-sensitivity/rep2")
-                             if os.path.isdir(os.path.join(RESULTS, "L2-sensitivity", "rep2")) else [])
+    rows += rows_sensitivity([load_campaign(name) for name in SENSITIVITY_STARTS if os.path.isdir(os.path.join(RESULTS, name))])
     rows += rows_stop(stop_scans(STOP_CAMPAIGN_2D), {}, PHASE_2D)
     rows += rows_rheology_2d(load_campaign(STOP_CAMPAIGN_2D))
     rows.append(row_failure())
