@@ -276,6 +276,19 @@ def rows_h40_trends(runs, theta_stop):
     verdict = ("agrees: δ is larger at %g° than at %g° by %.1f combined σ" % (thetas[0], thetas[-1], gap) if gap >= 2 else
                "differs: δ is smaller at %g° than at %g° by %.1f combined σ" % (thetas[0], thetas[-1], -gap) if gap <= -2 else
                "no change of δ resolved between %g° and %g° (%.1f combined σ)" % (thetas[0], thetas[-1], gap))
+    # χ(θ): small, and neither monotonic nor of one sign (the paper's Fig. 16, across its models)
+    chis = [(r["analysis"]["theta_deg"], r["analysis"]["chi"]) for r in steady]
+    signs = {1 if c["value"] > 2 * c["error"] else -1 if c["value"] < -2 * c["error"] else 0 for _, c in chis}
+    steps = [(b["value"] - a["value"]) / math.hypot(a["error"], b["error"]) for (_, a), (_, b) in zip(chis, chis[1:])]
+    rising, falling = any(x > 2 for x in steps), any(x < -2 for x in steps)
+    largest = max(abs(c["value"]) for _, c in chis)
+    shape = ("not monotonic: it rises and falls between neighbouring angles beyond 2σ" if rising and falling else
+             "monotonic over these angles" if len(chis) > 2 else "two angles cannot show a turn")
+    sign = ("of both signs beyond 2σ" if {1, -1} <= signs else "of one sign or zero within 2σ")
+    rows.append(("χ(θ) = (σ_zz − σ_xx)/σ_zz small, neither monotonic in θ nor of one sign (Model L3, H = 40; Fig. 16)",
+                 "small, strongly θ-dependent, neither monotonic nor of one sign (no values in the text)",
+                 "χ = " + ", ".join("%s at %g°" % (value(c, 2), t) for t, c in chis), where,
+                 "small (|χ| ≤ %.2g); %s; %s%s" % (largest, sign, shape, caveat)))
     rows.append(("Mohr angle 2φ(z) and the surface layer's width δ (Model L3, H = 40; Figs. 13, 14)",
                  "δ grows slightly towards θ_r; 1.3–2.2 d (Model H3, H = 40, 20–26°)",
                  cell, where, verdict + caveat))
