@@ -120,7 +120,7 @@ def rows_h3_alpha(runs):
             if len(steady_points) >= 3:
                 a2, e2, _ = fit_power_law(steady_points)
                 verdict += "; the steady heights alone give %.2f ± %.2f" % (a2, e2)
-        rows.append(("α of ⟨v²⟩^½ ∝ H^α, Model H3 at 24° (Fig. 19b)", "1.52 ± 0.05",
+        rows.append(("α of ⟨v²⟩^½ ∝ H^α, Model H3 at 24° (Fig. 19b; plot: docs/results/H3-alpha/alpha.png)", "1.52 ± 0.05",
                      "%.2f ± %.2f (H = %s; error from the scatter about the line, %d degree%s of freedom)" % (
                          alpha, err, heights, dof, "" if dof == 1 else "s"),
                      "docs/results/H3-alpha/ (10 × 10 base): " + runs_text, verdict))
@@ -170,7 +170,7 @@ def rows_h40(runs):
         where = run_cell(r) + "; profiles: %d windows of the steady stretch" % len(a["windows_used"])
         ar, av, sr, phi = a["A_bag_rheology"], a["A_bag_velocity"], a["shear_ratio"], a["phi_bulk"]
         off = abs(ar["value"] - av["value"]) / math.hypot(ar["error"], av["error"])
-        rows.append(("Bagnold rheology γ̇ = A √σ_xz in the bulk at H = 40, θ = %g° (Model L3; Figs. 4, 17, 18)" % theta,
+        rows.append(("Bagnold rheology γ̇ = A √σ_xz in the bulk at H = 40, θ = %g° (Model L3; Figs. 4, 17, 18; plot: docs/results/L3-H40/h40.png)" % theta,
                      "one A from profile and rheology at each θ",
                      "A from σ_xz(γ̇): %s; from the v_x(z) fit: %s; bulk φ = %s" % (value(ar), value(av), value(phi, 4)),
                      where, "agrees: the two A within %.1f combined σ" % off if off <= 2 else
@@ -245,7 +245,7 @@ def rows_h40_trends(runs, theta_stop):
         verdict = ("agrees: A's line reaches zero inside %s" if inside else "differs: A's line reaches zero outside %s") % bracket
     else:
         verdict = "no measured θ_r to compare with"
-    rows.append(("A_Bag(θ) → 0 continuously at θ_r in 3D (Model L3, H = 40; Fig. 18)",
+    rows.append(("A_Bag(θ) → 0 continuously at θ_r in 3D (Model L3, H = 40; Fig. 18; plot: docs/results/L3-H40/h40.png)",
                  "A → 0 at θ_r ≈ 19.4°", cell, where, verdict + line_caveat))
     # φ(θ): the line, read at the measured θ_r (the bracket's middle, its half-width as an error)
     pts = [(r["analysis"]["theta_deg"], r["analysis"]["phi_bulk"]["value"], r["analysis"]["phi_bulk"]["error"])
@@ -263,7 +263,7 @@ def rows_h40_trends(runs, theta_stop):
         verdict = ("agrees, %.1f combined σ off" if off <= 2 else "differs, %.1f combined σ off") % off
     else:
         verdict = "no measured θ_r to read the line at"
-    rows.append(("φ(θ) in the bulk, linear in θ, reaching φ_max = 0.590(5) at θ_r (Model L3, H = 40; Fig. 12)",
+    rows.append(("φ(θ) in the bulk, linear in θ, reaching φ_max = 0.590(5) at θ_r (Model L3, H = 40; Fig. 12; plot: docs/results/L3-H40/h40.png)",
                  "φ_max = 0.590(5)", cell, where, verdict + line_caveat))
     # δ(θ): the width of the surface layer of 2φ(z) grows slightly towards θ_r
     deltas = [(r["analysis"]["theta_deg"], r["analysis"]["stress_angle"]["delta"]) for r in steady]
@@ -618,19 +618,110 @@ def rows_stop(scans, ups, paper):
     return rows
 
 
-def plot_phase_diagram(scans, ups, paper):
-    """Fig. 2(b) as the paper draws it: H against θ, filled circles for steady flow, open ones for
-    no flow; runs still changing when they ended are grey. The paper's θ_r and θ_max from its text
-    (Sec. II and III A) as the solid and dashed lines."""
+def pyplot():
+    """matplotlib's pyplot, or None. Debian's python3-matplotlib lives under /usr/bin/python3: another
+    python3 on PATH re-runs the script there."""
     try:
         import matplotlib
     except ImportError:
         if sys.executable != "/usr/bin/python3" and os.path.exists("/usr/bin/python3"):
             os.execv("/usr/bin/python3", ["/usr/bin/python3"] + sys.argv)
-        print("matplotlib not found (Debian: apt-get install python3-matplotlib): %s not drawn" % path)
-        return
+        return None
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    return plt
+
+
+def save(fig, path):
+    fig.tight_layout()
+    fig.savefig(os.path.join(ROOT, path), dpi=120)
+    print("wrote %s" % path)
+
+
+def plot_alpha(plt, runs):
+    """Fig. 19(b): ⟨v²⟩^½ against H, log-log, the fitted line and the paper's slope 1.52 through
+    the same centre."""
+    pts = sorted((r["analysis"]["pile_H"], r["analysis"]["v_rms"]["value"], r["analysis"]["v_rms"]["error"] or 0.0)
+                 for r in runs if r["analysis"]["v_rms"]["value"])
+    if len(pts) < 3:
+        return
+    alpha, err, _ = fit_power_law(pts)
+    mx = sum(math.log(h) for h, _, _ in pts) / len(pts)
+    my = sum(math.log(v) for _, v, _ in pts) / len(pts)
+    fig, ax = plt.subplots(figsize=(5.5, 4))
+    ax.errorbar([p[0] for p in pts], [p[1] for p in pts], yerr=[p[2] for p in pts], fmt="ko", label="bagnold, Model H3, 24°")
+    hs = [pts[0][0] * 0.9, pts[-1][0] * 1.1]
+    ax.plot(hs, [math.exp(my + alpha * (math.log(h) - mx)) for h in hs], "k-", label="fit: α = %.2f ± %.2f" % (alpha, err))
+    ax.plot(hs, [math.exp(my + 1.52 * (math.log(h) - mx)) for h in hs], "k--", label="paper: α = 1.52 ± 0.05")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("H")
+    ax.set_ylabel("⟨v²⟩^½")
+    ax.legend(fontsize=8)
+    save(fig, "docs/results/H3-alpha/alpha.png")
+
+
+def plot_h40(plt, runs, theta_stop):
+    """Figs. 4, 17, 18 and 12 for Model L3 at H = 40: v_x(z) with the Bagnold fit, γ̇ against
+    √σ_xz in the bulk, A_Bag(θ) and φ(θ), with the paper's θ_r and φ_max."""
+    steady = sorted((r for r in runs if r["steady"].startswith("steady")), key=lambda r: r["analysis"]["theta_deg"])
+    if not steady:
+        return
+    fig, axes = plt.subplots(2, 2, figsize=(10, 7.5))
+    (ax_v, ax_r), (ax_a, ax_phi) = axes
+    for k, r in enumerate(steady):
+        a = r["analysis"]
+        with open(os.path.join(ROOT, r["dir"], "profiles.dat"), encoding="utf-8") as f:
+            names = next(l for l in f if l.startswith("# height")).lstrip("# ").split()
+            prof = [dict(zip(names, map(float, l.split()))) for l in f if l.strip() and not l.startswith("#")]
+        prof = [p for p in prof if math.isfinite(p["vx"])]
+        h, fitv = a["h"]["value"], a["velocity_fit"]
+        lo, hi = a["bulk"]["lo"], a["bulk"]["hi"]
+        marker = "osd^v"[k % 5]
+        label = "%g°" % a["theta_deg"]
+        ax_v.errorbar([p["vx"] for p in prof], [p["height"] for p in prof], xerr=[p["vx_err"] for p in prof],
+                      fmt=marker, ms=3, mfc="none", color="C%d" % k, label=label)
+        zs = [lo + (hi - lo) * i / 50 for i in range(51)]
+        ax_v.plot([fitv["v0"]["value"] + fitv["c"]["value"] * (1 - ((h - z) / h) ** 1.5) for z in zs], zs, "-",
+                  color="C%d" % k, lw=1)
+        bulk = [p for p in prof if p["in_bulk"] > 0 and p["sxz"] > 0 and math.isfinite(p["shear_rate"])]
+        ax_r.plot([math.sqrt(p["sxz"]) for p in bulk], [p["shear_rate"] for p in bulk], marker, ms=3, mfc="none",
+                  color="C%d" % k, label=label)
+        roots = [0, max(math.sqrt(p["sxz"]) for p in bulk)]
+        ax_r.plot(roots, [a["A_bag_rheology"]["value"] * x for x in roots], "-", color="C%d" % k, lw=1)
+    ax_v.set_xlabel("v_x")
+    ax_v.set_ylabel("z")
+    ax_v.set_title("v_x(z), Bagnold fit in the bulk (Fig. 4)")
+    ax_v.legend(fontsize=8)
+    ax_r.set_xlabel("√σ_xz")
+    ax_r.set_ylabel("γ̇")
+    ax_r.set_title("bulk rheology, γ̇ = A √σ_xz (Fig. 17)")
+    ax_r.legend(fontsize=8)
+    thetas = [r["analysis"]["theta_deg"] for r in steady]
+    for ax, key, title in ((ax_a, "A_bag_rheology", "A_Bag(θ) (Fig. 18)"), (ax_phi, "phi_bulk", "bulk φ(θ) (Fig. 12)")):
+        vals = [r["analysis"][key] for r in steady]
+        ax.errorbar(thetas, [v["value"] for v in vals], yerr=[v["error"] or 0 for v in vals], fmt="ks", label="bagnold")
+        if len(steady) >= 2:
+            a0, b0, *_ = fit_line([(t, v["value"], v["error"]) for t, v in zip(thetas, vals)])
+            ts = [min(thetas + [19.4]) - 0.5, max(thetas) + 0.5]
+            ax.plot(ts, [a0 + b0 * t for t in ts], "k-", lw=1, label="line through bagnold's angles")
+        ax.axvline(19.4, color="k", ls="--", lw=1, label="paper: θ_r ≈ 19.4°")
+        if theta_stop:
+            ax.axvspan(theta_stop[0], theta_stop[1], color="0.85", label="bagnold: θ_stop(H = 40)")
+        ax.set_xlabel("θ (degrees)")
+        ax.set_title(title)
+    ax_a.axhline(0, color="k", lw=0.5)
+    ax_phi.errorbar([19.4], [0.590], yerr=[0.005], fmt="o", mfc="none", color="k", label="paper: φ_max = 0.590(5) at θ_r")
+    ax_a.legend(fontsize=8)
+    ax_phi.legend(fontsize=8)
+    fig.suptitle("Model L3, H = 40, 10 × 10 base (docs/results/L3-H40/)")
+    save(fig, "docs/results/L3-H40/h40.png")
+
+
+def plot_phase_diagram(plt, scans, ups, paper):
+    """Fig. 2(b) as the paper draws it: H against θ, filled circles for steady flow, open ones for
+    no flow; runs still changing when they ended are grey. The paper's θ_r and θ_max from its text
+    (Sec. II and III A) as the solid and dashed lines."""
     fig, ax = plt.subplots(figsize=(7, 4))
     styles = {"steady": dict(color="k", mfc="k", label="steady flow"),
               "transient": dict(color="0.5", mfc="0.5", label="still changing at the run's end"),
@@ -653,10 +744,7 @@ def plot_phase_diagram(scans, ups, paper):
     ax.set_ylim(*paper["ylim"])
     ax.set_title("Model %s, %s: %s in θ" % (paper["model"], paper["box"], "down- and up-scans" if ups else "down-scans"))
     ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1))  # beside the points, not on them
-    fig.tight_layout()
-    path = os.path.join(ROOT, paper["plot"])
-    fig.savefig(path, dpi=120)
-    print("wrote %s" % os.path.relpath(path, ROOT))
+    save(fig, paper["plot"])
 
 
 STOP_CAMPAIGNS = ("L3-stop", "L3-H40")  # the H = 40 runs at 24, 22, 20° head its down-scan
@@ -741,8 +829,15 @@ def main():
         return 0 if same else 1
     open(path, "w", encoding="utf-8").write(text)
     print("wrote %s" % os.path.relpath(path, ROOT))
-    plot_phase_diagram(stop_scans(*STOP_CAMPAIGNS), stop_scans(UP_CAMPAIGN), PHASE_3D)
-    plot_phase_diagram(stop_scans(STOP_CAMPAIGN_2D), {}, PHASE_2D)
+    plt = pyplot()
+    if plt is None:
+        print("matplotlib not found (Debian: apt-get install python3-matplotlib): the plots are not drawn")
+        return 0
+    scans = stop_scans(*STOP_CAMPAIGNS)
+    plot_phase_diagram(plt, scans, stop_scans(UP_CAMPAIGN), PHASE_3D)
+    plot_phase_diagram(plt, stop_scans(STOP_CAMPAIGN_2D), {}, PHASE_2D)
+    plot_alpha(plt, load_campaign("H3-alpha"))
+    plot_h40(plt, load_campaign("L3-H40"), tallest_bracket(scans))
     return 0
 
 
