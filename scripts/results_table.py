@@ -332,6 +332,60 @@ def rows_rheology_2d(runs):
              "kinetic share about 1 %", "; ".join(cells), where, verdict)]
 
 
+def rows_2d_trends(runs, scans):
+    """Model L2 near θ_r at the tallest down-scan that both sampled profiles and stopped: φ(θ) over
+    the flowing cases the scene's own trend test calls steady, read at the bracket on θ_stop (φ_max),
+    and A_Bag at the lowest flowing angle (the paper: a finite jump at θ_r in 2D)."""
+    by_height = {}
+    for r in runs:
+        if r["summary"].get("regime") == "steady":  # the scene's window (steady.window)
+            by_height.setdefault(r["analysis"]["pile_H"], []).append(r)
+    heights = [H for H in sorted(by_height) if H in scans and all(stop_bracket(scans[H])) and len(by_height[H]) >= 2]
+    if not heights:
+        return []
+    H = heights[-1]
+    flowing = sorted(by_height[H], key=lambda r: r["analysis"]["theta_deg"])
+    flowed, stopped = stop_bracket(scans[H])
+    lo, hi = stopped["theta"], flowed["theta"]
+    where = "; ".join("`%s` (%g°, over the scene's window: steady; longest window judged: %s)" % (
+        r["dir"], r["analysis"]["theta_deg"], r["steady"]) for r in flowing) + "; stopped: `%s`" % stopped["dir"]
+    slowing = [r for r in flowing if not r["steady"].startswith("steady")]
+    caveat = ("; %d of the %d flows still drift over the longest window judged, so φ may still change" % (
+        len(slowing), len(flowing)) if slowing else "")
+    pts = [(r["analysis"]["theta_deg"], r["analysis"]["phi_bulk"]["value"], r["analysis"]["phi_bulk"]["error"])
+           for r in flowing]
+    a, b, va, vb, cab, chi2 = fit_line(pts)
+    t = 0.5 * (lo + hi)
+    phi = a + b * t
+    phi_err = math.sqrt(va + vb * t * t + 2 * cab * t + (b * 0.5 * (hi - lo)) ** 2)
+    if chi2 is not None and chi2 > 1:  # scatter beyond the block errors: widen by it
+        phi_err *= math.sqrt(chi2)
+    off = abs(phi - 0.815) / math.hypot(phi_err, 0.005)
+    rows = [("φ_max in 2D from φ(θ) in the bulk, read at the measured θ_r, independently of it (Model L2, H = %g)" % H,
+             "φ_max = 0.815(5)",
+             "φ = %s; slope %.4f ± %.4f per degree%s; at θ_stop(H = %g) = %.2f ± %.2f°: φ_max = %.3f ± %.3f" % (
+                 ", ".join("%s at %g°" % (value(r["analysis"]["phi_bulk"], 4), r["analysis"]["theta_deg"]) for r in flowing),
+                 b, math.sqrt(vb), "" if chi2 is None else " (χ²/dof = %.2g)" % chi2, H, t, 0.5 * (hi - lo), phi, phi_err),
+             where, ("agrees, %.1f combined σ off" if off <= 2 else "differs, %.1f combined σ off") % off + caveat)]
+    pts = [(r["analysis"]["theta_deg"], r["analysis"]["A_bag_rheology"]["value"], r["analysis"]["A_bag_rheology"]["error"])
+           for r in flowing]
+    a, b, va, vb, cab, _ = fit_line(pts)
+    zero = -a / b
+    zero_err = math.sqrt(va / b ** 2 + vb * a ** 2 / b ** 4 - 2 * cab * a / b ** 3)
+    low = flowing[0]
+    rows.append(("A_Bag jumps to zero at θ_r in 2D, where 3D's goes continuously (Model L2, H = %g; Fig. 18)" % H,
+                 "a finite jump in 2D",
+                 "A from σ_xz(γ̇): %s; the line through them reaches zero at %.2f ± %.2f°; the pile stops at %g°" % (
+                     ", ".join("%s at %g°" % (value(r["analysis"]["A_bag_rheology"]), r["analysis"]["theta_deg"])
+                               for r in flowing), zero, zero_err, lo),
+                 where, ("agrees: A is still %s at %g°, the lowest angle that flows, and its line would reach zero "
+                         "%.1f° below where the pile stops" % (value(low["analysis"]["A_bag_rheology"]),
+                                                               low["analysis"]["theta_deg"], lo - zero))
+                 if zero < lo - 2 * zero_err else
+                 "differs: A's line reaches zero where the pile stops, a continuous approach" + caveat))
+    return rows
+
+
 def rows_budget(runs):
     """The energy budget's split (no claim of the paper: the budget is bagnold's own diagnostic)."""
     cells, where, balanced = [], [], True
@@ -808,11 +862,16 @@ def build():
     rows += trends or [(claim, paper, "—", "—", status) for claim, paper, status in H40_TRENDS_PENDING]
     rows += rows_sensitivity([load_campaign(name) for name in SENSITIVITY_STARTS if os.path.isdir(os.path.join(RESULTS, name))])
     rows += rows_stop(stop_scans(STOP_CAMPAIGN_2D), {}, PHASE_2D)
-    rows += rows_rheology_2d(load_campaign(STOP_CAMPAIGN_2D))
+    l2_stop = load_campaign(STOP_CAMPAIGN_2D)
+    rows += rows_rheology_2d(l2_stop)
+    trends_2d = rows_2d_trends(l2_stop, stop_scans(STOP_CAMPAIGN_2D))
+    rows += trends_2d
     rows.append(row_failure())
     for row in rows:
         lines.append("| " + " | ".join(row) + " |")
     for claim, paper, status in UNMEASURED:
+        if claim.startswith("φ_max in 2D") and trends_2d:
+            continue
         lines.append("| %s | %s | — | — | %s |" % (claim, paper, status))
     return "\n".join(lines) + "\n"
 
