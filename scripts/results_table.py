@@ -350,7 +350,7 @@ def rows_2d_trends(runs, scans):
     where = "; ".join("`%s` (%g°, over the scene's window: steady; longest window judged: %s)" % (
         r["dir"], r["analysis"]["theta_deg"], r["steady"]) for r in flowing) + "; stopped: `%s`" % stopped["dir"]
     slowing = [r for r in flowing if not r["steady"].startswith("steady")]
-    caveat = ("; %d of the %d flows still drift over the longest window judged, so φ may still change" % (
+    caveat = ("; %d of the %d flows still drift over the longest window judged, so their values may still change" % (
         len(slowing), len(flowing)) if slowing else "")
     pts = [(r["analysis"]["theta_deg"], r["analysis"]["phi_bulk"]["value"], r["analysis"]["phi_bulk"]["error"])
            for r in flowing]
@@ -361,28 +361,31 @@ def rows_2d_trends(runs, scans):
     if chi2 is not None and chi2 > 1:  # scatter beyond the block errors: widen by it
         phi_err *= math.sqrt(chi2)
     off = abs(phi - 0.815) / math.hypot(phi_err, 0.005)
+    at_paper = a + b * 17.8
+    at_paper_err = math.sqrt(va + vb * 17.8 ** 2 + 2 * cab * 17.8) * (math.sqrt(chi2) if chi2 and chi2 > 1 else 1)
+    paper_off = abs(at_paper - 0.815) / math.hypot(at_paper_err, 0.005)
+    phi_note = "; read at the paper's θ_r = 17.8° the line gives %.3f ± %.3f (%.1f combined σ from 0.815)%s" % (
+        at_paper, at_paper_err, paper_off, caveat)
     rows = [("φ_max in 2D from φ(θ) in the bulk, read at the measured θ_r, independently of it (Model L2, H = %g)" % H,
              "φ_max = 0.815(5)",
              "φ = %s; slope %.4f ± %.4f per degree%s; at θ_stop(H = %g) = %.2f ± %.2f°: φ_max = %.3f ± %.3f" % (
                  ", ".join("%s at %g°" % (value(r["analysis"]["phi_bulk"], 4), r["analysis"]["theta_deg"]) for r in flowing),
                  b, math.sqrt(vb), "" if chi2 is None else " (χ²/dof = %.2g)" % chi2, H, t, 0.5 * (hi - lo), phi, phi_err),
-             where, ("agrees, %.1f combined σ off" if off <= 2 else "differs, %.1f combined σ off") % off + caveat)]
-    pts = [(r["analysis"]["theta_deg"], r["analysis"]["A_bag_rheology"]["value"], r["analysis"]["A_bag_rheology"]["error"])
-           for r in flowing]
-    a, b, va, vb, cab, _ = fit_line(pts)
-    zero = -a / b
-    zero_err = math.sqrt(va / b ** 2 + vb * a ** 2 / b ** 4 - 2 * cab * a / b ** 3)
-    low = flowing[0]
+             where, ("agrees, %.1f combined σ off" if off <= 2 else "differs, %.1f combined σ off") % off + phi_note)]
+    # A near the stop: extrapolated to zero from the two lowest flowing angles (the approach, not a
+    # line through every angle, which the curvature at higher angles would pull away)
+    (t1, a1), (t2, a2) = [(r["analysis"]["theta_deg"], r["analysis"]["A_bag_rheology"]["value"]) for r in flowing[:2]]
+    zero = t1 - a1 * (t2 - t1) / (a2 - a1)
+    jump = zero < lo - (hi - lo)
     rows.append(("A_Bag jumps to zero at θ_r in 2D, where 3D's goes continuously (Model L2, H = %g; Fig. 18)" % H,
                  "a finite jump in 2D",
-                 "A from σ_xz(γ̇): %s; the line through them reaches zero at %.2f ± %.2f°; the pile stops at %g°" % (
-                     ", ".join("%s at %g°" % (value(r["analysis"]["A_bag_rheology"]), r["analysis"]["theta_deg"])
-                               for r in flowing), zero, zero_err, lo),
-                 where, ("agrees: A is still %s at %g°, the lowest angle that flows, and its line would reach zero "
-                         "%.1f° below where the pile stops" % (value(low["analysis"]["A_bag_rheology"]),
-                                                               low["analysis"]["theta_deg"], lo - zero))
-                 if zero < lo - 2 * zero_err else
-                 "differs: A's line reaches zero where the pile stops, a continuous approach" + caveat))
+                 "A from σ_xz(γ̇): %s; from the two lowest angles it would reach zero at %.2f°; the pile stops in "
+                 "(%g°, %g°]" % (", ".join("%s at %g°" % (value(r["analysis"]["A_bag_rheology"]), r["analysis"]["theta_deg"])
+                                           for r in flowing), zero, lo, hi),
+                 where, ("agrees: A's approach from the two lowest angles would reach zero %.2f° below where the pile "
+                         "stops, so A jumps" % (lo - zero)) if jump else
+                 ("differs: A falls towards zero continuously, reaching it (extrapolated from %g° and %g°) at %.2f°, "
+                  "where the pile stops" % (t1, t2, zero)) + caveat))
     return rows
 
 
