@@ -671,6 +671,14 @@ def rows_stop(scans, ups, paper):
                 flowed["theta"], "%g°" % min(c["theta"] for c in above) if above else "?"))
         if H < max(scans):
             caveat += "; the taller piles (H = %s) not yet bracketed" % ", ".join("%g" % h for h in sorted(scans) if h > H)
+        judged = [(c, steady_evidence(os.path.join(ROOT, c["dir"]))) for c in scans[H] if not c["stopped"]]
+        judged = [(c, e) for c, e in judged if e != "no judgement stored"]
+        drifting = [c for c, e in judged if not e.startswith("steady")]
+        if drifting:
+            caveat += ("; of the flowing cases judged over longer windows, %s still drift%s over the longest "
+                       "(judge-window*.txt): their holds may be too short, and θ_stop may lie higher" % (
+                           ", ".join("%g°" % c["theta"] for c in sorted(drifting, key=lambda c: c["theta"])),
+                           "s" if len(drifting) == 1 else ""))
         r = paper["theta_r"]
         rows.append(("θ_r from where flow stops at large H (the tallest down-scan's θ_stop), Model %s" % paper["model"],
                      "θ_r ≈ %g°" % r, "θ_stop(H = %g) in (%g°, %g°]" % (H, stopped["theta"], flowed["theta"]),
