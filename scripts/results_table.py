@@ -639,8 +639,8 @@ def rows_stop(scans, ups, paper):
         if held and held[-1]["theta"] > paper["unstable"]:
             above.append("H = %g to %g°" % (H, held[-1]["theta"]))
     if up_cells:
-        cells.append("up-scans from %s (%s, 250 time units per angle): %s" % (paper["up_from"], paper["up_dir"],
-                                                                             "; ".join(up_cells)))
+        cells.append("up-scans from %s (%s, 250 time units per angle; transient: still changing at the end, but not "
+                     "accelerating by docs/regimes.md's test): %s" % (paper["up_from"], paper["up_dir"], "; ".join(up_cells)))
     # a down-scan's first case can accelerate too (it starts above θ_max, or from a colder state)
     accelerating = ["H = %g at %g° (t = %.0f)" % (H, c["theta"], c["t"]) for H in sorted(scans) for c in scans[H]
                     if c["regime"] == "unstable"]
