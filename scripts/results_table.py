@@ -606,7 +606,8 @@ PHASE_3D = {"model": "L3", "dim": "3D", "theta_r": 19.4, "unstable": 26.0, "pape
             "xlim": (17.5, 29.5), "ylim": (0, 50)}
 PHASE_2D = {"model": "L2", "dim": "2D", "theta_r": 17.8, "unstable": 23.0, "paper_unstable_from": "its H = 100 pile",
             "box": "in an L = 100 d box", "scenes": "L2-stop.toml", "heights": "H = 20–100",
-            "plot": "docs/results/L2-stop/fig2.png", "up_from": "", "up_dir": "", "xlim": (15.5, 24.5), "ylim": (0, 110)}
+            "plot": "docs/results/L2-stop/fig2.png", "up_from": "flowing down-scan states",
+            "up_dir": "docs/results/L2-up/", "xlim": (15.5, 25.5), "ylim": (0, 110)}
 
 
 def rows_stop(scans, ups, paper):
@@ -822,6 +823,7 @@ def plot_phase_diagram(plt, scans, ups, paper):
 STOP_CAMPAIGNS = ("L3-stop", "L3-H40")  # the H = 40 runs at 24, 22, 20° head its down-scan
 UP_CAMPAIGN = "L3-up"
 STOP_CAMPAIGN_2D = "L2-stop"
+UP_CAMPAIGN_2D = "L2-up"
 
 H40_TRENDS_PENDING = [  # until two H = 40 angles are steady
     ("Bagnold profiles and γ̇ = A √σ_xz at H = 40 for θ = 20, 22, 24° in Model L3; A_Bag(θ) → 0 at θ_r (Figs. 4, 17, 18)",
@@ -879,7 +881,7 @@ def build():
     trends = rows_h40_trends(h40, tallest_bracket(scans))
     rows += trends or [(claim, paper, "—", "—", status) for claim, paper, status in H40_TRENDS_PENDING]
     rows += rows_sensitivity([load_campaign(name) for name in SENSITIVITY_STARTS if os.path.isdir(os.path.join(RESULTS, name))])
-    rows += rows_stop(stop_scans(STOP_CAMPAIGN_2D), {}, PHASE_2D)
+    rows += rows_stop(stop_scans(STOP_CAMPAIGN_2D), stop_scans(UP_CAMPAIGN_2D), PHASE_2D)
     l2_stop = load_campaign(STOP_CAMPAIGN_2D)
     rows += rows_rheology_2d(l2_stop)
     trends_2d = rows_2d_trends(l2_stop, stop_scans(STOP_CAMPAIGN_2D))
@@ -912,7 +914,7 @@ def main():
         return 0
     scans = stop_scans(*STOP_CAMPAIGNS)
     plot_phase_diagram(plt, scans, stop_scans(UP_CAMPAIGN), PHASE_3D)
-    plot_phase_diagram(plt, stop_scans(STOP_CAMPAIGN_2D), {}, PHASE_2D)
+    plot_phase_diagram(plt, stop_scans(STOP_CAMPAIGN_2D), stop_scans(UP_CAMPAIGN_2D), PHASE_2D)
     plot_alpha(plt, load_campaign("H3-alpha"))
     plot_h40(plt, load_campaign("L3-H40"), tallest_bracket(scans))
     return 0
