@@ -643,8 +643,9 @@ def rows_stop(scans, ups, paper):
         cells.append("up-scans from %s (%s, 250 time units per angle; transient: still changing at the end, but not "
                      "accelerating by docs/regimes.md's test): %s" % (paper["up_from"], paper["up_dir"], "; ".join(up_cells)))
     # a down-scan's first case can accelerate too (it starts above θ_max, or from a colder state)
-    accelerating = ["H = %g at %g° (t = %.0f)" % (H, c["theta"], c["t"]) for H in sorted(scans) for c in scans[H]
-                    if c["regime"] == "unstable"]
+    accelerating = ["H = %g at %g° (t = %.0f%s)" % (
+        H, c["theta"], c["t"], ", the scan's first case, spun up from a cold start" if c is scans[H][0] else "")
+        for H in sorted(scans) for c in scans[H] if c["regime"] == "unstable"]
     if accelerating:
         cells.append("accelerating in the down-scans: " + ", ".join(accelerating))
     if above:
