@@ -117,10 +117,10 @@ def rows_h3_alpha(runs):
         # what was checked: the exponent against the effective height h (which leaves out the base
         # layer) and without the smallest pile, whose slow swings are largest
         by_h = [(r["analysis"]["h"]["value"], r["analysis"]["v_rms"]["value"], 0) for r in runs if r["analysis"]["v_rms"]["value"]]
-        checks = ["against the effective height h, %.3f ± %.3f" % fit_power_law(by_h)[:2]]
+        checks = ["against the effective height h, %.3f ± %.1g" % fit_power_law(by_h)[:2]]
         if len(points) >= 4:
             by_height = sorted(points)
-            checks.append("without H = %g, %.3f ± %.3f" % ((by_height[0][0],) + fit_power_law(by_height[1:])[:2]))
+            checks.append("without H = %g, %.3f ± %.1g" % ((by_height[0][0],) + fit_power_law(by_height[1:])[:2]))
         if off > 2:
             verdict += " (checked: %s; the box, 10 × 10 against the paper's 20 × 10, not yet)" % "; ".join(checks)
         if unsteady:  # a fit through a pile still changing is no measurement yet
