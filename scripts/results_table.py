@@ -861,14 +861,23 @@ def row_failure():
     cells, where = rows_failure(folder) if os.path.isdir(folder) else ([], [])
     if not cells:
         return FAILURE_CLAIM + ("—", "—", "in progress: " + FAILURE_PLAN)
-    angles = [float(m.group(1)) for c in cells for m in [re.search(r"flows at ([0-9.]+)°", c)] if m]
-    if not angles:
+    # the first flow per lattice spacing: the paper's "≳ 23°, depending on the base" is judged per spacing
+    by_spacing = {}
+    for c in cells:
+        m = re.search(r"H = (\S+), spacing (\S+) d, .*flows at ([0-9.]+)°", c)
+        if m:
+            by_spacing.setdefault(float(m.group(2)), []).append((float(m.group(1)), float(m.group(3))))
+    if not by_spacing:
         verdict = "no case flowed"
     else:
-        span = "%.2f°" % angles[0] if min(angles) == max(angles) else "%.2f–%.2f°" % (min(angles), max(angles))
-        verdict = ("agrees (none more than 0.5° below 23°)" if min(angles) >= 22.5 else "differs") + \
-            ": the first flow at " + span
-    verdict += " (why earlier runs failed lower: docs/results/L2-failure/README.md)"
+        parts = []
+        for spacing, flows in sorted(by_spacing.items()):
+            angles = [a for _, a in flows]
+            span = "%.2f°" % angles[0] if len(angles) == 1 else "%.2f–%.2f°" % (min(angles), max(angles))
+            parts.append("spacing %g d: %s, first flow at %s" % (
+                spacing, "agrees (none more than 0.5° below 23°)" if min(angles) >= 22.5 else "differs", span))
+        verdict = "; ".join(parts)
+    verdict += " (the cases compared, and why earlier runs failed lower: docs/results/L2-failure/README.md)"
     if len(cells) < 6:
         verdict += "; in progress, %d of 6 cases" % len(cells)
     return FAILURE_CLAIM + ("; ".join(cells), "; ".join(where), verdict)
