@@ -27,6 +27,19 @@ def summary_txt(path):
     return values
 
 
+def judged_windows(run_dir):
+    """{window: verdict line} of every `bagnold judge` verdict stored for the run."""
+    found = {}
+    for name in os.listdir(run_dir):
+        if re.match(r"judge(?:-window(\d+))?\.txt$", name):
+            text = open(os.path.join(run_dir, name), encoding="utf-8").read()
+            window = re.search(r"with window (\d+(?:\.\d+)?)", text)
+            end = re.search(r"^end \(t = [^)]*\): (.*)$", text, re.M)
+            if window and end:
+                found[float(window.group(1))] = end.group(1)
+    return found
+
+
 def steady_evidence(run_dir):
     """The judge verdict over the longest window stored for the run."""
     best = None
@@ -314,7 +327,10 @@ def rows_h40_trends(runs, theta_stop):
 def rows_rheology_2d(runs):
     """Model L2's bulk rheology and stress at one H from the steady down-scan cases that sampled
     profiles (docs/results/L2-stop/): one row, every steady angle in it."""
-    steady = sorted((r for r in runs if r["steady"].startswith("steady")), key=lambda r: r["analysis"]["theta_deg"])
+    # steady over the longest window judged, or over a shorter one (near-steady: named so in the row)
+    def near(r):
+        return any(v.startswith("steady") for v in judged_windows(os.path.join(ROOT, r["dir"])).values())
+    steady = sorted((r for r in runs if r["steady"].startswith("steady") or near(r)), key=lambda r: r["analysis"]["theta_deg"])
     if not steady:
         return []
     heights = sorted({r["analysis"]["pile_H"] for r in steady})
@@ -326,20 +342,24 @@ def rows_rheology_2d(runs):
         tan = a["tan_theta"]
         ar, av, sr, k = a["A_bag_rheology"], a["A_bag_velocity"], a["shear_ratio"], a["kinetic_share"]
         angle = a["stress_angle"]
+        mohr = ("2φ bulk %s° against asin(tan θ) = %.2f°, surface %s°, δ = %s d" % (
+            value(angle["bulk_deg"]), math.degrees(math.asin(tan)), value(angle["surface_deg"]), value(angle["delta"]))
+            if not angle.get("delta_at_scan_edge") else
+            "2φ: no exponential approach to a bulk value found (the fitted δ at the scan's edge)")
         cells.append("%g° (%d profile windows): A from σ_xz(γ̇) %s, from the v_x(z) fit %s; σ_xz/σ_zz = %s against "
-                     "tan θ = %.4f; χ = %s; kinetic share of σ_zz %s %%; 2φ bulk %s° against asin(tan θ) = %.2f°, "
-                     "surface %s°, δ = %s d" % (
+                     "tan θ = %.4f; χ = %s; kinetic share of σ_zz %s %%; %s" % (
                          a["theta_deg"], len(a["windows_used"]), value(ar), value(av), value(sr, 4), tan, value(a["chi"]),
-                         value({"value": 100 * k["zz"]["value"], "error": 100 * k["zz"]["error"]}),
-                         value(angle["bulk_deg"]), math.degrees(math.asin(tan)), value(angle["surface_deg"]),
-                         value(angle["delta"])))
+                         value({"value": 100 * k["zz"]["value"], "error": 100 * k["zz"]["error"]}), mohr))
         a_gap = abs(ar["value"] - av["value"]) / ar["value"]
         verdicts.append("%g°: σ_xz/σ_zz %s; one A %s; kinetic share %s" % (
             a["theta_deg"], "agrees" if abs(sr["value"] - tan) <= max(3 * sr["error"], 0.01 * tan) else "differs",
             "within %.0f %%" % (100 * a_gap) if a_gap <= 0.03 else "differs: the two A %.0f %% apart" % (100 * a_gap),
             ("%.1f %%, larger than the paper's about 1 %%" if k["zz"]["value"] >= 0.02 else "%.1f %%, as the paper's")
             % (100 * k["zz"]["value"])))
-    where = "; ".join(run_cell(r) for r in steady)
+    where = "; ".join(run_cell(r) + ("" if r["steady"].startswith("steady") else
+                                     " (near-steady: %s)" % ", ".join("%s with W = %g" % (v.split(" ")[0], w) for w, v in
+                                                                      sorted(judged_windows(os.path.join(ROOT, r["dir"])).items())))
+                      for r in steady)
     verdict = "; ".join(verdicts)
     if len(steady) < 2:
         verdict += "; one angle so far (the second in progress)"
@@ -834,6 +854,7 @@ STOP_CAMPAIGNS = ("L3-stop", "L3-H40")  # the H = 40 runs at 24, 22, 20° head i
 UP_CAMPAIGN = "L3-up"
 STOP_CAMPAIGN_2D = "L2-stop"
 UP_CAMPAIGN_2D = "L2-up"
+RHEOLOGY_CAMPAIGN_2D = "L2-rheology"  # longer holds of down-scan cases
 
 H40_TRENDS_PENDING = [  # until two H = 40 angles are steady
     ("Bagnold profiles and γ̇ = A √σ_xz at H = 40 for θ = 20, 22, 24° in Model L3; A_Bag(θ) → 0 at θ_r (Figs. 4, 17, 18)",
@@ -902,7 +923,7 @@ def build():
     rows += rows_sensitivity([load_campaign(name) for name in SENSITIVITY_STARTS if os.path.isdir(os.path.join(RESULTS, name))])
     rows += rows_stop(stop_scans(STOP_CAMPAIGN_2D), stop_scans(UP_CAMPAIGN_2D), PHASE_2D)
     l2_stop = load_campaign(STOP_CAMPAIGN_2D)
-    rows += rows_rheology_2d(l2_stop)
+    rows += rows_rheology_2d(l2_stop + load_campaign(RHEOLOGY_CAMPAIGN_2D))
     trends_2d = rows_2d_trends(l2_stop, stop_scans(STOP_CAMPAIGN_2D))
     rows += trends_2d
     rows.append(row_failure())
