@@ -482,6 +482,19 @@ def ke_ratio(ref, run, inverse, start, block):
     return num / den, num / den * math.hypot(e_ref / k_ref, e_var / k_var), k_var, k_ref, len(blocks)
 
 
+TWO_SIGMA = math.erfc(2 / math.sqrt(2))  # 0.0455: the two-sided probability beyond 2σ
+
+
+def chi2_survival(x, dof):
+    """P(χ² > x) for an integer number of degrees of freedom (the regularized upper incomplete
+    gamma function Q(dof/2, x/2), summed in closed form)."""
+    half = x / 2
+    if dof % 2 == 0:
+        return math.exp(-half) * sum(half ** i / math.factorial(i) for i in range(dof // 2))
+    return math.erfc(math.sqrt(half)) + math.exp(-half) * sum(
+        half ** (i - 0.5) / math.gamma(i + 0.5) for i in range(1, (dof + 1) // 2))
+
+
 SENSITIVITY_STARTS = ("L2-sensitivity", "L2-sensitivity/rep2", "L2-sensitivity/rep3")  # one folder per start state
 ORDINAL = ("first", "second", "third", "fourth", "fifth", "sixth")
 
@@ -491,7 +504,8 @@ def rows_sensitivity(starts, start=100.0, block=50.0):
     run's from the same starting state, with φ and σ_xz/σ_zz beside it (from the first start).
     `starts`: one list of runs per starting state (the same variants from other flowing states);
     their ratios are combined by their errors, and their scatter says whether the block errors
-    hold: if χ²/dof exceeds 4 (two starts more than 2σ apart), the scatter bounds the error instead."""
+    hold: if χ² about the mean is as unlikely as two starts more than 2σ apart (p < 0.0455), the
+    scatter bounds the error instead."""
     starts = [{r["name"]: r for r in runs} for runs in starts if runs]
     rows = []
     for name, claim, paper, inverse in SENSITIVITY:
@@ -513,13 +527,15 @@ def rows_sensitivity(starts, start=100.0, block=50.0):
             weights = [1 / e ** 2 for e in errors]
             ratio = sum(w * v for w, v in zip(weights, values)) / sum(weights)
             err = 1 / math.sqrt(sum(weights))
-            chi2 = sum(((v - ratio) / e) ** 2 for v, e in zip(values, errors)) / (len(values) - 1)
-            consistent = chi2 <= 4
+            dof = len(values) - 1
+            chi2 = sum(((v - ratio) / e) ** 2 for v, e in zip(values, errors)) / dof
+            p_value = chi2_survival(chi2 * dof, dof)
+            consistent = p_value >= TWO_SIGMA  # for two starts: no more than 2σ apart
             if not consistent:  # the block errors miss slow swings: the starts' scatter bounds the error instead
                 n = len(values)
                 mean = sum(values) / n
                 err = max(err, math.sqrt(sum((v - mean) ** 2 for v in values) / (n - 1) / n))
-            spread = ("%.1f σ apart" % math.sqrt(chi2)) if len(values) == 2 else "χ²/dof = %.1f" % chi2
+            spread = ("%.1f σ apart" % math.sqrt(chi2)) if len(values) == 2 else "χ²/dof = %.1f, p = %.2g" % (chi2, p_value)
             detail = ", ".join("%s start %.3f ± %.3f" % (ORDINAL[k], v, e)
                                for k, (v, e) in enumerate(zip(values, errors))) + " (%s)" % spread
         a, b = run["analysis"], ref["analysis"]
@@ -541,7 +557,9 @@ def rows_sensitivity(starts, start=100.0, block=50.0):
         if consistent is not None:
             verdict += "; the %s starts %s" % ("two" if len(pairs) == 2 else "%d" % len(pairs),
                                                "agree within their block errors" if consistent else
-                                               "differ beyond their block errors, so the error is the starts' spread")
+                                               "differ beyond their block errors, so the error is the starts' spread "
+                                               "(itself uncertain by about %.0f %% with %d starts)" % (
+                                                   100 / math.sqrt(2 * (len(pairs) - 1)), len(pairs)))
         rows.append((claim, "≈ %.2f" % paper, "%.3f ± %.3f (%s)%s" % (ratio, err, detail, others), where, verdict))
     return rows
 
