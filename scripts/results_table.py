@@ -312,12 +312,15 @@ def rows_h40_trends(runs, theta_stop):
     rising, falling = any(x > 2 for x in steps), any(x < -2 for x in steps)
     largest = max(abs(c["value"]) for _, c in chis)
     shape = ("not monotonic: it rises and falls between neighbouring angles beyond 2σ" if rising and falling else
-             "monotonic over these angles" if len(chis) > 2 else "two angles cannot show a turn")
+             "monotonic over these angles, where the paper's is not (a turn may lie outside them)" if len(chis) > 2
+             else "two angles cannot show a turn")
     sign = ("of both signs beyond 2σ" if {1, -1} <= signs else "of one sign or zero within 2σ")
+    agreement = ("agrees" if largest < 0.05 and {1, -1} <= signs and rising and falling else
+                 "partly agrees" if largest < 0.05 else "differs")
     rows.append(("χ(θ) = (σ_zz − σ_xx)/σ_zz small, neither monotonic in θ nor of one sign (Model L3, H = 40; Fig. 16)",
                  "small, strongly θ-dependent, neither monotonic nor of one sign (no values in the text)",
                  "χ = " + ", ".join("%s at %g°" % (value(c, 2), t) for t, c in chis), where,
-                 "small (|χ| ≤ %.2g); %s; %s%s" % (largest, sign, shape, caveat)))
+                 "%s: small (|χ| ≤ %.2g); %s; %s%s" % (agreement, largest, sign, shape, caveat)))
     rows.append(("Mohr angle 2φ(z) and the surface layer's width δ (Model L3, H = 40; Figs. 13, 14)",
                  "δ grows slightly towards θ_r; 1.3–2.2 d (Model H3, H = 40, 20–26°)",
                  cell, where, verdict + caveat))
