@@ -180,6 +180,34 @@ def rows_h3_alpha(runs):
     return rows
 
 
+def rows_h40_unsteady(runs):
+    """The paper's H = 40 angles with no steady run here: what the run did instead, from its
+    summary and the verdicts stored beside it (docs/results/L3-H40/theta*/)."""
+    rows = []
+    steady = [r["analysis"]["theta_deg"] for r in runs if r["steady"].startswith("steady")]
+    folder = os.path.join(RESULTS, "L3-H40")
+    for sub in sorted(os.listdir(folder)):
+        path = os.path.join(folder, sub, "summary.txt")
+        if not os.path.isfile(path):
+            continue
+        s = summary_txt(path)
+        theta = float(s.get("final_theta", "nan"))
+        if any(abs(theta - t) < 1e-9 for t in steady) or all(abs(theta - t) > 1e-9 for t in H40_ANGLES):
+            continue
+        d = os.path.join(folder, sub)
+        rows.append(("Bagnold rheology γ̇ = A √σ_xz in the bulk at H = 40, θ = %g° (Model L3; Figs. 4, 17, 18)" % theta,
+                     "one A from profile and rheology at each θ",
+                     "no steady flow to fit: %s at t = %s (%s)" % (s.get("regime", "?"), s.get("final_time", "?"),
+                                                                  s.get("regime_reason", "")),
+                     "`%s` (%s, H = 40, N = %s, %s steps, commit %s): %s" % (
+                         os.path.relpath(d, ROOT), os.path.basename(s.get("scene", "?")), s.get("moving_grains", "?"),
+                         s.get("steps_done", "?"), s.get("commit", "?"), steady_evidence(d)),
+                     "not measurable here: the pile %s at this angle (docs/results/L3-H40/README.md); the A_Bag(θ) row "
+                     "uses the steady angles" % ("stops" if s.get("regime") == "no_flow" else
+                                                 "still changes after %s time units" % s.get("final_time", "?"))))
+    return rows
+
+
 def rows_h40(runs):
     """Model L3 at H = 40 (docs/results/L3-H40/): the bulk rheology of each steady angle."""
     rows = []
@@ -936,7 +964,7 @@ def build():
              "| claim | paper | bagnold ± error | runs | verdict |", "| --- | --- | --- | --- | --- |"]
     rows = rows_h3_alpha(load_campaign("H3-alpha")) + rows_budget(load_campaign("L3-budget"))
     h40 = load_campaign("L3-H40")
-    rows += rows_h40(h40)
+    rows += rows_h40(h40) + rows_h40_unsteady(h40)
     scans = stop_scans(*STOP_CAMPAIGNS)
     rows += rows_stop(scans, stop_scans(UP_CAMPAIGN), PHASE_3D)
     trends = rows_h40_trends(h40, tallest_bracket(scans))
