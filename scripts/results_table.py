@@ -906,13 +906,13 @@ UP_CAMPAIGN_2D = "L2-up"
 RHEOLOGY_CAMPAIGN_2D = "L2-rheology"  # longer holds of down-scan cases
 
 H40_TRENDS_PENDING = [  # until two H = 40 angles are steady
-    ("Bagnold profiles and γ̇ = A √σ_xz at H = 40 for θ = 20, 22, 24° in Model L3; A_Bag(θ) → 0 at θ_r (Figs. 4, 17, 18)",
-     "A → 0 at θ_r", "in progress (docs/results/L3-H40/): 22° and 24° steady at 1 200 time units (their rows above: A = 0.077 and 0.151); 20° transient at 400; A(θ) → 0 needs it"),
-    ("φ(θ) in the bulk, linear in θ, reaching φ_max = 0.590(5) at θ_r (Model L3)", "φ_max = 0.590(5)",
-     "needs steady H = 40 flows at several θ (docs/results/L3-H40/: φ = 0.5789 ± 0.0002 at 22°, 0.5681 ± 0.0001 at 24°; 20° not yet)"),
+    ("A_Bag(θ) → 0 continuously at θ_r in 3D (Model L3, H = 40; Fig. 18)", "A → 0 at θ_r ≈ 19.4°",
+     "needs steady H = 40 flows at two angles or more (docs/results/L3-H40/)"),
+    ("φ(θ) in the bulk, linear in θ, reaching φ_max = 0.590(5) at θ_r (Model L3, H = 40; Fig. 12)", "φ_max = 0.590(5)",
+     "needs steady H = 40 flows at two angles or more (docs/results/L3-H40/)"),
     ("Mohr angle 2φ(z) and the surface layer's width δ (Model L3, H = 40; Figs. 13, 14)",
      "δ grows slightly towards θ_r; 1.3–2.2 d (Model H3, H = 40, 20–26°)",
-     "measured per run by `bagnold analyze` (stress_angle); not yet compared at several θ"),
+     "needs steady H = 40 flows at two angles or more (docs/results/L3-H40/)"),
 ]
 
 UNMEASURED = [
