@@ -28,36 +28,26 @@ def summary_txt(path):
 
 
 def judged_windows(run_dir):
-    """{window: verdict line} of every `bagnold judge` verdict stored for the run."""
+    """{window: (verdict, steady since)} of every `bagnold judge` verdict stored for the run."""
     found = {}
-    for name in os.listdir(run_dir):
+    for name in sorted(os.listdir(run_dir)):
         if re.match(r"judge(?:-window(\d+))?\.txt$", name):
             text = open(os.path.join(run_dir, name), encoding="utf-8").read()
             window = re.search(r"with window (\d+(?:\.\d+)?)", text)
-            end = re.search(r"^end \(t = [^)]*\): (.*)$", text, re.M)
+            end = re.search(r"^end \(t = [^)]*\): (\w+)", text, re.M)
+            since = re.search(r"^steady since: (\S+)", text, re.M)
             if window and end:
-                found[float(window.group(1))] = end.group(1)
+                found.setdefault(float(window.group(1)), (end.group(1), since.group(1) if since else "nan"))
     return found
 
 
 def steady_evidence(run_dir):
     """The judge verdict over the longest window stored for the run."""
-    best = None
-    for name in os.listdir(run_dir):
-        m = re.match(r"judge(?:-window(\d+))?\.txt$", name)
-        if not m:
-            continue
-        text = open(os.path.join(run_dir, name), encoding="utf-8").read()
-        window = re.search(r"with window (\d+(?:\.\d+)?)", text)
-        end = re.search(r"^end \(t = [^)]*\): (\w+)", text, re.M)
-        since = re.search(r"^steady since: (\S+)", text, re.M)
-        if window and end:
-            w = float(window.group(1))
-            if best is None or w > best[0]:
-                best = (w, end.group(1), since.group(1) if since else "nan")
-    if best is None:
+    judged = judged_windows(run_dir)
+    if not judged:
         return "no judgement stored"
-    w, verdict, since = best
+    w = max(judged)
+    verdict, since = judged[w]
     return "%s with W = %g%s" % (verdict, w, "" if since == "nan" else " since t = %s" % since)
 
 
@@ -195,13 +185,13 @@ def rows_h40_unsteady(runs):
         if any(abs(theta - t) < 1e-9 for t in steady) or all(abs(theta - t) > 1e-9 for t in H40_ANGLES):
             continue
         d = os.path.join(folder, sub)
+        run = {"dir": os.path.relpath(d, ROOT), "summary": s, "analysis": {"pile_H": float(s["pile_H"])},
+               "steady": steady_evidence(d)}
         rows.append(("Bagnold rheology γ̇ = A √σ_xz in the bulk at H = 40, θ = %g° (Model L3; Figs. 4, 17, 18)" % theta,
                      "one A from profile and rheology at each θ",
                      "no steady flow to fit: %s at t = %s (%s)" % (s.get("regime", "?"), s.get("final_time", "?"),
                                                                   s.get("regime_reason", "")),
-                     "`%s` (%s, H = 40, N = %s, %s steps, commit %s): %s" % (
-                         os.path.relpath(d, ROOT), os.path.basename(s.get("scene", "?")), s.get("moving_grains", "?"),
-                         s.get("steps_done", "?"), s.get("commit", "?"), steady_evidence(d)),
+                     run_cell(run),
                      "not measurable here: the pile %s at this angle (docs/results/L3-H40/README.md); the A_Bag(θ) row "
                      "uses the steady angles" % ("stops" if s.get("regime") == "no_flow" else
                                                  "still changes after %s time units" % s.get("final_time", "?"))))
@@ -259,6 +249,18 @@ def fit_line(points):
     return a, b, var_a, var_b, cov_ab, chi2
 
 
+def line_at(fit, x):
+    """A fit_line line's value at x, with its error from the fit's covariance."""
+    a, b, var_a, var_b, cov_ab, _ = fit
+    return a + b * x, math.sqrt(var_a + var_b * x * x + 2 * cov_ab * x)
+
+
+def zero_of_two(points):
+    """Where the straight line through the first two (x, y) points reaches y = 0."""
+    (x1, y1), (x2, y2) = points[:2]
+    return x1 - y1 * (x2 - x1) / (y2 - y1)
+
+
 H40_ANGLES = (20.0, 22.0, 24.0)  # the paper's H = 40 angles (Figs. 4, 17)
 
 
@@ -288,8 +290,7 @@ def rows_h40_trends(runs, theta_stop):
     zero = -a / b
     # d(zero) = -da/b + a db/b^2, widened by the scatter about the line when it exceeds the errors
     zero_err = math.sqrt(va / b ** 2 + vb * a ** 2 / b ** 4 - 2 * cab * a / b ** 3) * math.sqrt(max(chi2 or 1, 1))
-    (t1, a1, _), (t2, a2, _) = pts[:2]
-    local = t1 - a1 * (t2 - t1) / (a2 - a1)
+    local = zero_of_two([(t, v) for t, v, _ in pts])
     cell = "A from σ_xz(γ̇): %s; the line through them reaches zero at θ = %.2f ± %.2f°%s; from the two lowest angles, at %.2f°" % (
         ", ".join("%s at %g°" % (value(r["analysis"]["A_bag_rheology"]), r["analysis"]["theta_deg"]) for r in steady),
         zero, zero_err, "" if chi2 is None else " (χ²/dof = %.2g: A is not linear in θ)" % chi2 if chi2 > 4 else
@@ -307,14 +308,15 @@ def rows_h40_trends(runs, theta_stop):
     # φ(θ): the line, read at the measured θ_r (the bracket's middle, its half-width as an error)
     pts = [(r["analysis"]["theta_deg"], r["analysis"]["phi_bulk"]["value"], r["analysis"]["phi_bulk"]["error"])
            for r in steady]
-    a, b, va, vb, cab, chi2 = fit_line(pts)
+    fit = fit_line(pts)
+    b, vb, chi2 = fit[1], fit[3], fit[5]
     cell = "φ = %s; slope %.4f ± %.4f per degree%s" % (
         ", ".join("%s at %g°" % (value(r["analysis"]["phi_bulk"], 4), r["analysis"]["theta_deg"]) for r in steady),
         b, math.sqrt(vb), "" if chi2 is None else " (χ²/dof = %.2g)" % chi2)
     if theta_stop:
         t = 0.5 * (lo + hi)
-        phi = a + b * t
-        phi_err = math.sqrt(va + vb * t * t + 2 * cab * t + (b * 0.5 * (hi - lo)) ** 2)
+        phi, phi_err = line_at(fit, t)
+        phi_err = math.hypot(phi_err, b * 0.5 * (hi - lo))
         cell += "; at θ_stop(H = 40) = %.2f ± %.2f°: φ_max = %.3f ± %.3f" % (t, 0.5 * (hi - lo), phi, phi_err)
         off = abs(phi - 0.590) / math.hypot(phi_err, 0.005)
         verdict = ("agrees, %.1f combined σ off" if off <= 2 else "differs, %.1f combined σ off") % off
@@ -359,9 +361,9 @@ def rows_rheology_2d(runs):
     """Model L2's bulk rheology and stress at one H from the steady down-scan cases that sampled
     profiles (docs/results/L2-stop/): one row, every steady angle in it."""
     # steady over the longest window judged, or over a shorter one (near-steady: named so in the row)
-    def near(r):
-        return any(v.startswith("steady") for v in judged_windows(os.path.join(ROOT, r["dir"])).values())
-    steady = sorted((r for r in runs if r["steady"].startswith("steady") or near(r)), key=lambda r: r["analysis"]["theta_deg"])
+    judged = {r["dir"]: judged_windows(os.path.join(ROOT, r["dir"])) for r in runs}
+    steady = sorted((r for r in runs if any(v == "steady" for v, _ in judged[r["dir"]].values())),
+                    key=lambda r: r["analysis"]["theta_deg"])
     if not steady:
         return []
     heights = sorted({r["analysis"]["pile_H"] for r in steady})
@@ -388,8 +390,8 @@ def rows_rheology_2d(runs):
             ("%.1f %%, larger than the paper's about 1 %%" if k["zz"]["value"] >= 0.02 else "%.1f %%, as the paper's")
             % (100 * k["zz"]["value"])))
     where = "; ".join(run_cell(r) + ("" if r["steady"].startswith("steady") else
-                                     " (near-steady: %s)" % ", ".join("%s with W = %g" % (v.split(" ")[0], w) for w, v in
-                                                                      sorted(judged_windows(os.path.join(ROOT, r["dir"])).items())))
+                                     " (near-steady: %s)" % ", ".join("%s with W = %g" % (v, w) for w, (v, _) in
+                                                                      sorted(judged[r["dir"]].items())))
                       for r in steady)
     verdict = "; ".join(verdicts)
     if len(steady) < 2:
@@ -421,15 +423,15 @@ def rows_2d_trends(runs, scans):
         len(slowing), len(flowing)) if slowing else "")
     pts = [(r["analysis"]["theta_deg"], r["analysis"]["phi_bulk"]["value"], r["analysis"]["phi_bulk"]["error"])
            for r in flowing]
-    a, b, va, vb, cab, chi2 = fit_line(pts)
+    fit = fit_line(pts)
+    b, vb, chi2 = fit[1], fit[3], fit[5]
+    widen = math.sqrt(max(chi2 or 1, 1))  # scatter beyond the block errors: widen by it
     t = 0.5 * (lo + hi)
-    phi = a + b * t
-    phi_err = math.sqrt(va + vb * t * t + 2 * cab * t + (b * 0.5 * (hi - lo)) ** 2)
-    if chi2 is not None and chi2 > 1:  # scatter beyond the block errors: widen by it
-        phi_err *= math.sqrt(chi2)
+    phi, phi_err = line_at(fit, t)
+    phi_err = math.hypot(phi_err, b * 0.5 * (hi - lo)) * widen
     off = abs(phi - 0.815) / math.hypot(phi_err, 0.005)
-    at_paper = a + b * 17.8
-    at_paper_err = math.sqrt(va + vb * 17.8 ** 2 + 2 * cab * 17.8) * (math.sqrt(chi2) if chi2 and chi2 > 1 else 1)
+    at_paper, at_paper_err = line_at(fit, 17.8)
+    at_paper_err *= widen
     paper_off = abs(at_paper - 0.815) / math.hypot(at_paper_err, 0.005)
     phi_note = "; read at the paper's θ_r = 17.8° the line gives %.3f ± %.3f (%.1f combined σ from 0.815)%s" % (
         at_paper, at_paper_err, paper_off, caveat)
@@ -441,8 +443,8 @@ def rows_2d_trends(runs, scans):
              where, ("agrees, %.1f combined σ off" if off <= 2 else "differs, %.1f combined σ off") % off + phi_note)]
     # A near the stop: extrapolated to zero from the two lowest flowing angles (the approach, not a
     # line through every angle, which the curvature at higher angles would pull away)
-    (t1, a1), (t2, a2) = [(r["analysis"]["theta_deg"], r["analysis"]["A_bag_rheology"]["value"]) for r in flowing[:2]]
-    zero = t1 - a1 * (t2 - t1) / (a2 - a1)
+    t1, t2 = flowing[0]["analysis"]["theta_deg"], flowing[1]["analysis"]["theta_deg"]
+    zero = zero_of_two([(r["analysis"]["theta_deg"], r["analysis"]["A_bag_rheology"]["value"]) for r in flowing])
     jump = zero < lo - (hi - lo)
     rows.append(("A_Bag jumps to zero at θ_r in 2D, where 3D's goes continuously (Model L2, H = %g; Fig. 18)" % H,
                  "a finite jump in 2D",
@@ -667,13 +669,18 @@ def stop_bracket(cases):
     return (flowing[-1] if flowing else None), first_stop
 
 
-def tallest_bracket(scans):
-    """(lower, upper] on θ_stop at the tallest height whose down-scan has both a stopped and a
-    flowing case, or None."""
+def tallest_bracketed(scans):
+    """The tallest height whose down-scan has both a stopped and a flowing case, or None."""
     bracketed = [H for H in sorted(scans) if all(stop_bracket(scans[H]))]
-    if not bracketed:
+    return bracketed[-1] if bracketed else None
+
+
+def tallest_bracket(scans):
+    """(lower, upper] on θ_stop at the tallest bracketed height, or None."""
+    H = tallest_bracketed(scans)
+    if H is None:
         return None
-    flowed, stopped = stop_bracket(scans[bracketed[-1]])
+    flowed, stopped = stop_bracket(scans[H])
     return stopped["theta"], flowed["theta"]
 
 
@@ -740,9 +747,8 @@ def rows_stop(scans, ups, paper):
              "θ_stop falls with H toward θ_r ≈ %g°; unstable above about %g°" % (paper["theta_r"], paper["unstable"]),
              "; ".join(cells), runs, verdict)]
     # θ_r from flow arrest: the tallest pile's bracket (θ_stop(H) comes down to θ_r from above)
-    bracketed = [H for H in sorted(scans) if all(stop_bracket(scans[H]))]
-    if bracketed:
-        H = bracketed[-1]
+    H = tallest_bracketed(scans)
+    if H is not None:
         flowed, stopped = stop_bracket(scans[H])
         above = [c for c in scans[H] if not c["stopped"] and c["theta"] > flowed["theta"]]
         caveat = "" if flowed["regime"] == "steady" else (
@@ -970,10 +976,11 @@ def build():
     trends = rows_h40_trends(h40, tallest_bracket(scans))
     rows += trends or [(claim, paper, "—", "—", status) for claim, paper, status in H40_TRENDS_PENDING]
     rows += rows_sensitivity([load_campaign(name) for name in SENSITIVITY_STARTS if os.path.isdir(os.path.join(RESULTS, name))])
-    rows += rows_stop(stop_scans(STOP_CAMPAIGN_2D), stop_scans(UP_CAMPAIGN_2D), PHASE_2D)
+    scans_2d = stop_scans(STOP_CAMPAIGN_2D)
+    rows += rows_stop(scans_2d, stop_scans(UP_CAMPAIGN_2D), PHASE_2D)
     l2_stop = load_campaign(STOP_CAMPAIGN_2D)
     rows += rows_rheology_2d(l2_stop + load_campaign(RHEOLOGY_CAMPAIGN_2D))
-    trends_2d = rows_2d_trends(l2_stop, stop_scans(STOP_CAMPAIGN_2D))
+    trends_2d = rows_2d_trends(l2_stop, scans_2d)
     rows += trends_2d
     rows.append(row_failure())
     for row in rows:
