@@ -686,11 +686,11 @@ def tallest_bracket(scans):
 
 # the paper's phase diagrams (Fig. 2, Sec. II and III A) and how bagnold's scans of them were run
 PHASE_3D = {"model": "L3", "dim": "3D", "theta_r": 19.4, "unstable": 26.0, "paper_unstable_from": "its H = 40 piles",
-            "box": "on a 10 × 10 base", "scenes": "L3-stop.toml and L3-H40.toml", "heights": "H = 10–40",
+            "box": "on a 10 × 10 base", "scenes": "L3-stop.toml and L3-H40.toml",
             "plot": "docs/results/L3-stop/fig2.png", "up_from": "24°", "up_dir": "docs/results/L3-up/",
             "xlim": (17.5, 29.5), "ylim": (0, 50)}
 PHASE_2D = {"model": "L2", "dim": "2D", "theta_r": 17.8, "unstable": 23.0, "paper_unstable_from": "its H = 100 pile",
-            "box": "in an L = 100 d box", "scenes": "L2-stop.toml", "heights": "H = 20–100",
+            "box": "in an L = 100 d box", "scenes": "L2-stop.toml",
             "plot": "docs/results/L2-stop/fig2.png", "up_from": "flowing down-scan states",
             "up_dir": "docs/results/L2-up/", "xlim": (15.5, 25.5), "ylim": (0, 110)}
 
@@ -743,7 +743,8 @@ def rows_stop(scans, ups, paper):
     verdict = ("θ_stop: " + ("H = %s not yet bracketed" % ", ".join(open_heights) if open_heights else
                               "falls with H, as the paper's") + "; unstable boundary: " + unstable_verdict)
     rows = [("Fig. 2 in %s: θ_stop(H), where a flowing Model %s pile stops as θ is lowered, and the unstable "
-             "boundary, for %s (plot: %s)" % (paper["dim"], paper["model"], paper["heights"], paper["plot"]),
+             "boundary, for H = %s (plot: %s)" % (paper["dim"], paper["model"],
+                                                  ", ".join("%g" % H for H in sorted(scans)), paper["plot"]),
              "θ_stop falls with H toward θ_r ≈ %g°; unstable above about %g°" % (paper["theta_r"], paper["unstable"]),
              "; ".join(cells), runs, verdict)]
     # θ_r from flow arrest: the tallest pile's bracket (θ_stop(H) comes down to θ_r from above)
