@@ -723,7 +723,7 @@ def rows_stop(scans, ups, paper):
         text += "; accelerates at %g°" % first if first is not None else "; no acceleration up to %g°" % cases[-1]["theta"]
         up_cells.append(text)
         if held and held[-1]["theta"] > paper["unstable"]:
-            above.append("H = %g to %g°" % (H, held[-1]["theta"]))
+            above.append("H = %g to %g°%s" % (H, held[-1]["theta"], ", accelerating at %g°" % first if first is not None else ""))
     if up_cells:
         cells.append("up-scans from %s (%s, 250 time units per angle; transient: still changing at the end, but not "
                      "accelerating by docs/regimes.md's test): %s" % (paper["up_from"], paper["up_dir"], "; ".join(up_cells)))
