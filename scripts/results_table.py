@@ -359,15 +359,18 @@ def rows_h40_trends(runs, theta_stop):
 
 def rows_rheology_2d(runs):
     """Model L2's bulk rheology and stress at one H from the steady down-scan cases that sampled
-    profiles (docs/results/L2-stop/): one row, every steady angle in it."""
+    profiles (docs/results/L2-stop/, L2-rheology/): one row, every steady angle of that H in it."""
     # steady over the longest window judged, or over a shorter one (near-steady: named so in the row)
     judged = {r["dir"]: judged_windows(os.path.join(ROOT, r["dir"])) for r in runs}
     steady = sorted((r for r in runs if any(v == "steady" for v, _ in judged[r["dir"]].values())),
                     key=lambda r: r["analysis"]["theta_deg"])
     if not steady:
         return []
-    heights = sorted({r["analysis"]["pile_H"] for r in steady})
-    H = heights[-1]
+    # the tallest pile steady at two angles or more (the claim is about two angles), else the tallest
+    count = {}
+    for r in steady:
+        count[r["analysis"]["pile_H"]] = count.get(r["analysis"]["pile_H"], 0) + 1
+    H = max((h for h in count if count[h] >= 2), default=max(count))
     steady = [r for r in steady if r["analysis"]["pile_H"] == H]
     cells, verdicts = [], []
     for r in steady:
