@@ -9,6 +9,7 @@ Fig. 2(b), the 3D phase diagram, from the down-scans' summaries (with matplotlib
 
 --check rebuilds the table in memory and exits 1 if docs/results.md differs (a stale table)."""
 import argparse
+import collections
 import json
 import math
 import os
@@ -367,9 +368,7 @@ def rows_rheology_2d(runs):
     if not steady:
         return []
     # the tallest pile steady at two angles or more (the claim is about two angles), else the tallest
-    count = {}
-    for r in steady:
-        count[r["analysis"]["pile_H"]] = count.get(r["analysis"]["pile_H"], 0) + 1
+    count = collections.Counter(r["analysis"]["pile_H"] for r in steady)
     H = max((h for h in count if count[h] >= 2), default=max(count))
     steady = [r for r in steady if r["analysis"]["pile_H"] == H]
     cells, verdicts = [], []
