@@ -697,6 +697,31 @@ PHASE_2D = {"model": "L2", "dim": "2D", "theta_r": 17.8, "unstable": 23.0, "pape
             "up_dir": "docs/results/L2-up/", "xlim": (15.5, 25.5), "ylim": (0, 110)}
 
 
+def stop_trend_verdict(scans, theta_r):
+    """Whether the brackets on θ_stop(H) fall with H, as the paper's do, and whether they stay above
+    θ_r, which θ_stop(H) should approach from above."""
+    brackets = []
+    for H in sorted(scans):
+        flowed, stopped = stop_bracket(scans[H])
+        brackets.append((H, stopped["theta"], flowed["theta"]))
+    rises = ["from H = %g to %g" % (a[0], b[0]) for a, b in zip(brackets, brackets[1:]) if b[1] >= a[2]]
+    if rises:
+        trend = "differs: rises with H (%s)" % ", ".join(rises)
+    elif brackets[-1][2] <= brackets[0][1]:
+        trend = "falls with H, as the paper's"
+    else:
+        trend = "no fall with H resolved by the brackets"
+    same = ["H = %g and %g share (%g°, %g°]" % (a[0], b[0], b[1], b[2])
+            for a, b in zip(brackets, brackets[1:]) if (a[1], a[2]) == (b[1], b[2])]
+    if same:
+        trend += " (" + "; ".join(same) + ")"
+    below = ["%g" % H for H, lo, hi in brackets if hi < theta_r]
+    if below:
+        trend += ("; differs from the paper at H = %s, which stop below its θ_r = %g°, where θ_stop(H) "
+                  "should lie above it" % (", ".join(below), theta_r))
+    return trend
+
+
 def rows_stop(scans, ups, paper):
     """Fig. 2 for one dimension (paper: PHASE_3D or PHASE_2D): θ_stop(H) from the down-scans and the
     unstable boundary from the up-scans, then θ_r from the tallest bracketed down-scan."""
@@ -743,7 +768,7 @@ def rows_stop(scans, ups, paper):
     else:
         unstable_verdict = "in progress" if up_cells else "up-scans not yet run"
     verdict = ("θ_stop: " + ("H = %s not yet bracketed" % ", ".join(open_heights) if open_heights else
-                              "falls with H, as the paper's") + "; unstable boundary: " + unstable_verdict)
+                              stop_trend_verdict(scans, paper["theta_r"])) + "; unstable boundary: " + unstable_verdict)
     rows = [("Fig. 2 in %s: θ_stop(H), where a flowing Model %s pile stops as θ is lowered, and the unstable "
              "boundary, for H = %s (plot: %s)" % (paper["dim"], paper["model"],
                                                   ", ".join("%g" % H for H in sorted(scans)), paper["plot"]),
