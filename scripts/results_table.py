@@ -912,7 +912,8 @@ def plot_phase_diagram(plt, scans, ups, paper):
     styles = {"steady": dict(color="k", mfc="k", label="steady flow"),
               "transient": dict(color="0.5", mfc="0.5", label="still changing at the run's end"),
               "no_flow": dict(color="k", mfc="none", label="no flow"),
-              "unstable": dict(color="k", mfc="none", marker="^", label="unstable (accelerating)")}
+              # larger and on top: a down-scan's accelerating case can share its (θ, H) with an up-scan's
+              "unstable": dict(color="k", mfc="none", marker="^", ms=10, zorder=3, label="unstable (accelerating)")}
     shown = set()
     for H, cases in list(scans.items()) + list(ups.items()):
         for c in cases:
@@ -920,7 +921,8 @@ def plot_phase_diagram(plt, scans, ups, paper):
             style = dict(styles[kind])
             label = style.pop("label")
             marker = style.pop("marker", "o")
-            ax.plot(c["theta"], H, marker, ms=7, label=None if kind in shown else label, **style)
+            style.setdefault("ms", 7)
+            ax.plot(c["theta"], H, marker, label=None if kind in shown else label, **style)
             shown.add(kind)
     ax.axvline(paper["theta_r"], color="k", ls="-", lw=1, label="paper: θ_r ≈ %g°" % paper["theta_r"])
     ax.axvline(paper["unstable"], color="k", ls="--", lw=1, label="paper: unstable above %g°" % paper["unstable"])
