@@ -717,8 +717,8 @@ def stop_trend_verdict(scans, theta_r):
         trend += " (" + "; ".join(same) + ")"
     below = ["%g" % H for H, lo, hi in brackets if hi < theta_r]
     if below:
-        trend += ("; differs from the paper at H = %s, which stop below its θ_r = %g°, where θ_stop(H) "
-                  "should lie above it" % (", ".join(below), theta_r))
+        trend += ("; differs from the paper at H = %s, which %s below its θ_r = %g°, where θ_stop(H) "
+                  "should lie above it" % (", ".join(below), "stops" if len(below) == 1 else "stop", theta_r))
     return trend
 
 
@@ -767,8 +767,12 @@ def rows_stop(scans, ups, paper):
             unstable_verdict += ", and H = %g is not yet scanned up" % max(scans)
     else:
         unstable_verdict = "in progress" if up_cells else "up-scans not yet run"
-    verdict = ("θ_stop: " + ("H = %s not yet bracketed" % ", ".join(open_heights) if open_heights else
-                              stop_trend_verdict(scans, paper["theta_r"])) + "; unstable boundary: " + unstable_verdict)
+    bracketed = {H: cases for H, cases in scans.items() if "%g" % H not in open_heights}
+    stop_verdict = "; ".join(
+        ([stop_trend_verdict(bracketed, paper["theta_r"]) if len(bracketed) >= 2 else
+          "only H = %g bracketed, no trend yet" % min(bracketed)] if bracketed else []) +
+        (["H = %s not yet bracketed" % ", ".join(open_heights)] if open_heights else []))
+    verdict = "θ_stop: " + stop_verdict + "; unstable boundary: " + unstable_verdict
     rows = [("Fig. 2 in %s: θ_stop(H), where a flowing Model %s pile stops as θ is lowered, and the unstable "
              "boundary, for H = %s (plot: %s)" % (paper["dim"], paper["model"],
                                                   ", ".join("%g" % H for H in sorted(scans)), paper["plot"]),
