@@ -697,13 +697,9 @@ PHASE_2D = {"model": "L2", "dim": "2D", "theta_r": 17.8, "unstable": 23.0, "pape
             "up_dir": "docs/results/L2-up/", "xlim": (15.5, 25.5), "ylim": (0, 110)}
 
 
-def stop_trend_verdict(scans, theta_r):
-    """Whether the brackets on θ_stop(H) fall with H, as the paper's do, and whether they stay above
-    θ_r, which θ_stop(H) should approach from above."""
-    brackets = []
-    for H in sorted(scans):
-        flowed, stopped = stop_bracket(scans[H])
-        brackets.append((H, stopped["theta"], flowed["theta"]))
+def stop_trend_verdict(brackets, theta_r):
+    """Whether the brackets on θ_stop(H), [(H, stopped θ, flowing θ)] by rising H, fall with H, as the
+    paper's do, and whether they stay above θ_r, which θ_stop(H) should approach from above."""
     rises = ["from H = %g to %g" % (a[0], b[0]) for a, b in zip(brackets, brackets[1:]) if b[1] >= a[2]]
     if rises:
         trend = "differs: rises with H (%s)" % ", ".join(rises)
@@ -725,10 +721,11 @@ def stop_trend_verdict(scans, theta_r):
 def rows_stop(scans, ups, paper):
     """Fig. 2 for one dimension (paper: PHASE_3D or PHASE_2D): θ_stop(H) from the down-scans and the
     unstable boundary from the up-scans, then θ_r from the tallest bracketed down-scan."""
-    cells, open_heights = [], []
+    cells, open_heights, brackets = [], [], []
     for H in sorted(scans):
         flowed, stopped = stop_bracket(scans[H])
         if flowed and stopped:
+            brackets.append((H, stopped["theta"], flowed["theta"]))
             cells.append("H = %g: between %g° (stopped at t = %.0f) and %g° (%s to t = %.0f)" % (
                 H, stopped["theta"], stopped["t"], flowed["theta"], flowed["regime"], flowed["t"]))
         else:
@@ -767,10 +764,9 @@ def rows_stop(scans, ups, paper):
             unstable_verdict += ", and H = %g is not yet scanned up" % max(scans)
     else:
         unstable_verdict = "in progress" if up_cells else "up-scans not yet run"
-    bracketed = {H: cases for H, cases in scans.items() if "%g" % H not in open_heights}
     stop_verdict = "; ".join(
-        ([stop_trend_verdict(bracketed, paper["theta_r"]) if len(bracketed) >= 2 else
-          "only H = %g bracketed, no trend yet" % min(bracketed)] if bracketed else []) +
+        ([stop_trend_verdict(brackets, paper["theta_r"]) if len(brackets) >= 2 else
+          "only H = %g bracketed, no trend yet" % brackets[0][0]] if brackets else []) +
         (["H = %s not yet bracketed" % ", ".join(open_heights)] if open_heights else []))
     verdict = "θ_stop: " + stop_verdict + "; unstable boundary: " + unstable_verdict
     rows = [("Fig. 2 in %s: θ_stop(H), where a flowing Model %s pile stops as θ is lowered, and the unstable "
