@@ -501,6 +501,27 @@ def ke_blocks(run_dir, start, block):
     return [sum(v) / len(v) for _, v in sorted(sums.items())]
 
 
+def speedup_and_threshold(run_dir, skip=10.0):
+    """How fast v = sqrt(2 KE per moving grain) grew over a case's hold (a line fitted from `skip`
+    time units after its start), and the growth `unstable` asks for there: tolerance of the KE's
+    mean per window is, for KE = v^2 / 2, an acceleration of v of tolerance v / (2 W) at the end."""
+    import csv
+    import gzip
+    moving = float(summary_txt(os.path.join(run_dir, "summary.txt"))["moving_grains"])
+    scene = open(os.path.join(run_dir, "config.resolved.toml"), encoding="utf-8").read()
+    steady = scene[scene.index("[steady]"):]
+    window = float(re.search(r"^window = (\S+)", steady, re.M).group(1))
+    tolerance = float(re.search(r"^tolerance = (\S+)", steady, re.M).group(1))
+    with gzip.open(os.path.join(run_dir, "thermo.csv.gz"), "rt", encoding="utf-8") as f:
+        rows = [(float(r["time"]), math.sqrt(2 * (float(r["ke_trans"]) + float(r["ke_rot"])) / moving))
+                for r in csv.DictReader(f)]
+    held = [(t, v) for t, v in rows if t >= rows[0][0] + skip]
+    mt = sum(t for t, _ in held) / len(held)
+    mv = sum(v for _, v in held) / len(held)
+    slope = sum((t - mt) * (v - mv) for t, v in held) / sum((t - mt) ** 2 for t, _ in held)
+    return slope, tolerance * rows[-1][1] / (2 * window), tolerance
+
+
 def mean_error(values):
     n = len(values)
     m = sum(values) / n
@@ -747,7 +768,13 @@ def rows_stop(scans, ups, paper):
         text += "; accelerates at %g°" % first if first is not None else "; no acceleration up to %g°" % cases[-1]["theta"]
         up_cells.append(text)
         if held and held[-1]["theta"] > paper["unstable"]:
-            above.append("H = %g to %g°%s" % (H, held[-1]["theta"], ", accelerating at %g°" % first if first is not None else ""))
+            note = ", accelerating at %g°" % first if first is not None else ""
+            if first is None:  # is the test's threshold within reach of this pile's flow?
+                speedup, needed, tolerance = speedup_and_threshold(os.path.join(ROOT, cases[-1]["dir"]))
+                if speedup < needed:
+                    note = (", where v = √(2 KE) speeds up at %.2g g, under the %.2g g that the test's %g %% growth "
+                            "of the KE per window asks of this flow (docs/regimes.md)" % (speedup, needed, 100 * tolerance))
+            above.append("H = %g to %g°%s" % (H, held[-1]["theta"], note))
     if up_cells:
         cells.append("up-scans from %s (%s, 250 time units per angle; transient: still changing at the end, but not "
                      "accelerating by docs/regimes.md's test): %s" % (paper["up_from"], paper["up_dir"], "; ".join(up_cells)))
