@@ -719,11 +719,22 @@ PHASE_2D = {"model": "L2", "dim": "2D", "theta_r": 17.8, "unstable": 23.0, "pape
 
 
 def stop_trend_verdict(brackets, theta_r):
-    """Whether the brackets on θ_stop(H), [(H, stopped θ, flowing θ)] by rising H, fall with H, as the
-    paper's do, and whether they stay above θ_r, which θ_stop(H) should approach from above."""
+    """Whether the brackets on θ_stop(H), [(H, stopped θ, flowing θ[, flowing case's end time,
+    stopped case's end time])] by rising H, fall with H, as the paper's do, and whether they stay
+    above θ_r, which θ_stop(H) should approach from above. A rise whose lower bracket's flowing case
+    ran only the scans' shortest hold, while longer holds elsewhere ended in a stop, is named so."""
     rises = ["from H = %g to %g" % (a[0], b[0]) for a, b in zip(brackets, brackets[1:]) if b[1] >= a[2]]
     if rises:
         trend = "differs: rises with H (%s)" % ", ".join(rises)
+        if all(len(x) >= 5 for x in brackets):
+            shortest = min(x[3] for x in brackets)
+            held = ["%g" % x[0] for x in brackets if x[4] > shortest + 1e-6]
+            short = ["%g" % a[0] for a, b in zip(brackets, brackets[1:]) if b[1] >= a[2] and a[3] <= shortest + 1e-6]
+            if short and held:
+                trend += ("; H = %s's lowest flowing angle ran only %.0f time units; held longer, that angle "
+                          "stopped at H = %s, so the rise may come from the holds" % (
+                              " and ".join(short), shortest, ", ".join(held[:-1]) + " and " + held[-1]
+                              if len(held) > 1 else held[0]))
     elif brackets[-1][2] <= brackets[0][1]:
         trend = "falls with H, as the paper's"
     else:
@@ -732,7 +743,7 @@ def stop_trend_verdict(brackets, theta_r):
             for a, b in zip(brackets, brackets[1:]) if (a[1], a[2]) == (b[1], b[2])]
     if same:
         trend += " (" + "; ".join(same) + ")"
-    below = ["%g" % H for H, lo, hi in brackets if hi < theta_r]
+    below = ["%g" % H for H, lo, hi, *_ in brackets if hi < theta_r]
     if below:
         trend += ("; differs from the paper at H = %s, which %s below its θ_r = %g°, where θ_stop(H) "
                   "should lie above it" % (", ".join(below), "stops" if len(below) == 1 else "stop", theta_r))
@@ -746,7 +757,7 @@ def rows_stop(scans, ups, paper):
     for H in sorted(scans):
         flowed, stopped = stop_bracket(scans[H])
         if flowed and stopped:
-            brackets.append((H, stopped["theta"], flowed["theta"]))
+            brackets.append((H, stopped["theta"], flowed["theta"], flowed["t"], stopped["t"]))
             cells.append("H = %g: between %g° (stopped at t = %.0f) and %g° (%s to t = %.0f)" % (
                 H, stopped["theta"], stopped["t"], flowed["theta"], flowed["regime"], flowed["t"]))
         else:
