@@ -437,12 +437,28 @@ def rows_2d_trends(runs, scans):
     paper_off = abs(at_paper - 0.815) / math.hypot(at_paper_err, 0.005)
     phi_note = "; read at the paper's θ_r = 17.8° the line gives %.3f ± %.3f (%.1f combined σ from 0.815)%s" % (
         at_paper, at_paper_err, paper_off, caveat)
+    own = "at θ_stop(H = %g) = %.2f ± %.2f°: φ_max = %.3f ± %.3f" % (H, t, 0.5 * (hi - lo), phi, phi_err)
+    # the measured θ_r is the tallest bracketed pile's stop (the θ_r row); read the line there first
+    H_r = tallest_bracketed(scans)
+    if H_r is not None and H_r != H:
+        r_lo, r_hi = tallest_bracket(scans)
+        t_r = 0.5 * (r_lo + r_hi)
+        phi_r, phi_r_err = line_at(fit, t_r)
+        phi_r_err = math.hypot(phi_r_err, b * 0.5 * (r_hi - r_lo)) * widen
+        off_r = abs(phi_r - 0.815) / math.hypot(phi_r_err, 0.005)
+        reading = ("at the measured θ_r, θ_stop(H = %g) = %.2f ± %.2f° (the θ_r row): φ_max = %.3f ± %.3f; %s" % (
+            H_r, t_r, 0.5 * (r_hi - r_lo), phi_r, phi_r_err, own))
+        verdict = (("agrees, %.1f combined σ off" if off_r <= 2 else "differs, %.1f combined σ off") % off_r +
+                   " (read at this pile's own stop: %.1f combined σ off)" % off + phi_note)
+    else:
+        reading = own
+        verdict = ("agrees, %.1f combined σ off" if off <= 2 else "differs, %.1f combined σ off") % off + phi_note
     rows = [("φ_max in 2D from φ(θ) in the bulk, read at the measured θ_r, independently of it (Model L2, H = %g)" % H,
              "φ_max = 0.815(5)",
-             "φ = %s; slope %.4f ± %.4f per degree%s; at θ_stop(H = %g) = %.2f ± %.2f°: φ_max = %.3f ± %.3f" % (
+             "φ = %s; slope %.4f ± %.4f per degree%s; %s" % (
                  ", ".join("%s at %g°" % (value(r["analysis"]["phi_bulk"], 4), r["analysis"]["theta_deg"]) for r in flowing),
-                 b, math.sqrt(vb), "" if chi2 is None else " (χ²/dof = %.2g)" % chi2, H, t, 0.5 * (hi - lo), phi, phi_err),
-             where, ("agrees, %.1f combined σ off" if off <= 2 else "differs, %.1f combined σ off") % off + phi_note)]
+                 b, math.sqrt(vb), "" if chi2 is None else " (χ²/dof = %.2g)" % chi2, reading),
+             where, verdict)]
     # A near the stop: extrapolated to zero from the two lowest flowing angles (the approach, not a
     # line through every angle, which the curvature at higher angles would pull away)
     t1, t2 = flowing[0]["analysis"]["theta_deg"], flowing[1]["analysis"]["theta_deg"]
