@@ -982,7 +982,8 @@ def plot_phase_diagram(plt, scans, ups, paper):
     ax.axvline(paper["unstable"], color="k", ls="--", lw=1, label="paper: unstable above %g°" % paper["unstable"])
     ax.set_xlabel("θ (degrees)")
     ax.set_ylabel("H")
-    ax.set_xlim(*paper["xlim"])
+    angles = [c["theta"] for cases in list(scans.values()) + list(ups.values()) for c in cases]
+    ax.set_xlim(min([paper["xlim"][0]] + [t - 0.5 for t in angles]), max([paper["xlim"][1]] + [t + 0.5 for t in angles]))
     ax.set_ylim(*paper["ylim"])
     ax.set_title("Model %s, %s: %s in θ" % (paper["model"], paper["box"], "down- and up-scans" if ups else "down-scans"))
     ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1))  # beside the points, not on them
