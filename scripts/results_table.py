@@ -438,21 +438,22 @@ def rows_2d_trends(runs, scans):
     phi_note = "; read at the paper's θ_r = 17.8° the line gives %.3f ± %.3f (%.1f combined σ from 0.815)%s" % (
         at_paper, at_paper_err, paper_off, caveat)
     own = "at θ_stop(H = %g) = %.2f ± %.2f°: φ_max = %.3f ± %.3f" % (H, t, 0.5 * (hi - lo), phi, phi_err)
+    agreement = lambda sigmas: ("agrees" if sigmas <= 2 else "differs") + ", %.1f combined σ off" % sigmas
     # the measured θ_r is the tallest bracketed pile's stop (the θ_r row); read the line there first
     H_r = tallest_bracketed(scans)
     if H_r is not None and H_r != H:
-        r_lo, r_hi = tallest_bracket(scans)
+        flowed_r, stopped_r = stop_bracket(scans[H_r])
+        r_lo, r_hi = stopped_r["theta"], flowed_r["theta"]
         t_r = 0.5 * (r_lo + r_hi)
         phi_r, phi_r_err = line_at(fit, t_r)
         phi_r_err = math.hypot(phi_r_err, b * 0.5 * (r_hi - r_lo)) * widen
         off_r = abs(phi_r - 0.815) / math.hypot(phi_r_err, 0.005)
         reading = ("at the measured θ_r, θ_stop(H = %g) = %.2f ± %.2f° (the θ_r row): φ_max = %.3f ± %.3f; %s" % (
             H_r, t_r, 0.5 * (r_hi - r_lo), phi_r, phi_r_err, own))
-        verdict = (("agrees, %.1f combined σ off" if off_r <= 2 else "differs, %.1f combined σ off") % off_r +
-                   " (read at this pile's own stop: %.1f combined σ off)" % off + phi_note)
+        verdict = agreement(off_r) + " (read at this pile's own stop: %.1f combined σ off)" % off + phi_note
     else:
         reading = own
-        verdict = ("agrees, %.1f combined σ off" if off <= 2 else "differs, %.1f combined σ off") % off + phi_note
+        verdict = agreement(off) + phi_note
     rows = [("φ_max in 2D from φ(θ) in the bulk, read at the measured θ_r, independently of it (Model L2, H = %g)" % H,
              "φ_max = 0.815(5)",
              "φ = %s; slope %.4f ± %.4f per degree%s; %s" % (
@@ -735,22 +736,21 @@ PHASE_2D = {"model": "L2", "dim": "2D", "theta_r": 17.8, "unstable": 23.0, "pape
 
 
 def stop_trend_verdict(brackets, theta_r):
-    """Whether the brackets on θ_stop(H), [(H, stopped θ, flowing θ[, flowing case's end time,
-    stopped case's end time])] by rising H, fall with H, as the paper's do, and whether they stay
+    """Whether the brackets on θ_stop(H), [(H, stopped θ, flowing θ, flowing case's end time,
+    stopped case's end time)] by rising H, fall with H, as the paper's do, and whether they stay
     above θ_r, which θ_stop(H) should approach from above. A rise whose lower bracket's flowing case
     ran only the scans' shortest hold, while longer holds elsewhere ended in a stop, is named so."""
     rises = ["from H = %g to %g" % (a[0], b[0]) for a, b in zip(brackets, brackets[1:]) if b[1] >= a[2]]
     if rises:
         trend = "differs: rises with H (%s)" % ", ".join(rises)
-        if all(len(x) >= 5 for x in brackets):
-            shortest = min(x[3] for x in brackets)
-            held = ["%g" % x[0] for x in brackets if x[4] > shortest + 1e-6]
-            short = ["%g" % a[0] for a, b in zip(brackets, brackets[1:]) if b[1] >= a[2] and a[3] <= shortest + 1e-6]
-            if short and held:
-                trend += ("; H = %s's lowest flowing angle ran only %.0f time units; held longer, that angle "
-                          "stopped at H = %s, so the rise may come from the holds" % (
-                              " and ".join(short), shortest, ", ".join(held[:-1]) + " and " + held[-1]
-                              if len(held) > 1 else held[0]))
+        shortest = min(x[3] for x in brackets)
+        held = ["%g" % x[0] for x in brackets if x[4] > shortest + 1e-6]
+        short = ["%g" % a[0] for a, b in zip(brackets, brackets[1:]) if b[1] >= a[2] and a[3] <= shortest + 1e-6]
+        if short and held:
+            trend += ("; H = %s's lowest flowing angle ran only %.0f time units; held longer, that angle "
+                      "stopped at H = %s, so the rise may come from the holds" % (
+                          " and ".join(short), shortest, ", ".join(held[:-1]) + " and " + held[-1]
+                          if len(held) > 1 else held[0]))
     elif brackets[-1][2] <= brackets[0][1]:
         trend = "falls with H, as the paper's"
     else:

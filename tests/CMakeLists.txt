@@ -89,7 +89,7 @@ endif()
 add_test(NAME results_table COMMAND python3 ${CMAKE_SOURCE_DIR}/scripts/results_table.py --check)
 # perf/results/chute_resolution.{md,csv} are what perf/chute_resolution makes of the committed rows
 add_test(NAME chute_resolution_table COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_chute_resolution_table.sh
-                                             ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR})
+                                             ${CMAKE_SOURCE_DIR})
 add_test(NAME layers COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_layers.sh ${CMAKE_SOURCE_DIR})
 # The C++ sources as .clang-format has them.
 add_test(NAME format COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_format.sh ${CMAKE_SOURCE_DIR})
